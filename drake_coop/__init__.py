@@ -1,0 +1,1 @@
+"""drake_coop: cooperative manipulation control on Drake (Heck et al.)."""

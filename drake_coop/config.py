@@ -1,0 +1,259 @@
+"""Typed configuration of the cooperative cell, loaded from YAML with Drake's yaml tools.
+
+One :class:`PlantConfig` holds everything physical about the cell of the paper's section VI: the
+arms and where their bases stand, where each hand grasps the ball, the ball, the force/torque
+sensors that make up the tight grasp, and the environment surface. The defaults *are* the paper's
+cell. :func:`validate_plant_config` checks a configuration before anything is built and raises a
+:class:`ConfigError` that names the field and its allowed range.
+
+YAML round trip::
+
+    from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+    text = yaml_dump_typed(PlantConfig())
+    config = load_plant_config(text)
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from pydrake.common import schema
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.math import RigidTransform, RotationMatrix
+
+
+class ConfigError(ValueError):
+    """A configuration value is malformed or out of its allowed range; the message names it."""
+
+
+def _pose(translation, rpy_deg=(0.0, 0.0, 0.0)) -> schema.Transform:
+    pose = schema.Transform()
+    pose.translation = np.array(translation, dtype=float)
+    pose.rotation = schema.Rotation()
+    pose.rotation.set_rpy_deg(np.array(rpy_deg, dtype=float))
+    return pose
+
+
+@dc.dataclass
+class ArmConfig:
+    """One arm: its base pose in world and where its hand holds the ball.
+
+    ``grasp_point`` is the grasp point on the ball's surface, in the ball frame (m). The hand's tool
+    frame is placed there with its x axis pointing at the ball's centre (the hand presses into the
+    ball) and turned by ``grasp_roll_deg`` about that axis; at zero roll its z axis is as close to
+    the ball frame's z axis as possible (its y axis when the grasp is at a pole).
+    ``initial_guess_deg`` seeds the inverse kinematics of the initial configuration and thereby
+    picks the arm's posture (elbow down, wrist unflipped).
+    """
+
+    name: str = "arm"
+    base_pose: schema.Transform = dc.field(default_factory=lambda: _pose([0.0, 0.0, 0.8]))
+    grasp_point: list[float] = dc.field(default_factory=lambda: [0.0, -0.1, 0.0])
+    grasp_roll_deg: float = 0.0
+    initial_guess_deg: list[float] = dc.field(
+        default_factory=lambda: [10.0, 60.0, -90.0, 0.0, 30.0, 60.0]
+    )
+
+
+def _paper_arms() -> list[ArmConfig]:
+    # Section VI: two identical arms that hold the ball between them, like a person holding a ball
+    # in front of the chest: shoulders 0.5 m apart and 0.25 m above the ball's start.
+    return [
+        ArmConfig(
+            name="arm1",
+            base_pose=_pose([0.0, -0.25, 0.8]),
+            grasp_point=[0.0, -0.1, 0.0],
+            initial_guess_deg=[10.0, 60.0, -90.0, 0.0, 30.0, 60.0],
+        ),
+        ArmConfig(
+            name="arm2",
+            base_pose=_pose([0.0, 0.25, 0.8]),
+            grasp_point=[0.0, 0.1, 0.0],
+            initial_guess_deg=[-10.0, 60.0, -90.0, 0.0, 30.0, -60.0],
+        ),
+    ]
+
+
+@dc.dataclass
+class BallConfig:
+    """The manipulated object: a rigid solid ball (the paper: radius 0.1 m, mass 0.1 kg).
+
+    ``initial_pose`` is the desired pose of the ball's centre frame T_o at t = 0 in world; the arms'
+    initial joint positions are solved from it and the grasp.
+    """
+
+    radius: float = 0.1
+    mass: float = 0.1
+    initial_pose: schema.Transform = dc.field(default_factory=lambda: _pose([0.35, 0.0, 0.55]))
+
+
+@dc.dataclass
+class GraspConfig:
+    """The tight grasp: each hand holds the ball through a stiff 6-axis force/torque sensor.
+
+    The sensor is a linear spring–damper between the hand's tool frame and the ball's grasp frame
+    (Drake's ``LinearBushingRollPitchYaw``); its wrench is what the sensor measures. Translational
+    stiffness in N/m and damping in N s/m along each axis; rotational stiffness in N m/rad and
+    damping in N m s/rad about each axis. The default rotational values are the translational ones
+    times (0.1 m)², i.e. the same deflection at the ball's surface under a force or its moment.
+    The default stiffness (1e6 N/m, 10 µm under the 10 N squeeze) is within what real F/T sensors
+    with a gripper achieve (1e6–1e8 N/m).
+    """
+
+    translational_stiffness: float = 1.0e6
+    rotational_stiffness: float = 1.0e4
+    translational_damping: float = 100.0
+    rotational_damping: float = 1.0
+
+
+@dc.dataclass
+class EnvironmentConfig:
+    """The environment: a horizontal surface at ``height`` (the paper: z_env = 0.4 m).
+
+    Its contact with the ball follows the paper's model (19) in the surface normal: a spring of
+    ``stiffness`` (N/m) and a damper of ``damping`` (N s/m). Drake's compliant point contact makes
+    the spring exact (both geometries get twice the stiffness: in series they give ``stiffness``).
+    Its damping is Hunt–Crossley, proportional to penetration, f = k x (1 + d ẋ), so a constant
+    damper cannot be represented; d is chosen so the damping equals ``damping`` at the penetration
+    where the spring carries ``damping_reference_force`` (the paper's 5 N contact force):
+    d = damping / damping_reference_force. ``friction`` is the Coulomb coefficient (model (19) has
+    no tangential force, hence 0).
+    """
+
+    height: float = 0.4
+    stiffness: float = 1.0e4
+    damping: float = 1.0
+    damping_reference_force: float = 5.0
+    friction: float = 0.0
+
+
+@dc.dataclass
+class PlantConfig:
+    """The cooperative cell: n >= 2 arms, the ball they hold, the grasp sensors, the environment."""
+
+    arms: list[ArmConfig] = dc.field(default_factory=_paper_arms)
+    ball: BallConfig = dc.field(default_factory=BallConfig)
+    grasp: GraspConfig = dc.field(default_factory=GraspConfig)
+    environment: EnvironmentConfig = dc.field(default_factory=EnvironmentConfig)
+    gravity: float = 9.81
+
+
+def load_plant_config(text: str) -> PlantConfig:
+    """Parse YAML text into a validated :class:`PlantConfig` (missing keys take the defaults)."""
+    try:
+        config = yaml_load_typed(schema=PlantConfig, data=text)
+    except (RuntimeError, ValueError, TypeError) as error:
+        raise ConfigError(f"malformed plant configuration: {error}") from error
+    validate_plant_config(config)
+    return config
+
+
+# ---------------------------------------------------------------------------------------------
+# Validation
+
+#: How far (m) a grasp point may lie off the ball's surface.
+GRASP_SURFACE_TOLERANCE = 1e-6
+
+
+def _require_positive(field: str, value) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ConfigError(f"{field} = {value!r}: must be a finite number > 0")
+
+
+def _require_nonnegative(field: str, value) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        raise ConfigError(f"{field} = {value!r}: must be a finite number >= 0")
+
+
+def _require_vector(field: str, value, size: int) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.shape != (size,) or not np.all(np.isfinite(array)):
+        raise ConfigError(f"{field} = {value!r}: must be {size} finite numbers")
+    return array
+
+
+def _require_world_pose(field: str, pose: schema.Transform) -> RigidTransform:
+    if pose.base_frame not in (None, "", "world"):
+        raise ConfigError(f"{field}.base_frame = {pose.base_frame!r}: only 'world' is supported")
+    try:
+        if not pose.IsDeterministic():
+            raise ConfigError(f"{field}: must be a fixed pose, not a random distribution")
+        X = pose.GetDeterministicValue()
+    except RuntimeError as error:
+        raise ConfigError(f"{field}: {error}") from error
+    if not np.all(np.isfinite(X.GetAsMatrix4())):
+        raise ConfigError(f"{field}: translation and rotation must be finite")
+    return X
+
+
+def validate_plant_config(config: PlantConfig) -> None:
+    """Raise :class:`ConfigError`, naming the field and its range, if ``config`` is unusable.
+
+    Checks ranges and shapes only; whether each arm can reach its grasp is checked when the
+    initial configuration is solved (:func:`drake_coop.initial_conditions.solve_initial_state`).
+    """
+    if len(config.arms) < 2:
+        raise ConfigError(
+            f"arms: {len(config.arms)} arm(s) given; cooperative manipulation needs at least 2"
+        )
+    names = [arm.name for arm in config.arms]
+    for i, arm in enumerate(config.arms):
+        if not arm.name or not arm.name.isidentifier():
+            raise ConfigError(f"arms[{i}].name = {arm.name!r}: must be a non-empty identifier")
+        if names.count(arm.name) > 1:
+            raise ConfigError(f"arms[{i}].name = {arm.name!r}: arm names must be unique")
+    ball = config.ball
+    _require_positive("ball.radius", ball.radius)
+    _require_positive("ball.mass", ball.mass)
+    _require_world_pose("ball.initial_pose", ball.initial_pose)
+    for i, arm in enumerate(config.arms):
+        _require_world_pose(f"arms[{i}].base_pose", arm.base_pose)
+        point = _require_vector(f"arms[{i}].grasp_point", arm.grasp_point, 3)
+        distance = float(np.linalg.norm(point))
+        if abs(distance - ball.radius) > GRASP_SURFACE_TOLERANCE:
+            raise ConfigError(
+                f"arms[{i}].grasp_point = {list(point)}: must lie on the ball's surface, "
+                f"|grasp_point| = ball.radius = {ball.radius} m (within "
+                f"{GRASP_SURFACE_TOLERANCE} m); it is {distance:.6g} m from the centre"
+            )
+        if not math.isfinite(arm.grasp_roll_deg):
+            raise ConfigError(f"arms[{i}].grasp_roll_deg = {arm.grasp_roll_deg!r}: must be finite")
+        _require_vector(f"arms[{i}].initial_guess_deg", arm.initial_guess_deg, 6)
+    grasp = config.grasp
+    _require_positive("grasp.translational_stiffness", grasp.translational_stiffness)
+    _require_positive("grasp.rotational_stiffness", grasp.rotational_stiffness)
+    _require_nonnegative("grasp.translational_damping", grasp.translational_damping)
+    _require_nonnegative("grasp.rotational_damping", grasp.rotational_damping)
+    env = config.environment
+    if not isinstance(env.height, (int, float)) or not math.isfinite(env.height):
+        raise ConfigError(f"environment.height = {env.height!r}: must be a finite number (m)")
+    _require_positive("environment.stiffness", env.stiffness)
+    _require_nonnegative("environment.damping", env.damping)
+    _require_positive("environment.damping_reference_force", env.damping_reference_force)
+    _require_nonnegative("environment.friction", env.friction)
+    _require_nonnegative("gravity", config.gravity)
+    X_WO = config.ball.initial_pose.GetDeterministicValue()
+    bottom = X_WO.translation()[2] - ball.radius
+    if bottom < env.height:
+        raise ConfigError(
+            f"ball.initial_pose: the ball's lowest point (z = {bottom:.4g} m) must not be below "
+            f"environment.height = {env.height} m"
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# Derived geometry
+
+
+def grasp_frame_pose(arm: ArmConfig) -> RigidTransform:
+    """X_OG: the grasp frame on the ball, in the ball frame (see :class:`ArmConfig`)."""
+    point = np.asarray(arm.grasp_point, dtype=float)
+    x = -point / np.linalg.norm(point)
+    up = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    z = up - (up @ x) * x
+    z /= np.linalg.norm(z)
+    y = np.cross(z, x)
+    R_OG = RotationMatrix(np.column_stack((x, y, z))) @ RotationMatrix.MakeXRotation(
+        math.radians(arm.grasp_roll_deg)
+    )
+    return RigidTransform(R_OG, point)

@@ -1,0 +1,131 @@
+"""A consistent start: joint positions that hold the ball at its desired pose, at rest.
+
+From the ball's desired initial pose X_WO and each grasp frame X_OG_i, every hand's tool frame must
+be at X_WE_i = X_WO X_OG_i. :func:`solve_arm_inverse_kinematics` finds the joint positions by
+Newton's method on the arm's own Drake model (exact to machine precision, so a stiff grasp starts
+without spurious wrench), seeded by the configured guess that selects the posture; it fails with
+an error naming the arm if the pose is out of reach, violates joint limits or is singular.
+
+The ball then hangs in its sensors: :func:`preloaded_ball_pose` moves it by the small static
+deflection δ under its weight, δ = K_o⁻¹ w_g with K_o = Σ J_oiᵀ K_i J_oi the grasp stiffness seen
+by the ball (eq. (2)), so that at t = 0 the sensors already carry the ball and the measured
+wrenches equal its weight shared between the arms.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_coop.arm_model import ArmModel
+from drake_coop.config import ConfigError, PlantConfig, grasp_frame_pose
+from drake_coop.cooperative_kinematics import object_jacobian
+
+#: Largest accepted condition number of an arm's Jacobian at its initial configuration.
+MAX_JACOBIAN_CONDITION = 200.0
+#: Newton iterations end when the pose error (m and rad combined) is below this.
+IK_TOLERANCE = 1e-12
+
+
+class UnreachableGraspError(ConfigError):
+    """An arm cannot hold its grasp: out of reach, beyond its joint limits, or singular."""
+
+
+def solve_arm_inverse_kinematics(
+    arm: ArmModel, X_WE: RigidTransform, q_guess: np.ndarray, label: str,
+    max_iterations: int = 100,
+) -> np.ndarray:
+    """Joint positions q with tool pose X_WE, by Newton's method from ``q_guess``.
+
+    The step solves J Δq = e for the pose error e = [p_WE − p; θk] (θk the angle/axis of
+    R_WE Rᵀ), limited to 0.5 rad per iteration. ``label`` names the arm in errors.
+    """
+    q = np.array(q_guess, dtype=float)
+    error = np.full(6, np.inf)
+    for _ in range(max_iterations):
+        arm.set_state(q)
+        X = arm.tool_pose()
+        angle_axis = AngleAxis((X_WE.rotation() @ X.rotation().inverse()).matrix())
+        error = np.concatenate(
+            (X_WE.translation() - X.translation(), angle_axis.angle() * angle_axis.axis())
+        )
+        if np.linalg.norm(error) < IK_TOLERANCE:
+            break
+        step = np.linalg.lstsq(arm.jacobian(), error, rcond=None)[0]
+        size = np.linalg.norm(step)
+        q += step * min(1.0, 0.5 / size) if size > 0 else 0.0
+    else:
+        raise UnreachableGraspError(
+            f"{label}: no joint positions reach the grasp pose (position "
+            f"{np.round(X_WE.translation(), 4).tolist()} m); the closest found misses by "
+            f"{np.linalg.norm(error[:3]):.3g} m and {np.linalg.norm(error[3:]):.3g} rad — move the "
+            f"arm's base_pose, the grasp_point or ball.initial_pose, or change initial_guess_deg"
+        )
+    q = np.arctan2(np.sin(q), np.cos(q))  # the joints are revolute: wrap into (-pi, pi]
+    outside = (q < arm.position_lower_limits) | (q > arm.position_upper_limits)
+    if np.any(outside):
+        joint = arm.joint_names[int(np.argmax(outside))]
+        index = int(np.argmax(outside))
+        raise UnreachableGraspError(
+            f"{label}: the grasp needs joint {joint!r} at {np.degrees(q[index]):.1f} deg, outside "
+            f"its limits [{np.degrees(arm.position_lower_limits[index]):.1f}, "
+            f"{np.degrees(arm.position_upper_limits[index]):.1f}] deg"
+        )
+    arm.set_state(q)
+    condition = np.linalg.cond(arm.jacobian())
+    if condition > MAX_JACOBIAN_CONDITION:
+        raise UnreachableGraspError(
+            f"{label}: the grasp configuration is (near) singular: cond(J) = {condition:.3g}, "
+            f"allowed <= {MAX_JACOBIAN_CONDITION:g}"
+        )
+    return q
+
+
+def grasp_stiffness_on_object(config: PlantConfig, sticks: np.ndarray) -> np.ndarray:
+    """K_o = Σ J_oiᵀ K_i J_oi: the 6 x 6 stiffness of all sensors seen by the ball (paper order).
+
+    Each sensor's stiffness K_i = diag(k_t I, k_r I) is isotropic, hence the same in every frame.
+    """
+    grasp = config.grasp
+    K = np.diag([grasp.translational_stiffness] * 3 + [grasp.rotational_stiffness] * 3)
+    return sum(object_jacobian(p).T @ K @ object_jacobian(p) for p in sticks)
+
+
+def preloaded_ball_pose(config: PlantConfig, X_WO: RigidTransform) -> RigidTransform:
+    """The ball's pose when its weight deflects the sensors from the grasp pose X_WO."""
+    X_OGs = [grasp_frame_pose(arm) for arm in config.arms]
+    sticks = np.array([X_WO.translation() - (X_WO @ X_OG).translation() for X_OG in X_OGs])
+    weight = np.array([0.0, 0.0, -config.ball.mass * config.gravity, 0.0, 0.0, 0.0])
+    deflection = np.linalg.solve(grasp_stiffness_on_object(config, sticks), weight)
+    rotation = RotationMatrix(AngleAxis(np.linalg.norm(deflection[3:]), _unit(deflection[3:])))
+    return RigidTransform(rotation @ X_WO.rotation(), X_WO.translation() + deflection[:3])
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    norm = np.linalg.norm(v)
+    return v / norm if norm > 0 else np.array([1.0, 0.0, 0.0])
+
+
+@dc.dataclass
+class InitialState:
+    """Joint positions of every arm and the (preloaded) ball pose: the cell at rest at t = 0."""
+
+    arm_positions: list[np.ndarray]
+    ball_pose: RigidTransform
+
+
+def solve_initial_state(
+    config: PlantConfig, arm_models: list[ArmModel], X_WO: RigidTransform | None = None
+) -> InitialState:
+    """The consistent initial state for the ball at X_WO (default: ``config.ball.initial_pose``)."""
+    if X_WO is None:
+        X_WO = config.ball.initial_pose.GetDeterministicValue()
+    positions = []
+    for i, (arm_config, arm) in enumerate(zip(config.arms, arm_models, strict=True)):
+        X_WE = X_WO @ grasp_frame_pose(arm_config)
+        positions.append(solve_arm_inverse_kinematics(
+            arm, X_WE, np.radians(arm_config.initial_guess_deg),
+            label=f"arms[{i}] ({arm_config.name!r})",
+        ))
+    return InitialState(positions, preloaded_ball_pose(config, X_WO))

@@ -1,0 +1,58 @@
+"""The 6-axis force/torque sensor through which a hand holds the object (the tight grasp).
+
+In the plant, each hand's tool frame E and the ball's grasp frame G are joined by a stiff
+``LinearBushingRollPitchYaw``: that spring–damper *is* the sensor element, and its force is what
+the sensor measures. :class:`ForceTorqueSensor` reads it and reports
+
+    h_i = [f_i; μ_i] — the wrench that end-effector i exerts on the object,
+
+the paper's sign (eqs. (3) and (5): the arm feels −h_i, the object +h_i), in the paper's order
+(force first), expressed in the world frame, with the moment taken about the tool frame origin
+(the sensor's own origin, the point whose velocity J_i maps q̇_i to). It is exactly the bushing's
+wrench on the hand, negated, so the feed-forward J_iᵀ h_i of eq. (6) cancels the load the sensor
+puts on the arm.
+"""
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import LinearBushingRollPitchYaw
+from pydrake.systems.framework import LeafSystem
+
+
+class ForceTorqueSensor(LeafSystem):
+    """Measures the wrench h_i a hand exerts on the object through its grasp sensor.
+
+    .. pydrake_system::
+
+        name: ForceTorqueSensor
+        input_ports:
+        - plant_state
+        output_ports:
+        - measured_wrench
+
+    ``plant_state`` is the full state of the cooperative plant; ``measured_wrench`` is h_i (6),
+    [f; μ] in world, about the tool frame origin. The sensor evaluates the bushing on a private
+    context of ``plant`` that mirrors the plant's default parameters.
+    """
+
+    def __init__(self, plant: MultibodyPlant, bushing: LinearBushingRollPitchYaw):
+        super().__init__()
+        self._plant = plant
+        self._bushing = bushing
+        self._frame = bushing.frameA()
+        self._context = plant.CreateDefaultContext()
+        self._wrench = np.empty(6)
+        self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
+        self.DeclareVectorOutputPort(
+            "measured_wrench", 6, self._calc_wrench,
+            prerequisites_of_calc={self._state.ticket()},
+        )
+
+    def _calc_wrench(self, context, output):
+        self._plant.SetPositionsAndVelocities(self._context, self._state.Eval(context))
+        F_A_A = self._bushing.CalcBushingSpatialForceOnFrameA(self._context)
+        R_WA = self._frame.CalcRotationMatrixInWorld(self._context).matrix()
+        wrench = self._wrench
+        wrench[:3] = R_WA @ F_A_A.translational()
+        wrench[3:] = R_WA @ F_A_A.rotational()
+        output.SetFromVector(-wrench)

@@ -1,0 +1,215 @@
+"""Property tests for drake_coop.so3 (Heck et al. eqs. (8), (9), Appendix lemmas)."""
+
+import numpy as np
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from pydrake.common.eigen_geometry import AngleAxis, Quaternion
+from pydrake.math import RotationMatrix
+
+from drake_coop.so3 import (
+    angle_axis_L,
+    angle_axis_L_dot,
+    angle_axis_L_is_regular,
+    orientation_error,
+    skew,
+)
+
+PROPERTY = settings(max_examples=200, deadline=None)
+
+
+def vectors(bound, size=3):
+    return st.tuples(*[st.floats(-bound, bound)] * size).map(np.array)
+
+
+@st.composite
+def rotations(draw):
+    """Rotation matrices from random unit quaternions."""
+    q = draw(vectors(1.0, size=4))
+    norm = np.linalg.norm(q)
+    assume(norm > 0.1)
+    w, x, y, z = q / norm
+    return RotationMatrix(Quaternion(w, x, y, z)).matrix()
+
+
+def rotation_from_vector(rotation_vector):
+    """exp(Λ(φ)): rotation by |φ| about φ/|φ|, via Drake's AngleAxis."""
+    angle = np.linalg.norm(rotation_vector)
+    if angle == 0.0:
+        return np.eye(3)
+    axis = rotation_vector / angle
+    # Renormalize: for tiny (subnormal) angles the first division is inexact.
+    axis /= np.linalg.norm(axis)
+    return RotationMatrix(AngleAxis(angle, axis)).matrix()
+
+
+def relative_angle(R, R_ref):
+    """θ ∈ [0, π] of R_ref Rᵀ = Rot(k, θ), from Drake."""
+    return RotationMatrix(R_ref @ R.T).ToAngleAxis().angle()
+
+
+def paper_orientation_error(R, R_ref):
+    """ξ of eq. (8), literally: ½ (n × n_r + s × s_r + a × a_r)."""
+    return 0.5 * sum(np.cross(R[:, k], R_ref[:, k]) for k in range(3))
+
+
+def paper_L(R, R_ref):
+    """L of eq. (9), literally: −½ Σ Λ(column of R_ref) Λ(column of R)."""
+    return -0.5 * sum(skew(R_ref[:, k]) @ skew(R[:, k]) for k in range(3))
+
+
+@PROPERTY
+@given(vectors(10.0), vectors(10.0))
+def test_skew_is_the_cross_product_matrix(a, b):
+    np.testing.assert_allclose(skew(a) @ b, np.cross(a, b), atol=1e-12)
+    np.testing.assert_array_equal(skew(a).T, -skew(a))
+
+
+@PROPERTY
+@given(rotations(), rotations())
+def test_closed_forms_match_paper_equations_8_and_9(R, R_ref):
+    np.testing.assert_allclose(
+        orientation_error(R, R_ref), paper_orientation_error(R, R_ref), atol=1e-14
+    )
+    np.testing.assert_allclose(angle_axis_L(R, R_ref), paper_L(R, R_ref), atol=1e-14)
+
+
+@PROPERTY
+@given(rotations(), vectors(1.0), st.floats(0.0, np.pi))
+def test_orientation_error_is_sine_times_axis_of_world_frame_rotation(R, axis, angle):
+    norm = np.linalg.norm(axis)
+    assume(norm > 1e-3)
+    axis = axis / norm
+    R_ref = rotation_from_vector(angle * axis) @ R
+    np.testing.assert_allclose(orientation_error(R, R_ref), np.sin(angle) * axis, atol=1e-12)
+
+
+@PROPERTY
+@given(rotations(), rotations())
+def test_orientation_error_matches_drake_angle_axis_of_Rref_Rt(R, R_ref):
+    angle_axis = RotationMatrix(R_ref @ R.T).ToAngleAxis()
+    np.testing.assert_allclose(
+        orientation_error(R, R_ref),
+        np.sin(angle_axis.angle()) * angle_axis.axis(),
+        atol=1e-9,
+    )
+
+
+@PROPERTY
+@given(rotations())
+def test_no_error_and_identity_L_when_orientations_coincide(R):
+    np.testing.assert_allclose(orientation_error(R, R), np.zeros(3), atol=1e-15)
+    np.testing.assert_allclose(angle_axis_L(R, R), np.eye(3), atol=1e-15)
+
+
+@PROPERTY
+@given(rotations(), rotations())
+def test_lemma_1_difference_of_rotations_has_rank_2(R1, R2):
+    angle = relative_angle(R2, R1)
+    assume(angle > 1e-3)
+    singular_values = np.linalg.svd(R1 - R2, compute_uv=False)
+    chord = 2.0 * np.sin(angle / 2.0)
+    np.testing.assert_allclose(singular_values, [chord, chord, 0.0], atol=1e-12)
+    assert np.linalg.matrix_rank(R1 - R2, tol=1e-9) == 2
+
+
+@PROPERTY
+@given(rotations(), rotations())
+def test_lemma_2_error_is_orthogonal_to_columns_of_difference(R1, R2):
+    # ξ12 = ½ (n2 × n1 + s2 × s1 + a2 × a1) is the error of R1 relative to R2.
+    xi_12 = orientation_error(R2, R1)
+    assume(np.linalg.norm(xi_12) > 1e-3)
+    np.testing.assert_allclose((R1 - R2).T @ xi_12, np.zeros(3), atol=1e-12)
+
+
+@PROPERTY
+@given(
+    vectors(2.0, size=9).map(lambda entries: entries.reshape(3, 3)),
+    vectors(5.0),
+    vectors(5.0),
+)
+def test_property_1_cross_product_under_linear_maps(M, a, b):
+    assume(abs(np.linalg.det(M)) > 0.1 and np.linalg.cond(M) < 1e3)
+    np.testing.assert_allclose(
+        np.cross(M @ a, M @ b),
+        np.linalg.det(M) * np.linalg.inv(M).T @ np.cross(a, b),
+        atol=1e-9,
+    )
+
+
+@PROPERTY
+@given(rotations(), rotations())
+def test_L_singular_values_and_determinant(R, R_ref):
+    cos_angle = np.cos(relative_angle(R, R_ref))
+    cos_half_angle = np.cos(relative_angle(R, R_ref) / 2.0)
+    L = angle_axis_L(R, R_ref)
+    np.testing.assert_allclose(
+        np.sort(np.linalg.svd(L, compute_uv=False)),
+        np.sort([abs(cos_angle), cos_half_angle, cos_half_angle]),
+        atol=1e-9,
+    )
+    # det as a triple product: np.linalg.det warns on exactly singular L (θ = π).
+    determinant = L[:, 0] @ np.cross(L[:, 1], L[:, 2])
+    np.testing.assert_allclose(determinant, 0.5 * cos_angle * (1.0 + cos_angle), atol=1e-9)
+
+
+@PROPERTY
+@given(rotations(), rotations())
+def test_L_is_nonsingular_exactly_when_predicate_holds(R, R_ref):
+    cos_angle = np.cos(relative_angle(R, R_ref))
+    assume(abs(cos_angle) > 1e-6)
+    regular = angle_axis_L_is_regular(R, R_ref)
+    assert regular == (cos_angle > 0.0)
+    if regular:
+        # The paper's condition nᵀn_r, sᵀs_r, aᵀa_r > 0 is implied ...
+        assert np.all(np.diag(R.T @ R_ref) > 0.0)
+        # ... and L is invertible with ‖L⁻¹‖₂ = 1 / cos θ.
+        L = angle_axis_L(R, R_ref)
+        np.testing.assert_allclose(
+            np.linalg.norm(np.linalg.inv(L), ord=2), 1.0 / cos_angle, rtol=1e-6
+        )
+        assert angle_axis_L_is_regular(R, R_ref, min_cos_angle=cos_angle - 1e-9)
+        assert not angle_axis_L_is_regular(R, R_ref, min_cos_angle=cos_angle + 1e-9)
+
+
+def test_paper_condition_does_not_guarantee_nonsingular_L():
+    # θ = π/2 about (1, 1, 1)/√3: nᵀn_r = sᵀs_r = aᵀa_r = 1/3 > 0, yet det(L) = 0.
+    axis = np.ones(3) / np.sqrt(3.0)
+    R = np.eye(3)
+    R_ref = rotation_from_vector(0.5 * np.pi * axis)
+    np.testing.assert_allclose(np.diag(R.T @ R_ref), np.full(3, 1.0 / 3.0), atol=1e-15)
+    assert np.linalg.svd(angle_axis_L(R, R_ref), compute_uv=False)[-1] < 1e-12
+    assert not angle_axis_L_is_regular(R, R_ref)
+
+
+def _trajectories(R, R_ref, omega, omega_ref, t):
+    """R(t), R_ref(t) rotating at constant world angular velocities."""
+    return (
+        rotation_from_vector(t * omega) @ R,
+        rotation_from_vector(t * omega_ref) @ R_ref,
+    )
+
+
+STEP = 1e-6
+
+
+@PROPERTY
+@given(rotations(), rotations(), vectors(5.0), vectors(5.0))
+def test_orientation_error_rate_is_Lt_omega_ref_minus_L_omega(R, R_ref, omega, omega_ref):
+    after = orientation_error(*_trajectories(R, R_ref, omega, omega_ref, STEP))
+    before = orientation_error(*_trajectories(R, R_ref, omega, omega_ref, -STEP))
+    L = angle_axis_L(R, R_ref)
+    np.testing.assert_allclose(
+        (after - before) / (2.0 * STEP), L.T @ omega_ref - L @ omega, atol=1e-7
+    )
+
+
+@PROPERTY
+@given(rotations(), rotations(), vectors(5.0), vectors(5.0))
+def test_L_dot_matches_finite_differences(R, R_ref, omega, omega_ref):
+    after = angle_axis_L(*_trajectories(R, R_ref, omega, omega_ref, STEP))
+    before = angle_axis_L(*_trajectories(R, R_ref, omega, omega_ref, -STEP))
+    np.testing.assert_allclose(
+        (after - before) / (2.0 * STEP),
+        angle_axis_L_dot(R, R_ref, omega, omega_ref),
+        atol=1e-7,
+    )
