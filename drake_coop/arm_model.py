@@ -16,6 +16,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_coop import models
+from drake_coop.errors import NonFiniteSignalError
 
 
 class ArmModel:
@@ -48,7 +49,17 @@ class ArmModel:
         self._jacobian = np.empty((6, self.num_joints))
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
-        """Set the joint positions q_i and (default zero) velocities q̇_i the queries refer to."""
+        """Set the joint positions q_i and velocities q̇_i the queries refer to.
+
+        With ``v`` omitted the velocities stay as they were; only :meth:`bias_torques` and
+        :meth:`bias_acceleration` depend on them.
+
+        Raises :class:`~drake_coop.errors.NonFiniteSignalError` on NaN or infinity (Drake would
+        abort the process).
+        """
+        if not (np.isfinite(q).all() and (v is None or np.isfinite(v).all())):
+            raise NonFiniteSignalError(f"arm model at base {self.X_WB.translation()}: "
+                                       f"non-finite joint state q = {q}, v = {v}")
         self.plant.SetPositions(self.context, q)
         if v is not None:
             self.plant.SetVelocities(self.context, v)
@@ -88,6 +99,6 @@ class ArmModel:
         return -self.plant.CalcGravityGeneralizedForces(self.context)
 
     def cartesian_inertia(self) -> np.ndarray:
-        """D_i = (J_i M_i⁻¹ J_iᵀ)⁻¹, the inertia felt at the end-effector, eq. (22) (paper order)."""
+        """D_i = (J_i M_i⁻¹ J_iᵀ)⁻¹, the inertia felt at the end-effector, eq. (22)."""
         J = self.jacobian()
         return np.linalg.inv(J @ np.linalg.solve(self.mass_matrix(), J.T))

@@ -21,9 +21,7 @@ from pydrake.common import schema
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RotationMatrix
 
-
-class ConfigError(ValueError):
-    """A configuration value is malformed or out of its allowed range; the message names it."""
+from drake_coop.errors import ConfigError
 
 
 def _pose(translation, rpy_deg=(0.0, 0.0, 0.0)) -> schema.Transform:

@@ -14,7 +14,8 @@ from drake_coop.cooperative_kinematics import (
     object_jacobian,
     split_wrenches,
 )
-from drake_coop.diagrams import build_hold_diagram, default_simulator_config
+from drake_coop.diagrams import build_hold_diagram
+from drake_coop.integration import grasp_simulator_config
 from tests.conftest import build_plant, holding_torques
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -140,7 +141,7 @@ def test_gravity_compensation_holds_the_ball_still():
     """With τ_i = g_i + J_iᵀ h_i the cell stays at rest; the sensors keep measuring m g / 2."""
     hold = build_hold_diagram(PlantConfig())
     simulator = Simulator(hold.diagram)
-    ApplySimulatorConfig(default_simulator_config(), simulator)
+    ApplySimulatorConfig(grasp_simulator_config(hold.diagram), simulator)
     context = simulator.get_mutable_context()
     plant_context = hold.cell.plant.GetMyContextFromRoot(context)
     q0 = hold.cell.plant.GetPositions(plant_context).copy()

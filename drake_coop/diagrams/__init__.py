@@ -4,7 +4,6 @@ from drake_coop.diagrams.cooperative_plant import (
     ArmHandles,
     CooperativePlant,
     add_cooperative_plant,
-    default_simulator_config,
 )
 from drake_coop.diagrams.hold import HOLD_CONTROLLERS, HoldDiagram, build_hold_diagram
 
@@ -15,5 +14,4 @@ __all__ = [
     "HoldDiagram",
     "add_cooperative_plant",
     "build_hold_diagram",
-    "default_simulator_config",
 ]

@@ -13,10 +13,9 @@
 
 Why continuous time: a stiff bushing is integrated explicitly by Drake's discrete solvers (stable
 only up to about 1e3–1e4 N/m at 1 ms), while a rigid weld constraint reports its wrench on no port
-and diverged with the full J_iᵀ h_i feed-forward of eq. (6). A continuous plant integrated with an
-implicit scheme (``implicit_euler``, see :func:`default_simulator_config`) is stable from 1e3 to at
+and diverged with the full J_iᵀ h_i feed-forward of eq. (6). A continuous plant is stable from 1e3 to at
 least 1e7 N/m with that feed-forward (``shared/notes/plant-feasibility.md``; ``tests/test_plant.py``
-holds the cell with it).
+holds the cell with it). Which integrator, and why: :mod:`drake_coop.integration`.
 
 The plant's default context is the consistent initial state (see
 :mod:`drake_coop.initial_conditions`): joint positions that hold the ball at its configured pose,
@@ -42,7 +41,6 @@ from pydrake.multibody.tree import (
     ModelInstanceIndex,
     RigidBody,
 )
-from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 
 from drake_coop import models
@@ -50,14 +48,6 @@ from drake_coop.arm_model import ArmModel
 from drake_coop.config import PlantConfig, grasp_frame_pose, validate_plant_config
 from drake_coop.initial_conditions import InitialState, solve_initial_state
 from drake_coop.systems.wrench_sensor import ForceTorqueSensor
-
-
-def default_simulator_config(max_step_size: float = 1e-3) -> SimulatorConfig:
-    """The integrator for the stiff grasp: implicit Euler, error control at 1e-3, ≤ 1 ms steps."""
-    return SimulatorConfig(
-        integration_scheme="implicit_euler", accuracy=1e-3, max_step_size=max_step_size,
-        use_error_control=True, target_realtime_rate=0.0, publish_every_time_step=False,
-    )
 
 
 @dc.dataclass

@@ -10,6 +10,7 @@ position, so a disturbance is not corrected: for holding against disturbances us
 from pydrake.systems.framework import LeafSystem
 
 from drake_coop.arm_model import ArmModel
+from drake_coop.errors import NonFiniteSignalError
 
 
 class GravityCompensation(LeafSystem):
@@ -43,6 +44,10 @@ class GravityCompensation(LeafSystem):
     def _update(self, context, discrete_state):
         x = self._state.Eval(context)
         n = self._arm.num_joints
-        self._arm.set_state(x[:n])
+        try:
+            self._arm.set_state(x[:n])
+        except NonFiniteSignalError as error:
+            raise NonFiniteSignalError(
+                f"{self.get_name()} at t = {context.get_time():.6g} s: {error}") from error
         torque = self._arm.gravity_torques() + self._arm.jacobian().T @ self._wrench.Eval(context)
         discrete_state.set_value(0, torque)

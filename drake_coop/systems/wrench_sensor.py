@@ -18,6 +18,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import LinearBushingRollPitchYaw
 from pydrake.systems.framework import LeafSystem
 
+from drake_coop.errors import NonFiniteSignalError
+
 
 class ForceTorqueSensor(LeafSystem):
     """Measures the wrench h_i a hand exerts on the object through its grasp sensor.
@@ -49,7 +51,13 @@ class ForceTorqueSensor(LeafSystem):
         )
 
     def _calc_wrench(self, context, output):
-        self._plant.SetPositionsAndVelocities(self._context, self._state.Eval(context))
+        state = self._state.Eval(context)
+        if not np.all(np.isfinite(state)):
+            raise NonFiniteSignalError(
+                f"{self.get_name()}: the plant state is not finite at t = {context.get_time():.6g} s"
+                " (the simulation diverged before this sensor read it)"
+            )
+        self._plant.SetPositionsAndVelocities(self._context, state)
         F_A_A = self._bushing.CalcBushingSpatialForceOnFrameA(self._context)
         R_WA = self._frame.CalcRotationMatrixInWorld(self._context).matrix()
         wrench = self._wrench

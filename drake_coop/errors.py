@@ -1,0 +1,9 @@
+"""The errors drake_coop raises on bad input and on failed runs; each message names its source."""
+
+
+class ConfigError(ValueError):
+    """A configuration value is malformed or out of its allowed range; the message names it."""
+
+
+class NonFiniteSignalError(RuntimeError):
+    """A signal became NaN or infinite during a run; the message names the system and the time."""

@@ -1,0 +1,60 @@
+"""The integrator for the stiff grasp: the step follows the plant's fastest mode, and must."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+
+from drake_coop.config import PlantConfig
+from drake_coop.diagrams import build_hold_diagram
+from drake_coop.errors import NonFiniteSignalError
+from drake_coop.integration import (
+    check_simulator_config,
+    grasp_simulator_config,
+    plant_eigenvalues,
+)
+
+
+@pytest.fixture(scope="module")
+def hold():
+    return build_hold_diagram(PlantConfig())
+
+
+def test_fastest_mode_is_the_ball_turning_in_its_grasp(hold):
+    """|λ|max is the ball's rotation against n sensors: √(n (k_r + k_t r²) / I_ball)."""
+    config = hold.cell.config
+    grasp, ball = config.grasp, config.ball
+    inertia = 0.4 * ball.mass * ball.radius**2
+    expected = np.sqrt(len(config.arms) * (grasp.rotational_stiffness
+                                           + grasp.translational_stiffness * ball.radius**2)
+                       / inertia)
+    fastest = np.abs(plant_eigenvalues(hold.diagram)).max()
+    assert fastest == pytest.approx(expected, rel=0.03)
+
+
+def test_step_divides_the_control_period_and_keeps_h_lambda_at_most_one(hold):
+    config = grasp_simulator_config(hold.diagram, control_period=1e-3)
+    fastest = np.abs(plant_eigenvalues(hold.diagram)).max()
+    substeps = 1e-3 / config.max_step_size
+    assert substeps == pytest.approx(round(substeps), abs=1e-9)
+    assert config.max_step_size * fastest <= 1.0
+    assert not config.use_error_control
+
+
+def test_too_large_explicit_step_is_refused_before_the_run(hold):
+    bad = SimulatorConfig(integration_scheme="semi_explicit_euler", max_step_size=1e-3,
+                          use_error_control=False)
+    with pytest.raises(ValueError, match=r"simulator\.max_step_size = 0\.001 s.*allowed <"):
+        check_simulator_config(bad, hold.diagram)
+    check_simulator_config(grasp_simulator_config(hold.diagram), hold.diagram)
+
+
+def test_an_unstable_step_diverges_with_a_named_error():
+    """Past the limit the run blows up, and the failure names the system and the time."""
+    hold = build_hold_diagram(PlantConfig())
+    fastest = np.abs(plant_eigenvalues(hold.diagram)).max()
+    simulator = Simulator(hold.diagram)
+    ApplySimulatorConfig(SimulatorConfig(
+        integration_scheme="semi_explicit_euler", max_step_size=1e-3 / np.floor(1e-3 * fastest / 3),
+        use_error_control=False), simulator)
+    with pytest.raises((NonFiniteSignalError, RuntimeError), match="not finite|non-finite"):
+        simulator.AdvanceTo(0.2)
