@@ -198,7 +198,7 @@ def validate_plant_config(config: PlantConfig) -> None:
     for i, arm in enumerate(config.arms):
         if not arm.name or not arm.name.isidentifier():
             raise ConfigError(f"arms[{i}].name = {arm.name!r}: must be a non-empty identifier")
-        if names.count(arm.name) > 1:
+        if arm.name in names[:i]:
             raise ConfigError(f"arms[{i}].name = {arm.name!r}: arm names must be unique")
     ball = config.ball
     _require_positive("ball.radius", ball.radius)

@@ -54,8 +54,8 @@ class ForceTorqueSensor(LeafSystem):
         state = self._state.Eval(context)
         if not np.all(np.isfinite(state)):
             raise NonFiniteSignalError(
-                f"{self.get_name()}: the plant state is not finite at t = {context.get_time():.6g} s"
-                " (the simulation diverged before this sensor read it)"
+                f"{self.get_name()}: the plant state is not finite at "
+                f"t = {context.get_time():.6g} s (the simulation diverged before this read)"
             )
         self._plant.SetPositionsAndVelocities(self._context, state)
         F_A_A = self._bushing.CalcBushingSpatialForceOnFrameA(self._context)

@@ -1,0 +1,99 @@
+"""The ``drake-coop`` command line.
+
+    drake-coop demo [PLANT.yaml] [--duration 1.0] [--controller gravity_compensation]
+        The cooperative plant holding the ball: prints the wrenches the sensors measure.
+    drake-coop config
+        Prints the default plant configuration (the paper's cell) as YAML, to copy and edit.
+
+Bad input (a malformed file, a value out of range, a grasp no arm can reach) prints one message
+naming the field and exits with status 2 before anything is simulated.
+"""
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from drake_coop.config import PlantConfig, load_plant_config
+from drake_coop.diagrams import HOLD_CONTROLLERS, build_hold_diagram
+from drake_coop.errors import ConfigError
+from drake_coop.integration import grasp_simulator_config
+
+
+def _load(path: str | None) -> PlantConfig:
+    if path is None:
+        return PlantConfig()
+    file = Path(path)
+    if not file.is_file():
+        raise ConfigError(f"{path}: no such file")
+    return load_plant_config(file.read_text())
+
+
+def demo(config: PlantConfig, duration: float, controller: str) -> None:
+    """Hold the ball for ``duration`` s and print what the force/torque sensors measure."""
+    hold = build_hold_diagram(config, controller)
+    simulator_config = grasp_simulator_config(hold.diagram)
+    simulator = Simulator(hold.diagram)
+    ApplySimulatorConfig(simulator_config, simulator)
+    grasp = config.grasp
+    print(f"{len(config.arms)} arms hold a {config.ball.mass} kg ball of radius "
+          f"{config.ball.radius} m through F/T sensors of {grasp.translational_stiffness:g} N/m "
+          f"and {grasp.rotational_stiffness:g} N m/rad; controller: {controller} at 1 kHz")
+    print(f"integrator: {simulator_config.integration_scheme}, step "
+          f"{simulator_config.max_step_size * 1e6:.1f} us")
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+
+    context = simulator.get_context()
+    logs = [logger.FindLog(context) for logger in hold.wrench_loggers]
+    times = logs[0].sample_times()
+    print("\nmeasured wrench h_i = [f; mu] the hand exerts on the ball (world frame, N and N m)")
+    print(f"{'t (s)':>6} {'arm':>6} " + " ".join(f"{name:>10}" for name in
+                                              ("f_x", "f_y", "f_z", "mu_x", "mu_y", "mu_z")))
+    for t in np.linspace(0.0, duration, 5):
+        k = int(np.argmin(np.abs(times - t)))
+        for arm, log in zip(config.arms, logs, strict=True):
+            print(f"{times[k]:6.3f} {arm.name:>6} "
+                  + " ".join(f"{value:10.6f}" for value in log.data()[:, k]))
+    total = sum(log.data()[:, -1] for log in logs)
+    weight = config.ball.mass * config.gravity
+    print(f"\nat t = {times[-1]:.3f} s: sum of f_z = {total[2]:.6f} N, ball weight m g = "
+          f"{weight:.6f} N (difference {total[2] - weight:.2e} N)")
+    plant_context = hold.cell.plant.GetMyContextFromRoot(context)
+    drift = np.linalg.norm(hold.cell.ball.EvalPoseInWorld(plant_context).translation()
+                           - hold.cell.initial_state.ball_pose.translation())
+    print(f"ball moved {drift:.2e} m; real-time factor {duration / wall:.2f}x "
+          f"({duration} s simulated in {wall:.2f} s)")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="drake-coop", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    demo_parser = commands.add_parser("demo", help="hold the ball and print the measured wrenches")
+    demo_parser.add_argument("config", nargs="?", help="plant configuration YAML (default: paper)")
+    demo_parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds")
+    demo_parser.add_argument("--controller", choices=HOLD_CONTROLLERS,
+                             default="gravity_compensation")
+    commands.add_parser("config", help="print the default plant configuration as YAML")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "config":
+            print(yaml_dump_typed(PlantConfig()), end="")
+        else:
+            if not (args.duration > 0 and np.isfinite(args.duration)):
+                raise ConfigError(f"--duration = {args.duration}: must be a finite number > 0")
+            demo(_load(args.config), args.duration, args.controller)
+    except ConfigError as error:
+        print(f"drake-coop: error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,112 @@
+"""Bad input is refused with a message that names the field, before anything is built."""
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+from pydrake.common.yaml import yaml_dump_typed
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_coop.arm_model import ArmModel
+from drake_coop.cli import main
+from drake_coop.config import PlantConfig, _pose, load_plant_config, validate_plant_config
+from drake_coop.diagrams import add_cooperative_plant
+from drake_coop.errors import ConfigError
+from drake_coop.initial_conditions import UnreachableGraspError, solve_arm_inverse_kinematics
+
+
+def _refused(config: PlantConfig, match: str) -> None:
+    """``config`` is refused naming ``match``, and the builder is left untouched."""
+    builder = DiagramBuilder()
+    with pytest.raises(ConfigError, match=match):
+        add_cooperative_plant(builder, config)
+    assert len(builder.GetSystems()) == 0
+
+
+def test_default_config_is_the_paper_cell_and_round_trips_through_yaml():
+    config = PlantConfig()
+    validate_plant_config(config)
+    assert (config.ball.radius, config.ball.mass) == (0.1, 0.1)
+    assert (config.environment.height, config.environment.stiffness,
+            config.environment.damping) == (0.4, 1e4, 1.0)
+    assert yaml_dump_typed(load_plant_config(yaml_dump_typed(config))) == yaml_dump_typed(config)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda c: setattr(c.ball, "mass", -0.1), r"ball\.mass = -0\.1: must be a finite number > 0"),
+    (lambda c: setattr(c.ball, "radius", float("nan")), r"ball\.radius = nan"),
+    (lambda c: setattr(c, "arms", c.arms[:1]), r"arms: 1 arm\(s\) given; .* at least 2"),
+    (lambda c: setattr(c.arms[1], "grasp_point", [0.0, 0.12, 0.0]),
+     r"arms\[1\]\.grasp_point = .*must lie on the ball's surface.*0\.12 m"),
+    (lambda c: setattr(c.arms[0], "grasp_point", [0.0, 0.1]), r"arms\[0\]\.grasp_point"),
+    (lambda c: setattr(c.arms[1], "name", "arm1"), r"arms\[1\]\.name = 'arm1': .*unique"),
+    (lambda c: setattr(c.grasp, "translational_stiffness", 0.0),
+     r"grasp\.translational_stiffness = 0\.0: must be a finite number > 0"),
+    (lambda c: setattr(c.environment, "damping", -1.0), r"environment\.damping = -1\.0"),
+    (lambda c: setattr(c.ball.initial_pose, "translation", np.array([0.35, 0.0, 0.45])),
+     r"ball\.initial_pose: the ball's lowest point .* environment\.height"),
+])
+def test_out_of_range_values_are_refused(edit, match):
+    config = PlantConfig()
+    edit(config)
+    _refused(config, match)
+
+
+def test_unreachable_pose_is_refused_naming_the_arm():
+    config = PlantConfig()
+    config.ball.initial_pose = _pose([1.2, 0.0, 0.6])
+    builder = DiagramBuilder()
+    with pytest.raises(UnreachableGraspError, match=r"arms\[0\] \('arm1'\): no joint positions"):
+        add_cooperative_plant(builder, config)
+    assert len(builder.GetSystems()) == 0
+
+
+def test_singular_grasp_configuration_is_refused():
+    """A grasp the arm can only reach with its elbow straight is singular."""
+    arm = ArmModel(RigidTransform([0.0, 0.0, 0.8]))
+    q_straight = np.array([0.2, 0.4, 0.0, 0.0, 0.3, 0.0])
+    arm.set_state(q_straight)
+    with pytest.raises(UnreachableGraspError, match=r"arm X: .*singular: cond\(J\) = "):
+        solve_arm_inverse_kinematics(arm, arm.tool_pose(), q_straight + 0.01, "arm X")
+
+
+def test_joint_limits_are_enforced():
+    arm = ArmModel(RigidTransform([0.0, 0.0, 0.8]))
+    q = np.array([0.2, 0.4, -1.0, 0.0, 1.5, 0.0])  # wrist_pitch beyond its 80° limit
+    arm.set_state(q)
+    with pytest.raises(UnreachableGraspError, match=r"joint 'wrist_pitch' at 85\.9 deg"):
+        solve_arm_inverse_kinematics(arm, arm.tool_pose(), q, "arm X")
+
+
+@pytest.mark.parametrize("text, match", [
+    ("ball: {mass: 1, colour: red}", r"colour"),
+    ("ball: {mass: heavy}", r"malformed plant configuration"),
+    ("arms: 3", r"malformed plant configuration"),
+])
+def test_malformed_yaml_is_refused(text, match):
+    with pytest.raises(ConfigError, match=match):
+        load_plant_config(text)
+
+
+def test_cli_reports_bad_input_and_exits_2(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ball: {mass: -1.0}\n")
+    assert main(["demo", str(bad)]) == 2
+    assert "ball.mass = -1.0: must be a finite number > 0" in capsys.readouterr().err
+    assert main(["demo", str(tmp_path / "missing.yaml")]) == 2
+    assert main(["demo", "--duration", "-1"]) == 2
+
+
+def test_cli_config_prints_the_default_and_demo_runs_it(tmp_path, capsys):
+    assert main(["config"]) == 0
+    text = capsys.readouterr().out
+    assert yaml_dump_typed(load_plant_config(text)) == yaml_dump_typed(PlantConfig())
+    edited = tmp_path / "plant.yaml"
+    config = PlantConfig()
+    config.ball = dc.replace(config.ball, mass=0.2)
+    edited.write_text(yaml_dump_typed(config))
+    assert main(["demo", str(edited), "--duration", "0.05"]) == 0
+    out = capsys.readouterr().out
+    assert "ball weight m g = 1.962000 N" in out
+    assert "sum of f_z = 1.962000 N" in out
