@@ -1,5 +1,5 @@
 # Two commands set everything up on a fresh machine that has only Python 3.11:
-#   make run    runs the main job (creates .venv on first use)
+#   make run    runs the main job, the paper's scenario, into out/paper (creates .venv first)
 #   make test   runs the test suite (creates .venv on first use)
 PYTHON ?= python3.11
 VENV := .venv
@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/drake-coop demo
+	$(VENV)/bin/drake-coop run --out out/paper --overwrite
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q

@@ -10,6 +10,8 @@ Order convention: the paper orders twists [v; ω] and wrenches [f; μ]; Drake or
 [ω; v]. :meth:`ArmModel.jacobian` and :meth:`ArmModel.bias_acceleration` return the paper order.
 """
 
+import math
+
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
@@ -47,6 +49,7 @@ class ArmModel:
         self._world = self.plant.world_frame()
         self._origin = np.zeros(3)
         self._jacobian = np.empty((6, self.num_joints))
+        self._qv = np.empty(2 * self.num_joints)
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Set the joint positions q_i and velocities q̇_i the queries refer to.
@@ -57,12 +60,20 @@ class ArmModel:
         Raises :class:`~drake_coop.errors.NonFiniteSignalError` on NaN or infinity (Drake would
         abort the process).
         """
-        if not (np.isfinite(q).all() and (v is None or np.isfinite(v).all())):
+        # q·q (and v·v) is finite exactly when every entry is: one cheap test per vector.
+        if not math.isfinite(q @ q) or (v is not None and not math.isfinite(v @ v)):
             raise NonFiniteSignalError(f"arm model at base {self.X_WB.translation()}: "
                                        f"non-finite joint state q = {q}, v = {v}")
-        self.plant.SetPositions(self.context, q)
-        if v is not None:
-            self.plant.SetVelocities(self.context, v)
+        if v is None:
+            self.plant.SetPositions(self.context, q)
+        else:
+            self._qv[:self.num_joints] = q
+            self._qv[self.num_joints:] = v
+            self.plant.SetPositionsAndVelocities(self.context, self._qv)
+
+    def tool_rotation(self) -> np.ndarray:
+        """R_i: the end-effector frame's orientation in world (3 x 3)."""
+        return self.tool_frame.CalcRotationMatrixInWorld(self.context).matrix()
 
     def tool_pose(self) -> RigidTransform:
         """X_WE: the end-effector (tool) frame's pose in world; x_it and R_i of the paper."""

@@ -1,12 +1,16 @@
 """The ``drake-coop`` command line.
 
-    drake-coop demo [PLANT.yaml] [--duration 1.0] [--controller gravity_compensation]
-        The cooperative plant holding the ball: prints the wrenches the sensors measure.
+    drake-coop run [SCENARIO.yaml] --out DIR [--overwrite] [--no-progress]
+        Runs a scenario (the paper's section VI when no file is given) and writes log.npz,
+        summary.json, scenario.yaml, fig3_object_motion.png and fig4_forces.png into DIR.
     drake-coop config
-        Prints the default plant configuration (the paper's cell) as YAML, to copy and edit.
+        Prints the full default scenario as YAML, to copy and edit.
+    drake-coop demo [PLANT.yaml] [--duration 1.0] [--controller gravity_compensation]
+        The plant alone holding the ball: prints the wrenches the sensors measure.
 
 Bad input (a malformed file, a value out of range, a grasp no arm can reach) prints one message
-naming the field and exits with status 2 before anything is simulated.
+naming the field and exits with status 2 before anything is simulated or written. A run that fails
+(non-finite signal, torque limit) writes what it logged, marked failed, and exits with status 1.
 """
 
 import argparse
@@ -15,13 +19,50 @@ import time
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.config import PlantConfig, load_plant_config
 from drake_coop.diagrams import HOLD_CONTROLLERS, build_hold_diagram
 from drake_coop.errors import ConfigError
 from drake_coop.integration import grasp_simulator_config
+from drake_coop.run import run_scenario, write_results
+from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
+
+
+def _load_scenario(path: str | None) -> Scenario:
+    if path is None:
+        return Scenario()
+    file = Path(path)
+    if not file.is_file():
+        raise ConfigError(f"{path}: no such file")
+    return load_scenario(file.read_text(), source=path)
+
+
+def run(args) -> int:
+    """``drake-coop run``: simulate, write the results, print the summary."""
+    scenario = _load_scenario(args.scenario)
+    out = Path(args.out)
+    if out.exists() and not args.overwrite and (not out.is_dir() or any(out.iterdir())):
+        raise ConfigError(f"--out {out}: exists and is not empty (pass --overwrite to replace)")
+    result = run_scenario(scenario, progress=not args.no_progress)
+    write_results(result, out, overwrite=True)
+    summary = result.summary
+    print(f"{result.status}: {result.simulated_time:.3f} s simulated in {result.wall_time:.2f} s "
+          f"(real-time factor {summary['real_time_factor']:.2f}); results in {out}/")
+    for phase in ("free", "contact"):
+        figures = summary.get(phase)
+        if figures is None:
+            continue
+        print(f"  {phase:8s} position error {figures['object_position_error_m']:.2e} m, "
+              f"orientation error {figures['object_orientation_error_rad']:.2e} rad, "
+              f"internal force error {max(figures['internal_force_error_N']):.2e} N, "
+              f"contact force {figures['contact_force_min_N']:.4f}–"
+              f"{figures['contact_force_N']:.4f} N (commanded "
+              f"{figures['contact_force_commanded_N']:.3f} N)")
+    if result.status != "ok":
+        print(f"drake-coop: run failed: {result.error}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _load(path: str | None) -> PlantConfig:
@@ -75,16 +116,24 @@ def demo(config: PlantConfig, duration: float, controller: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="drake-coop", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
+    run_parser = commands.add_parser("run", help="run a scenario and write its results")
+    run_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")
+    run_parser.add_argument("--out", required=True, help="output folder")
+    run_parser.add_argument("--overwrite", action="store_true",
+                            help="replace an existing output folder")
+    run_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     demo_parser = commands.add_parser("demo", help="hold the ball and print the measured wrenches")
     demo_parser.add_argument("config", nargs="?", help="plant configuration YAML (default: paper)")
     demo_parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds")
     demo_parser.add_argument("--controller", choices=HOLD_CONTROLLERS,
                              default="gravity_compensation")
-    commands.add_parser("config", help="print the default plant configuration as YAML")
+    commands.add_parser("config", help="print the full default scenario as YAML")
     args = parser.parse_args(argv)
     try:
         if args.command == "config":
-            print(yaml_dump_typed(PlantConfig()), end="")
+            print(scenario_yaml(Scenario()), end="")
+        elif args.command == "run":
+            return run(args)
         else:
             if not (args.duration > 0 and np.isfinite(args.duration)):
                 raise ConfigError(f"--duration = {args.duration}: must be a finite number > 0")

@@ -91,17 +91,20 @@ class GraspConfig:
 
     The sensor is a linear spring–damper between the hand's tool frame and the ball's grasp frame
     (Drake's ``LinearBushingRollPitchYaw``); its wrench is what the sensor measures. Translational
-    stiffness in N/m and damping in N s/m along each axis; rotational stiffness in N m/rad and
-    damping in N m s/rad about each axis. The default rotational values are the translational ones
-    times (0.1 m)², i.e. the same deflection at the ball's surface under a force or its moment.
-    The default stiffness (1e6 N/m, 10 µm under the 10 N squeeze) is within what real F/T sensors
-    with a gripper achieve (1e6–1e8 N/m).
+    stiffness in N/m along each axis, rotational stiffness in N m/rad about each axis. The default
+    rotational value is the translational one times (0.1 m)², the same deflection at the ball's
+    surface under a force or its moment. The default (1e6 N/m: 10 µm under the 10 N squeeze) is
+    what a 6-axis sensor with a gripper's fingers and pads gives (sensors alone: 1e7–1e8 N/m).
+
+    ``damping_ratio`` ζ sets the dampers, c_t = 2ζ√(k_t m) and c_r = 2ζ√(k_r I) with the ball's
+    mass m and inertia I: the ratio of the ball hanging in one sensor. Gripper pads are lossy; a
+    lightly damped grasp (ζ = 0.05) made the 1 kHz cascade ring unstably at 2.5e5–1e7 N/m,
+    ζ = 0.2 was stable throughout (the README's grasp study).
     """
 
     translational_stiffness: float = 1.0e6
     rotational_stiffness: float = 1.0e4
-    translational_damping: float = 100.0
-    rotational_damping: float = 1.0
+    damping_ratio: float = 0.2
 
 
 @dc.dataclass
@@ -220,8 +223,7 @@ def validate_plant_config(config: PlantConfig) -> None:
     grasp = config.grasp
     _require_positive("grasp.translational_stiffness", grasp.translational_stiffness)
     _require_positive("grasp.rotational_stiffness", grasp.rotational_stiffness)
-    _require_nonnegative("grasp.translational_damping", grasp.translational_damping)
-    _require_nonnegative("grasp.rotational_damping", grasp.rotational_damping)
+    _require_nonnegative("grasp.damping_ratio", grasp.damping_ratio)
     env = config.environment
     if not isinstance(env.height, (int, float)) or not math.isfinite(env.height):
         raise ConfigError(f"environment.height = {env.height!r}: must be a finite number (m)")
@@ -240,7 +242,15 @@ def validate_plant_config(config: PlantConfig) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# Derived geometry
+# Derived quantities
+
+
+def grasp_damping(config: PlantConfig) -> tuple[float, float]:
+    """(c_t in N s/m, c_r in N m s/rad) of each sensor, from ``grasp.damping_ratio``."""
+    grasp, ball = config.grasp, config.ball
+    inertia = 0.4 * ball.mass * ball.radius**2
+    return (2.0 * grasp.damping_ratio * math.sqrt(grasp.translational_stiffness * ball.mass),
+            2.0 * grasp.damping_ratio * math.sqrt(grasp.rotational_stiffness * inertia))
 
 
 def grasp_frame_pose(arm: ArmConfig) -> RigidTransform:

@@ -102,7 +102,8 @@ def split_wrenches(wrenches, sticks):
 
     J_oᵀ J_o = Σ J_oiᵀ J_oi has the closed form
     [[n I, Λ(Σ p_i)], [−Λ(Σ p_i), Σ (I + |p_i|² I − p_i p_iᵀ)]], which is
-    positive definite for every grasp, so only a 6x6 solve is needed.
+    positive definite for every grasp, so only a 3x3 solve (of its Schur
+    complement) is needed.
 
     Args:
         wrenches: (6n,) stacked end-effector wrenches h.
@@ -115,17 +116,22 @@ def split_wrenches(wrenches, sticks):
     sticks = _as_sticks(sticks)
     count = len(sticks)
     per_arm = _per_arm(wrenches, count)
-    gram = np.zeros((6, 6))
-    gram.flat[::7] = count  # flat[::7] is the diagonal.
-    gram[:3, 3:] = skew(sticks.sum(axis=0))
-    gram[3:, :3] = -gram[:3, 3:]
-    gram[3:, 3:] += np.vdot(sticks, sticks) * np.eye(3) - sticks.T @ sticks
-    # h_M = J_o c with c = (J_oᵀ J_o)⁻¹ J_oᵀ h; arm i gets [c_f + p_i × c_μ; c_μ].
-    coefficients = np.linalg.solve(gram, _net_object_wrench(per_arm, sticks))
+    # Solve (J_oᵀ J_o) c = h_o by its Schur complement: with s = Σ p_i and
+    # C = Σ (I + |p_i|² I − p_i p_iᵀ), the blocks give c_f = (f_o − Λ(s) c_μ) / n and
+    # (C + Λ(s)Λ(s) / n) c_μ = μ_o + Λ(s) f_o / n (using Λ(s)ᵀ = −Λ(s)).
+    net = _net_object_wrench(per_arm, sticks)
+    stick_sum = sticks.sum(axis=0)
+    skew_sum = skew(stick_sum)
+    schur = skew_sum @ skew_sum
+    schur /= count
+    schur -= sticks.T @ sticks
+    schur.flat[::4] += count + np.vdot(sticks, sticks)
+    moment_coefficient = np.linalg.solve(schur, net[3:] + skew_sum @ net[:3] / count)
+    force_coefficient = (net[:3] - skew_sum @ moment_coefficient) / count
+    # h_M = J_o c: arm i gets [c_f + p_i × c_μ; c_μ]; row i of sticks @ Λ(c_μ) is p_i × c_μ.
     motion_inducing = np.empty((count, 6))
-    # Row i of sticks @ Λ(c_μ) is (−Λ(c_μ) p_i)ᵀ = (p_i × c_μ)ᵀ.
-    motion_inducing[:, :3] = coefficients[:3] + sticks @ skew(coefficients[3:])
-    motion_inducing[:, 3:] = coefficients[3:]
+    motion_inducing[:, :3] = force_coefficient + sticks @ skew(moment_coefficient)
+    motion_inducing[:, 3:] = moment_coefficient
     return motion_inducing.reshape(-1), (per_arm - motion_inducing).reshape(-1)
 
 
@@ -273,3 +279,26 @@ def _sum_of_cross_products(a, b):
             outer_sum[1, 0] - outer_sum[0, 1],
         ]
     )
+
+
+def end_effector_motion_arrays(p_WO, R_WO, twist_O, acceleration_O, p_OE_O, R_OE):
+    """:func:`end_effector_motion` on plain arrays (paper order), the per-tick path.
+
+    Returns (p_WE, R_WE, twist_E, acceleration_E): with r = R_WO p_OE_O,
+    v_E = v_O + ω × r, a_E = a_O + α × r + ω × (ω × r), ω and α shared.
+    """
+    r = R_WO @ p_OE_O
+    w = twist_O[3:]
+    alpha = acceleration_O[3:]
+    w_x_r = _cross3(w, r)
+    twist_E = twist_O.copy()
+    twist_E[:3] += w_x_r
+    acceleration_E = acceleration_O.copy()
+    acceleration_E[:3] += _cross3(alpha, r) + _cross3(w, w_x_r)
+    return p_WO + r, R_WO @ R_OE, twist_E, acceleration_E
+
+
+def _cross3(a, b):
+    """a × b for 3-vectors, without np.cross's overhead."""
+    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]))

@@ -7,3 +7,7 @@ class ConfigError(ValueError):
 
 class NonFiniteSignalError(RuntimeError):
     """A signal became NaN or infinite during a run; the message names the system and the time."""
+
+
+class TorqueLimitError(RuntimeError):
+    """A controller demanded torque beyond an arm's limit for longer than allowed."""

@@ -14,6 +14,7 @@ from drake_coop.config import PlantConfig, _pose, load_plant_config, validate_pl
 from drake_coop.diagrams import add_cooperative_plant
 from drake_coop.errors import ConfigError
 from drake_coop.initial_conditions import UnreachableGraspError, solve_arm_inverse_kinematics
+from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
 
 
 def _refused(config: PlantConfig, match: str) -> None:
@@ -101,7 +102,7 @@ def test_cli_reports_bad_input_and_exits_2(tmp_path, capsys):
 def test_cli_config_prints_the_default_and_demo_runs_it(tmp_path, capsys):
     assert main(["config"]) == 0
     text = capsys.readouterr().out
-    assert yaml_dump_typed(load_plant_config(text)) == yaml_dump_typed(PlantConfig())
+    assert scenario_yaml(load_scenario(text)) == scenario_yaml(Scenario())
     edited = tmp_path / "plant.yaml"
     config = PlantConfig()
     config.ball = dc.replace(config.ball, mass=0.2)

@@ -46,7 +46,7 @@ from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 
 from drake_coop import models
 from drake_coop.arm_model import ArmModel
-from drake_coop.config import PlantConfig, grasp_frame_pose, validate_plant_config
+from drake_coop.config import PlantConfig, grasp_damping, grasp_frame_pose, validate_plant_config
 from drake_coop.initial_conditions import InitialState, solve_initial_state
 from drake_coop.systems.wrench_sensor import ForceTorqueSensor
 
@@ -153,14 +153,15 @@ def add_cooperative_plant(builder: DiagramBuilder, config: PlantConfig) -> Coope
         _assign_contact_properties(plant, scene_graph, body, contact)
 
     grasp = config.grasp
+    translational_damping, rotational_damping = grasp_damping(config)
     grasp_frames, bushings, X_OGs = [], [], []
     for arm, instance in zip(config.arms, instances, strict=True):
         X_OG = grasp_frame_pose(arm)
         grasp_frame = plant.AddFrame(FixedOffsetFrame(f"{arm.name}_grasp", ball.body_frame(), X_OG))
         bushing = plant.AddForceElement(LinearBushingRollPitchYaw(
             plant.GetFrameByName(models.TOOL_FRAME, instance), grasp_frame,
-            np.full(3, grasp.rotational_stiffness), np.full(3, grasp.rotational_damping),
-            np.full(3, grasp.translational_stiffness), np.full(3, grasp.translational_damping),
+            np.full(3, grasp.rotational_stiffness), np.full(3, rotational_damping),
+            np.full(3, grasp.translational_stiffness), np.full(3, translational_damping),
         ))
         grasp_frames.append(grasp_frame)
         bushings.append(bushing)

@@ -13,6 +13,8 @@ wrench on the hand, negated, so the feed-forward J_iᵀ h_i of eq. (6) cancels t
 puts on the arm.
 """
 
+import math
+
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import LinearBushingRollPitchYaw
@@ -52,7 +54,7 @@ class ForceTorqueSensor(LeafSystem):
 
     def _calc_wrench(self, context, output):
         state = self._state.Eval(context)
-        if not np.all(np.isfinite(state)):
+        if not math.isfinite(state @ state):
             raise NonFiniteSignalError(
                 f"{self.get_name()}: the plant state is not finite at "
                 f"t = {context.get_time():.6g} s (the simulation diverged before this read)"

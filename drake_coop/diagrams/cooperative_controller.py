@@ -1,0 +1,200 @@
+"""The full cooperative diagram: plant, sensors and the paper's three-stage cascade.
+
+:func:`build_cooperative_diagram` wires, for n arms (see the README's architecture diagram):
+
+    CommandedTask ─ x_oc, h_ext,c ─> ExternalImpedance (16) ─ x_od ─> ObjectToEndEffectors (2)
+        ─ x_id ─> InternalImpedance_i (12) ─ x_ir ─> MotionController_i (6) ─ τ_i ─> plant
+    plant ─ q_i, q̇_i; h_i (ForceTorqueSensor_i) ─> InternalWrenchEstimator (II-C) ─ h_Ii ─┘
+    CommandedTask ─ h_Iid ─> InternalImpedance_i
+
+Every controller stage is a discrete system at ``controller.rate`` (1 kHz by default): the
+stateful stages (the two impedances, the motion controllers) update once per tick; the stateless
+ones (task, kinematics, estimator) are output computations evaluated on demand at the ticks. The
+impedance matrices are tuned once from each arm's initial configuration.
+
+Every signal a user analyses is logged by a Drake ``VectorLogSink`` at ``simulation.log_period``.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+from drake_coop.diagrams.cooperative_plant import CooperativePlant, add_cooperative_plant
+from drake_coop.impedance import tuned_impedance
+from drake_coop.initial_conditions import grasp_stiffness_on_object, solve_arm_inverse_kinematics
+from drake_coop.scenario import Scenario, validate_scenario
+from drake_coop.signals import motion_pose, pack_motion
+from drake_coop.systems.commanded_task import CommandedTask
+from drake_coop.systems.contact_force import ContactForceSensor
+from drake_coop.systems.external_impedance import EnvironmentModel, ExternalImpedance
+from drake_coop.systems.internal_impedance import InternalImpedance
+from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
+from drake_coop.systems.motion_controller import MotionController
+from drake_coop.systems.object_kinematics import ObjectToEndEffectors
+from drake_coop.trajectories import minimum_jerk
+
+#: Number of poses along the commanded path checked for reach before building.
+FEASIBILITY_SAMPLES = 11
+
+
+@dc.dataclass
+class CooperativeDiagram:
+    """The built diagram, its parts, and the loggers keyed by signal name."""
+
+    scenario: Scenario
+    diagram: Diagram
+    cell: CooperativePlant
+    task: CommandedTask
+    external_impedance: ExternalImpedance
+    internal_impedances: list[InternalImpedance]
+    motion_controllers: list[MotionController]
+    estimator: InternalWrenchEstimator
+    loggers: dict[str, VectorLogSink]
+
+
+def make_commanded_task(scenario: Scenario, grasps: dict[str, RigidTransform]) -> CommandedTask:
+    """The paper's commanded task from ``scenario.task``."""
+    task = scenario.task
+    return CommandedTask(
+        X_WO_start=scenario.plant.ball.initial_pose.GetDeterministicValue(),
+        final_position=task.final_position,
+        rotation_axis=task.rotation_axis,
+        rotation_angle=math.radians(task.rotation_deg),
+        motion_profile=minimum_jerk(task.motion_start, task.motion_end),
+        grasps=grasps,
+        squeeze_force=task.squeeze_force,
+        squeeze_profile=minimum_jerk(task.squeeze_start, task.squeeze_end),
+        contact_normal=[0.0, 0.0, 1.0],
+        contact_force=task.contact_force,
+        contact_profile=minimum_jerk(task.contact_start, task.contact_end),
+    )
+
+
+def check_task_feasible(scenario: Scenario, cell: CooperativePlant,
+                        task: CommandedTask) -> None:
+    """Every arm reaches its grasp, away from singularities, all along the commanded path.
+
+    Solves the IK at FEASIBILITY_SAMPLES poses of x_oc(t) over the motion, each from the
+    previous solution; raises :class:`~drake_coop.initial_conditions.UnreachableGraspError`
+    naming the arm and the time.
+    """
+    context = task.CreateDefaultContext()
+    port = task.GetOutputPort("commanded_motion")
+    timing = scenario.task
+    positions = [arm.initial_positions for arm in cell.arms]
+    for t in np.linspace(timing.motion_start, timing.motion_end, FEASIBILITY_SAMPLES):
+        context.SetTime(t)
+        motion = port.Eval(context)
+        X_WO = motion_pose(motion)
+        for i, arm in enumerate(cell.arms):
+            positions[i] = solve_arm_inverse_kinematics(
+                arm.model, X_WO @ arm.X_OG, positions[i],
+                label=f"task at t = {t:.3g} s, arms[{i}] ({arm.name!r})")
+
+
+def build_cooperative_diagram(scenario: Scenario) -> CooperativeDiagram:
+    """Validate ``scenario``, check the task is feasible, and build the whole diagram."""
+    validate_scenario(scenario)
+    control = scenario.controller
+    period = 1.0 / control.rate
+    builder = DiagramBuilder()
+    cell = add_cooperative_plant(builder, scenario.plant)
+    grasps = {arm.name: arm.X_OG for arm in cell.arms}
+    task = builder.AddSystem(make_commanded_task(scenario, grasps))
+    check_task_feasible(scenario, cell, task)
+
+    X_WO = scenario.plant.ball.initial_pose.GetDeterministicValue()
+    at_rest = np.zeros(6)
+    plant_env = scenario.plant.environment
+    environment = EnvironmentModel(
+        normal=[0.0, 0.0, 1.0],
+        touch_position=[0.0, 0.0, plant_env.height + scenario.plant.ball.radius],
+        stiffness=control.environment_model.stiffness,
+        damping=control.environment_model.damping,
+    )
+    gains = control.external_impedance
+    external = builder.AddSystem(ExternalImpedance(
+        np.diag(gains.inertia), np.diag(gains.damping), np.diag(gains.stiffness), environment,
+        pack_motion(X_WO.translation(), X_WO.rotation().matrix(), at_rest, at_rest), period))
+    compliance = None
+    if control.compensate_grasp_compliance:
+        sticks_O = np.array([-arm.X_OG.translation() for arm in cell.arms])
+        compliance = np.linalg.inv(grasp_stiffness_on_object(scenario.plant, sticks_O))
+    kinematics = builder.AddSystem(ObjectToEndEffectors(grasps, compliance))
+    estimator = builder.AddSystem(InternalWrenchEstimator(
+        {arm.name: (arm.model, arm.X_OG) for arm in cell.arms}))
+    if compliance is not None:
+        builder.Connect(estimator.GetOutputPort("object_wrench"),
+                        kinematics.GetInputPort("object_wrench"))
+    builder.Connect(task.GetOutputPort("commanded_motion"),
+                    external.GetInputPort("commanded_motion"))
+    builder.Connect(task.GetOutputPort("commanded_contact_wrench"),
+                    external.GetInputPort("commanded_contact_wrench"))
+    builder.Connect(external.GetOutputPort("desired_motion"),
+                    kinematics.GetInputPort("object_motion"))
+
+    impedances, controllers = [], []
+    tuning = control.internal_impedance
+    for i, arm in enumerate(cell.arms):
+        builder.Connect(cell.arm_state_output_port(i),
+                        estimator.GetInputPort(f"{arm.name}_state"))
+        builder.Connect(cell.measured_wrench_output_port(i),
+                        estimator.GetInputPort(f"{arm.name}_measured_wrench"))
+        arm.model.set_state(arm.initial_positions)
+        inertia = arm.model.cartesian_inertia()  # D_i, eq. (22), once at the start
+        stiffness, damping = tuned_impedance(inertia, tuning.stiffness, tuning.damping)
+        X_WE = X_WO @ arm.X_OG
+        impedance = builder.AddSystem(InternalImpedance(
+            inertia, stiffness, damping,
+            pack_motion(X_WE.translation(), X_WE.rotation().matrix(), at_rest, at_rest),
+            period, name=f"{arm.name}_internal_impedance"))
+        controller = builder.AddSystem(MotionController(
+            arm.model, control.motion.kp, control.motion.kv, period,
+            control.max_saturation_time, name=f"{arm.name}_motion_controller"))
+        builder.Connect(kinematics.GetOutputPort(f"{arm.name}_desired_motion"),
+                        impedance.GetInputPort("desired_motion"))
+        builder.Connect(estimator.GetOutputPort(f"{arm.name}_internal_wrench"),
+                        impedance.GetInputPort("internal_wrench"))
+        builder.Connect(task.GetOutputPort(f"{arm.name}_desired_internal_wrench"),
+                        impedance.GetInputPort("desired_internal_wrench"))
+        builder.Connect(impedance.GetOutputPort("reference_motion"),
+                        controller.GetInputPort("reference_motion"))
+        builder.Connect(cell.arm_state_output_port(i), controller.GetInputPort("arm_state"))
+        builder.Connect(cell.measured_wrench_output_port(i),
+                        controller.GetInputPort("measured_wrench"))
+        builder.Connect(controller.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
+        impedances.append(impedance)
+        controllers.append(controller)
+
+    contact = builder.AddNamedSystem("contact_force_sensor", ContactForceSensor(cell.ball.index()))
+    builder.Connect(cell.contact_results_output_port(), contact.get_input_port())
+
+    log_period = scenario.simulation.log_period
+    logged = {
+        "commanded_motion": task.GetOutputPort("commanded_motion"),
+        "force_commanded_motion": external.GetOutputPort("force_commanded_motion"),
+        "desired_object_motion": external.GetOutputPort("desired_motion"),
+        "commanded_contact_wrench": task.GetOutputPort("commanded_contact_wrench"),
+        "ball_state": cell.ball_state_output_port(),
+        "contact_force": contact.get_output_port(),
+        "internal_wrenches": estimator.GetOutputPort("internal_wrenches"),
+        "desired_internal_wrenches": task.GetOutputPort("desired_internal_wrenches"),
+    }
+    for i, arm in enumerate(cell.arms):
+        logged[f"{arm.name}/measured_wrench"] = cell.measured_wrench_output_port(i)
+        logged[f"{arm.name}/desired_motion"] = kinematics.GetOutputPort(
+            f"{arm.name}_desired_motion")
+        logged[f"{arm.name}/reference_motion"] = impedances[i].GetOutputPort("reference_motion")
+        logged[f"{arm.name}/joint_torque"] = controllers[i].GetOutputPort("joint_torque")
+        logged[f"{arm.name}/state"] = cell.arm_state_output_port(i)
+    loggers = {}
+    for name, port in logged.items():
+        logger = LogVectorOutput(port, builder, log_period)
+        logger.set_name(f"log[{name}]")
+        loggers[name] = logger
+    return CooperativeDiagram(scenario, builder.Build(), cell, task, external, impedances,
+                              controllers, estimator, loggers)

@@ -1,0 +1,107 @@
+"""The paper's Fig. 3 and Fig. 4, drawn from a run's logged signals (matplotlib, no screen)."""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from drake_coop.run import (  # noqa: E402
+    RunResult,
+    commanded_normal_force,
+    contact_normal_force,
+    object_errors,
+)
+from drake_coop.signals import rotation_matrices  # noqa: E402
+
+_AXES = ("x", "y", "z")
+
+
+def _mark_contact(axes, t_contact: float) -> None:
+    for ax in axes:
+        ax.axvline(t_contact, color="k", linewidth=1.0)
+        ax.grid(True, alpha=0.3)
+
+
+def figure_3(result: RunResult):
+    """Object position and orientation: commanded trajectories (top), motion errors (bottom)."""
+    logs = result.logs
+    t = logs["time"]
+    commanded = logs["commanded_motion"]
+    R = rotation_matrices(commanded.T)
+    R0 = R[0] if len(R) else np.eye(3)
+    axis = np.asarray(result.scenario.task.rotation_axis, dtype=float)
+    axis /= np.linalg.norm(axis)
+    # The commanded turn about the task axis: the angle of R R0ᵀ, signed along the axis.
+    turn = np.array([np.arctan2(0.5 * axis @ _vee(Rk @ R0.T - R0 @ Rk.T),
+                                0.5 * (np.trace(Rk @ R0.T) - 1.0)) for Rk in R])
+    position_error, rotation_error = object_errors(logs)
+    figure, axes = plt.subplots(4, 1, figsize=(7, 9), sharex=True)
+    for k in range(3):
+        axes[0].plot(t, commanded[:, k], label=f"$x_{{oc,{_AXES[k]}}}$")
+        axes[2].plot(t, position_error[:, k] * 1e3, label=fr"$\Delta x_{{oc,{_AXES[k]}}}$")
+        axes[3].plot(t, rotation_error[:, k] * 1e3, label=fr"$\xi_{{oc,{_AXES[k]}}}$")
+    axes[1].plot(t, np.degrees(turn), label=r"$x_{oc,\theta}$ about " + _axis_name(axis))
+    axes[0].set_ylabel("position (m)")
+    axes[1].set_ylabel("orientation (deg)")
+    axes[2].set_ylabel("position error (mm)")
+    axes[3].set_ylabel("orientation error (mrad)")
+    axes[3].set_xlabel("time (s)")
+    for ax in axes:
+        ax.legend(loc="best", fontsize=8)
+    _mark_contact(axes, result.scenario.task.motion_end)
+    figure.suptitle("Fig. 3 — commanded object motion and object motion errors")
+    figure.tight_layout()
+    return figure
+
+
+def figure_4(result: RunResult, arm: int = 0):
+    """Internal and external forces: desired (top), arm ``arm``'s internal errors, contact."""
+    logs = result.logs
+    t = logs["time"]
+    name = result.scenario.plant.arms[arm].name
+    desired = logs["desired_internal_wrenches"][:, 6 * arm:6 * arm + 6]
+    error = desired - logs["internal_wrenches"][:, 6 * arm:6 * arm + 6]
+    figure, axes = plt.subplots(4, 1, figsize=(7, 9), sharex=True)
+    for k in range(3):
+        axes[0].plot(t, desired[:, k], label=fr"$f_{{I,{_AXES[k]}d}}$ {name}")
+        axes[2].plot(t, error[:, k], label=fr"$\Delta f_{{I,{_AXES[k]}}}$")
+        axes[3].plot(t, error[:, 3 + k], label=fr"$\Delta \mu_{{I,{_AXES[k]}}}$")
+    axes[1].plot(t, commanded_normal_force(logs), "--", label="commanded $f_{ext,c}$")
+    axes[1].plot(t, contact_normal_force(logs), label="actual $f_{ext}$ (plant contact)")
+    axes[0].set_ylabel("desired internal\nforce (N)")
+    axes[1].set_ylabel("contact force (N)")
+    axes[2].set_ylabel(f"internal force\nerror {name} (N)")
+    axes[3].set_ylabel(f"internal moment\nerror {name} (N m)")
+    axes[3].set_xlabel("time (s)")
+    for ax in axes:
+        ax.legend(loc="best", fontsize=8)
+    _mark_contact(axes, result.scenario.task.motion_end)
+    figure.suptitle("Fig. 4 — internal and external forces")
+    figure.tight_layout()
+    return figure
+
+
+def save_figures(result: RunResult, folder: Path) -> list[Path]:
+    """Write fig3_object_motion.png and fig4_forces.png into ``folder``."""
+    paths = []
+    for name, make in (("fig3_object_motion.png", figure_3), ("fig4_forces.png", figure_4)):
+        figure = make(result)
+        path = Path(folder) / name
+        figure.savefig(path, dpi=110)
+        plt.close(figure)
+        paths.append(path)
+    return paths
+
+
+def _vee(skew_matrix: np.ndarray) -> np.ndarray:
+    return np.array([skew_matrix[2, 1], skew_matrix[0, 2], skew_matrix[1, 0]])
+
+
+def _axis_name(axis: np.ndarray) -> str:
+    for k, name in enumerate(("$x_w$", "$y_w$", "$z_w$")):
+        if abs(abs(axis[k]) - 1.0) < 1e-12:
+            return name
+    return str(np.round(axis, 3).tolist())

@@ -1,0 +1,210 @@
+"""Run a scenario, measure it, and write its results atomically.
+
+:func:`run_scenario` builds the cooperative diagram, simulates it with Drake's ``Simulator``
+(configured from the plant's modes, :mod:`drake_coop.integration`), and returns the logged
+signals and the summary figures. A run that fails (a non-finite signal, a torque beyond its limit
+for too long, a diverging integrator) keeps what was logged up to then and is marked ``failed``
+with the diagnosis. :func:`write_results` writes ``log.npz``, ``summary.json``, ``scenario.yaml``
+and the figures into a temporary folder beside the target and renames it into place only when
+all is written, so no half-written result folder ever exists.
+"""
+
+import dataclasses as dc
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from drake_coop.diagrams.cooperative_controller import (
+    CooperativeDiagram,
+    build_cooperative_diagram,
+)
+from drake_coop.integration import grasp_simulator_config
+from drake_coop.scenario import Scenario, scenario_yaml
+from drake_coop.signals import rotation_matrices
+from drake_coop.so3 import orientation_error
+
+#: Figures are the largest over this window at the end of each phase (s).
+SUMMARY_WINDOW = 0.05
+#: Simulated time per Simulator.AdvanceTo call (s), the progress granularity.
+PROGRESS_CHUNK = 0.01
+
+
+@dc.dataclass
+class RunResult:
+    """A finished (or failed) run: its logs, its figures of merit, and how it went."""
+
+    scenario: Scenario
+    status: str                      #: "ok" or "failed"
+    error: str | None                #: the diagnosis of a failed run
+    simulated_time: float            #: s reached
+    wall_time: float                 #: s of wall time in the simulator
+    logs: dict[str, np.ndarray]      #: "time" (N,) and each signal (N, size)
+    summary: dict
+
+
+def run_scenario(scenario: Scenario, progress: bool = False) -> RunResult:
+    """Build and simulate ``scenario``; ``progress`` shows a progress bar on stderr.
+
+    Raises :class:`~drake_coop.errors.ConfigError` (before simulating) on bad input.
+    """
+    built = build_cooperative_diagram(scenario)
+    simulator_config = grasp_simulator_config(
+        built.diagram, 1.0 / scenario.controller.rate, scenario.simulation.integration_scheme)
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(simulator_config, simulator)
+    duration = scenario.simulation.duration
+    bar = _progress_bar(duration) if progress else None
+    status, error = "ok", None
+    start = time.perf_counter()
+    try:
+        simulator.Initialize()
+        t = 0.0
+        while t < duration - 1e-12:
+            t = min(duration, t + PROGRESS_CHUNK)
+            simulator.AdvanceTo(t)
+            if bar is not None:
+                bar.update(round(simulator.get_context().get_time() * 1000) - bar.n)
+    except (RuntimeError, ValueError, ArithmeticError) as failure:
+        status = "failed"
+        error = f"{type(failure).__name__}: {failure}"
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - start
+    context = simulator.get_context()
+    logs = _collect_logs(built, context)
+    summary = summarize(scenario, logs)
+    reached = float(context.get_time())
+    summary.update(
+        status=status, error=error, simulated_time_s=reached, wall_time_s=wall,
+        real_time_factor=reached / wall if wall > 0 else math.nan,
+        integrator={"scheme": simulator_config.integration_scheme,
+                    "step_s": simulator_config.max_step_size,
+                    "error_control": simulator_config.use_error_control},
+    )
+    return RunResult(scenario, status, error, reached, wall, logs, summary)
+
+
+def _progress_bar(duration: float):
+    from tqdm import tqdm
+
+    return tqdm(total=round(duration * 1000), unit="ms", desc="simulating", leave=False)
+
+
+def _collect_logs(built: CooperativeDiagram, context) -> dict[str, np.ndarray]:
+    logs = {}
+    for name, logger in built.loggers.items():
+        log = logger.FindLog(context)
+        logs.setdefault("time", log.sample_times().copy())
+        logs[name] = log.data().T.copy()
+    n = min(len(data) for data in logs.values())  # a failed run may leave one sample short
+    return {name: data[:n] for name, data in logs.items()}
+
+
+def object_errors(logs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(Δx_oc,t, ξ_oc) per sample: the object's position and orientation errors of Fig. 3.
+
+    Measured from the commanded pose moved by the commanded contact force into the surface
+    (``force_commanded_motion``, see :mod:`drake_coop.systems.external_impedance`); the ball's
+    pose comes from its logged state [quaternion; position; ...].
+    """
+    commanded = logs["force_commanded_motion"]
+    ball = logs["ball_state"]
+    position_error = commanded[:, :3] - ball[:, 4:7]
+    quaternions = ball[:, :4] / np.linalg.norm(ball[:, :4], axis=1, keepdims=True)
+    R_ball = np.array([_rotation_from_quaternion(q) for q in quaternions])
+    R_commanded = rotation_matrices(commanded.T)
+    rotation_error = np.array([orientation_error(R, Rc) for R, Rc in zip(R_ball, R_commanded,
+                                                                          strict=True)])
+    return position_error, rotation_error
+
+
+def _rotation_from_quaternion(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def contact_normal_force(logs: dict[str, np.ndarray]) -> np.ndarray:
+    """The actual normal contact force (N, pushing into the surface) per sample."""
+    return -logs["contact_force"][:, 2]
+
+
+def commanded_normal_force(logs: dict[str, np.ndarray]) -> np.ndarray:
+    """The commanded normal contact force (N) per sample."""
+    return -logs["commanded_contact_wrench"][:, 2]
+
+
+def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
+    """The figures of merit: per phase, each the largest over the phase's last 50 ms."""
+    times = logs["time"]
+    arms = [arm.name for arm in scenario.plant.arms]
+    phase_ends = {"free": scenario.task.motion_end, "contact": scenario.simulation.duration}
+    summary: dict = {
+        "arms": arms,
+        "controller_rate_hz": scenario.controller.rate,
+        "grasp_stiffness_N_per_m": scenario.plant.grasp.translational_stiffness,
+        "summary_window_s": SUMMARY_WINDOW,
+    }
+    if len(times) == 0:
+        return summary
+    position_error, rotation_error = object_errors(logs)
+    internal_error = logs["desired_internal_wrenches"] - logs["internal_wrenches"]
+    actual, commanded = contact_normal_force(logs), commanded_normal_force(logs)
+    for phase, end in phase_ends.items():
+        window = (times >= end - SUMMARY_WINDOW - 1e-9) & (times <= end + 1e-9)
+        if times[-1] < end - 1e-9 or not window.any():
+            summary[phase] = None  # the run ended (failed) before this phase's end
+            continue
+        summary[phase] = {
+            "window_s": [end - SUMMARY_WINDOW, end],
+            "object_position_error_m": _largest_norm(position_error[window]),
+            "object_orientation_error_rad": _largest_norm(rotation_error[window]),
+            "internal_force_error_N": [
+                _largest_norm(internal_error[window, 6 * i:6 * i + 3]) for i in range(len(arms))],
+            "internal_moment_error_Nm": [
+                _largest_norm(internal_error[window, 6 * i + 3:6 * i + 6])
+                for i in range(len(arms))],
+            "internal_force_commanded_N": scenario.task.squeeze_force,
+            "contact_force_N": float(actual[window].max()),
+            "contact_force_min_N": float(actual[window].min()),
+            "contact_force_commanded_N": float(commanded[window].max()),
+        }
+    return summary
+
+
+def _largest_norm(vectors: np.ndarray) -> float:
+    return float(np.linalg.norm(vectors, axis=1).max())
+
+
+def write_results(result: RunResult, out_dir: Path, overwrite: bool = False) -> None:
+    """Write the run's files into ``out_dir``, atomically (see the module docstring)."""
+    from drake_coop.figures import save_figures
+
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not overwrite and any(out_dir.iterdir()):
+        raise FileExistsError(f"{out_dir}: exists and is not empty (use --overwrite)")
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        np.savez_compressed(staging / "log.npz", **{
+            name.replace("/", "."): data for name, data in result.logs.items()})
+        (staging / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
+        (staging / "scenario.yaml").write_text(scenario_yaml(result.scenario))
+        save_figures(result, staging)
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        os.replace(staging, out_dir)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise

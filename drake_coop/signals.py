@@ -1,0 +1,48 @@
+"""The one vector layout of a task-space motion sample, shared by every stage's ports.
+
+A *motion* is the pose, twist and acceleration of one frame at one instant — the paper's x with
+its first two time derivatives (x_oc, x_od, x_id, x_ir, ...). On a port it is a 24-vector, in the
+world frame and the paper's order:
+
+    [ p (3) | R (9, row-major) | v (3) | ω (3) | a (3) | α (3) ]
+
+p is the frame origin's position, R its rotation matrix, [v; ω] its twist and [a; α] its
+acceleration (of the origin; angular acceleration). Poses are carried as R rather than a
+quaternion so that loggers record exactly what the controllers use.
+"""
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+
+MOTION_SIZE = 24
+
+POSITION = slice(0, 3)
+ROTATION = slice(3, 12)
+TWIST = slice(12, 18)
+ACCELERATION = slice(18, 24)
+
+
+def pack_motion(p, R, twist, acceleration, out: np.ndarray | None = None) -> np.ndarray:
+    """The 24-vector of a motion (``R`` a 3x3 array); written into ``out`` if given."""
+    vector = np.empty(MOTION_SIZE) if out is None else out
+    vector[POSITION] = p
+    vector[ROTATION] = np.asarray(R).reshape(9)
+    vector[TWIST] = twist
+    vector[ACCELERATION] = acceleration
+    return vector
+
+
+def unpack_motion(vector: np.ndarray):
+    """(p, R, twist, acceleration) views of a motion 24-vector (R as a 3x3 array)."""
+    return (vector[POSITION], vector[ROTATION].reshape(3, 3), vector[TWIST],
+            vector[ACCELERATION])
+
+
+def motion_pose(vector: np.ndarray) -> RigidTransform:
+    """The pose of a motion 24-vector as a Drake RigidTransform."""
+    return RigidTransform(RotationMatrix(vector[ROTATION].reshape(3, 3)), vector[POSITION])
+
+
+def rotation_matrices(samples: np.ndarray) -> np.ndarray:
+    """The (N, 3, 3) rotations of logged motions, ``samples`` of shape (24, N) as logged."""
+    return samples[ROTATION].T.reshape(-1, 3, 3)

@@ -1,0 +1,122 @@
+"""The commanded task: x_oc(t), the desired internal wrenches and the commanded contact wrench.
+
+The object moves from its initial pose X_WO,0 along a straight line to its final position and
+turns about a fixed world axis k by θ, both on one minimum-jerk profile s(t)
+(:func:`drake_coop.trajectories.minimum_jerk`):
+
+    p(t) = p_0 + s (p_1 − p_0),   R(t) = exp(s θ Λ(k)) R_0,
+    v = ṡ Δp,  ω = ṡ θ k,  a = s̈ Δp,  α = s̈ θ k.
+
+The squeeze is a total internal force F: each of the n hands pushes F/n towards the object's
+centre along its virtual stick, projected onto the internal subspace null(J_oᵀ) of the commanded
+grasp geometry (for symmetric grasps, as the paper's, the projection changes nothing). The
+commanded contact force f_c pushes the object into the environment along −n. Both ramp on their
+own minimum-jerk profiles.
+"""
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_coop.cooperative_kinematics import net_object_wrench, split_wrenches
+from drake_coop.impedance import rotation_from_rotation_vector
+from drake_coop.signals import MOTION_SIZE, pack_motion
+
+
+class CommandedTask(LeafSystem):
+    """Time -> x_oc, h_Iid for every arm, and h_ext,c.
+
+    .. pydrake_system::
+
+        name: CommandedTask
+        output_ports:
+        - commanded_motion
+        - desired_internal_wrenches
+        - arm1_desired_internal_wrench
+        - ...
+        - armN_desired_internal_wrench
+        - commanded_contact_wrench
+
+    ``grasps`` maps arm names to X_OE (grasp in the object frame). ``motion_profile``,
+    ``squeeze_profile``, ``contact_profile``: s(t) trajectories from 0 to 1.
+    """
+
+    def __init__(self, X_WO_start: RigidTransform, final_position, rotation_axis,
+                 rotation_angle: float, motion_profile: PiecewisePolynomial,
+                 grasps: dict[str, RigidTransform], squeeze_force: float,
+                 squeeze_profile: PiecewisePolynomial, contact_normal, contact_force: float,
+                 contact_profile: PiecewisePolynomial, name: str = "commanded_task"):
+        super().__init__()
+        self.set_name(name)
+        self._p0 = X_WO_start.translation().copy()
+        self._R0 = X_WO_start.rotation().matrix().copy()
+        self._displacement = np.asarray(final_position, dtype=float) - self._p0
+        axis = np.asarray(rotation_axis, dtype=float)
+        self._rotation = rotation_angle * axis / np.linalg.norm(axis)
+        self._motion = motion_profile
+        self._motion_rate = motion_profile.MakeDerivative(1)
+        self._motion_acceleration = motion_profile.MakeDerivative(2)
+        self._squeeze = squeeze_profile
+        self._contact = contact_profile
+        self._squeeze_force = squeeze_force / len(grasps)
+        self._contact_force = contact_force
+        self._normal = np.asarray(contact_normal, dtype=float)
+        self._p_OE = np.array([X_OE.translation() for X_OE in grasps.values()])
+        self._last_time = np.nan
+        self._last_motion = np.empty(MOTION_SIZE)
+        count = len(grasps)
+        self._commanded = self.DeclareVectorOutputPort(
+            "commanded_motion", BasicVector(MOTION_SIZE), self._calc_motion,
+            prerequisites_of_calc={self.time_ticket()})
+        self._internal = self.DeclareVectorOutputPort(
+            "desired_internal_wrenches", BasicVector(6 * count), self._calc_internal,
+            prerequisites_of_calc={self.time_ticket()})
+        for i, arm in enumerate(grasps):
+            self.DeclareVectorOutputPort(
+                f"{arm}_desired_internal_wrench", BasicVector(6),
+                lambda context, output, i=i: output.SetFromVector(
+                    self._internal.Eval(context)[6 * i:6 * i + 6]),
+                prerequisites_of_calc={self._internal.cache_entry().ticket()})
+        self.DeclareVectorOutputPort(
+            "commanded_contact_wrench", BasicVector(6), self._calc_contact,
+            prerequisites_of_calc={self.time_ticket()})
+
+    def object_motion(self, t: float) -> np.ndarray:
+        """x_oc(t) as a motion 24-vector (a pure function of time, kept for the last t asked)."""
+        if t != self._last_time:
+            s = self._motion.value(t)[0, 0]
+            s_dot = self._motion_rate.value(t)[0, 0]
+            s_ddot = self._motion_acceleration.value(t)[0, 0]
+            pack_motion(
+                self._p0 + s * self._displacement,
+                rotation_from_rotation_vector(s * self._rotation) @ self._R0,
+                np.concatenate((s_dot * self._displacement, s_dot * self._rotation)),
+                np.concatenate((s_ddot * self._displacement, s_ddot * self._rotation)),
+                out=self._last_motion)
+            self._last_time = t
+        return self._last_motion
+
+    def object_rotation(self, t: float) -> np.ndarray:
+        """R_oc(t)."""
+        return self.object_motion(t)[3:12].reshape(3, 3)
+
+    def _calc_motion(self, context, output):
+        output.SetFromVector(self.object_motion(context.get_time()))
+
+    def _calc_internal(self, context, output):
+        t = context.get_time()
+        sticks = -(self._p_OE @ self.object_rotation(t).T)  # p_i = p_WO − p_WE_i
+        magnitude = self._squeeze_force * self._squeeze.value(t)[0, 0]
+        squeeze = np.zeros((len(sticks), 6))
+        squeeze[:, :3] = magnitude * sticks / np.linalg.norm(sticks, axis=1, keepdims=True)
+        wrenches = squeeze.reshape(-1)
+        if np.abs(net_object_wrench(wrenches, sticks)).max() > 1e-12 * (1.0 + magnitude):
+            _, wrenches = split_wrenches(wrenches, sticks)  # keep the internal part only
+        output.SetFromVector(wrenches)
+
+    def _calc_contact(self, context, output):
+        wrench = np.zeros(6)
+        wrench[:3] = -self._contact_force * self._contact.value(context.get_time())[0, 0] \
+            * self._normal
+        output.SetFromVector(wrench)

@@ -1,0 +1,153 @@
+"""The external (object–environment) impedance, eqs. (16)–(21).
+
+    D_o Δẍ_ocd + B_o Δẋ_ocd + S_o Δx_ocd = Δh_ext,cd,    Δx_ocd = x_oc − x_od            (16), (17)
+
+turns the commanded object motion x_oc and the commanded contact force into the desired object
+motion x_od that the arms then realise. The contact wrenches come from the known environment
+model (19), never from a measurement (Remark 1):
+
+    h_ext(x) = S_env Σ (x − x_env) + B_env Σ ẋ     while the object is in contact, else 0,
+
+with Σ = n nᵀ the contact direction (n the surface normal), x_env the object position at first
+touch. h_ext is the force the object exerts on the environment (it points into the surface).
+The model must be zero out of contact: applied everywhere it would pull the ball down from far
+above the surface (500 N at 5 cm).
+
+How x_oc and the commanded contact force relate. With the model applied at both x_oc and x_od,
+Δh_ext,cd = Σ S_env Δx_ocd + Σ B_env Δẋ_ocd (20) and (16) becomes the homogeneous (21):
+x_od → x_oc, and the contact force converges to the model force *at x_oc*. A contact force f_c is
+therefore reached by commanding the pose where the model gives it: this stage takes x_oc on the
+surface (the nominal path a user draws) and the commanded contact wrench h_ext,c, and moves x_oc
+into the surface by f_c / S_env along Σ (0.5 mm for the paper's 5 N against 1e4 N/m), so that
+h_ext(x_oc) = h_ext,c. (Adding h_ext,c as a separate term in (16) instead settles the ball
+f_c / S_o *above* the surface with no contact at all.) The shift's rate is not fed forward: while
+the commanded force changes, (21) smooths the approach with D_o, B_o − ΣB_env, S_o − ΣS_env, the
+paper's tuning being critically damped at √(98.7 / 0.1) = 31.4 rad/s.
+
+The state x_od (pose and twist) advances once per period by a semi-implicit Euler step; the output
+at a tick carries the acceleration computed from the inputs at that tick.
+"""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_coop.impedance import follower_acceleration, integrate_motion
+from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
+
+
+class EnvironmentModel:
+    """The controller's model (19) of a flat environment: h_ext(x, ẋ) and its contact test.
+
+    ``normal`` n (unit, out of the surface), ``touch_position``: the object origin's position at
+    first touch (for a ball on a plane: a point at height z_env + r), ``stiffness`` S_env (N/m),
+    ``damping`` B_env (N s/m).
+    """
+
+    def __init__(self, normal, touch_position, stiffness: float, damping: float):
+        self.normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+        self.touch_position = np.asarray(touch_position, dtype=float)
+        self.stiffness = float(stiffness)
+        self.damping = float(damping)
+        self.selection = np.zeros((6, 6))  # Σ, on the translational coordinates
+        self.selection[:3, :3] = np.outer(self.normal, self.normal)
+
+    def penetration(self, position) -> float:
+        """How far (m) the object origin is past first touch, into the environment."""
+        return float(self.normal @ (self.touch_position - position))
+
+    def wrench(self, position, velocity) -> np.ndarray:
+        """h_ext, eq. (19): the force the object exerts on the environment ([f; μ], world)."""
+        wrench = np.zeros(6)
+        depth = self.penetration(position)
+        if depth > 0.0:
+            rate = -float(self.normal @ velocity)
+            wrench[:3] = -max(0.0, self.stiffness * depth + self.damping * rate) * self.normal
+        return wrench
+
+    def shifted_for_force(self, position, force: float) -> np.ndarray:
+        """``position`` moved ``force`` / S_env into the environment along the normal.
+
+        From a position at first touch, that is where the spring of (19) gives ``force`` (N).
+        """
+        return position - (force / self.stiffness) * self.normal
+
+
+class ExternalImpedance(LeafSystem):
+    """x_od from x_oc and the commanded contact wrench, by the impedance law (16).
+
+    .. pydrake_system::
+
+        name: ExternalImpedance
+        input_ports:
+        - commanded_motion
+        - commanded_contact_wrench
+        output_ports:
+        - desired_motion
+        - force_commanded_motion
+
+    ``commanded_motion`` x_oc (24, on or above the surface), ``commanded_contact_wrench`` h_ext,c
+    (6, [f; μ] the object shall exert on the environment, world), ``desired_motion`` x_od (24),
+    ``force_commanded_motion`` x_oc moved f_c / S_env into the surface: the pose x_od converges to
+    and the one the object's motion errors are measured from.
+    ``inertia``, ``damping``, ``stiffness`` are the paper's D_o, B_o − ΣB_env, S_o − ΣS_env
+    (6 x 6); the stage adds ΣB_env and ΣS_env of ``environment`` itself.
+    """
+
+    def __init__(self, inertia, damping, stiffness, environment: EnvironmentModel,
+                 initial_motion: np.ndarray, period: float = 1e-3,
+                 name: str = "external_impedance"):
+        super().__init__()
+        self.set_name(name)
+        self.environment = environment
+        selection = environment.selection
+        self.inertia = np.array(inertia, dtype=float)
+        self.damping = np.array(damping, dtype=float) + environment.damping * selection
+        self.stiffness = np.array(stiffness, dtype=float) + environment.stiffness * selection
+        self._inverse_inertia = np.linalg.inv(self.inertia)
+        self._period = period
+        self._commanded = self.DeclareVectorInputPort("commanded_motion", MOTION_SIZE)
+        self._contact = self.DeclareVectorInputPort("commanded_contact_wrench", 6)
+        p, R, twist, _ = unpack_motion(np.asarray(initial_motion, dtype=float))
+        self._state_index = self.DeclareDiscreteState(np.concatenate((p, R.reshape(9), twist)))
+        self._desired = self.DeclareVectorOutputPort(
+            "desired_motion", BasicVector(MOTION_SIZE), self._calc_desired,
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "force_commanded_motion", BasicVector(MOTION_SIZE),
+            lambda context, output: output.SetFromVector(pack_motion(
+                *self.commanded_leader(context))),
+            prerequisites_of_calc={self.all_input_ports_ticket()},
+        )
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self._motion = np.empty(MOTION_SIZE)
+
+    def commanded_leader(self, context):
+        """x_oc moved to where the model gives the commanded contact force: (p, R, twist, acc)."""
+        p, R, twist, acceleration = unpack_motion(self._commanded.Eval(context))
+        force = -float(self.environment.normal @ self._contact.Eval(context)[:3])
+        return self.environment.shifted_for_force(p, force), R, twist, acceleration
+
+    def desired_acceleration(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """([ẍ_od; ω̇_od], [Δx_ocd; Δẋ_ocd]) at ``context``."""
+        state = context.get_discrete_state(self._state_index).get_value()
+        leader = self.commanded_leader(context)
+        follower = (state[:3], state[3:12].reshape(3, 3), state[12:])
+        model = self.environment
+        wrench_error = (model.wrench(leader[0], leader[2][:3])
+                        - model.wrench(follower[0], follower[2][:3]))
+        return follower_acceleration(leader, follower, self._inverse_inertia, self.damping,
+                                     self.stiffness, wrench_error)
+
+    def _calc_desired(self, context, output):
+        state = context.get_discrete_state(self._state_index).get_value()
+        acceleration, _ = self.desired_acceleration(context)
+        output.SetFromVector(pack_motion(state[:3], state[3:12], state[12:], acceleration,
+                                         out=self._motion))
+
+    def _update(self, context, discrete_state):
+        state = context.get_discrete_state(self._state_index).get_value()
+        acceleration = self._desired.Eval(context)[18:]
+        p, R, twist = integrate_motion(state[:3], state[3:12].reshape(3, 3), state[12:],
+                                       acceleration, self._period)
+        discrete_state.set_value(self._state_index, np.concatenate((p, R.reshape(9), twist)))

@@ -1,0 +1,86 @@
+"""The internal wrench estimator: measured wrenches h -> internal wrenches h_I (section II-C).
+
+h_I = (I − (J_oᵀ)^# J_oᵀ) h with the object Jacobian J_o(p) of the *actual* grasp geometry: the
+virtual sticks p_i = R_i p_i^E from each end-effector's actual orientation R_i (forward
+kinematics of the arm's own model) and the constant stick p_i^E from the end-effector to the
+object's centre in the end-effector frame
+(:func:`drake_coop.cooperative_kinematics.split_wrenches`).
+It also reports h_o = J_oᵀ h, the net wrench the grasp exerts on the object.
+"""
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_coop.arm_model import ArmModel
+from drake_coop.cooperative_kinematics import net_object_wrench, split_wrenches
+
+
+class InternalWrenchEstimator(LeafSystem):
+    """Splits the measured wrenches of all arms and reports each arm's internal part.
+
+    .. pydrake_system::
+
+        name: InternalWrenchEstimator
+        input_ports:
+        - arm1_state
+        - arm1_measured_wrench
+        - ...
+        - armN_measured_wrench
+        output_ports:
+        - internal_wrenches
+        - object_wrench
+        - arm1_internal_wrench
+        - ...
+        - armN_internal_wrench
+
+    ``internal_wrenches`` is h_I stacked (6n); ``object_wrench`` is h_o = J_oᵀ h (6), the net
+    wrench the grasp exerts on the object about its centre; ``<arm>_internal_wrench`` is h_Ii
+    (6, [f; μ], world). ``arms`` maps each arm's name to (its ArmModel, X_OE: its grasp in the
+    object frame). All outputs come from one computation per state (Drake caches it).
+    """
+
+    def __init__(self, arms: dict[str, tuple[ArmModel, RigidTransform]],
+                 name: str = "internal_wrench_estimator"):
+        super().__init__()
+        self.set_name(name)
+        self._models = [model for model, _ in arms.values()]
+        # p_i^E: from the end-effector's origin to the object's, in the end-effector frame.
+        self._sticks_E = [X_OE.inverse().translation() for _, X_OE in arms.values()]
+        self._states, self._wrenches = [], []
+        for arm, (model, _) in arms.items():
+            self._states.append(self.DeclareVectorInputPort(f"{arm}_state", 2 * model.num_joints))
+            self._wrenches.append(self.DeclareVectorInputPort(f"{arm}_measured_wrench", 6))
+        count = len(arms)
+        self._count = count
+        self._sticks = np.empty((count, 3))
+        self._h = np.empty(6 * count)
+        self._split = self.DeclareVectorOutputPort(
+            "split", BasicVector(6 * count + 6), self._calc_split,
+            prerequisites_of_calc={self.all_input_ports_ticket()},
+        )
+        split_ticket = {self._split.cache_entry().ticket()}
+        self.DeclareVectorOutputPort(
+            "internal_wrenches", BasicVector(6 * count),
+            lambda context, output: output.SetFromVector(
+                self._split.Eval(context)[:6 * count]),
+            prerequisites_of_calc=split_ticket)
+        self.DeclareVectorOutputPort(
+            "object_wrench", BasicVector(6),
+            lambda context, output: output.SetFromVector(self._split.Eval(context)[6 * count:]),
+            prerequisites_of_calc=split_ticket)
+        for i, arm in enumerate(arms):
+            self.DeclareVectorOutputPort(
+                f"{arm}_internal_wrench", BasicVector(6),
+                lambda context, output, i=i: output.SetFromVector(
+                    self._split.Eval(context)[6 * i:6 * i + 6]),
+                prerequisites_of_calc=split_ticket)
+
+    def _calc_split(self, context, output):
+        for i, (model, state, wrench) in enumerate(
+                zip(self._models, self._states, self._wrenches, strict=True)):
+            model.set_state(state.Eval(context)[:model.num_joints])
+            self._sticks[i] = model.tool_rotation() @ self._sticks_E[i]
+            self._h[6 * i:6 * i + 6] = wrench.Eval(context)
+        _, internal = split_wrenches(self._h, self._sticks)
+        output.SetFromVector(np.concatenate((internal, net_object_wrench(self._h, self._sticks))))
