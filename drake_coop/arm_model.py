@@ -10,12 +10,10 @@ Order convention: the paper orders twists [v; ω] and wrenches [f; μ]; Drake or
 [ω; v]. :meth:`ArmModel.jacobian` and :meth:`ArmModel.bias_acceleration` return the paper order.
 """
 
-import math
-
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
 from drake_coop import models
 from drake_coop.errors import NonFiniteSignalError
@@ -50,6 +48,7 @@ class ArmModel:
         self._origin = np.zeros(3)
         self._jacobian = np.empty((6, self.num_joints))
         self._qv = np.empty(2 * self.num_joints)
+        self._no_forces = MultibodyForces(self.plant)
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Set the joint positions q_i and velocities q̇_i the queries refer to.
@@ -60,8 +59,7 @@ class ArmModel:
         Raises :class:`~drake_coop.errors.NonFiniteSignalError` on NaN or infinity (Drake would
         abort the process).
         """
-        # q·q (and v·v) is finite exactly when every entry is: one cheap test per vector.
-        if not math.isfinite(q @ q) or (v is not None and not math.isfinite(v @ v)):
+        if not np.isfinite(q).all() or (v is not None and not np.isfinite(v).all()):
             raise NonFiniteSignalError(f"arm model at base {self.X_WB.translation()}: "
                                        f"non-finite joint state q = {q}, v = {v}")
         if v is None:
@@ -91,11 +89,15 @@ class ArmModel:
 
     def bias_acceleration(self) -> np.ndarray:
         """J̇_i q̇_i in paper order [a; α] for the tool frame origin, world frame (6,)."""
-        A = self.plant.CalcBiasSpatialAcceleration(
+        coefficients = self.plant.CalcBiasSpatialAcceleration(
             self.context, JacobianWrtVariable.kV, self.tool_frame, self._origin,
             self._world, self._world,
-        )
-        return np.concatenate((A.translational(), A.rotational()))
+        ).get_coeffs()  # [α; a]
+        return np.concatenate((coefficients[3:], coefficients[:3]))
+
+    def inertial_torques(self, joint_acceleration: np.ndarray) -> np.ndarray:
+        """M_i q̈_i + C_i q̇_i for the given q̈_i, in one recursive Newton–Euler pass (6,)."""
+        return self.plant.CalcInverseDynamics(self.context, joint_acceleration, self._no_forces)
 
     def mass_matrix(self) -> np.ndarray:
         """M_i(q_i), the arm's joint-space inertia matrix (6 x 6)."""

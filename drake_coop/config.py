@@ -93,8 +93,9 @@ class GraspConfig:
     (Drake's ``LinearBushingRollPitchYaw``); its wrench is what the sensor measures. Translational
     stiffness in N/m along each axis, rotational stiffness in N m/rad about each axis. The default
     rotational value is the translational one times (0.1 m)², the same deflection at the ball's
-    surface under a force or its moment. The default (1e6 N/m: 10 µm under the 10 N squeeze) is
-    what a 6-axis sensor with a gripper's fingers and pads gives (sensors alone: 1e7–1e8 N/m).
+    surface under a force or its moment. The default, 2.5e5 N/m (20 µm under a hand's 5 N of
+    squeeze), is what a 6-axis sensor behind a gripper's fingers and pads gives (sensors alone:
+    1e7–1e8 N/m); the README's grasp study shows why it is the cheapest that passes.
 
     ``damping_ratio`` ζ sets the dampers, c_t = 2ζ√(k_t m) and c_r = 2ζ√(k_r I) with the ball's
     mass m and inertia I: the ratio of the ball hanging in one sensor. Gripper pads are lossy; a
@@ -102,8 +103,8 @@ class GraspConfig:
     ζ = 0.2 was stable throughout (the README's grasp study).
     """
 
-    translational_stiffness: float = 1.0e6
-    rotational_stiffness: float = 1.0e4
+    translational_stiffness: float = 2.5e5
+    rotational_stiffness: float = 2.5e3
     damping_ratio: float = 0.2
 
 

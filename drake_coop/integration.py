@@ -11,13 +11,18 @@ take steps longer than the control period. Two schemes were measured on the hold
   for divergence, and re-forms its finite-difference Jacobian (one derivative evaluation per state)
   at about every other step: about 0.4 × real time at 1e6 N/m;
 * ``semi_explicit_euler`` (symplectic Euler, fixed step) needs one derivative evaluation per step
-  and is stable while h |λ| < 2 for the plant's fastest mode λ. With h |λ| ≤ 1 it is several times
-  faster at 1e5–1e6 N/m, and with no numerical damping it does not add to the paper's tiny
-  environment damping (b = 1 N s/m).
+  and has no numerical damping to add to the paper's tiny environment damping (b = 1 N s/m). On a
+  mode ẍ + 2ζω ẋ + ω² x = 0 its step matrix has determinant 1 − 2ζωh and trace
+  2 − 2ζωh − ω²h², so it is stable exactly while ωh < 2(√(1 + ζ²) − ζ): h |λ| < 2 undamped, but
+  only < 1.24 at ζ = 0.5 (a real, overdamped λ: h |λ| < 1). The damped sensor modes are such
+  modes: a step that kept only h |λ| ≤ 1 diverged at ζ = 0.3–0.35 (``drake_coop.analysis`` found
+  one-tick multipliers of 2.3 and 31 that halving the step removed).
 
 :func:`plant_eigenvalues` linearizes the plant's continuous dynamics (finite differences of Drake's
-own time derivatives, at a given context, inputs held) and :func:`grasp_simulator_config` picks the
-fixed step from the fastest eigenvalue, or checks a step the user gave.
+own time derivatives, at a given context, inputs held); :func:`stable_step` is the largest step
+within that bound for every mode, times STEP_SAFETY (the modes move as the arms do);
+:func:`grasp_simulator_config` picks the fixed step, :func:`check_simulator_config` checks a step
+the user gave.
 """
 
 import math
@@ -26,10 +31,34 @@ import numpy as np
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.framework import Context, Diagram
 
-#: Fixed-step explicit schemes and the largest h |λ| each is stable for (real or imaginary λ).
-EXPLICIT_STABILITY_LIMIT = {"semi_explicit_euler": 2.0, "runge_kutta2": 2.0, "runge_kutta3": 1.7}
-#: The step keeps h |λ_max| at most this (half the semi-explicit Euler limit).
-STEP_SAFETY = 1.0
+#: The fixed-step explicit schemes supported for the grasp.
+EXPLICIT_SCHEMES = ("semi_explicit_euler", "runge_kutta3")
+#: Fraction of the stability bound the chosen step uses.
+STEP_SAFETY = 0.5
+
+
+def stability_bound(eigenvalue: complex, scheme: str = "semi_explicit_euler") -> float:
+    """The largest stable h |λ| for a mode ``eigenvalue`` λ of the linearized plant.
+
+    Semi-explicit Euler: 2(√(1 + ζ²) − ζ) for a complex λ with damping ratio ζ = −Re λ / |λ|,
+    1 for a real λ. Runge–Kutta 3: √3 on the imaginary axis, 2.5 on the real one; 1.7 is taken.
+    """
+    if scheme == "runge_kutta3":
+        return 1.7
+    magnitude = abs(eigenvalue)
+    if magnitude == 0.0:
+        return np.inf
+    if abs(eigenvalue.imag) < 1e-9 * magnitude:
+        return 1.0
+    zeta = max(0.0, -eigenvalue.real / magnitude)
+    return 2.0 * (np.sqrt(1.0 + zeta * zeta) - zeta)
+
+
+def stable_step(eigenvalues: np.ndarray, scheme: str = "semi_explicit_euler") -> float:
+    """min over modes of stability_bound(λ) / |λ| (s): the largest stable fixed step."""
+    bounds = [stability_bound(complex(value), scheme) / abs(value)
+              for value in eigenvalues if abs(value) > 0.0]
+    return float(min(bounds)) if bounds else np.inf
 
 
 def plant_eigenvalues(diagram: Diagram, context: Context | None = None) -> np.ndarray:
@@ -61,12 +90,12 @@ def grasp_simulator_config(
     """The simulator configuration for the cell in ``diagram``, run with ``control_period``.
 
     For an explicit scheme the fixed step is the largest divisor h = period / m with
-    h |λ_max| <= STEP_SAFETY; for ``implicit_euler`` and other error-controlled schemes it is
-    error control at accuracy 1e-3 with steps <= the period.
+    h <= STEP_SAFETY · :func:`stable_step`; for ``implicit_euler`` and other error-controlled
+    schemes it is error control at accuracy 1e-3 with steps <= the period.
     """
-    if integration_scheme in EXPLICIT_STABILITY_LIMIT:
-        fastest = float(np.max(np.abs(plant_eigenvalues(diagram, context))))
-        substeps = max(1, math.ceil(control_period * fastest / STEP_SAFETY))
+    if integration_scheme in EXPLICIT_SCHEMES:
+        limit = STEP_SAFETY * stable_step(plant_eigenvalues(diagram, context), integration_scheme)
+        substeps = max(1, math.ceil(control_period / limit))
         return SimulatorConfig(
             integration_scheme=integration_scheme, max_step_size=control_period / substeps,
             use_error_control=False, target_realtime_rate=0.0, publish_every_time_step=False,
@@ -82,15 +111,11 @@ def check_simulator_config(
     field: str = "simulator",
 ) -> None:
     """Raise ``ValueError`` naming ``field`` if a fixed explicit step would be unstable."""
-    limit = EXPLICIT_STABILITY_LIMIT.get(config.integration_scheme)
-    if limit is None:
-        return
-    if config.use_error_control:
-        return  # error control shrinks the step as needed (slowly, but stably)
-    fastest = float(np.max(np.abs(plant_eigenvalues(diagram, context))))
-    if config.max_step_size * fastest >= limit:
+    if config.integration_scheme not in EXPLICIT_SCHEMES or config.use_error_control:
+        return  # implicit, or error control shrinks the step as needed (slowly, but stably)
+    limit = stable_step(plant_eigenvalues(diagram, context), config.integration_scheme)
+    if config.max_step_size >= limit:
         raise ValueError(
             f"{field}.max_step_size = {config.max_step_size:g} s: {config.integration_scheme} "
-            f"is unstable on this plant, whose fastest mode has |λ| = {fastest:.4g} 1/s; "
-            f"allowed < {limit / fastest:.3g} s (h |λ| < {limit})"
+            f"is unstable on this plant's fastest-damped modes; allowed < {limit:.3g} s"
         )

@@ -21,10 +21,12 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
+from drake_coop.analysis import initial_spectral_radius
 from drake_coop.diagrams.cooperative_controller import (
     CooperativeDiagram,
     build_cooperative_diagram,
 )
+from drake_coop.errors import ConfigError
 from drake_coop.integration import grasp_simulator_config
 from drake_coop.scenario import Scenario, scenario_yaml
 from drake_coop.signals import rotation_matrices
@@ -55,8 +57,10 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> RunResult:
     Raises :class:`~drake_coop.errors.ConfigError` (before simulating) on bad input.
     """
     built = build_cooperative_diagram(scenario)
+    period = 1.0 / scenario.controller.rate
     simulator_config = grasp_simulator_config(
-        built.diagram, 1.0 / scenario.controller.rate, scenario.simulation.integration_scheme)
+        built.diagram, period, scenario.simulation.integration_scheme)
+    radius = check_closed_loop_stable(built, period, simulator_config)
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(simulator_config, simulator)
     duration = scenario.simulation.duration
@@ -85,11 +89,32 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> RunResult:
     summary.update(
         status=status, error=error, simulated_time_s=reached, wall_time_s=wall,
         real_time_factor=reached / wall if wall > 0 else math.nan,
+        closed_loop_spectral_radius=radius,
         integrator={"scheme": simulator_config.integration_scheme,
                     "step_s": simulator_config.max_step_size,
                     "error_control": simulator_config.use_error_control},
     )
     return RunResult(scenario, status, error, reached, wall, logs, summary)
+
+
+def check_closed_loop_stable(built: CooperativeDiagram, period: float,
+                             simulator_config) -> float:
+    """The closed loop's spectral radius at the start; ConfigError if it is not below 1.
+
+    :mod:`drake_coop.analysis`: the multipliers of one control period at the initial hold. A
+    lightly damped stiff grasp makes the sampled wrench feed-forward of eq. (6) unstable
+    (ρ = 1.06 at 1e6 N/m, ζ = 0.05, 1 kHz), which a run would only show as a torque blow-up.
+    """
+    radius = initial_spectral_radius(built.diagram, period, simulator_config)
+    if not radius < 1.0:
+        grasp = built.scenario.plant.grasp
+        raise ConfigError(
+            f"the sampled closed loop is unstable at the initial hold: one-tick spectral radius "
+            f"{radius:.4f}, must be < 1 (plant.grasp.translational_stiffness = "
+            f"{grasp.translational_stiffness:g} N/m, plant.grasp.damping_ratio = "
+            f"{grasp.damping_ratio:g}, controller.rate = {built.scenario.controller.rate:g} Hz);"
+            f" a better damped or softer grasp, or a faster controller, is needed")
+    return radius
 
 
 def _progress_bar(duration: float):

@@ -8,9 +8,12 @@ from drake_coop.config import PlantConfig
 from drake_coop.diagrams import build_hold_diagram
 from drake_coop.errors import NonFiniteSignalError
 from drake_coop.integration import (
+    STEP_SAFETY,
     check_simulator_config,
     grasp_simulator_config,
     plant_eigenvalues,
+    stability_bound,
+    stable_step,
 )
 
 
@@ -31,12 +34,30 @@ def test_fastest_mode_is_the_ball_turning_in_its_grasp(hold):
     assert fastest == pytest.approx(expected, rel=0.03)
 
 
-def test_step_divides_the_control_period_and_keeps_h_lambda_at_most_one(hold):
+@pytest.mark.parametrize("zeta", [0.0, 0.05, 0.3, 0.5, 0.78, 0.99])
+def test_stability_bound_is_exact_for_semi_explicit_euler(zeta):
+    """Just below the bound the symplectic Euler step matrix is stable, just above it is not."""
+    omega = 1e4
+    eigenvalue = complex(-zeta * omega, omega * np.sqrt(1 - zeta**2))
+
+    def radius(h):
+        # v' = v + h(−ω² x − 2ζω v), x' = x + h v'
+        step = np.array([[1 - 2 * zeta * omega * h, -h * omega**2],
+                         [h * (1 - 2 * zeta * omega * h), 1 - (h * omega) ** 2]])
+        return np.abs(np.linalg.eigvals(step)).max()
+
+    h = stability_bound(eigenvalue) / omega
+    assert radius(0.999 * h) <= 1.0 + 1e-12
+    assert radius(1.001 * h) > 1.0
+
+
+def test_step_divides_the_control_period_within_the_safety_margin(hold):
     config = grasp_simulator_config(hold.diagram, control_period=1e-3)
-    fastest = np.abs(plant_eigenvalues(hold.diagram)).max()
+    limit = stable_step(plant_eigenvalues(hold.diagram))
     substeps = 1e-3 / config.max_step_size
     assert substeps == pytest.approx(round(substeps), abs=1e-9)
-    assert config.max_step_size * fastest <= 1.0
+    assert config.max_step_size <= STEP_SAFETY * limit
+    assert config.max_step_size > STEP_SAFETY * limit * (round(substeps) - 1) / round(substeps)
     assert not config.use_error_control
 
 

@@ -14,7 +14,6 @@ arm's torque limits, as the drives would; a demand beyond a limit for longer tha
 ``max_saturation_time`` stops the run with :class:`TorqueLimitError` (which arm, which joint, when).
 """
 
-import math
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
@@ -95,11 +94,10 @@ class MotionController(LeafSystem):
             raise NonFiniteSignalError(f"{self.get_name()} at t = {time:.6g} s: {error}") from error
         u, _, J = self._task_space_input(context, x)
         u -= arm.bias_acceleration()
-        torque = arm.mass_matrix() @ np.linalg.solve(J, u)
-        torque += arm.bias_torques()
+        torque = arm.inertial_torques(np.linalg.solve(J, u))  # M J⁻¹(u − J̇q̇) + C q̇
         torque += arm.gravity_torques()
         torque += J.T @ self._wrench.Eval(context)
-        if not math.isfinite(torque @ torque):
+        if not np.isfinite(torque).all():
             raise NonFiniteSignalError(
                 f"{self.get_name()} at t = {time:.6g} s: non-finite torque {torque} "
                 f"(state {x}, measured wrench {self._wrench.Eval(context)})")

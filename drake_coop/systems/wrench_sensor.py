@@ -13,7 +13,6 @@ wrench on the hand, negated, so the feed-forward J_iᵀ h_i of eq. (6) cancels t
 puts on the arm.
 """
 
-import math
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -54,7 +53,7 @@ class ForceTorqueSensor(LeafSystem):
 
     def _calc_wrench(self, context, output):
         state = self._state.Eval(context)
-        if not math.isfinite(state @ state):
+        if not np.isfinite(state).all():
             raise NonFiniteSignalError(
                 f"{self.get_name()}: the plant state is not finite at "
                 f"t = {context.get_time():.6g} s (the simulation diverged before this read)"

@@ -1,0 +1,124 @@
+"""The paper's simulation (section VI) reproduced end to end, and its variants.
+
+Real Drake plant, real bushing F/T sensors, real compliant contact; every controller stage in the
+loop. The acceptance: at the end of each phase the motion errors are below 1 mm and 1 mrad, the
+internal force error below 1 % of the commanded squeeze, and after contact the actual contact
+force within 2 % of its command.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from drake_coop.cli import main
+from drake_coop.errors import ConfigError
+from drake_coop.run import run_scenario
+from drake_coop.scenario import Scenario, load_scenario, scenario_yaml, three_arm_scenario
+
+
+def _assert_meets_acceptance(result, contact_force: float, squeeze: float):
+    assert result.status == "ok", result.error
+    summary = result.summary
+    for phase in ("free", "contact"):
+        figures = summary[phase]
+        assert figures["object_position_error_m"] < 1e-3, phase
+        assert figures["object_orientation_error_rad"] < 1e-3, phase
+        assert max(figures["internal_force_error_N"]) < 0.01 * squeeze, phase
+    contact = summary["contact"]
+    assert contact["contact_force_commanded_N"] == pytest.approx(contact_force)
+    assert abs(contact["contact_force_min_N"] - contact_force) < 0.02 * contact_force
+    assert abs(contact["contact_force_N"] - contact_force) < 0.02 * contact_force
+    assert summary["free"]["contact_force_commanded_N"] == pytest.approx(0.0, abs=1e-9)
+    assert summary["closed_loop_spectral_radius"] < 1.0
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return run_scenario(Scenario())
+
+
+def test_paper_scenario_meets_the_acceptance(paper_run):
+    _assert_meets_acceptance(paper_run, contact_force=5.0, squeeze=10.0)
+
+
+def test_paper_run_logs_what_the_figures_need(paper_run):
+    logs = paper_run.logs
+    times = logs["time"]
+    assert times[0] == 0.0 and times[-1] == pytest.approx(1.0)
+    assert np.all(np.diff(times) > 0)
+    # the ball really moved 5 cm down and touched the surface at the end of the free motion
+    ball_z = logs["ball_state"][:, 6]
+    assert ball_z[0] == pytest.approx(0.55, abs=1e-5)
+    contact = -logs["contact_force"][:, 2]
+    first_touch = times[np.argmax(contact > 1e-3)]
+    assert 0.45 < first_touch < 0.55
+    assert ball_z[-1] == pytest.approx(0.5 - 5.0 / 1e4, abs=2e-5)  # 0.5 mm into the surface
+    # the squeeze is along the grasp line: arm 1 pushes +y, arm 2 −y, 5 N each
+    internal = logs["internal_wrenches"][-1]
+    np.testing.assert_allclose(internal[[1, 7]], [5.0, -5.0], atol=0.05)
+
+
+def test_changed_squeeze_and_contact_force_are_reached():
+    scenario = Scenario()
+    scenario.task.squeeze_force = 6.0
+    scenario.task.contact_force = 3.0
+    _assert_meets_acceptance(run_scenario(scenario), contact_force=3.0, squeeze=6.0)
+
+
+def test_three_arms_reach_their_commands():
+    result = run_scenario(three_arm_scenario())
+    _assert_meets_acceptance(result, contact_force=5.0, squeeze=10.0)
+    assert len(result.summary["contact"]["internal_force_error_N"]) == 3
+
+
+def test_an_unstable_grasp_design_is_refused_before_the_run():
+    """A lightly damped stiff grasp makes the sampled loop unstable; the multipliers say so."""
+    scenario = Scenario()
+    scenario.plant.grasp.damping_ratio = 0.05
+    with pytest.raises(ConfigError, match=r"closed loop is unstable .* spectral radius 1\.0"):
+        run_scenario(scenario)
+
+
+def test_a_failed_run_keeps_its_logs_and_says_why(tmp_path, capsys):
+    """A squeeze the arms cannot deliver trips the torque watchdog: logs kept, run marked failed."""
+    scenario = Scenario()
+    scenario.task.squeeze_force = 3000.0
+    path = tmp_path / "strong.yaml"
+    path.write_text(scenario_yaml(scenario))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 1
+    assert "TorqueLimitError" in capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed"
+    assert "_motion_controller at t = " in summary["error"]
+    assert "beyond its limit" in summary["error"]
+    log = np.load(out / "log.npz")
+    assert 0.0 < log["time"][-1] < 1.0
+    assert log["time"][-1] == pytest.approx(summary["simulated_time_s"], abs=2e-3)
+
+
+def test_cli_run_writes_every_result_and_the_scenario(tmp_path):
+    out = tmp_path / "paper"
+    scenario = Scenario()
+    scenario.simulation.duration = 0.6
+    path = tmp_path / "short.yaml"
+    path.write_text(scenario_yaml(scenario))
+    assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 0
+    files = sorted(p.name for p in out.iterdir())
+    assert files == ["fig3_object_motion.png", "fig4_forces.png", "log.npz", "scenario.yaml",
+                     "summary.json"]
+    for figure in ("fig3_object_motion.png", "fig4_forces.png"):
+        assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert (out / figure).stat().st_size > 20_000
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("real_time_factor", "free", "contact", "status", "closed_loop_spectral_radius"):
+        assert key in summary
+    assert summary["real_time_factor"] > 0
+    assert scenario_yaml(load_scenario((out / "scenario.yaml").read_text())) == \
+        scenario_yaml(scenario)
+    log = np.load(out / "log.npz")
+    assert {"time", "ball_state", "contact_force", "arm1.measured_wrench",
+            "arm2.reference_motion"} <= set(log.files)
+    # an existing folder is not overwritten without asking
+    assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 2
