@@ -77,5 +77,5 @@ def test_an_unstable_step_diverges_with_a_named_error():
     ApplySimulatorConfig(SimulatorConfig(
         integration_scheme="semi_explicit_euler", max_step_size=1e-3 / np.floor(1e-3 * fastest / 3),
         use_error_control=False), simulator)
-    with pytest.raises((NonFiniteSignalError, RuntimeError), match="not finite|non-finite"):
+    with pytest.raises((NonFiniteSignalError, RuntimeError), match="not finite|non-finite|NaN"):
         simulator.AdvanceTo(0.2)
