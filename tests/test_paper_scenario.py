@@ -122,3 +122,17 @@ def test_cli_run_writes_every_result_and_the_scenario(tmp_path):
             "arm2.reference_motion"} <= set(log.files)
     # an existing folder is not overwritten without asking
     assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 2
+
+
+def test_results_are_written_atomically(paper_run, tmp_path, monkeypatch):
+    """A failure while writing leaves neither the output folder nor a staging folder."""
+    import drake_coop.figures
+    from drake_coop.run import write_results
+
+    def broken(*args):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(drake_coop.figures, "save_figures", broken)
+    with pytest.raises(OSError, match="disk full"):
+        write_results(paper_run, tmp_path / "out")
+    assert list(tmp_path.iterdir()) == []

@@ -1,0 +1,85 @@
+"""A scenario is validated before anything is built: field named, allowed range given."""
+
+import re
+
+import pytest
+
+from drake_coop.cli import main
+from drake_coop.diagrams.cooperative_controller import build_cooperative_diagram
+from drake_coop.errors import ConfigError
+from drake_coop.initial_conditions import UnreachableGraspError
+from drake_coop.scenario import Scenario, load_scenario, scenario_yaml, validate_scenario
+
+
+def _edited_yaml(pattern: str, replacement: str) -> str:
+    text = scenario_yaml(Scenario())
+    edited, count = re.subn(pattern, replacement, text, count=1, flags=re.MULTILINE)
+    assert count == 1, pattern
+    return edited
+
+
+def test_default_scenario_is_the_papers():
+    scenario = Scenario()
+    validate_scenario(scenario)
+    control = scenario.controller
+    assert control.motion.kp == [700.0] * 6 and control.motion.kv == [30.0] * 6
+    assert control.internal_impedance.stiffness == [100.0] * 6
+    assert control.internal_impedance.damping == [1.0] * 6
+    assert control.external_impedance.inertia == [0.1] * 6
+    assert control.external_impedance.damping == [6.28] * 6
+    assert control.external_impedance.stiffness == [98.70] * 6
+    assert (scenario.task.squeeze_force, scenario.task.contact_force) == (10.0, 5.0)
+    assert scenario.plant.environment.height == 0.4
+
+
+@pytest.mark.parametrize("pattern, replacement, match", [
+    (r"^  rate: 1000\.0\n", "", r"rate"),                                   # missing key
+    (r"^  rate: 1000\.0$", "  rate: 1000.0\n  speed: 3", r"speed"),        # unknown key
+    (r"^  rate: 1000\.0$", "  rate: fast", r"malformed scenario"),          # wrong type
+])
+def test_malformed_files_are_refused(pattern, replacement, match):
+    with pytest.raises(ConfigError, match=match):
+        load_scenario(_edited_yaml(pattern, replacement), source="my.yaml")
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda s: setattr(s.controller.motion, "kp", [700.0] * 5 + [-1.0]),
+     r"controller\.motion\.kp = .*every entry must be > 0"),
+    (lambda s: setattr(s.controller.external_impedance, "stiffness", [98.7] * 5 + [0.0]),
+     r"controller\.external_impedance\.stiffness"),
+    (lambda s: setattr(s.controller.external_impedance, "damping", [float("nan")] * 6),
+     r"controller\.external_impedance\.damping = .*6 finite numbers"),
+    (lambda s: setattr(s.controller, "rate", 0.0), r"controller\.rate = 0\.0: must be"),
+    (lambda s: setattr(s.task, "rotation_deg", 95.0), r"task\.rotation_deg = 95\.0: .*90"),
+    (lambda s: setattr(s.task, "final_position", [0.35, 0.0, 0.45]),
+     r"task\.final_position: .* below the surface"),
+    (lambda s: setattr(s.task, "final_position", [0.35, 0.0, 0.52]),
+     r"task\.contact_force = 5\.0 N needs the ball on the surface"),
+    (lambda s: setattr(s.task, "contact_start", 0.3), r"task\.contact_start = 0\.3"),
+    (lambda s: setattr(s.task, "squeeze_end", 0.0), r"task\.squeeze_end = 0\.0: must be later"),
+    (lambda s: setattr(s.simulation, "integration_scheme", "euler"),
+     r"simulation\.integration_scheme = 'euler'"),
+    (lambda s: setattr(s.simulation, "duration", 0.4), r"simulation\.duration = 0\.4"),
+])
+def test_out_of_range_scenarios_are_refused(edit, match):
+    scenario = Scenario()
+    edit(scenario)
+    with pytest.raises(ConfigError, match=match):
+        build_cooperative_diagram(scenario)
+
+
+def test_a_task_out_of_reach_names_the_arm_and_the_time():
+    scenario = Scenario()
+    scenario.task.final_position = [0.9, 0.0, 0.5]
+    with pytest.raises(UnreachableGraspError, match=r"task at t = .* s, arms\[0\] \('arm1'\)"):
+        build_cooperative_diagram(scenario)
+
+
+def test_cli_refuses_bad_input_with_status_2_and_no_output(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(_edited_yaml(r"^    kp: \[700\.0, ", "    kp: [-700.0, "))
+    out = tmp_path / "out"
+    assert main(["run", str(bad), "--out", str(out), "--no-progress"]) == 2
+    assert "controller.motion.kp" in capsys.readouterr().err
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == [bad]  # no staging folder left behind either
