@@ -34,7 +34,7 @@ from pydrake.systems.framework import Context, Diagram
 #: The fixed-step explicit schemes supported for the grasp.
 EXPLICIT_SCHEMES = ("semi_explicit_euler", "runge_kutta3")
 #: Fraction of the stability bound the chosen step uses.
-STEP_SAFETY = 0.5
+STEP_SAFETY = 0.7
 
 
 def stability_bound(eigenvalue: complex, scheme: str = "semi_explicit_euler") -> float:

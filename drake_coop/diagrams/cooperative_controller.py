@@ -21,13 +21,13 @@ import math
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, Multiplexer, VectorLogSink
 
 from drake_coop.diagrams.cooperative_plant import CooperativePlant, add_cooperative_plant
 from drake_coop.impedance import tuned_impedance
 from drake_coop.initial_conditions import grasp_stiffness_on_object, solve_arm_inverse_kinematics
 from drake_coop.scenario import Scenario, validate_scenario
-from drake_coop.signals import motion_pose, pack_motion
+from drake_coop.signals import MOTION_SIZE, motion_pose, pack_motion
 from drake_coop.systems.commanded_task import CommandedTask
 from drake_coop.systems.contact_force import ContactForceSensor
 from drake_coop.systems.external_impedance import EnvironmentModel, ExternalImpedance
@@ -127,9 +127,23 @@ def build_cooperative_diagram(scenario: Scenario) -> CooperativeDiagram:
     kinematics = builder.AddSystem(ObjectToEndEffectors(grasps, compliance))
     estimator = builder.AddSystem(InternalWrenchEstimator(
         {arm.name: (arm.model, arm.X_OG) for arm in cell.arms}))
+    count = len(cell.arms)
+    # C++ demultiplexers hand each arm its part of the stacked signals (no Python per arm).
+    split = builder.AddNamedSystem("wrench_split", Demultiplexer([6] * count + [6]))
+    builder.Connect(estimator.GetOutputPort("wrench_split"), split.get_input_port())
+    desired_motions = builder.AddNamedSystem(
+        "desired_motions", Demultiplexer([MOTION_SIZE] * count))
+    builder.Connect(kinematics.GetOutputPort("desired_motions"),
+                    desired_motions.get_input_port())
+    desired_internal = builder.AddNamedSystem("desired_internal_wrenches",
+                                              Demultiplexer([6] * count))
+    builder.Connect(task.GetOutputPort("desired_internal_wrenches"),
+                    desired_internal.get_input_port())
+    internal_wrenches = builder.AddNamedSystem("internal_wrenches", Multiplexer([6] * count))
+    for i in range(count):
+        builder.Connect(split.get_output_port(i), internal_wrenches.get_input_port(i))
     if compliance is not None:
-        builder.Connect(estimator.GetOutputPort("object_wrench"),
-                        kinematics.GetInputPort("object_wrench"))
+        builder.Connect(split.get_output_port(count), kinematics.GetInputPort("object_wrench"))
     builder.Connect(task.GetOutputPort("commanded_motion"),
                     external.GetInputPort("commanded_motion"))
     builder.Connect(task.GetOutputPort("commanded_contact_wrench"),
@@ -155,11 +169,10 @@ def build_cooperative_diagram(scenario: Scenario) -> CooperativeDiagram:
         controller = builder.AddSystem(MotionController(
             arm.model, control.motion.kp, control.motion.kv, period,
             control.max_saturation_time, name=f"{arm.name}_motion_controller"))
-        builder.Connect(kinematics.GetOutputPort(f"{arm.name}_desired_motion"),
+        builder.Connect(desired_motions.get_output_port(i),
                         impedance.GetInputPort("desired_motion"))
-        builder.Connect(estimator.GetOutputPort(f"{arm.name}_internal_wrench"),
-                        impedance.GetInputPort("internal_wrench"))
-        builder.Connect(task.GetOutputPort(f"{arm.name}_desired_internal_wrench"),
+        builder.Connect(split.get_output_port(i), impedance.GetInputPort("internal_wrench"))
+        builder.Connect(desired_internal.get_output_port(i),
                         impedance.GetInputPort("desired_internal_wrench"))
         builder.Connect(impedance.GetOutputPort("reference_motion"),
                         controller.GetInputPort("reference_motion"))
@@ -181,13 +194,12 @@ def build_cooperative_diagram(scenario: Scenario) -> CooperativeDiagram:
         "commanded_contact_wrench": task.GetOutputPort("commanded_contact_wrench"),
         "ball_state": cell.ball_state_output_port(),
         "contact_force": contact.get_output_port(),
-        "internal_wrenches": estimator.GetOutputPort("internal_wrenches"),
+        "internal_wrenches": internal_wrenches.get_output_port(),
         "desired_internal_wrenches": task.GetOutputPort("desired_internal_wrenches"),
     }
     for i, arm in enumerate(cell.arms):
         logged[f"{arm.name}/measured_wrench"] = cell.measured_wrench_output_port(i)
-        logged[f"{arm.name}/desired_motion"] = kinematics.GetOutputPort(
-            f"{arm.name}_desired_motion")
+        logged[f"{arm.name}/desired_motion"] = desired_motions.get_output_port(i)
         logged[f"{arm.name}/reference_motion"] = impedances[i].GetOutputPort("reference_motion")
         logged[f"{arm.name}/joint_torque"] = controllers[i].GetOutputPort("joint_torque")
         logged[f"{arm.name}/state"] = cell.arm_state_output_port(i)

@@ -33,11 +33,9 @@ class CommandedTask(LeafSystem):
         output_ports:
         - commanded_motion
         - desired_internal_wrenches
-        - arm1_desired_internal_wrench
-        - ...
-        - armN_desired_internal_wrench
         - commanded_contact_wrench
 
+    ``desired_internal_wrenches`` stacks h_Iid of every arm (6n, [f; μ], world).
     ``grasps`` maps arm names to X_OE (grasp in the object frame). ``motion_profile``,
     ``squeeze_profile``, ``contact_profile``: s(t) trajectories from 0 to 1.
     """
@@ -72,12 +70,6 @@ class CommandedTask(LeafSystem):
         self._internal = self.DeclareVectorOutputPort(
             "desired_internal_wrenches", BasicVector(6 * count), self._calc_internal,
             prerequisites_of_calc={self.time_ticket()})
-        for i, arm in enumerate(grasps):
-            self.DeclareVectorOutputPort(
-                f"{arm}_desired_internal_wrench", BasicVector(6),
-                lambda context, output, i=i: output.SetFromVector(
-                    self._internal.Eval(context)[6 * i:6 * i + 6]),
-                prerequisites_of_calc={self._internal.cache_entry().ticket()})
         self.DeclareVectorOutputPort(
             "commanded_contact_wrench", BasicVector(6), self._calc_contact,
             prerequisites_of_calc={self.time_ticket()})

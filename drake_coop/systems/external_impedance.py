@@ -113,7 +113,7 @@ class ExternalImpedance(LeafSystem):
             "desired_motion", BasicVector(MOTION_SIZE), self._calc_desired,
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
         )
-        self.DeclareVectorOutputPort(
+        self._force_commanded = self.DeclareVectorOutputPort(
             "force_commanded_motion", BasicVector(MOTION_SIZE),
             lambda context, output: output.SetFromVector(pack_motion(
                 *self.commanded_leader(context))),
@@ -131,7 +131,7 @@ class ExternalImpedance(LeafSystem):
     def desired_acceleration(self, context) -> tuple[np.ndarray, np.ndarray]:
         """([ẍ_od; ω̇_od], [Δx_ocd; Δẋ_ocd]) at ``context``."""
         state = context.get_discrete_state(self._state_index).get_value()
-        leader = self.commanded_leader(context)
+        leader = unpack_motion(self._force_commanded.Eval(context))
         follower = (state[:3], state[3:12].reshape(3, 3), state[12:])
         model = self.environment
         wrench_error = (model.wrench(leader[0], leader[2][:3])

@@ -28,16 +28,13 @@ class InternalWrenchEstimator(LeafSystem):
         - ...
         - armN_measured_wrench
         output_ports:
-        - internal_wrenches
-        - object_wrench
-        - arm1_internal_wrench
-        - ...
-        - armN_internal_wrench
+        - wrench_split
 
-    ``internal_wrenches`` is h_I stacked (6n); ``object_wrench`` is h_o = J_oᵀ h (6), the net
-    wrench the grasp exerts on the object about its centre; ``<arm>_internal_wrench`` is h_Ii
-    (6, [f; μ], world). ``arms`` maps each arm's name to (its ArmModel, X_OE: its grasp in the
-    object frame). All outputs come from one computation per state (Drake caches it).
+    ``wrench_split`` is [h_I1; …; h_In; h_o] (6n + 6): each arm's internal wrench h_Ii
+    ([f; μ], world), then h_o = J_oᵀ h, the net wrench the grasp exerts on the object about its
+    centre. (The builder splits it with a C++ ``Demultiplexer``, so that handing each arm its part
+    costs no Python.) ``arms`` maps each arm's name to (its ArmModel, X_OE: its grasp in the
+    object frame).
     """
 
     def __init__(self, arms: dict[str, tuple[ArmModel, RigidTransform]],
@@ -55,26 +52,10 @@ class InternalWrenchEstimator(LeafSystem):
         self._count = count
         self._sticks = np.empty((count, 3))
         self._h = np.empty(6 * count)
-        self._split = self.DeclareVectorOutputPort(
-            "split", BasicVector(6 * count + 6), self._calc_split,
+        self.DeclareVectorOutputPort(
+            "wrench_split", BasicVector(6 * count + 6), self._calc_split,
             prerequisites_of_calc={self.all_input_ports_ticket()},
         )
-        split_ticket = {self._split.cache_entry().ticket()}
-        self.DeclareVectorOutputPort(
-            "internal_wrenches", BasicVector(6 * count),
-            lambda context, output: output.SetFromVector(
-                self._split.Eval(context)[:6 * count]),
-            prerequisites_of_calc=split_ticket)
-        self.DeclareVectorOutputPort(
-            "object_wrench", BasicVector(6),
-            lambda context, output: output.SetFromVector(self._split.Eval(context)[6 * count:]),
-            prerequisites_of_calc=split_ticket)
-        for i, arm in enumerate(arms):
-            self.DeclareVectorOutputPort(
-                f"{arm}_internal_wrench", BasicVector(6),
-                lambda context, output, i=i: output.SetFromVector(
-                    self._split.Eval(context)[6 * i:6 * i + 6]),
-                prerequisites_of_calc=split_ticket)
 
     def _calc_split(self, context, output):
         for i, (model, state, wrench) in enumerate(

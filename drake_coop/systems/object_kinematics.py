@@ -35,13 +35,13 @@ class ObjectToEndEffectors(LeafSystem):
         - object_motion
         - object_wrench (only with grasp_compliance)
         output_ports:
-        - arm1_desired_motion
-        - ...
-        - armN_desired_motion
+        - desired_motions
+        - compensated_object_motion (only with grasp_compliance)
 
     All motions are 24-vectors (:mod:`drake_coop.signals`). ``grasps`` maps each arm's name to its
-    X_OE; output ports are named ``<arm>_desired_motion``. ``object_wrench`` is h_o = J_oᵀ h (6,
-    world) and ``grasp_compliance`` K_o⁻¹ (6 x 6, paper order, object frame).
+    X_OE; ``desired_motions`` stacks every arm's x_id (24n), in the order of ``grasps``.
+    ``object_wrench`` is h_o = J_oᵀ h (6, world) and ``grasp_compliance`` K_o⁻¹ (6 x 6, paper
+    order, object frame).
     """
 
     def __init__(self, grasps: dict[str, RigidTransform],
@@ -60,15 +60,11 @@ class ObjectToEndEffectors(LeafSystem):
                 "compensated_object_motion", BasicVector(MOTION_SIZE), self._calc_compensated,
                 prerequisites_of_calc=prerequisites)
             prerequisites = {self._compensated.cache_entry().ticket()}
-        for arm, X_OE in grasps.items():
-            p_OE = X_OE.translation().copy()
-            R_OE = X_OE.rotation().matrix().copy()
-            self.DeclareVectorOutputPort(
-                f"{arm}_desired_motion", BasicVector(MOTION_SIZE),
-                lambda context, output, p_OE=p_OE, R_OE=R_OE: self._calc(context, output,
-                                                                         p_OE, R_OE),
-                prerequisites_of_calc=prerequisites,
-            )
+        self._grasps = [(X_OE.translation().copy(), X_OE.rotation().matrix().copy())
+                        for X_OE in grasps.values()]
+        self.DeclareVectorOutputPort(
+            "desired_motions", BasicVector(MOTION_SIZE * len(grasps)), self._calc_all,
+            prerequisites_of_calc=prerequisites)
 
     def _calc_compensated(self, context, output):
         """x_od moved by K_o⁻¹ h_o: where the rigid grasp must hold the object."""
@@ -81,8 +77,11 @@ class ObjectToEndEffectors(LeafSystem):
             p + R @ offset_O[:3], rotation_from_rotation_vector(R @ offset_O[3:]) @ R,
             twist, acceleration))
 
-    def _calc(self, context, output, p_OE, R_OE):
+    def _calc_all(self, context, output):
         source = self._object if self._compliance is None else self._compensated
         p, R, twist, acceleration = unpack_motion(source.Eval(context))
-        output.SetFromVector(pack_motion(
-            *end_effector_motion_arrays(p, R, twist, acceleration, p_OE, R_OE)))
+        motions = np.empty(MOTION_SIZE * len(self._grasps))
+        for i, (p_OE, R_OE) in enumerate(self._grasps):
+            pack_motion(*end_effector_motion_arrays(p, R, twist, acceleration, p_OE, R_OE),
+                        out=motions[MOTION_SIZE * i:MOTION_SIZE * (i + 1)])
+        output.SetFromVector(motions)
