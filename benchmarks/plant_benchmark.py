@@ -25,9 +25,16 @@ from drake_coop.diagrams import build_hold_diagram
 from drake_coop.integration import grasp_simulator_config
 from drake_coop.run import run_scenario
 from drake_coop.scenario import Scenario
-from drake_coop.systems import commanded_task, contact_force, external_impedance
-from drake_coop.systems import internal_impedance, internal_wrench_estimator, motion_controller
-from drake_coop.systems import object_kinematics, wrench_sensor
+from drake_coop.systems import (
+    commanded_task,
+    contact_force,
+    external_impedance,
+    internal_impedance,
+    internal_wrench_estimator,
+    motion_controller,
+    object_kinematics,
+    wrench_sensor,
+)
 
 
 def hold_real_time_factor(controller: str, scheme: str, duration: float) -> tuple[float, int]:

@@ -47,7 +47,9 @@ class ArmModel:
         self._world = self.plant.world_frame()
         self._origin = np.zeros(3)
         self._jacobian = np.empty((6, self.num_joints))
-        self._qv = np.empty(2 * self.num_joints)
+        # The state last set into ``context`` (the default context's: zero).
+        self._qv = np.concatenate((self.plant.GetPositions(self.context),
+                                   self.plant.GetVelocities(self.context)))
         self._no_forces = MultibodyForces(self.plant)
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
@@ -62,11 +64,16 @@ class ArmModel:
         if not np.isfinite(q).all() or (v is not None and not np.isfinite(v).all()):
             raise NonFiniteSignalError(f"arm model at base {self.X_WB.translation()}: "
                                        f"non-finite joint state q = {q}, v = {v}")
+        # Several stages query the same arm at the same tick: setting an unchanged state again
+        # would only throw away Drake's cached kinematics.
+        n = self.num_joints
         if v is None:
-            self.plant.SetPositions(self.context, q)
-        else:
-            self._qv[:self.num_joints] = q
-            self._qv[self.num_joints:] = v
+            if not np.array_equal(q, self._qv[:n]):
+                self._qv[:n] = q
+                self.plant.SetPositions(self.context, q)
+        elif not (np.array_equal(q, self._qv[:n]) and np.array_equal(v, self._qv[n:])):
+            self._qv[:n] = q
+            self._qv[n:] = v
             self.plant.SetPositionsAndVelocities(self.context, self._qv)
 
     def tool_rotation(self) -> np.ndarray:

@@ -1,5 +1,7 @@
 """The errors drake_coop raises on bad input and on failed runs; each message names its source."""
 
+from numpy.linalg import LinAlgError
+
 
 class ConfigError(ValueError):
     """A configuration value is malformed or out of its allowed range; the message names it."""
@@ -11,3 +13,10 @@ class NonFiniteSignalError(RuntimeError):
 
 class TorqueLimitError(RuntimeError):
     """A controller demanded torque beyond an arm's limit for longer than allowed."""
+
+
+class OrientationErrorTooLarge(LinAlgError):
+    """An angle/axis error left the range where ξ and L of eqs. (8)–(9) serve (L: singular at 90°).
+
+    A ``numpy.linalg.LinAlgError``: the message names the stage, the time and the angle.
+    """

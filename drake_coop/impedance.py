@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from drake_coop.errors import OrientationErrorTooLarge
 from drake_coop.so3 import orientation_error
 
 
@@ -57,6 +58,12 @@ def follower_acceleration(
     Q = R_l @ R_f.T
     q = Q.tolist()
     trace = q[0][0] + q[1][1] + q[2][2]
+    if trace < 1.0 + 2.0 * _COS_MAX_ERROR:  # cos θ = (tr Q − 1) / 2
+        angle = math.degrees(math.acos(max(-1.0, min(1.0, 0.5 * (trace - 1.0)))))
+        raise OrientationErrorTooLarge(
+            f"the angle/axis error between leader and follower is {angle:.1f}°, beyond the "
+            f"{MAX_ORIENTATION_ERROR_DEG:g}° within which ξ and L of eqs. (8)–(9) are used "
+            f"(L is singular at 90°)")
     xi = (0.5 * (q[2][1] - q[1][2]), 0.5 * (q[0][2] - q[2][0]), 0.5 * (q[1][0] - q[0][1]))
     w_l = twist_l[3:].tolist()
     w_f = twist_f[3:].tolist()
@@ -91,6 +98,11 @@ def follower_acceleration(
     return acceleration, errors
 
 
+#: The largest angle/axis error (deg) the stages accept: L's smallest singular value is cos θ.
+MAX_ORIENTATION_ERROR_DEG = 60.0
+_COS_MAX_ERROR = math.cos(math.radians(MAX_ORIENTATION_ERROR_DEG))
+
+
 def _rows(q, v):
     """Q v for Q given as nested lists."""
     return [q[i][0] * v[0] + q[i][1] * v[1] + q[i][2] * v[2] for i in range(3)]
@@ -122,7 +134,7 @@ def _solve_L(q, trace, rhs):
     cofactor0, cofactor1, cofactor2 = e * m - f * k, f * g - d * m, d * k - e * g
     determinant = a * cofactor0 + b * cofactor1 + c * cofactor2
     if abs(determinant) < 1e-12:
-        raise np.linalg.LinAlgError(
+        raise OrientationErrorTooLarge(
             f"the angle/axis matrix L is singular (det L = {determinant:.3g}): the orientation "
             "error has reached 90°")
     r0, r1, r2 = rhs

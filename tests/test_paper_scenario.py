@@ -136,3 +136,27 @@ def test_results_are_written_atomically(paper_run, tmp_path, monkeypatch):
     with pytest.raises(OSError, match="disk full"):
         write_results(paper_run, tmp_path / "out")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("sign, diverges", [(1.0, False), (-1.0, True)])
+def test_internal_force_error_sign_is_proved_in_closed_loop(sign, diverges):
+    """With h_i the wrench the hand exerts on the object, Δh_I = h_I − h_Id is stable and the
+    paper's printed Δh_I = h_Id − h_I makes the stiff grasp diverge within tens of ms."""
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+    from drake_coop.diagrams.cooperative_controller import build_cooperative_diagram
+    from drake_coop.integration import grasp_simulator_config
+
+    built = build_cooperative_diagram(Scenario())
+    for impedance in built.internal_impedances:
+        impedance.wrench_error_sign = sign
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(grasp_simulator_config(built.diagram), simulator)
+    if diverges:
+        with pytest.raises((RuntimeError, ValueError)) as failure:
+            simulator.AdvanceTo(0.2)
+        assert simulator.get_context().get_time() < 0.1, failure.value
+    else:
+        simulator.AdvanceTo(0.2)
+        squeeze = built.loggers["internal_wrenches"].FindLog(simulator.get_context()).data()
+        assert squeeze[1, -1] > 4.5  # arm 1 already pushes most of its 5 N along +y

@@ -48,7 +48,7 @@ from drake_coop import models
 from drake_coop.arm_model import ArmModel
 from drake_coop.config import PlantConfig, grasp_damping, grasp_frame_pose, validate_plant_config
 from drake_coop.initial_conditions import InitialState, solve_initial_state
-from drake_coop.systems.wrench_sensor import ForceTorqueSensor
+from drake_coop.systems.wrench_sensor import ForceTorqueSensor, PlantScratch
 
 
 @dc.dataclass
@@ -173,9 +173,10 @@ def add_cooperative_plant(builder: DiagramBuilder, config: PlantConfig) -> Coope
     plant.SetDefaultFloatingBaseBodyPose(ball, initial_state.ball_pose)
 
     arms = []
+    scratch = PlantScratch(plant)
     for i, arm in enumerate(config.arms):
         sensor = builder.AddNamedSystem(
-            f"{arm.name}_force_torque_sensor", ForceTorqueSensor(plant, bushings[i])
+            f"{arm.name}_force_torque_sensor", ForceTorqueSensor(plant, bushings[i], scratch)
         )
         builder.Connect(plant.get_state_output_port(), sensor.get_input_port())
         arms.append(ArmHandles(

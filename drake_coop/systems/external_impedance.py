@@ -31,6 +31,7 @@ at a tick carries the acceleration computed from the inputs at that tick.
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_coop.errors import OrientationErrorTooLarge
 from drake_coop.impedance import follower_acceleration, integrate_motion
 from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
 
@@ -136,8 +137,12 @@ class ExternalImpedance(LeafSystem):
         model = self.environment
         wrench_error = (model.wrench(leader[0], leader[2][:3])
                         - model.wrench(follower[0], follower[2][:3]))
-        return follower_acceleration(leader, follower, self._inverse_inertia, self.damping,
-                                     self.stiffness, wrench_error)
+        try:
+            return follower_acceleration(leader, follower, self._inverse_inertia, self.damping,
+                                         self.stiffness, wrench_error)
+        except OrientationErrorTooLarge as error:
+            raise OrientationErrorTooLarge(
+                f"{self.get_name()} at t = {context.get_time():.6g} s: {error}") from error
 
     def _calc_desired(self, context, output):
         state = context.get_discrete_state(self._state_index).get_value()

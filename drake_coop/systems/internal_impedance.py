@@ -16,7 +16,8 @@ must move its reference *into* the object, i.e. make x_id − x_ir point outward
 
 the opposite of the paper's printed Δh_Ii = h_Iid − h_Ii, which with this h makes the stiff grasp
 diverge within tens of milliseconds (``shared/notes/cascade-findings.md``;
-``tests/test_stages.py`` proves the sign in closed loop).
+``tests/test_stages.py`` checks the stage's sign; ``tests/test_paper_scenario.py`` shows the
+printed sign diverging in the full closed loop).
 
 D_i, S_i, B_i are computed once, before the run, from the arm's Cartesian inertia at its initial
 configuration (eq. (22)) and kept constant, as Proposition 1 requires.
@@ -29,6 +30,7 @@ motion controller sees no extra delay.
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_coop.errors import OrientationErrorTooLarge
 from drake_coop.impedance import follower_acceleration, integrate_motion
 from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
 
@@ -61,6 +63,9 @@ class InternalImpedance(LeafSystem):
         self.stiffness = np.array(stiffness, dtype=float)
         self.damping = np.array(damping, dtype=float)
         self._inverse_inertia = np.linalg.inv(self.inertia)
+        #: +1: Δh_I = h_I − h_Id (stable, see the module docstring); −1 gives the paper's
+        #: printed h_Id − h_I, kept so that a test can show that it diverges.
+        self.wrench_error_sign = 1.0
         self._period = period
         self._desired = self.DeclareVectorInputPort("desired_motion", MOTION_SIZE)
         self._internal = self.DeclareVectorInputPort("internal_wrench", 6)
@@ -80,9 +85,14 @@ class InternalImpedance(LeafSystem):
         state = context.get_discrete_state(self._state_index).get_value()
         follower = (state[:3], state[3:12].reshape(3, 3), state[12:])
         wrench_error = self._internal.Eval(context) - self._desired_internal.Eval(context)
-        return follower_acceleration(unpack_motion(self._desired.Eval(context)), follower,
-                                     self._inverse_inertia, self.damping, self.stiffness,
-                                     wrench_error)
+        wrench_error *= self.wrench_error_sign
+        try:
+            return follower_acceleration(unpack_motion(self._desired.Eval(context)), follower,
+                                         self._inverse_inertia, self.damping, self.stiffness,
+                                         wrench_error)
+        except OrientationErrorTooLarge as error:
+            raise OrientationErrorTooLarge(
+                f"{self.get_name()} at t = {context.get_time():.6g} s: {error}") from error
 
     def _calc_reference(self, context, output):
         state = context.get_discrete_state(self._state_index).get_value()

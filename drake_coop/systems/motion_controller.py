@@ -19,7 +19,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_coop.arm_model import ArmModel
-from drake_coop.errors import NonFiniteSignalError, TorqueLimitError
+from drake_coop.errors import NonFiniteSignalError, OrientationErrorTooLarge, TorqueLimitError
 from drake_coop.impedance import follower_acceleration
 from drake_coop.signals import MOTION_SIZE, unpack_motion
 
@@ -92,7 +92,11 @@ class MotionController(LeafSystem):
             arm.set_state(x[:n], x[n:])
         except NonFiniteSignalError as error:
             raise NonFiniteSignalError(f"{self.get_name()} at t = {time:.6g} s: {error}") from error
-        u, _, J = self._task_space_input(context, x)
+        try:
+            u, _, J = self._task_space_input(context, x)
+        except OrientationErrorTooLarge as error:
+            raise OrientationErrorTooLarge(
+                f"{self.get_name()} at t = {time:.6g} s: {error}") from error
         u -= arm.bias_acceleration()
         torque = arm.inertial_torques(np.linalg.solve(J, u))  # M J⁻¹(u − J̇q̇) + C q̇
         torque += arm.gravity_torques()

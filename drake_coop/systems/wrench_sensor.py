@@ -34,16 +34,17 @@ class ForceTorqueSensor(LeafSystem):
         - measured_wrench
 
     ``plant_state`` is the full state of the cooperative plant; ``measured_wrench`` is h_i (6),
-    [f; μ] in world, about the tool frame origin. The sensor evaluates the bushing on a private
-    context of ``plant`` that mirrors the plant's default parameters.
+    [f; μ] in world, about the tool frame origin. The sensor evaluates the bushing on a scratch
+    context of ``plant`` (default parameters); the sensors of one plant can share one
+    :class:`PlantScratch`, so that the plant's kinematics are computed once per state for all.
     """
 
-    def __init__(self, plant: MultibodyPlant, bushing: LinearBushingRollPitchYaw):
+    def __init__(self, plant: MultibodyPlant, bushing: LinearBushingRollPitchYaw,
+                 scratch: "PlantScratch | None" = None):
         super().__init__()
-        self._plant = plant
         self._bushing = bushing
         self._frame = bushing.frameA()
-        self._context = plant.CreateDefaultContext()
+        self._scratch = scratch or PlantScratch(plant)
         self._wrench = np.empty(6)
         self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
         self.DeclareVectorOutputPort(
@@ -58,10 +59,26 @@ class ForceTorqueSensor(LeafSystem):
                 f"{self.get_name()}: the plant state is not finite at "
                 f"t = {context.get_time():.6g} s (the simulation diverged before this read)"
             )
-        self._plant.SetPositionsAndVelocities(self._context, state)
-        F_A_A = self._bushing.CalcBushingSpatialForceOnFrameA(self._context)
-        R_WA = self._frame.CalcRotationMatrixInWorld(self._context).matrix()
+        context = self._scratch.context_at(state)
+        F_A_A = self._bushing.CalcBushingSpatialForceOnFrameA(context)
+        R_WA = self._frame.CalcRotationMatrixInWorld(context).matrix()
         wrench = self._wrench
         wrench[:3] = R_WA @ F_A_A.translational()
         wrench[3:] = R_WA @ F_A_A.rotational()
         output.SetFromVector(-wrench)
+
+
+class PlantScratch:
+    """A scratch context of a plant, set to a given state only when that state changes."""
+
+    def __init__(self, plant: MultibodyPlant):
+        self._plant = plant
+        self._context = plant.CreateDefaultContext()
+        self._state = plant.GetPositionsAndVelocities(self._context)
+
+    def context_at(self, state: np.ndarray):
+        """The scratch context holding ``state`` (the plant's full [q; v])."""
+        if not np.array_equal(state, self._state):
+            self._state[:] = state
+            self._plant.SetPositionsAndVelocities(self._context, state)
+        return self._context
