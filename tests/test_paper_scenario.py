@@ -160,3 +160,32 @@ def test_internal_force_error_sign_is_proved_in_closed_loop(sign, diverges):
         simulator.AdvanceTo(0.2)
         squeeze = built.loggers["internal_wrenches"].FindLog(simulator.get_context()).data()
         assert squeeze[1, -1] > 4.5  # arm 1 already pushes most of its 5 N along +y
+
+
+def test_commands_can_come_from_outside_the_diagram():
+    """With export_commands the cascade follows commands fixed on the diagram's input ports."""
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+    from drake_coop.diagrams.cooperative_controller import build_cooperative_diagram
+    from drake_coop.integration import grasp_simulator_config
+    from drake_coop.signals import pack_motion
+
+    scenario = Scenario()
+    built = build_cooperative_diagram(scenario, export_commands=True)
+    assert built.task is None
+    diagram = built.diagram
+    context = diagram.CreateDefaultContext()
+    X_WO = scenario.plant.ball.initial_pose.GetDeterministicValue()
+    hold = pack_motion(X_WO.translation(), X_WO.rotation().matrix(), np.zeros(6), np.zeros(6))
+    squeeze = np.zeros(12)
+    squeeze[1], squeeze[7] = 2.0, -2.0  # 2 N each along the grasp line, a step
+    diagram.GetInputPort("commanded_motion").FixValue(context, hold)
+    diagram.GetInputPort("commanded_contact_wrench").FixValue(context, np.zeros(6))
+    diagram.GetInputPort("desired_internal_wrenches").FixValue(context, squeeze)
+    simulator = Simulator(diagram, context)
+    ApplySimulatorConfig(grasp_simulator_config(diagram), simulator)
+    simulator.AdvanceTo(0.6)
+    internal = built.loggers["internal_wrenches"].FindLog(simulator.get_context()).data()[:, -1]
+    np.testing.assert_allclose(internal[[1, 7]], [2.0, -2.0], atol=0.02)
+    ball = built.loggers["ball_state"].FindLog(simulator.get_context()).data()[4:7, -1]
+    np.testing.assert_allclose(ball, X_WO.translation(), atol=1e-4)

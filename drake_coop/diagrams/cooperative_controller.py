@@ -21,7 +21,13 @@ import math
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, Multiplexer, VectorLogSink
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    LogVectorOutput,
+    Multiplexer,
+    PassThrough,
+    VectorLogSink,
+)
 
 from drake_coop.diagrams.cooperative_plant import CooperativePlant, add_cooperative_plant
 from drake_coop.impedance import tuned_impedance
@@ -48,7 +54,7 @@ class CooperativeDiagram:
     scenario: Scenario
     diagram: Diagram
     cell: CooperativePlant
-    task: CommandedTask
+    task: CommandedTask | None  #: None when the commands are exported input ports
     external_impedance: ExternalImpedance
     internal_impedances: list[InternalImpedance]
     motion_controllers: list[MotionController]
@@ -96,16 +102,41 @@ def check_task_feasible(scenario: Scenario, cell: CooperativePlant,
                 label=f"task at t = {t:.3g} s, arms[{i}] ({arm.name!r})")
 
 
-def build_cooperative_diagram(scenario: Scenario) -> CooperativeDiagram:
-    """Validate ``scenario``, check the task is feasible, and build the whole diagram."""
+#: The command signals: name -> size (n: number of arms). With ``export_commands`` they are
+#: the diagram's input ports, otherwise the CommandedTask of ``scenario.task`` drives them.
+def command_sizes(count: int) -> dict[str, int]:
+    return {"commanded_motion": MOTION_SIZE, "commanded_contact_wrench": 6,
+            "desired_internal_wrenches": 6 * count}
+
+
+def build_cooperative_diagram(scenario: Scenario,
+                              export_commands: bool = False) -> CooperativeDiagram:
+    """Validate ``scenario``, check the task is feasible, and build the whole diagram.
+
+    With ``export_commands`` the diagram has no CommandedTask: its input ports
+    ``commanded_motion`` (x_oc, 24, :mod:`drake_coop.signals`), ``commanded_contact_wrench``
+    (h_ext,c, 6) and ``desired_internal_wrenches`` (h_Iid of every arm, 6n) take the commands
+    from outside (a user's own trajectory sources, a planner, ...); their values at t = 0 must
+    agree with the initial state (the ball at rest at ``plant.ball.initial_pose``, no squeeze).
+    """
     validate_scenario(scenario)
     control = scenario.controller
     period = 1.0 / control.rate
     builder = DiagramBuilder()
     cell = add_cooperative_plant(builder, scenario.plant)
     grasps = {arm.name: arm.X_OG for arm in cell.arms}
-    task = builder.AddSystem(make_commanded_task(scenario, grasps))
-    check_task_feasible(scenario, cell, task)
+    # The commands pass through C++ PassThrough systems: from the task, or from exported inputs.
+    commands = {name: builder.AddNamedSystem(f"{name}_command", PassThrough(size))
+                for name, size in command_sizes(len(cell.arms)).items()}
+    task = None
+    if export_commands:
+        for name, system in commands.items():
+            builder.ExportInput(system.get_input_port(), name)
+    else:
+        task = builder.AddSystem(make_commanded_task(scenario, grasps))
+        check_task_feasible(scenario, cell, task)
+        for name, system in commands.items():
+            builder.Connect(task.GetOutputPort(name), system.get_input_port())
 
     X_WO = scenario.plant.ball.initial_pose.GetDeterministicValue()
     at_rest = np.zeros(6)
@@ -137,16 +168,16 @@ def build_cooperative_diagram(scenario: Scenario) -> CooperativeDiagram:
                     desired_motions.get_input_port())
     desired_internal = builder.AddNamedSystem("desired_internal_wrenches",
                                               Demultiplexer([6] * count))
-    builder.Connect(task.GetOutputPort("desired_internal_wrenches"),
+    builder.Connect(commands["desired_internal_wrenches"].get_output_port(),
                     desired_internal.get_input_port())
     internal_wrenches = builder.AddNamedSystem("internal_wrenches", Multiplexer([6] * count))
     for i in range(count):
         builder.Connect(split.get_output_port(i), internal_wrenches.get_input_port(i))
     if compliance is not None:
         builder.Connect(split.get_output_port(count), kinematics.GetInputPort("object_wrench"))
-    builder.Connect(task.GetOutputPort("commanded_motion"),
+    builder.Connect(commands["commanded_motion"].get_output_port(),
                     external.GetInputPort("commanded_motion"))
-    builder.Connect(task.GetOutputPort("commanded_contact_wrench"),
+    builder.Connect(commands["commanded_contact_wrench"].get_output_port(),
                     external.GetInputPort("commanded_contact_wrench"))
     builder.Connect(external.GetOutputPort("desired_motion"),
                     kinematics.GetInputPort("object_motion"))
@@ -188,14 +219,14 @@ def build_cooperative_diagram(scenario: Scenario) -> CooperativeDiagram:
 
     log_period = scenario.simulation.log_period
     logged = {
-        "commanded_motion": task.GetOutputPort("commanded_motion"),
+        "commanded_motion": commands["commanded_motion"].get_output_port(),
         "force_commanded_motion": external.GetOutputPort("force_commanded_motion"),
         "desired_object_motion": external.GetOutputPort("desired_motion"),
-        "commanded_contact_wrench": task.GetOutputPort("commanded_contact_wrench"),
+        "commanded_contact_wrench": commands["commanded_contact_wrench"].get_output_port(),
         "ball_state": cell.ball_state_output_port(),
         "contact_force": contact.get_output_port(),
         "internal_wrenches": internal_wrenches.get_output_port(),
-        "desired_internal_wrenches": task.GetOutputPort("desired_internal_wrenches"),
+        "desired_internal_wrenches": commands["desired_internal_wrenches"].get_output_port(),
     }
     for i, arm in enumerate(cell.arms):
         logged[f"{arm.name}/measured_wrench"] = cell.measured_wrench_output_port(i)
