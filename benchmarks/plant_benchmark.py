@@ -9,12 +9,12 @@ control, steps <= 1 ms); then the full paper scenario (``drake-coop run``'s simu
 writing files). Each figure is the best of ``--repeats`` runs of simulated time / wall time of the
 simulation alone; ratios are relative to the first row of this same run.
 
-Second table: the mean wall time per control tick of each stage's Python code in the paper
-scenario (exclusive: time spent in a stage's own callbacks, not in the stages it evaluates).
+Second table: the wall time of each stage's work in one control tick, measured on the stage alone
+with its inputs fixed to their values in the paper scenario at t = 0.6 s.
 """
 
 import argparse
-import collections
+import itertools
 import time
 
 import numpy as np
@@ -22,19 +22,10 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.config import PlantConfig
 from drake_coop.diagrams import build_hold_diagram
+from drake_coop.diagrams.cooperative_controller import build_cooperative_diagram
 from drake_coop.integration import grasp_simulator_config
 from drake_coop.run import run_scenario
 from drake_coop.scenario import Scenario
-from drake_coop.systems import (
-    commanded_task,
-    contact_force,
-    external_impedance,
-    internal_impedance,
-    internal_wrench_estimator,
-    motion_controller,
-    object_kinematics,
-    wrench_sensor,
-)
 
 
 def hold_real_time_factor(controller: str, scheme: str, duration: float) -> tuple[float, int]:
@@ -56,59 +47,86 @@ def scenario_real_time_factor() -> tuple[float, int]:
     return result.summary["real_time_factor"], round(result.simulated_time / step)
 
 
-#: The Python callbacks of each stage, timed exclusively.
-STAGES = {
-    "CommandedTask": (commanded_task.CommandedTask,
-                      ["_calc_motion", "_calc_internal", "_calc_contact"]),
-    "ExternalImpedance": (external_impedance.ExternalImpedance,
-                          ["_calc_desired", "_update", "commanded_leader"]),
-    "ObjectToEndEffectors": (object_kinematics.ObjectToEndEffectors,
-                             ["_calc_all", "_calc_compensated"]),
-    "InternalWrenchEstimator": (internal_wrench_estimator.InternalWrenchEstimator,
-                                ["_calc_split"]),
-    "InternalImpedance (per arm)": (internal_impedance.InternalImpedance,
-                                    ["_calc_reference", "_update"]),
-    "MotionController (per arm)": (motion_controller.MotionController, ["_update"]),
-    "ForceTorqueSensor (per arm)": (wrench_sensor.ForceTorqueSensor, ["_calc_wrench"]),
-    "ContactForceSensor (logging)": (contact_force.ContactForceSensor, ["_calc"]),
-}
+def _standalone_context(system, root_context):
+    """A context of ``system`` alone, its inputs fixed to their values in ``root_context``."""
+    context = system.CreateDefaultContext()
+    inside = system.GetMyContextFromRoot(root_context)
+    context.SetTimeStateAndParametersFrom(inside)
+    for i in range(system.num_input_ports()):
+        port = system.get_input_port(i)
+        port.FixValue(context, port.Eval(inside))
+    return context
 
 
-def stage_tick_times() -> dict[str, float]:
-    """Exclusive Python wall time per control tick of each stage, in µs (per arm where noted)."""
-    totals = collections.Counter()
-    stack = []
-    originals = []
+def stage_tick_times(repeats: int = 2000) -> dict[str, float]:
+    """Wall time (µs) of each stage's work in one control tick, the stage alone.
 
-    def timed(stage, method):
-        def wrapper(*args, **kwargs):
-            stack.append(0.0)
-            start = time.perf_counter()
-            try:
-                return method(*args, **kwargs)
-            finally:
-                elapsed = time.perf_counter() - start
-                children = stack.pop()
-                totals[stage] += elapsed - children
-                if stack:
-                    stack[-1] += elapsed
-        return wrapper
+    The paper scenario runs to t = 0.6 s (in contact, squeezing); each stage then gets a context
+    of its own with its inputs fixed to their values there, and does what it does once per tick
+    (its outputs, its discrete update) ``repeats`` times. Before each repetition an input is
+    re-fixed (or the time advanced) so that nothing is served from Drake's caches; that cost is
+    measured alone and subtracted.
+    """
+    built = build_cooperative_diagram(Scenario())
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(grasp_simulator_config(built.diagram), simulator)
+    simulator.AdvanceTo(0.6)
+    root = simulator.get_context()
 
-    for stage, (cls, names) in STAGES.items():
-        for name in names:
-            method = getattr(cls, name)
-            originals.append((cls, name, method))
-            setattr(cls, name, timed(stage, method))
-    try:
-        scenario = Scenario()
-        result = run_scenario(scenario)
-    finally:
-        for cls, name, method in originals:
-            setattr(cls, name, method)
-    ticks = result.simulated_time * scenario.controller.rate
-    arms = len(scenario.plant.arms)
-    return {stage: totals[stage] / ticks * 1e6 / (arms if "per arm" in stage else 1)
-            for stage in STAGES}
+    def outputs(*names):
+        return lambda system, context: [system.GetOutputPort(n).Eval(context) for n in names]
+
+    def with_update(*names):
+        def work(system, context):
+            outputs(*names)(system, context)
+            system.EvalUniquePeriodicDiscreteUpdate(context)
+        return work
+
+    kinematics = built.diagram.GetSubsystemByName("object_to_end_effectors")
+    stages = {
+        "CommandedTask": (built.task, outputs("commanded_motion", "desired_internal_wrenches",
+                                              "commanded_contact_wrench"), True),
+        "ExternalImpedance": (built.external_impedance,
+                              with_update("desired_motion", "force_commanded_motion"), False),
+        "ObjectToEndEffectors": (kinematics, outputs("compensated_object_motion",
+                                                     "desired_motions"), False),
+        "InternalWrenchEstimator": (built.estimator, outputs("wrench_split"), False),
+        "InternalImpedance (per arm)": (built.internal_impedances[0],
+                                        with_update("reference_motion"), False),
+        "MotionController (per arm)": (built.motion_controllers[0],
+                                       lambda system, context:
+                                       system.EvalUniquePeriodicDiscreteUpdate(context), False),
+        "ForceTorqueSensor (per arm)": (built.cell.arms[0].sensor, outputs("measured_wrench"),
+                                        False),
+    }
+    times = {}
+    for stage, (system, work, time_driven) in stages.items():
+        context = _standalone_context(system, root)
+        if time_driven:
+            def refresh(context=context):
+                context.SetTime(context.get_time() + 1e-9)
+        else:
+            port = system.get_input_port(0)
+            value = port.Eval(context).copy()
+            if stage.startswith("ForceTorqueSensor"):
+                # the scratch context skips unchanged states: alternate two
+                values = itertools.cycle([value, value + 1e-12])
+
+                def refresh(port=port, context=context, values=values):
+                    port.FixValue(context, next(values))
+            else:
+                def refresh(port=port, context=context, value=value):
+                    port.FixValue(context, value)
+        start = time.perf_counter()
+        for _ in range(repeats):
+            refresh()
+        baseline = time.perf_counter() - start
+        start = time.perf_counter()
+        for _ in range(repeats):
+            refresh()
+            work(system, context)
+        times[stage] = (time.perf_counter() - start - baseline) / repeats * 1e6
+    return times
 
 
 def main() -> None:
@@ -137,7 +155,7 @@ def main() -> None:
         rtf, steps = max(measure() for _ in range(args.repeats))
         baseline = baseline or rtf
         print(f"{label:<44} {scheme:<20} {rtf:>15.2f}x {rtf / baseline:>6.2f} {steps:>7d}")
-    print("\nPython wall time per control tick in the paper scenario (exclusive, mean):")
+    print("\nWall time of each stage's work per control tick (the stage alone, inputs fixed):")
     times = stage_tick_times()
     for stage, microseconds in times.items():
         print(f"  {stage:<32} {microseconds:7.1f} us")

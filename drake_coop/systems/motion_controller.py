@@ -106,7 +106,8 @@ class MotionController(LeafSystem):
                 f"{self.get_name()} at t = {time:.6g} s: non-finite torque {torque} "
                 f"(state {x}, measured wrench {self._wrench.Eval(context)})")
         since = discrete_state.get_value(self._saturation_group)[0]
-        if (np.abs(torque) > self._limits).any():
+        saturated = (np.abs(torque) > self._limits).any()
+        if saturated:
             since = time if since < 0 else since
             if time - since > self._max_saturation_time:
                 joint = int(np.argmax(np.abs(torque) / self._limits))
@@ -117,5 +118,7 @@ class MotionController(LeafSystem):
                     f"{self._max_saturation_time:g} s)")
         else:
             since = -1.0
-        discrete_state.set_value(self._torque_group, np.clip(torque, -self._limits, self._limits))
+        if saturated:
+            torque = np.clip(torque, -self._limits, self._limits)
+        discrete_state.set_value(self._torque_group, torque)
         discrete_state.set_value(self._saturation_group, [since])
