@@ -24,16 +24,15 @@ f_c / S_o *above* the surface with no contact at all.) The shift's rate is not f
 the commanded force changes, (21) smooths the approach with D_o, B_o − ΣB_env, S_o − ΣS_env, the
 paper's tuning being critically damped at √(98.7 / 0.1) = 31.4 rad/s.
 
-The state x_od (pose and twist) advances once per period by a semi-implicit Euler step; the output
-at a tick carries the acceleration computed from the inputs at that tick.
+The state x_od (pose and twist) advances once per period
+(:mod:`drake_coop.systems.impedance_stage`).
 """
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector
 
-from drake_coop.errors import OrientationErrorTooLarge
-from drake_coop.impedance import follower_acceleration, integrate_motion
 from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
+from drake_coop.systems.impedance_stage import ImpedanceStage
 
 
 class EnvironmentModel:
@@ -73,7 +72,7 @@ class EnvironmentModel:
         return position - (force / self.stiffness) * self.normal
 
 
-class ExternalImpedance(LeafSystem):
+class ExternalImpedance(ImpedanceStage):
     """x_od from x_oc and the commanded contact wrench, by the impedance law (16).
 
     .. pydrake_system::
@@ -97,31 +96,21 @@ class ExternalImpedance(LeafSystem):
     def __init__(self, inertia, damping, stiffness, environment: EnvironmentModel,
                  initial_motion: np.ndarray, period: float = 1e-3,
                  name: str = "external_impedance"):
-        super().__init__()
+        selection = environment.selection
+        super().__init__(
+            inertia, np.array(damping, dtype=float) + environment.damping * selection,
+            np.array(stiffness, dtype=float) + environment.stiffness * selection,
+            initial_motion, period, "desired_motion")
         self.set_name(name)
         self.environment = environment
-        selection = environment.selection
-        self.inertia = np.array(inertia, dtype=float)
-        self.damping = np.array(damping, dtype=float) + environment.damping * selection
-        self.stiffness = np.array(stiffness, dtype=float) + environment.stiffness * selection
-        self._inverse_inertia = np.linalg.inv(self.inertia)
-        self._period = period
         self._commanded = self.DeclareVectorInputPort("commanded_motion", MOTION_SIZE)
         self._contact = self.DeclareVectorInputPort("commanded_contact_wrench", 6)
-        p, R, twist, _ = unpack_motion(np.asarray(initial_motion, dtype=float))
-        self._state_index = self.DeclareDiscreteState(np.concatenate((p, R.reshape(9), twist)))
-        self._desired = self.DeclareVectorOutputPort(
-            "desired_motion", BasicVector(MOTION_SIZE), self._calc_desired,
-            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
-        )
         self._force_commanded = self.DeclareVectorOutputPort(
             "force_commanded_motion", BasicVector(MOTION_SIZE),
             lambda context, output: output.SetFromVector(pack_motion(
                 *self.commanded_leader(context))),
             prerequisites_of_calc={self.all_input_ports_ticket()},
         )
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self._motion = np.empty(MOTION_SIZE)
 
     def commanded_leader(self, context):
         """x_oc moved to where the model gives the commanded contact force: (p, R, twist, acc)."""
@@ -129,30 +118,15 @@ class ExternalImpedance(LeafSystem):
         force = -float(self.environment.normal @ self._contact.Eval(context)[:3])
         return self.environment.shifted_for_force(p, force), R, twist, acceleration
 
+    def leader(self, context):
+        """The force-shifted x_oc (computed once per state: the output port caches it)."""
+        return unpack_motion(self._force_commanded.Eval(context))
+
+    def wrench(self, context, leader, follower) -> np.ndarray:
+        """Δh_ext,cd = h_ext(x_oc) − h_ext(x_od), both from the environment model (19)."""
+        model = self.environment
+        return model.wrench(leader[0], leader[2][:3]) - model.wrench(follower[0], follower[2][:3])
+
     def desired_acceleration(self, context) -> tuple[np.ndarray, np.ndarray]:
         """([ẍ_od; ω̇_od], [Δx_ocd; Δẋ_ocd]) at ``context``."""
-        state = context.get_discrete_state(self._state_index).get_value()
-        leader = unpack_motion(self._force_commanded.Eval(context))
-        follower = (state[:3], state[3:12].reshape(3, 3), state[12:])
-        model = self.environment
-        wrench_error = (model.wrench(leader[0], leader[2][:3])
-                        - model.wrench(follower[0], follower[2][:3]))
-        try:
-            return follower_acceleration(leader, follower, self._inverse_inertia, self.damping,
-                                         self.stiffness, wrench_error)
-        except OrientationErrorTooLarge as error:
-            raise OrientationErrorTooLarge(
-                f"{self.get_name()} at t = {context.get_time():.6g} s: {error}") from error
-
-    def _calc_desired(self, context, output):
-        state = context.get_discrete_state(self._state_index).get_value()
-        acceleration, _ = self.desired_acceleration(context)
-        output.SetFromVector(pack_motion(state[:3], state[3:12], state[12:], acceleration,
-                                         out=self._motion))
-
-    def _update(self, context, discrete_state):
-        state = context.get_discrete_state(self._state_index).get_value()
-        acceleration = self._desired.Eval(context)[18:]
-        p, R, twist = integrate_motion(state[:3], state[3:12].reshape(3, 3), state[12:],
-                                       acceleration, self._period)
-        discrete_state.set_value(self._state_index, np.concatenate((p, R.reshape(9), twist)))
+        return self.follower_acceleration(context)

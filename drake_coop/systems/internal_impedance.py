@@ -24,21 +24,16 @@ configuration (eq. (22)) and kept constant, as Proposition 1 requires.
 
 The state x_ir (pose and twist) advances once per period by a semi-implicit Euler step; the output
 at a tick is that state with the acceleration computed from the inputs at the same tick, so the
-motion controller sees no extra delay.
+motion controller sees no extra delay (:mod:`drake_coop.systems.impedance_stage`).
 """
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.errors import OrientationErrorTooLarge
-from drake_coop.impedance import follower_acceleration, integrate_motion
-from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
-
-#: Layout of the discrete state: p_r (3), R_r (9, row-major), twist_r (6).
-_STATE_SIZE = 18
+from drake_coop.signals import MOTION_SIZE, unpack_motion
+from drake_coop.systems.impedance_stage import ImpedanceStage
 
 
-class InternalImpedance(LeafSystem):
+class InternalImpedance(ImpedanceStage):
     """x_ir from x_id and the internal-wrench error, by the impedance law (12).
 
     .. pydrake_system::
@@ -52,57 +47,31 @@ class InternalImpedance(LeafSystem):
         - reference_motion
 
     ``desired_motion`` x_id (24), ``internal_wrench`` h_Ii and ``desired_internal_wrench`` h_Iid
-    (6 each, [f; μ], world), ``reference_motion`` x_ir (24, with its acceleration).
+    (6 each, [f; μ], world), ``reference_motion`` x_ir (24, with its acceleration). ``inertia``,
+    ``stiffness``, ``damping`` are D_i, S_i, B_i (6 x 6, from the tuning (22)–(24)).
     """
 
     def __init__(self, inertia, stiffness, damping, initial_motion: np.ndarray,
                  period: float = 1e-3, name: str = "internal_impedance"):
-        super().__init__()
+        super().__init__(inertia, damping, stiffness, initial_motion, period, "reference_motion")
         self.set_name(name)
-        self.inertia = np.array(inertia, dtype=float)
-        self.stiffness = np.array(stiffness, dtype=float)
-        self.damping = np.array(damping, dtype=float)
-        self._inverse_inertia = np.linalg.inv(self.inertia)
-        #: +1: Δh_I = h_I − h_Id (stable, see the module docstring); −1 gives the paper's
-        #: printed h_Id − h_I, kept so that a test can show that it diverges.
-        self.wrench_error_sign = 1.0
-        self._period = period
         self._desired = self.DeclareVectorInputPort("desired_motion", MOTION_SIZE)
         self._internal = self.DeclareVectorInputPort("internal_wrench", 6)
         self._desired_internal = self.DeclareVectorInputPort("desired_internal_wrench", 6)
-        p, R, twist, _ = unpack_motion(np.asarray(initial_motion, dtype=float))
-        initial = np.concatenate((p, R.reshape(9), twist))
-        self._state_index = self.DeclareDiscreteState(initial)
-        self._reference = self.DeclareVectorOutputPort(
-            "reference_motion", BasicVector(MOTION_SIZE), self._calc_reference,
-            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
-        )
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self._motion = np.empty(MOTION_SIZE)
+        #: +1: Δh_I = h_I − h_Id (stable, see the module docstring); −1 gives the paper's
+        #: printed h_Id − h_I, kept so that a test can show that it diverges.
+        self.wrench_error_sign = 1.0
+
+    def leader(self, context):
+        """x_id: (p, R, twist, acceleration)."""
+        return unpack_motion(self._desired.Eval(context))
+
+    def wrench(self, context, leader, follower) -> np.ndarray:
+        """Δh_Ii = h_Ii − h_Iid (times ``wrench_error_sign``)."""
+        error = self._internal.Eval(context) - self._desired_internal.Eval(context)
+        error *= self.wrench_error_sign
+        return error
 
     def reference_acceleration(self, context) -> tuple[np.ndarray, np.ndarray]:
         """([ẍ_ir; ω̇_ir], [Δx̃_i; Δẋ̃_i]) at ``context``."""
-        state = context.get_discrete_state(self._state_index).get_value()
-        follower = (state[:3], state[3:12].reshape(3, 3), state[12:])
-        wrench_error = self._internal.Eval(context) - self._desired_internal.Eval(context)
-        wrench_error *= self.wrench_error_sign
-        try:
-            return follower_acceleration(unpack_motion(self._desired.Eval(context)), follower,
-                                         self._inverse_inertia, self.damping, self.stiffness,
-                                         wrench_error)
-        except OrientationErrorTooLarge as error:
-            raise OrientationErrorTooLarge(
-                f"{self.get_name()} at t = {context.get_time():.6g} s: {error}") from error
-
-    def _calc_reference(self, context, output):
-        state = context.get_discrete_state(self._state_index).get_value()
-        acceleration, _ = self.reference_acceleration(context)
-        output.SetFromVector(pack_motion(state[:3], state[3:12], state[12:], acceleration,
-                                         out=self._motion))
-
-    def _update(self, context, discrete_state):
-        state = context.get_discrete_state(self._state_index).get_value()
-        acceleration = self._reference.Eval(context)[18:]
-        p, R, twist = integrate_motion(state[:3], state[3:12].reshape(3, 3), state[12:],
-                                       acceleration, self._period)
-        discrete_state.set_value(self._state_index, np.concatenate((p, R.reshape(9), twist)))
+        return self.follower_acceleration(context)
