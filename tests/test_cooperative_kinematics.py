@@ -1,9 +1,9 @@
 """Property tests for drake_coop.cooperative_kinematics (Heck et al. Sec. II)."""
 
 import numpy as np
-from hypothesis import assume, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
-from pydrake.common.eigen_geometry import AngleAxis, Quaternion
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialAcceleration, SpatialForce, SpatialVelocity
 
@@ -20,22 +20,10 @@ from drake_coop.cooperative_kinematics import (
     twist_from_spatial_velocity,
     wrench_from_spatial_force,
 )
+from tests.strategies import drake_rotations as rotations
+from tests.strategies import vectors
 
 PROPERTY = settings(max_examples=200, deadline=None)
-
-
-def vectors(bound, size=3):
-    return st.tuples(*[st.floats(-bound, bound)] * size).map(np.array)
-
-
-@st.composite
-def rotations(draw):
-    """RotationMatrix from a random unit quaternion."""
-    q = draw(vectors(1.0, size=4))
-    norm = np.linalg.norm(q)
-    assume(norm > 0.1)
-    w, x, y, z = q / norm
-    return RotationMatrix(Quaternion(w, x, y, z))
 
 
 def poses(bound=1.0):

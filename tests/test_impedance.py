@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from pydrake.common.eigen_geometry import AngleAxis, Quaternion
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RotationMatrix
 
 from drake_coop.impedance import (
@@ -24,14 +24,11 @@ from drake_coop.impedance import (
 )
 from drake_coop.so3 import angle_axis_L, angle_axis_L_dot, orientation_error
 from tests.conftest import damped_response
+from tests.strategies import rotations, vectors
 
 PROPERTY = settings(max_examples=200, deadline=None)
 #: The law's cases draw ~90 floats each; 100 examples keep each test near a second.
 LAW_PROPERTY = settings(max_examples=100, deadline=None)
-
-
-def vectors(bound, size=3):
-    return st.tuples(*[st.floats(-bound, bound)] * size).map(np.array)
 
 
 def drake_rotation(rotation_vector):
@@ -42,16 +39,6 @@ def drake_rotation(rotation_vector):
     axis = rotation_vector / angle
     axis /= np.linalg.norm(axis)  # exact unit length even for tiny (inexact) divisions
     return RotationMatrix(AngleAxis(angle, axis)).matrix()
-
-
-@st.composite
-def rotations(draw):
-    """Rotation matrices from random unit quaternions."""
-    q = draw(vectors(1.0, size=4))
-    norm = np.linalg.norm(q)
-    assume(norm > 0.1)
-    w, x, y, z = q / norm
-    return RotationMatrix(Quaternion(w, x, y, z)).matrix()
 
 
 @st.composite

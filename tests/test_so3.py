@@ -3,7 +3,7 @@
 import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from pydrake.common.eigen_geometry import AngleAxis, Quaternion
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RotationMatrix
 
 from drake_coop.so3 import (
@@ -13,22 +13,9 @@ from drake_coop.so3 import (
     orientation_error,
     skew,
 )
+from tests.strategies import rotations, vectors
 
 PROPERTY = settings(max_examples=200, deadline=None)
-
-
-def vectors(bound, size=3):
-    return st.tuples(*[st.floats(-bound, bound)] * size).map(np.array)
-
-
-@st.composite
-def rotations(draw):
-    """Rotation matrices from random unit quaternions."""
-    q = draw(vectors(1.0, size=4))
-    norm = np.linalg.norm(q)
-    assume(norm > 0.1)
-    w, x, y, z = q / norm
-    return RotationMatrix(Quaternion(w, x, y, z)).matrix()
 
 
 def rotation_from_vector(rotation_vector):

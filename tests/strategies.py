@@ -1,0 +1,27 @@
+"""Hypothesis strategies shared by the property tests."""
+
+import numpy as np
+from hypothesis import assume
+from hypothesis import strategies as st
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
+
+
+def vectors(bound, size=3):
+    """Arrays of ``size`` floats in [−bound, bound]."""
+    return st.tuples(*[st.floats(-bound, bound)] * size).map(np.array)
+
+
+@st.composite
+def drake_rotations(draw):
+    """Drake RotationMatrix objects from random unit quaternions."""
+    q = draw(vectors(1.0, size=4))
+    norm = np.linalg.norm(q)
+    assume(norm > 0.1)
+    w, x, y, z = q / norm
+    return RotationMatrix(Quaternion(w, x, y, z))
+
+
+def rotations():
+    """Rotation matrices (3 x 3 arrays) from random unit quaternions."""
+    return drake_rotations().map(lambda R: R.matrix())
