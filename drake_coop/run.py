@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from drake_coop.analysis import initial_spectral_radius
+from drake_coop.analysis import closed_loop_multipliers, initial_spectral_radius, spectral_radius
 from drake_coop.diagrams.cooperative_controller import (
     CooperativeDiagram,
     build_cooperative_diagram,
@@ -51,10 +51,13 @@ class RunResult:
     summary: dict
 
 
-def run_scenario(scenario: Scenario, progress: bool = False) -> RunResult:
+def run_scenario(scenario: Scenario, progress: bool = False,
+                 analyze_final_hold: bool = True) -> RunResult:
     """Build and simulate ``scenario``; ``progress`` shows a progress bar on stderr.
 
-    Raises :class:`~drake_coop.errors.ConfigError` (before simulating) on bad input.
+    Raises :class:`~drake_coop.errors.ConfigError` (before simulating) on bad input, including a
+    sampled closed loop that is unstable at the start. With ``analyze_final_hold`` the summary
+    also holds the loop's spectral radius at the end of the run (in contact, commands constant).
     """
     built = build_cooperative_diagram(scenario)
     period = 1.0 / scenario.controller.rate
@@ -83,6 +86,11 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> RunResult:
             bar.close()
     wall = time.perf_counter() - start
     context = simulator.get_context()
+    # The loop at the end of the task (commands constant, in contact): a fixed point again.
+    final_radius = None
+    if status == "ok" and analyze_final_hold:
+        final_radius = spectral_radius(
+            closed_loop_multipliers(built.diagram, context, period, simulator_config))
     logs = _collect_logs(built, context)
     summary = summarize(scenario, logs)
     reached = float(context.get_time())
@@ -90,6 +98,7 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> RunResult:
         status=status, error=error, simulated_time_s=reached, wall_time_s=wall,
         real_time_factor=reached / wall if wall > 0 else math.nan,
         closed_loop_spectral_radius=radius,
+        closed_loop_spectral_radius_final=final_radius,
         integrator={"scheme": simulator_config.integration_scheme,
                     "step_s": simulator_config.max_step_size,
                     "error_control": simulator_config.use_error_control},

@@ -31,6 +31,7 @@ def _assert_meets_acceptance(result, contact_force: float, squeeze: float):
     assert abs(contact["contact_force_N"] - contact_force) < 0.02 * contact_force
     assert summary["free"]["contact_force_commanded_N"] == pytest.approx(0.0, abs=1e-9)
     assert summary["closed_loop_spectral_radius"] < 1.0
+    assert summary["closed_loop_spectral_radius_final"] < 1.0
 
 
 @pytest.fixture(scope="module")
