@@ -170,8 +170,9 @@ def _rotation_from_quaternion(q: np.ndarray) -> np.ndarray:
 
 
 def contact_normal_force(logs: dict[str, np.ndarray]) -> np.ndarray:
-    """The actual normal contact force (N, pushing into the surface) per sample."""
-    return -logs["contact_force"][:, 2]
+    """The actual normal contact force (N) per sample: the plant's contact force on the ball
+    along the surface normal (+z), i.e. how hard the ball presses into the surface."""
+    return logs["ball_contact_wrench"][:, 5]
 
 
 def commanded_normal_force(logs: dict[str, np.ndarray]) -> np.ndarray:

@@ -51,7 +51,7 @@ def test_paper_run_logs_what_the_figures_need(paper_run):
     # the ball really moved 5 cm down and touched the surface at the end of the free motion
     ball_z = logs["ball_state"][:, 6]
     assert ball_z[0] == pytest.approx(0.55, abs=1e-5)
-    contact = -logs["contact_force"][:, 2]
+    contact = logs["ball_contact_wrench"][:, 5]
     first_touch = times[np.argmax(contact > 1e-3)]
     assert 0.45 < first_touch < 0.55
     assert ball_z[-1] == pytest.approx(0.5 - 5.0 / 1e4, abs=2e-5)  # 0.5 mm into the surface
@@ -119,7 +119,7 @@ def test_cli_run_writes_every_result_and_the_scenario(tmp_path):
     assert scenario_yaml(load_scenario((out / "scenario.yaml").read_text())) == \
         scenario_yaml(scenario)
     log = np.load(out / "log.npz")
-    assert {"time", "ball_state", "contact_force", "arm1.measured_wrench",
+    assert {"time", "ball_state", "ball_contact_wrench", "arm1.measured_wrench",
             "arm2.reference_motion"} <= set(log.files)
     # an existing folder is not overwritten without asking
     assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 2

@@ -35,7 +35,6 @@ from drake_coop.initial_conditions import grasp_stiffness_on_object, solve_arm_i
 from drake_coop.scenario import Scenario, validate_scenario
 from drake_coop.signals import MOTION_SIZE, motion_pose, pack_motion
 from drake_coop.systems.commanded_task import CommandedTask
-from drake_coop.systems.contact_force import ContactForceSensor
 from drake_coop.systems.external_impedance import EnvironmentModel, ExternalImpedance
 from drake_coop.systems.internal_impedance import InternalImpedance
 from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
@@ -214,8 +213,6 @@ def build_cooperative_diagram(scenario: Scenario,
         impedances.append(impedance)
         controllers.append(controller)
 
-    contact = builder.AddNamedSystem("contact_force_sensor", ContactForceSensor(cell.ball.index()))
-    builder.Connect(cell.contact_results_output_port(), contact.get_input_port())
 
     log_period = scenario.simulation.log_period
     logged = {
@@ -224,7 +221,7 @@ def build_cooperative_diagram(scenario: Scenario,
         "desired_object_motion": external.GetOutputPort("desired_motion"),
         "commanded_contact_wrench": commands["commanded_contact_wrench"].get_output_port(),
         "ball_state": cell.ball_state_output_port(),
-        "contact_force": contact.get_output_port(),
+        "ball_contact_wrench": cell.ball_contact_wrench_output_port(),
         "internal_wrenches": internal_wrenches.get_output_port(),
         "desired_internal_wrenches": commands["desired_internal_wrenches"].get_output_port(),
     }

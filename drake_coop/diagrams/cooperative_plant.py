@@ -93,6 +93,14 @@ class CooperativePlant:
         """The ball's free-body state [quaternion; position; ω; v] (13), Drake's order."""
         return self.plant.get_state_output_port(self.ball.model_instance())
 
+    def ball_contact_wrench_output_port(self) -> OutputPort:
+        """The contact wrench on the ball, [τ; f] in world about its centre (6, Drake's order).
+
+        The plant's generalized contact forces on the ball's free body: f is the force the
+        surface exerts on the ball (up, the reaction to the paper's h_ext).
+        """
+        return self.plant.get_generalized_contact_forces_output_port(self.ball.model_instance())
+
     def contact_results_output_port(self) -> OutputPort:
         """Drake's ``ContactResults`` (ball–surface point contact)."""
         return self.plant.get_contact_results_output_port()
