@@ -1,8 +1,9 @@
 """The ``drake-coop`` command line.
 
-    drake-coop run [SCENARIO.yaml] --out DIR [--overwrite] [--no-progress]
+    drake-coop run [SCENARIO.yaml] --out DIR [--overwrite] [--no-progress] [--meshcat] [--replay]
         Runs a scenario (the paper's section VI when no file is given) and writes log.npz,
-        summary.json, scenario.yaml, fig3_object_motion.png and fig4_forces.png into DIR.
+        summary.json, scenario.yaml, fig3_object_motion.png and fig4_forces.png into DIR;
+        --meshcat shows it live in the browser, --replay adds replay.html (a Meshcat replay).
     drake-coop config
         Prints the full default scenario as YAML, to copy and edit.
     drake-coop demo [PLANT.yaml] [--duration 1.0] [--controller gravity_compensation]
@@ -44,7 +45,14 @@ def run(args) -> int:
     out = Path(args.out)
     if out.exists() and not args.overwrite and (not out.is_dir() or any(out.iterdir())):
         raise ConfigError(f"--out {out}: exists and is not empty (pass --overwrite to replace)")
-    result = run_scenario(scenario, progress=not args.no_progress)
+    meshcat = None
+    if args.meshcat:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+        print(f"Meshcat: {meshcat.web_url()} (open it in a browser to watch)")
+    result = run_scenario(scenario, progress=not args.no_progress, meshcat=meshcat,
+                          record=args.replay or args.meshcat)
     write_results(result, out, overwrite=True)
     summary = result.summary
     print(f"{result.status}: {result.simulated_time:.3f} s simulated in {result.wall_time:.2f} s "
@@ -122,6 +130,10 @@ def main(argv: list[str] | None = None) -> int:
     run_parser.add_argument("--overwrite", action="store_true",
                             help="replace an existing output folder")
     run_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run_parser.add_argument("--meshcat", action="store_true",
+                            help="show the run live in Meshcat (prints the URL); implies --replay")
+    run_parser.add_argument("--replay", action="store_true",
+                            help="also write replay.html, a self-contained Meshcat replay")
     demo_parser = commands.add_parser("demo", help="hold the ball and print the measured wrenches")
     demo_parser.add_argument("config", nargs="?", help="plant configuration YAML (default: paper)")
     demo_parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds")

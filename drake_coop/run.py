@@ -49,17 +49,25 @@ class RunResult:
     wall_time: float                 #: s of wall time in the simulator
     logs: dict[str, np.ndarray]      #: "time" (N,) and each signal (N, size)
     summary: dict
+    replay_html: str | None = None   #: the Meshcat replay of the run, when recorded
 
 
 def run_scenario(scenario: Scenario, progress: bool = False,
-                 analyze_final_hold: bool = True) -> RunResult:
+                 analyze_final_hold: bool = True, meshcat=None,
+                 record: bool = False) -> RunResult:
     """Build and simulate ``scenario``; ``progress`` shows a progress bar on stderr.
 
     Raises :class:`~drake_coop.errors.ConfigError` (before simulating) on bad input, including a
     sampled closed loop that is unstable at the start. With ``analyze_final_hold`` the summary
     also holds the loop's spectral radius at the end of the run (in contact, commands constant).
+    With a ``meshcat`` the run is drawn there live; with ``record`` (a Meshcat of its own if none
+    is given) it is also recorded, and ``replay_html`` holds the self-contained replay.
     """
-    built = build_cooperative_diagram(scenario)
+    if record and meshcat is None:
+        from pydrake.geometry import Meshcat
+
+        meshcat = Meshcat()
+    built = build_cooperative_diagram(scenario, meshcat=meshcat)
     period = 1.0 / scenario.controller.rate
     simulator_config = grasp_simulator_config(
         built.diagram, period, scenario.simulation.integration_scheme)
@@ -69,6 +77,8 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     duration = scenario.simulation.duration
     bar = _progress_bar(duration) if progress else None
     status, error = "ok", None
+    if record:
+        built.visualizer.StartRecording(False)
     start = time.perf_counter()
     try:
         simulator.Initialize()
@@ -86,6 +96,11 @@ def run_scenario(scenario: Scenario, progress: bool = False,
             bar.close()
     wall = time.perf_counter() - start
     context = simulator.get_context()
+    replay = None
+    if record:
+        built.visualizer.StopRecording()
+        built.visualizer.PublishRecording()
+        replay = meshcat.StaticHtml()
     # The loop at the end of the task (commands constant, in contact): a fixed point again.
     final_radius = None
     if status == "ok" and analyze_final_hold:
@@ -103,7 +118,7 @@ def run_scenario(scenario: Scenario, progress: bool = False,
                     "step_s": simulator_config.max_step_size,
                     "error_control": simulator_config.use_error_control},
     )
-    return RunResult(scenario, status, error, reached, wall, logs, summary)
+    return RunResult(scenario, status, error, reached, wall, logs, summary, replay)
 
 
 def check_closed_loop_stable(built: CooperativeDiagram, period: float,
@@ -237,6 +252,8 @@ def write_results(result: RunResult, out_dir: Path, overwrite: bool = False) -> 
         (staging / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
         (staging / "scenario.yaml").write_text(scenario_yaml(result.scenario))
         save_figures(result, staging)
+        if result.replay_html is not None:
+            (staging / "replay.html").write_text(result.replay_html)
         if out_dir.exists():
             shutil.rmtree(out_dir)
         os.replace(staging, out_dir)

@@ -59,6 +59,7 @@ class CooperativeDiagram:
     motion_controllers: list[MotionController]
     estimator: InternalWrenchEstimator
     loggers: dict[str, VectorLogSink]
+    visualizer: object = None  #: the MeshcatVisualizer, when built with a Meshcat
 
 
 def make_commanded_task(scenario: Scenario, grasps: dict[str, RigidTransform]) -> CommandedTask:
@@ -108,8 +109,8 @@ def command_sizes(count: int) -> dict[str, int]:
             "desired_internal_wrenches": 6 * count}
 
 
-def build_cooperative_diagram(scenario: Scenario,
-                              export_commands: bool = False) -> CooperativeDiagram:
+def build_cooperative_diagram(scenario: Scenario, export_commands: bool = False,
+                              meshcat=None) -> CooperativeDiagram:
     """Validate ``scenario``, check the task is feasible, and build the whole diagram.
 
     With ``export_commands`` the diagram has no CommandedTask: its input ports
@@ -117,6 +118,8 @@ def build_cooperative_diagram(scenario: Scenario,
     (h_ext,c, 6) and ``desired_internal_wrenches`` (h_Iid of every arm, 6n) take the commands
     from outside (a user's own trajectory sources, a planner, ...); their values at t = 0 must
     agree with the initial state (the ball at rest at ``plant.ball.initial_pose``, no squeeze).
+    With a ``meshcat`` (``pydrake.geometry.Meshcat``) the cell and its contact force are drawn
+    there (:mod:`drake_coop.visualization`).
     """
     validate_scenario(scenario)
     control = scenario.controller
@@ -236,5 +239,10 @@ def build_cooperative_diagram(scenario: Scenario,
         logger = LogVectorOutput(port, builder, log_period)
         logger.set_name(f"log[{name}]")
         loggers[name] = logger
+    visualizer = None
+    if meshcat is not None:
+        from drake_coop.visualization import add_meshcat
+
+        visualizer = add_meshcat(builder, cell, meshcat)
     return CooperativeDiagram(scenario, builder.Build(), cell, task, external, impedances,
-                              controllers, estimator, loggers)
+                              controllers, estimator, loggers, visualizer)
