@@ -122,6 +122,7 @@ def demo(config: PlantConfig, duration: float, controller: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The ``drake-coop`` entry point; returns the exit status (0 ok, 1 failed run, 2 bad input)."""
     parser = argparse.ArgumentParser(prog="drake-coop", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     run_parser = commands.add_parser("run", help="run a scenario and write its results")

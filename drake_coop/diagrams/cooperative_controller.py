@@ -102,9 +102,12 @@ def check_task_feasible(scenario: Scenario, cell: CooperativePlant,
                 label=f"task at t = {t:.3g} s, arms[{i}] ({arm.name!r})")
 
 
-#: The command signals: name -> size (n: number of arms). With ``export_commands`` they are
-#: the diagram's input ports, otherwise the CommandedTask of ``scenario.task`` drives them.
 def command_sizes(count: int) -> dict[str, int]:
+    """The command signals of a cell of ``count`` arms: name -> size.
+
+    With ``export_commands`` they are the diagram's input ports, otherwise the CommandedTask of
+    ``scenario.task`` drives them.
+    """
     return {"commanded_motion": MOTION_SIZE, "commanded_contact_wrench": 6,
             "desired_internal_wrenches": 6 * count}
 

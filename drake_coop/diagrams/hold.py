@@ -27,6 +27,8 @@ HOLD_CONTROLLERS = ("gravity_compensation", "inverse_dynamics")
 
 @dc.dataclass
 class HoldDiagram:
+    """The holding diagram, its plant, and its loggers."""
+
     diagram: Diagram
     cell: CooperativePlant
     wrench_loggers: list[VectorLogSink]   #: h_i of each arm, [f; μ] in world
