@@ -71,7 +71,11 @@ class ArmModel:
             if not np.array_equal(q, self._qv[:n]):
                 self._qv[:n] = q
                 self.plant.SetPositions(self.context, q)
-        elif not (np.array_equal(q, self._qv[:n]) and np.array_equal(v, self._qv[n:])):
+        elif np.array_equal(q, self._qv[:n]):
+            if not np.array_equal(v, self._qv[n:]):  # keep the cached position kinematics
+                self._qv[n:] = v
+                self.plant.SetVelocities(self.context, v)
+        else:
             self._qv[:n] = q
             self._qv[n:] = v
             self.plant.SetPositionsAndVelocities(self.context, self._qv)

@@ -101,12 +101,13 @@ class MotionController(LeafSystem):
         torque = arm.inertial_torques(np.linalg.solve(J, u))  # M J⁻¹(u − J̇q̇) + C q̇
         torque += arm.gravity_torques()
         torque += J.T @ self._wrench.Eval(context)
-        if not np.isfinite(torque).all():
+        # One test for both: NaN fails every comparison, so "within limits" also means finite.
+        saturated = not (np.abs(torque) <= self._limits).all()
+        if saturated and not np.isfinite(torque).all():
             raise NonFiniteSignalError(
                 f"{self.get_name()} at t = {time:.6g} s: non-finite torque {torque} "
                 f"(state {x}, measured wrench {self._wrench.Eval(context)})")
         since = discrete_state.get_value(self._saturation_group)[0]
-        saturated = (np.abs(torque) > self._limits).any()
         if saturated:
             since = time if since < 0 else since
             if time - since > self._max_saturation_time:
