@@ -30,13 +30,16 @@ from drake_coop.run import run_scenario, write_results
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
 
 
-def _load_scenario(path: str | None) -> Scenario:
-    if path is None:
-        return Scenario()
+def _read(path: str) -> str:
+    """The text of the file at ``path``; ConfigError if there is none."""
     file = Path(path)
     if not file.is_file():
         raise ConfigError(f"{path}: no such file")
-    return load_scenario(file.read_text(), source=path)
+    return file.read_text()
+
+
+def _load_scenario(path: str | None) -> Scenario:
+    return Scenario() if path is None else load_scenario(_read(path), source=path)
 
 
 def run(args) -> int:
@@ -73,13 +76,8 @@ def run(args) -> int:
     return 0
 
 
-def _load(path: str | None) -> PlantConfig:
-    if path is None:
-        return PlantConfig()
-    file = Path(path)
-    if not file.is_file():
-        raise ConfigError(f"{path}: no such file")
-    return load_plant_config(file.read_text())
+def _load_plant(path: str | None) -> PlantConfig:
+    return PlantConfig() if path is None else load_plant_config(_read(path))
 
 
 def demo(config: PlantConfig, duration: float, controller: str) -> None:
@@ -150,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             if not (args.duration > 0 and np.isfinite(args.duration)):
                 raise ConfigError(f"--duration = {args.duration}: must be a finite number > 0")
-            demo(_load(args.config), args.duration, args.controller)
+            demo(_load_plant(args.config), args.duration, args.controller)
     except ConfigError as error:
         print(f"drake-coop: error: {error}", file=sys.stderr)
         return 2

@@ -19,6 +19,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from drake_coop.config import (
     PlantConfig,
+    _require_nonnegative,
     _require_positive,
     _require_vector,
     validate_plant_config,
@@ -146,12 +147,6 @@ SCHEMES = ("semi_explicit_euler", "runge_kutta3", "implicit_euler", "radau3",
            "velocity_implicit_euler")
 
 
-def _require_time(field: str, value) -> float:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-        raise ConfigError(f"{field} = {value!r}: must be a finite time >= 0 s")
-    return float(value)
-
-
 def _require_positive_vector(field: str, value) -> np.ndarray:
     vector = _require_vector(field, value, 6)
     if np.any(vector <= 0):
@@ -208,8 +203,10 @@ def validate_scenario(scenario: Scenario) -> None:
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
             raise ConfigError(f"task.{name} = {value!r}: must be a finite force >= 0 N")
     for phase in ("motion", "squeeze", "contact"):
-        start = _require_time(f"task.{phase}_start", getattr(task, f"{phase}_start"))
-        end = _require_time(f"task.{phase}_end", getattr(task, f"{phase}_end"))
+        start = getattr(task, f"{phase}_start")
+        end = getattr(task, f"{phase}_end")
+        _require_nonnegative(f"task.{phase}_start", start)
+        _require_nonnegative(f"task.{phase}_end", end)
         if not end > start:
             raise ConfigError(f"task.{phase}_end = {end}: must be later than "
                               f"task.{phase}_start = {start}")

@@ -3,7 +3,7 @@
 import numpy as np
 from hypothesis import assume
 from hypothesis import strategies as st
-from pydrake.common.eigen_geometry import Quaternion
+from pydrake.common.eigen_geometry import AngleAxis, Quaternion
 from pydrake.math import RotationMatrix
 
 
@@ -25,3 +25,14 @@ def drake_rotations(draw):
 def rotations():
     """Rotation matrices (3 x 3 arrays) from random unit quaternions."""
     return drake_rotations().map(lambda R: R.matrix())
+
+
+def drake_rotation(rotation_vector):
+    """exp(Λ(φ)): rotation by |φ| about φ/|φ|, from Drake's AngleAxis (I for φ = 0)."""
+    rotation_vector = np.asarray(rotation_vector, dtype=float)
+    angle = np.linalg.norm(rotation_vector)
+    if angle == 0.0:
+        return np.eye(3)
+    axis = rotation_vector / angle
+    axis /= np.linalg.norm(axis)  # for tiny (subnormal) angles the first division is inexact
+    return RotationMatrix(AngleAxis(angle, axis)).matrix()

@@ -3,7 +3,6 @@
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialAcceleration, SpatialForce, SpatialVelocity
 
@@ -20,8 +19,8 @@ from drake_coop.cooperative_kinematics import (
     twist_from_spatial_velocity,
     wrench_from_spatial_force,
 )
+from tests.strategies import drake_rotation, vectors
 from tests.strategies import drake_rotations as rotations
-from tests.strategies import vectors
 
 PROPERTY = settings(max_examples=200, deadline=None)
 
@@ -53,17 +52,6 @@ def sticks_and_wrenches(draw):
     count = draw(st.integers(2, 4))
     sticks = draw(vectors(1.0, size=3 * count)).reshape(count, 3)
     return sticks, draw(vectors(50.0, size=6 * count))
-
-
-def rotation_from_vector(rotation_vector):
-    """exp(Λ(φ)): rotation by |φ| about φ/|φ|, via Drake's AngleAxis."""
-    angle = np.linalg.norm(rotation_vector)
-    if angle == 0.0:
-        return RotationMatrix()
-    axis = rotation_vector / angle
-    # Renormalize: for tiny (subnormal) angles the first division is inexact.
-    axis /= np.linalg.norm(axis)
-    return RotationMatrix(AngleAxis(angle, axis))
 
 
 def vee(skew_matrix):
@@ -224,9 +212,9 @@ def test_end_effector_motion_matches_finite_differences_of_pose(X_WO, V_WO, A_WO
         # Object trajectory with spatial velocity V_WO and acceleration A_WO at
         # t = 0: R_WO(t) = exp(Λ(ω t + ½ α t²)) R_WO(0) has, at t = 0,
         # Ṙ = Λ(ω) R and R̈ = (Λ(α) + Λ(ω)²) R.
-        R_WO = rotation_from_vector(omega * t + 0.5 * alpha * t**2) @ X_WO.rotation()
+        R_WO = drake_rotation(omega * t + 0.5 * alpha * t**2) @ X_WO.rotation().matrix()
         p_WO = X_WO.translation() + V_WO.translational() * t + 0.5 * A_WO.translational() * t**2
-        return RigidTransform(R_WO, p_WO) @ X_OE
+        return RigidTransform(RotationMatrix(R_WO), p_WO) @ X_OE
 
     before, now, after = X_WE_at(-STEP), X_WE_at(0.0), X_WE_at(STEP)
     R_before, R_now, R_after = (X.rotation().matrix() for X in (before, now, after))

@@ -11,8 +11,6 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.math import RotationMatrix
 
 from drake_coop.impedance import (
     _solve_L,
@@ -24,21 +22,13 @@ from drake_coop.impedance import (
 )
 from drake_coop.so3 import angle_axis_L, angle_axis_L_dot, orientation_error
 from tests.conftest import damped_response
-from tests.strategies import rotations, vectors
+from tests.strategies import drake_rotation, rotations, vectors
 
 PROPERTY = settings(max_examples=200, deadline=None)
 #: The law's cases draw ~90 floats each; 100 examples keep each test near a second.
 LAW_PROPERTY = settings(max_examples=100, deadline=None)
 
 
-def drake_rotation(rotation_vector):
-    """exp(Λ(φ)) from Drake's AngleAxis (identity for φ = 0)."""
-    angle = np.linalg.norm(rotation_vector)
-    if angle == 0.0:
-        return np.eye(3)
-    axis = rotation_vector / angle
-    axis /= np.linalg.norm(axis)  # exact unit length even for tiny (inexact) divisions
-    return RotationMatrix(AngleAxis(angle, axis)).matrix()
 
 
 @st.composite

@@ -3,7 +3,6 @@
 import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RotationMatrix
 
 from drake_coop.so3 import (
@@ -13,20 +12,11 @@ from drake_coop.so3 import (
     orientation_error,
     skew,
 )
-from tests.strategies import rotations, vectors
+from tests.strategies import drake_rotation, rotations, vectors
 
 PROPERTY = settings(max_examples=200, deadline=None)
 
 
-def rotation_from_vector(rotation_vector):
-    """exp(Λ(φ)): rotation by |φ| about φ/|φ|, via Drake's AngleAxis."""
-    angle = np.linalg.norm(rotation_vector)
-    if angle == 0.0:
-        return np.eye(3)
-    axis = rotation_vector / angle
-    # Renormalize: for tiny (subnormal) angles the first division is inexact.
-    axis /= np.linalg.norm(axis)
-    return RotationMatrix(AngleAxis(angle, axis)).matrix()
 
 
 def relative_angle(R, R_ref):
@@ -66,7 +56,7 @@ def test_orientation_error_is_sine_times_axis_of_world_frame_rotation(R, axis, a
     norm = np.linalg.norm(axis)
     assume(norm > 1e-3)
     axis = axis / norm
-    R_ref = rotation_from_vector(angle * axis) @ R
+    R_ref = drake_rotation(angle * axis) @ R
     np.testing.assert_allclose(orientation_error(R, R_ref), np.sin(angle) * axis, atol=1e-12)
 
 
@@ -162,7 +152,7 @@ def test_paper_condition_does_not_guarantee_nonsingular_L():
     # θ = π/2 about (1, 1, 1)/√3: nᵀn_r = sᵀs_r = aᵀa_r = 1/3 > 0, yet det(L) = 0.
     axis = np.ones(3) / np.sqrt(3.0)
     R = np.eye(3)
-    R_ref = rotation_from_vector(0.5 * np.pi * axis)
+    R_ref = drake_rotation(0.5 * np.pi * axis)
     np.testing.assert_allclose(np.diag(R.T @ R_ref), np.full(3, 1.0 / 3.0), atol=1e-15)
     assert np.linalg.svd(angle_axis_L(R, R_ref), compute_uv=False)[-1] < 1e-12
     assert not angle_axis_L_is_regular(R, R_ref)
@@ -171,8 +161,8 @@ def test_paper_condition_does_not_guarantee_nonsingular_L():
 def _trajectories(R, R_ref, omega, omega_ref, t):
     """R(t), R_ref(t) rotating at constant world angular velocities."""
     return (
-        rotation_from_vector(t * omega) @ R,
-        rotation_from_vector(t * omega_ref) @ R_ref,
+        drake_rotation(t * omega) @ R,
+        drake_rotation(t * omega_ref) @ R_ref,
     )
 
 
