@@ -24,7 +24,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from drake_coop.errors import ConfigError
 
 
-def _pose(translation, rpy_deg=(0.0, 0.0, 0.0)) -> schema.Transform:
+def world_pose(translation, rpy_deg=(0.0, 0.0, 0.0)) -> schema.Transform:
+    """A pose in world for a config field: ``translation`` (m), roll-pitch-yaw ``rpy_deg``."""
     pose = schema.Transform()
     pose.translation = np.array(translation, dtype=float)
     pose.rotation = schema.Rotation()
@@ -45,7 +46,7 @@ class ArmConfig:
     """
 
     name: str = "arm"
-    base_pose: schema.Transform = dc.field(default_factory=lambda: _pose([0.0, 0.0, 0.8]))
+    base_pose: schema.Transform = dc.field(default_factory=lambda: world_pose([0.0, 0.0, 0.8]))
     grasp_point: list[float] = dc.field(default_factory=lambda: [0.0, -0.1, 0.0])
     grasp_roll_deg: float = 0.0
     initial_guess_deg: list[float] = dc.field(
@@ -59,13 +60,13 @@ def _paper_arms() -> list[ArmConfig]:
     return [
         ArmConfig(
             name="arm1",
-            base_pose=_pose([0.0, -0.25, 0.8]),
+            base_pose=world_pose([0.0, -0.25, 0.8]),
             grasp_point=[0.0, -0.1, 0.0],
             initial_guess_deg=[10.0, 60.0, -90.0, 0.0, 30.0, 60.0],
         ),
         ArmConfig(
             name="arm2",
-            base_pose=_pose([0.0, 0.25, 0.8]),
+            base_pose=world_pose([0.0, 0.25, 0.8]),
             grasp_point=[0.0, 0.1, 0.0],
             initial_guess_deg=[-10.0, 60.0, -90.0, 0.0, 30.0, -60.0],
         ),
@@ -82,7 +83,7 @@ class BallConfig:
 
     radius: float = 0.1
     mass: float = 0.1
-    initial_pose: schema.Transform = dc.field(default_factory=lambda: _pose([0.35, 0.0, 0.55]))
+    initial_pose: schema.Transform = dc.field(default_factory=lambda: world_pose([0.35, 0.0, 0.55]))
 
 
 @dc.dataclass

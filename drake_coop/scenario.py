@@ -236,7 +236,7 @@ def three_arm_scenario() -> Scenario:
     Each base stands 0.45 m from the ball's start, 0.25 m above it, facing it; the squeeze is the
     paper's 10 N of total internal force, now shared by three hands.
     """
-    from drake_coop.config import ArmConfig, _pose
+    from drake_coop.config import ArmConfig, world_pose
 
     scenario = Scenario()
     ball = np.asarray(scenario.plant.ball.initial_pose.translation, dtype=float)
@@ -245,7 +245,7 @@ def three_arm_scenario() -> Scenario:
         direction = np.array([math.cos(angle), math.sin(angle), 0.0])
         arms.append(ArmConfig(
             name=f"arm{i + 1}",
-            base_pose=_pose(ball + 0.45 * direction + [0.0, 0.0, 0.25],
+            base_pose=world_pose(ball + 0.45 * direction + [0.0, 0.0, 0.25],
                             [0.0, 0.0, math.degrees(angle) + 180.0]),
             grasp_point=list(scenario.plant.ball.radius * direction),
             initial_guess_deg=[0.0, 60.0, -90.0, 0.0, 30.0, 0.0]))

@@ -10,7 +10,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_coop.arm_model import ArmModel
 from drake_coop.cli import main
-from drake_coop.config import PlantConfig, _pose, load_plant_config, validate_plant_config
+from drake_coop.config import PlantConfig, load_plant_config, validate_plant_config, world_pose
 from drake_coop.diagrams import add_cooperative_plant
 from drake_coop.errors import ConfigError
 from drake_coop.initial_conditions import UnreachableGraspError, solve_arm_inverse_kinematics
@@ -56,7 +56,7 @@ def test_out_of_range_values_are_refused(edit, match):
 
 def test_unreachable_pose_is_refused_naming_the_arm():
     config = PlantConfig()
-    config.ball.initial_pose = _pose([1.2, 0.0, 0.6])
+    config.ball.initial_pose = world_pose([1.2, 0.0, 0.6])
     builder = DiagramBuilder()
     with pytest.raises(UnreachableGraspError, match=r"arms\[0\] \('arm1'\): no joint positions"):
         add_cooperative_plant(builder, config)

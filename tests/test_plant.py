@@ -194,7 +194,7 @@ def test_contact_force_follows_the_spring_damper_model(paper_plant):
 
 def test_three_arms_share_the_weight():
     """n = 3 arms grasping at 120° around the ball's equator."""
-    from drake_coop.config import ArmConfig, _pose
+    from drake_coop.config import ArmConfig, world_pose
 
     config = PlantConfig()
     ball = np.array(config.ball.initial_pose.translation)
@@ -204,7 +204,7 @@ def test_three_arms_share_the_weight():
         base = ball + 0.45 * direction + [0.0, 0.0, 0.25]
         yaw = np.degrees(angle) + 180.0
         arms.append(ArmConfig(
-            name=f"arm{i + 1}", base_pose=_pose(base, [0, 0, yaw]),
+            name=f"arm{i + 1}", base_pose=world_pose(base, [0, 0, yaw]),
             grasp_point=list(0.1 * direction), initial_guess_deg=[0, 60, -90, 0, 30, 0]))
     config.arms = arms
     diagram, cell = build_plant(config)

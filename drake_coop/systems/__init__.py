@@ -1,6 +1,25 @@
 """Drake LeafSystems of drake_coop: sensors and controller stages, one system per concept."""
 
+from drake_coop.systems.commanded_task import CommandedTask
+from drake_coop.systems.external_impedance import EnvironmentModel, ExternalImpedance
 from drake_coop.systems.gravity_compensation import GravityCompensation
-from drake_coop.systems.wrench_sensor import ForceTorqueSensor
+from drake_coop.systems.impedance_stage import ImpedanceStage
+from drake_coop.systems.internal_impedance import InternalImpedance
+from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
+from drake_coop.systems.motion_controller import MotionController
+from drake_coop.systems.object_kinematics import ObjectToEndEffectors
+from drake_coop.systems.wrench_sensor import ForceTorqueSensor, PlantScratch
 
-__all__ = ["ForceTorqueSensor", "GravityCompensation"]
+__all__ = [
+    "CommandedTask",
+    "EnvironmentModel",
+    "ExternalImpedance",
+    "ForceTorqueSensor",
+    "GravityCompensation",
+    "ImpedanceStage",
+    "InternalImpedance",
+    "InternalWrenchEstimator",
+    "MotionController",
+    "ObjectToEndEffectors",
+    "PlantScratch",
+]
