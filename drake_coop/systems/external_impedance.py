@@ -126,7 +126,3 @@ class ExternalImpedance(ImpedanceStage):
         """Δh_ext,cd = h_ext(x_oc) − h_ext(x_od), both from the environment model (19)."""
         model = self.environment
         return model.wrench(leader[0], leader[2][:3]) - model.wrench(follower[0], follower[2][:3])
-
-    def desired_acceleration(self, context) -> tuple[np.ndarray, np.ndarray]:
-        """([ẍ_od; ω̇_od], [Δx_ocd; Δẋ_ocd]) at ``context``."""
-        return self.follower_acceleration(context)

@@ -71,7 +71,3 @@ class InternalImpedance(ImpedanceStage):
         error = self._internal.Eval(context) - self._desired_internal.Eval(context)
         error *= self.wrench_error_sign
         return error
-
-    def reference_acceleration(self, context) -> tuple[np.ndarray, np.ndarray]:
-        """([ẍ_ir; ω̇_ir], [Δx̃_i; Δẋ̃_i]) at ``context``."""
-        return self.follower_acceleration(context)
