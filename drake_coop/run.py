@@ -9,6 +9,7 @@ and the figures into a temporary folder beside the target and renames it into pl
 all is written, so no half-written result folder ever exists.
 """
 
+import collections
 import dataclasses as dc
 import json
 import math
@@ -36,6 +37,9 @@ from drake_coop.so3 import orientation_error
 SUMMARY_WINDOW = 0.05
 #: Simulated time per Simulator.AdvanceTo call (s), the progress granularity.
 PROGRESS_CHUNK = 0.01
+#: A failed run is diagnosed at a snapshot of the diagram taken every SNAPSHOT_PERIOD (s),
+#: the older of the last two: 50–100 ms before the failure. (A context clone costs about 0.75 ms.)
+SNAPSHOT_PERIOD = 0.05
 
 
 @dc.dataclass
@@ -80,10 +84,16 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     if record:
         built.visualizer.StartRecording(False)
     start = time.perf_counter()
+    snapshots = collections.deque(maxlen=2)  # contexts at recent ticks, for a diagnosis
+    chunks_per_snapshot = max(1, round(SNAPSHOT_PERIOD / PROGRESS_CHUNK))
     try:
         simulator.Initialize()
         t = 0.0
+        chunk = 0
         while t < duration - 1e-12:
+            if chunk % chunks_per_snapshot == 0:
+                snapshots.append(simulator.get_context().Clone())
+            chunk += 1
             t = min(duration, t + PROGRESS_CHUNK)
             simulator.AdvanceTo(t)
             if bar is not None:
@@ -95,6 +105,8 @@ def run_scenario(scenario: Scenario, progress: bool = False,
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - start
+    if status == "failed" and snapshots:
+        error += " — " + _diagnose_loop(built, snapshots[0], period, simulator_config)
     context = simulator.get_context()
     replay = None
     if record:
@@ -139,6 +151,20 @@ def check_closed_loop_stable(built: CooperativeDiagram, period: float,
             f"{grasp.damping_ratio:g}, controller.rate = {built.scenario.controller.rate:g} Hz);"
             f" a better damped or softer grasp, or a faster controller, is needed")
     return radius
+
+
+#: Spectral radii this close to 1 are called marginal, neither stable nor unstable.
+MARGINAL = 1e-3
+
+
+def _diagnose_loop(built: CooperativeDiagram, snapshot, period: float, simulator_config) -> str:
+    """Whether the sampled closed loop was unstable shortly before a failure, in words."""
+    radius = spectral_radius(
+        closed_loop_multipliers(built.diagram, snapshot, period, simulator_config))
+    verdict = ("unstable" if radius > 1.0 + MARGINAL else
+               "marginal (a saturated or neutral mode)" if radius > 1.0 - MARGINAL else "stable")
+    return (f"the sampled closed loop was {verdict} at t = {snapshot.get_time():.3g} s "
+            f"(one-tick spectral radius {radius:.4f})")
 
 
 def _progress_bar(duration: float):

@@ -7,6 +7,7 @@ force within 2 % of its command.
 """
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -94,6 +95,8 @@ def test_a_failed_run_keeps_its_logs_and_says_why(tmp_path, capsys):
     assert summary["status"] == "failed"
     assert "_motion_controller at t = " in summary["error"]
     assert "beyond its limit" in summary["error"]
+    # the diagnosis: the loop itself was fine; the arms simply cannot squeeze that hard
+    assert "the sampled closed loop was stable at t = 0 s" in summary["error"]
     log = np.load(out / "log.npz")
     assert 0.0 < log["time"][-1] < 1.0
     assert log["time"][-1] == pytest.approx(summary["simulated_time_s"], abs=2e-3)
@@ -190,3 +193,16 @@ def test_commands_can_come_from_outside_the_diagram():
     np.testing.assert_allclose(internal[[1, 7]], [2.0, -2.0], atol=0.02)
     ball = built.loggers["ball_state"].FindLog(simulator.get_context()).data()[4:7, -1]
     np.testing.assert_allclose(ball, X_WO.translation(), atol=1e-4)
+
+
+def test_a_loop_that_becomes_unstable_on_the_way_is_diagnosed():
+    """Three arms on 1e6 N/m sensors: stable at the start (ρ = 0.991), the sampled loop turns
+    unstable as the ball turns (ρ ≈ 1.13 by 0.5 s); the failed run says so."""
+    scenario = three_arm_scenario()
+    scenario.plant.grasp.translational_stiffness = 1e6
+    scenario.plant.grasp.rotational_stiffness = 1e4
+    result = run_scenario(scenario, analyze_final_hold=False)
+    assert result.summary["closed_loop_spectral_radius"] < 1.0
+    assert result.status == "failed"
+    assert re.search(r"the sampled closed loop was unstable at t = 0\.\d+ s "
+                     r"\(one-tick spectral radius 1\.\d+\)", result.error), result.error
