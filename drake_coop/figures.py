@@ -19,10 +19,16 @@ from drake_coop.signals import rotation_matrices  # noqa: E402
 _AXES = ("x", "y", "z")
 
 
-def _mark_contact(axes, t_contact: float) -> None:
+def _finish(figure, axes, result: RunResult, title: str):
+    """Time axis, legends, grid, the contact line at the end of the free motion, and the title."""
+    axes[-1].set_xlabel("time (s)")
     for ax in axes:
-        ax.axvline(t_contact, color="k", linewidth=1.0)
+        ax.legend(loc="best", fontsize=8)
+        ax.axvline(result.scenario.task.motion_end, color="k", linewidth=1.0)
         ax.grid(True, alpha=0.3)
+    figure.suptitle(title)
+    figure.tight_layout()
+    return figure
 
 
 def figure_3(result: RunResult):
@@ -48,13 +54,8 @@ def figure_3(result: RunResult):
     axes[1].set_ylabel("orientation (deg)")
     axes[2].set_ylabel("position error (mm)")
     axes[3].set_ylabel("orientation error (mrad)")
-    axes[3].set_xlabel("time (s)")
-    for ax in axes:
-        ax.legend(loc="best", fontsize=8)
-    _mark_contact(axes, result.scenario.task.motion_end)
-    figure.suptitle("Fig. 3 — commanded object motion and object motion errors")
-    figure.tight_layout()
-    return figure
+    return _finish(figure, axes, result,
+                   "Fig. 3 — commanded object motion and object motion errors")
 
 
 def figure_4(result: RunResult, arm: int = 0):
@@ -75,13 +76,7 @@ def figure_4(result: RunResult, arm: int = 0):
     axes[1].set_ylabel("contact force (N)")
     axes[2].set_ylabel(f"internal force\nerror {name} (N)")
     axes[3].set_ylabel(f"internal moment\nerror {name} (N m)")
-    axes[3].set_xlabel("time (s)")
-    for ax in axes:
-        ax.legend(loc="best", fontsize=8)
-    _mark_contact(axes, result.scenario.task.motion_end)
-    figure.suptitle("Fig. 4 — internal and external forces")
-    figure.tight_layout()
-    return figure
+    return _finish(figure, axes, result, "Fig. 4 — internal and external forces")
 
 
 def save_figures(result: RunResult, folder: Path) -> list[Path]:

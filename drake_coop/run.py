@@ -20,6 +20,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.analysis import closed_loop_multipliers, initial_spectral_radius, spectral_radius
@@ -194,20 +196,11 @@ def object_errors(logs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     ball = logs["ball_state"]
     position_error = commanded[:, :3] - ball[:, 4:7]
     quaternions = ball[:, :4] / np.linalg.norm(ball[:, :4], axis=1, keepdims=True)
-    R_ball = np.array([_rotation_from_quaternion(q) for q in quaternions])
+    R_ball = np.array([RotationMatrix(Quaternion(q)).matrix() for q in quaternions])
     R_commanded = rotation_matrices(commanded.T)
     rotation_error = np.array([orientation_error(R, Rc) for R, Rc in zip(R_ball, R_commanded,
                                                                           strict=True)])
     return position_error, rotation_error
-
-
-def _rotation_from_quaternion(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 def contact_normal_force(logs: dict[str, np.ndarray]) -> np.ndarray:
