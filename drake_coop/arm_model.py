@@ -10,6 +10,8 @@ Order convention: the paper orders twists [v; ω] and wrenches [f; μ]; Drake or
 [ω; v]. :meth:`ArmModel.jacobian` and :meth:`ArmModel.bias_acceleration` return the paper order.
 """
 
+import math
+
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
@@ -17,6 +19,7 @@ from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
 from drake_coop import models
 from drake_coop.errors import NonFiniteSignalError
+from drake_coop.jit import kernel
 
 
 class ArmModel:
@@ -51,6 +54,7 @@ class ArmModel:
         self._qv = np.concatenate((self.plant.GetPositions(self.context),
                                    self.plant.GetVelocities(self.context)))
         self._no_forces = MultibodyForces(self.plant)
+        self._keep = np.empty(0)  # set_state's "velocities unchanged"
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Set the joint positions q_i and velocities q̇_i the queries refer to.
@@ -61,24 +65,37 @@ class ArmModel:
         Raises :class:`~drake_coop.errors.NonFiniteSignalError` on NaN or infinity (Drake would
         abort the process).
         """
-        if not np.isfinite(q).all() or (v is not None and not np.isfinite(v).all()):
-            raise NonFiniteSignalError(f"arm model at base {self.X_WB.translation()}: "
-                                       f"non-finite joint state q = {q}, v = {v}")
         # Several stages query the same arm at the same tick: setting an unchanged state again
         # would only throw away Drake's cached kinematics.
-        n = self.num_joints
-        if v is None:
-            if not np.array_equal(q, self._qv[:n]):
-                self._qv[:n] = q
-                self.plant.SetPositions(self.context, q)
-        elif np.array_equal(q, self._qv[:n]):
-            if not np.array_equal(v, self._qv[n:]):  # keep the cached position kinematics
-                self._qv[n:] = v
-                self.plant.SetVelocities(self.context, v)
-        else:
-            self._qv[:n] = q
-            self._qv[n:] = v
+        change = _store_state(self._qv, np.asarray(q, dtype=np.float64),
+                              self._keep if v is None else np.asarray(v, dtype=np.float64))
+        if change == _POSITIONS_CHANGED:
             self.plant.SetPositionsAndVelocities(self.context, self._qv)
+        elif change == _VELOCITIES_CHANGED:  # keep the cached position kinematics
+            self.plant.SetVelocities(self.context, self._qv[self.num_joints:])
+        elif change == _NOT_FINITE:
+            raise NonFiniteSignalError(f"arm model at base {self.X_WB.translation()}: "
+                                       f"non-finite joint state q = {q}, v = {v}")
+
+    def tool_pose_matrix(self) -> np.ndarray:
+        """X_WE as a 3 x 4 array [R_i | x_it] (one call: the per-tick path)."""
+        return self.tool_frame.CalcPoseInWorld(self.context).GetAsMatrix34()
+
+    def spatial_jacobian(self) -> np.ndarray:
+        """J_i in Drake's order: [ω_i; v_i] = J q̇_i (6 x 6; :meth:`jacobian` is the paper's)."""
+        return self.plant.CalcJacobianSpatialVelocity(
+            self.context, JacobianWrtVariable.kV, self.tool_frame, self._origin,
+            self._world, self._world)
+
+    def spatial_bias_acceleration(self) -> np.ndarray:
+        """J̇_i q̇_i in Drake's order [α; a] (6; :meth:`bias_acceleration` is the paper's)."""
+        return self.plant.CalcBiasSpatialAcceleration(
+            self.context, JacobianWrtVariable.kV, self.tool_frame, self._origin,
+            self._world, self._world).get_coeffs()
+
+    def generalized_gravity_forces(self) -> np.ndarray:
+        """τ_g = −g_i(q_i), Drake's generalized gravity forces (6; the per-tick path)."""
+        return self.plant.CalcGravityGeneralizedForces(self.context)
 
     def tool_rotation(self) -> np.ndarray:
         """R_i: the end-effector frame's orientation in world (3 x 3)."""
@@ -90,20 +107,14 @@ class ArmModel:
 
     def jacobian(self) -> np.ndarray:
         """J_i, eq. (1): [v_i; ω_i] = J_i q̇_i for the tool frame origin, world frame (6 x 6)."""
-        J_drake = self.plant.CalcJacobianSpatialVelocity(
-            self.context, JacobianWrtVariable.kV, self.tool_frame, self._origin,
-            self._world, self._world,
-        )
+        J_drake = self.spatial_jacobian()
         self._jacobian[:3] = J_drake[3:]
         self._jacobian[3:] = J_drake[:3]
         return self._jacobian
 
     def bias_acceleration(self) -> np.ndarray:
         """J̇_i q̇_i in paper order [a; α] for the tool frame origin, world frame (6,)."""
-        coefficients = self.plant.CalcBiasSpatialAcceleration(
-            self.context, JacobianWrtVariable.kV, self.tool_frame, self._origin,
-            self._world, self._world,
-        ).get_coeffs()  # [α; a]
+        coefficients = self.spatial_bias_acceleration()  # [α; a]
         return np.concatenate((coefficients[3:], coefficients[:3]))
 
     def inertial_torques(self, joint_acceleration: np.ndarray) -> np.ndarray:
@@ -120,9 +131,35 @@ class ArmModel:
 
     def gravity_torques(self) -> np.ndarray:
         """g_i(q_i) of eq. (3): the joint torques that balance gravity (6,)."""
-        return -self.plant.CalcGravityGeneralizedForces(self.context)
+        return -self.generalized_gravity_forces()
 
     def cartesian_inertia(self) -> np.ndarray:
         """D_i = (J_i M_i⁻¹ J_iᵀ)⁻¹, the inertia felt at the end-effector, eq. (22)."""
         J = self.jacobian()
         return np.linalg.inv(J @ np.linalg.solve(self.mass_matrix(), J.T))
+
+
+_NOT_FINITE, _UNCHANGED, _VELOCITIES_CHANGED, _POSITIONS_CHANGED = -1, 0, 1, 2
+
+
+@kernel
+def _store_state(stored, q, v):
+    """Copy q (and v, unless empty) into ``stored`` = [q; v]; say what changed (or not finite)."""
+    n = q.shape[0]
+    for value in q:
+        if not math.isfinite(value):
+            return _NOT_FINITE
+    for value in v:
+        if not math.isfinite(value):
+            return _NOT_FINITE
+    change = _UNCHANGED
+    for i in range(n):
+        if stored[i] != q[i]:
+            change = _POSITIONS_CHANGED
+            stored[i] = q[i]
+    for i in range(v.shape[0]):
+        if stored[n + i] != v[i]:
+            if change == _UNCHANGED:
+                change = _VELOCITIES_CHANGED
+            stored[n + i] = v[i]
+    return change

@@ -29,7 +29,8 @@ spatial velocity and acceleration of frame B in W, expressed in W.
 import numpy as np
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
 
-from drake_coop.so3 import skew
+from drake_coop.jit import kernel
+from drake_coop.so3 import cross3, skew
 
 
 def object_jacobian(stick):
@@ -113,26 +114,77 @@ def split_wrenches(wrenches, sticks):
         (motion_inducing_wrenches, internal_wrenches): two (6n,) float64
         arrays h_M and h_I.
     """
-    sticks = _as_sticks(sticks)
-    count = len(sticks)
-    per_arm = _per_arm(wrenches, count)
-    # Solve (J_oᵀ J_o) c = h_o by its Schur complement: with s = Σ p_i and
-    # C = Σ (I + |p_i|² I − p_i p_iᵀ), the blocks give c_f = (f_o − Λ(s) c_μ) / n and
-    # (C + Λ(s)Λ(s) / n) c_μ = μ_o + Λ(s) f_o / n (using Λ(s)ᵀ = −Λ(s)).
-    net = _net_object_wrench(per_arm, sticks)
-    stick_sum = sticks.sum(axis=0)
-    skew_sum = skew(stick_sum)
-    schur = skew_sum @ skew_sum
-    schur /= count
-    schur -= sticks.T @ sticks
-    schur.flat[::4] += count + np.vdot(sticks, sticks)
-    moment_coefficient = np.linalg.solve(schur, net[3:] + skew_sum @ net[:3] / count)
-    force_coefficient = (net[:3] - skew_sum @ moment_coefficient) / count
-    # h_M = J_o c: arm i gets [c_f + p_i × c_μ; c_μ]; row i of sticks @ Λ(c_μ) is p_i × c_μ.
-    motion_inducing = np.empty((count, 6))
-    motion_inducing[:, :3] = force_coefficient + sticks @ skew(moment_coefficient)
-    motion_inducing[:, 3:] = moment_coefficient
-    return motion_inducing.reshape(-1), (per_arm - motion_inducing).reshape(-1)
+    sticks = np.ascontiguousarray(_as_sticks(sticks))
+    wrenches = np.ascontiguousarray(_per_arm(wrenches, len(sticks)).reshape(-1))
+    motion_inducing, internal = np.empty_like(wrenches), np.empty_like(wrenches)
+    split_wrenches_into(wrenches, sticks, motion_inducing, internal, np.empty(6))
+    return motion_inducing, internal
+
+
+@kernel
+def split_wrenches_into(wrenches, sticks, motion_inducing, internal, net):
+    """:func:`split_wrenches`' kernel: h_M, h_I (6n each) and h_o = J_oᵀ h (6) into the arrays.
+
+    Solves (J_oᵀ J_o) c = h_o by its Schur complement: with s = Σ p_i and
+    C = Σ (I + |p_i|² I − p_i p_iᵀ), the blocks give c_f = (f_o − Λ(s) c_μ) / n and
+    (C + Λ(s)Λ(s) / n) c_μ = μ_o + Λ(s) f_o / n (using Λ(s)ᵀ = −Λ(s)); then h_M = J_o c, arm i
+    getting [c_f + p_i × c_μ; c_μ].
+    """
+    count = sticks.shape[0]
+    net[:] = 0.0
+    stick_sum = np.zeros(3)
+    schur = np.zeros((3, 3))
+    squared_norms = 0.0
+    for i in range(count):
+        p = sticks[i]
+        f = wrenches[6 * i:6 * i + 3]
+        for k in range(3):
+            net[k] += f[k]
+            net[3 + k] += wrenches[6 * i + 3 + k]
+            stick_sum[k] += p[k]
+            squared_norms += p[k] * p[k]
+            for m in range(3):
+                schur[k, m] -= p[k] * p[m]
+        net[3] -= p[1] * f[2] - p[2] * f[1]  # μ_o = Σ (μ_i − p_i × f_i)
+        net[4] -= p[2] * f[0] - p[0] * f[2]
+        net[5] -= p[0] * f[1] - p[1] * f[0]
+    # Λ(s)Λ(s) = s sᵀ − |s|² I
+    sum_squared = stick_sum[0] ** 2 + stick_sum[1] ** 2 + stick_sum[2] ** 2
+    for k in range(3):
+        for m in range(3):
+            schur[k, m] += stick_sum[k] * stick_sum[m] / count
+        schur[k, k] += count + squared_norms - sum_squared / count
+    s_x_f = cross3(stick_sum, net[0:3])
+    rhs = np.empty(3)
+    for k in range(3):
+        rhs[k] = net[3 + k] + s_x_f[k] / count
+    moment = _solve3(schur, rhs)
+    s_x_moment = cross3(stick_sum, moment)
+    for i in range(count):
+        p_x_moment = cross3(sticks[i], moment)
+        for k in range(3):
+            force = (net[k] - s_x_moment[k]) / count + p_x_moment[k]
+            motion_inducing[6 * i + k] = force
+            motion_inducing[6 * i + 3 + k] = moment[k]
+            internal[6 * i + k] = wrenches[6 * i + k] - force
+            internal[6 * i + 3 + k] = wrenches[6 * i + 3 + k] - moment[k]
+
+
+@kernel
+def _solve3(A, b):
+    """A x = b for a regular 3 x 3 A, by Cramer's rule."""
+    c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
+    c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
+    c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
+    determinant = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
+    x = np.empty(3)
+    x[0] = (b[0] * c00 + b[1] * (A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2])
+            + b[2] * (A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1])) / determinant
+    x[1] = (b[0] * c01 + b[1] * (A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0])
+            + b[2] * (A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2])) / determinant
+    x[2] = (b[0] * c02 + b[1] * (A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1])
+            + b[2] * (A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0])) / determinant
+    return x
 
 
 def twist_from_spatial_velocity(V):
@@ -279,26 +331,3 @@ def _sum_of_cross_products(a, b):
             outer_sum[1, 0] - outer_sum[0, 1],
         ]
     )
-
-
-def end_effector_motion_arrays(p_WO, R_WO, twist_O, acceleration_O, p_OE_O, R_OE):
-    """:func:`end_effector_motion` on plain arrays (paper order), the per-tick path.
-
-    Returns (p_WE, R_WE, twist_E, acceleration_E): with r = R_WO p_OE_O,
-    v_E = v_O + ω × r, a_E = a_O + α × r + ω × (ω × r), ω and α shared.
-    """
-    r = R_WO @ p_OE_O
-    w = twist_O[3:]
-    alpha = acceleration_O[3:]
-    w_x_r = _cross3(w, r)
-    twist_E = twist_O.copy()
-    twist_E[:3] += w_x_r
-    acceleration_E = acceleration_O.copy()
-    acceleration_E[:3] += _cross3(alpha, r) + _cross3(w, w_x_r)
-    return p_WO + r, R_WO @ R_OE, twist_E, acceleration_E
-
-
-def _cross3(a, b):
-    """a × b for 3-vectors, without np.cross's overhead."""
-    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]))

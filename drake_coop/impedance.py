@@ -23,7 +23,9 @@ import math
 import numpy as np
 
 from drake_coop.errors import OrientationErrorTooLarge
-from drake_coop.so3 import orientation_error
+from drake_coop.jit import kernel
+from drake_coop.signals import pack_motion
+from drake_coop.so3 import cross3, orientation_error
 
 
 def pose_error(p_follower, R_follower, p_leader, R_leader) -> np.ndarray:
@@ -43,132 +45,218 @@ def follower_acceleration(
     ``leader`` is (p, R, twist, acceleration) and ``follower`` is (p, R, twist) (paper order
     twists [v; ω], accelerations [a; α], R as 3x3 arrays); ``inverse_inertia`` is D⁻¹,
     ``wrench`` is w (default 0). Returns (acceleration (6,) [a_f; α_f], errors (12,) [e; ė]).
-
-    Derivation: ë = [a_l − a_f; L̇ᵀω_l + Lᵀα_l − L̇ω_f − L α_f]. With y = D⁻¹(w − B ė − S e) the
-    required ë, a_f = a_l − y_t and α_f = L⁻¹(L̇ᵀω_l + Lᵀα_l − L̇ω_f − y_α).
-
-    This runs several times per control tick, so the 3-vector algebra is written out in the
-    closed forms of :mod:`drake_coop.so3` in Q = R_l R_fᵀ: L = ½(tr Q I − Qᵀ),
-    Lᵀω_l − Lω_f = ½(tr Q (ω_l − ω_f) − Q ω_l + Qᵀ ω_f), Q̇ = Λ(ω_l)Q − QΛ(ω_f),
-    tr Q̇ = −2 (ω_l − ω_f)·ξ; ``tests/test_impedance.py`` checks it against
-    :func:`~drake_coop.so3.angle_axis_L`, :func:`~drake_coop.so3.angle_axis_L_dot`.
+    Raises :class:`~drake_coop.errors.OrientationErrorTooLarge` beyond
+    MAX_ORIENTATION_ERROR_DEG. The stages call the kernel :func:`follower_law` directly, on
+    their port vectors.
     """
     p_l, R_l, twist_l, acceleration_l = leader
     p_f, R_f, twist_f = follower
-    Q = R_l @ R_f.T
-    q = Q.tolist()
-    trace = q[0][0] + q[1][1] + q[2][2]
-    if trace < 1.0 + 2.0 * _COS_MAX_ERROR:  # cos θ = (tr Q − 1) / 2
-        angle = math.degrees(math.acos(max(-1.0, min(1.0, 0.5 * (trace - 1.0)))))
-        raise OrientationErrorTooLarge(
-            f"the angle/axis error between leader and follower is {angle:.1f}°, beyond the "
-            f"{MAX_ORIENTATION_ERROR_DEG:g}° within which ξ and L of eqs. (8)–(9) are used "
-            f"(L is singular at 90°)")
-    xi = (0.5 * (q[2][1] - q[1][2]), 0.5 * (q[0][2] - q[2][0]), 0.5 * (q[1][0] - q[0][1]))
-    w_l = twist_l[3:].tolist()
-    w_f = twist_f[3:].tolist()
-    dw = (w_l[0] - w_f[0], w_l[1] - w_f[1], w_l[2] - w_f[2])
-    Q_w_l = _rows(q, w_l)
-    QT_w_f = _columns(q, w_f)
-    errors = np.empty(12)
-    errors[:3] = p_l - p_f
-    errors[3:6] = xi
-    errors[6:9] = twist_l[:3] - twist_f[:3]
-    errors[9:] = [0.5 * (trace * dw[i] - Q_w_l[i] + QT_w_f[i]) for i in range(3)]
-    minus_target = damping @ errors[6:]
-    minus_target += stiffness @ errors[:6]
-    if wrench is not None:
-        minus_target -= wrench
-    minus_y = (inverse_inertia @ minus_target).tolist()  # −y = −D⁻¹(w − B ė − S e)
-    # L̇ᵀω_l − L̇ω_f = ½(tr Q̇ (ω_l − ω_f) − Q̇ ω_l + Q̇ᵀ ω_f), where
-    # Q̇ω_l = ω_l × Qω_l − Q(ω_f × ω_l) and Q̇ᵀω_f = Qᵀ(ω_f × ω_l) + ω_f × Qᵀω_f.
-    trace_dot = -2.0 * (dw[0] * xi[0] + dw[1] * xi[1] + dw[2] * xi[2])
-    w_f_x_w_l = _cross(w_f, w_l)
-    Q_dot_w_l = _subtract(_cross(w_l, Q_w_l), _rows(q, w_f_x_w_l))
-    Q_dot_T_w_f = _add(_columns(q, w_f_x_w_l), _cross(w_f, QT_w_f))
-    alpha_l = acceleration_l[3:].tolist()
-    Q_alpha_l = _rows(q, alpha_l)
-    # right-hand side: L̇ᵀω_l − L̇ω_f + Lᵀα_l − y_α, with Lᵀα = ½(tr Q α − Qα)
-    rhs = [0.5 * (trace_dot * dw[i] - Q_dot_w_l[i] + Q_dot_T_w_f[i])
-           + 0.5 * (trace * alpha_l[i] - Q_alpha_l[i]) + minus_y[3 + i] for i in range(3)]
-    acceleration = np.empty(6)
-    acceleration[:3] = acceleration_l[:3]
-    acceleration[:3] += minus_y[:3]
-    acceleration[3:] = _solve_L(q, trace, rhs)
+    leader_vector = pack_motion(p_l, R_l, twist_l, acceleration_l)
+    acceleration, errors = np.empty(6), np.empty(12)
+    status = follower_law(
+        leader_vector, _vector(p_f), _matrix(R_f), _vector(twist_f), _matrix(inverse_inertia),
+        _matrix(damping), _matrix(stiffness),
+        np.zeros(6) if wrench is None else _vector(wrench), acceleration, errors)
+    if status != LAW_OK:
+        raise orientation_error_too_large(status, R_l, R_f)
     return acceleration, errors
 
 
 #: The largest angle/axis error (deg) the stages accept: L's smallest singular value is cos θ.
 MAX_ORIENTATION_ERROR_DEG = 60.0
-_COS_MAX_ERROR = math.cos(math.radians(MAX_ORIENTATION_ERROR_DEG))
+#: tr Q = 1 + 2 cos θ at that angle.
+_MIN_TRACE = 1.0 + 2.0 * math.cos(math.radians(MAX_ORIENTATION_ERROR_DEG))
+#: :func:`follower_law`'s status codes.
+LAW_OK, LAW_ORIENTATION_TOO_LARGE, LAW_L_SINGULAR = 0, 1, 2
 
 
-def _rows(q, v):
-    """Q v for Q given as nested lists."""
-    return [q[i][0] * v[0] + q[i][1] * v[1] + q[i][2] * v[2] for i in range(3)]
+def orientation_error_too_large(status: int, R_leader, R_follower) -> OrientationErrorTooLarge:
+    """The error for a failed :func:`follower_law`, with the angle between the two frames.
+
+    (The kernel stops before it computes the angle; this recomputes it from tr Q.)
+    """
+    Q = np.asarray(R_leader) @ np.asarray(R_follower).T
+    angle = math.degrees(math.acos(max(-1.0, min(1.0, 0.5 * (np.trace(Q) - 1.0)))))
+    if status == LAW_L_SINGULAR:
+        return OrientationErrorTooLarge(
+            f"the angle/axis matrix L is singular at an orientation error of {angle:.1f}°")
+    return OrientationErrorTooLarge(
+        f"the angle/axis error between leader and follower is {angle:.1f}°, beyond the "
+        f"{MAX_ORIENTATION_ERROR_DEG:g}° within which ξ and L of eqs. (8)–(9) are used "
+        f"(L is singular at 90°)")
 
 
-def _columns(q, v):
-    """Qᵀ v for Q given as nested lists."""
-    return [q[0][j] * v[0] + q[1][j] * v[1] + q[2][j] * v[2] for j in range(3)]
+def _vector(x) -> np.ndarray:
+    return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
 
 
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+def _matrix(x) -> np.ndarray:
+    return np.ascontiguousarray(x, dtype=np.float64)
 
 
-def _add(a, b):
-    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+@kernel
+def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness, wrench,
+                 acceleration, errors):
+    """The law's kernel: writes [a_f; α_f] into ``acceleration`` (6) and [e; ė] into ``errors``.
+
+    ``leader`` is a motion 24-vector (:mod:`drake_coop.signals`), the follower p_f (3),
+    R_f (3 x 3), twist_f (6); D⁻¹, B, S are 6 x 6, w is 6. Returns LAW_OK, or
+    LAW_ORIENTATION_TOO_LARGE (then nothing is written) or LAW_L_SINGULAR.
+
+    Derivation: ë = [a_l − a_f; L̇ᵀω_l + Lᵀα_l − L̇ω_f − L α_f]. With y = D⁻¹(w − B ė − S e) the
+    required ë, a_f = a_l − y_t and α_f = L⁻¹(L̇ᵀω_l + Lᵀα_l − L̇ω_f − y_α). The 3-vector algebra
+    is written out in the closed forms of :mod:`drake_coop.so3` in Q = R_l R_fᵀ:
+    L = ½(tr Q I − Qᵀ), Lᵀω_l − Lω_f = ½(tr Q (ω_l − ω_f) − Q ω_l + Qᵀ ω_f),
+    Q̇ = Λ(ω_l)Q − QΛ(ω_f), tr Q̇ = −2 (ω_l − ω_f)·ξ; ``tests/test_impedance.py`` checks it
+    against :func:`~drake_coop.so3.angle_axis_L`, :func:`~drake_coop.so3.angle_axis_L_dot`.
+    """
+    Q = np.empty((3, 3))  # R_l is the leader's entries 3..11, row-major
+    for i in range(3):
+        for j in range(3):
+            Q[i, j] = (leader[3 + 3 * i] * R_f[j, 0] + leader[4 + 3 * i] * R_f[j, 1]
+                       + leader[5 + 3 * i] * R_f[j, 2])
+    trace = Q[0, 0] + Q[1, 1] + Q[2, 2]
+    if trace < _MIN_TRACE:  # cos θ = (tr Q − 1) / 2
+        return LAW_ORIENTATION_TOO_LARGE
+    w_l = leader[15:18]
+    w_f = twist_f[3:6]
+    dw = w_l - w_f
+    Q_w_l = _rows(Q, w_l)
+    QT_w_f = _columns(Q, w_f)
+    errors[3] = 0.5 * (Q[2, 1] - Q[1, 2])
+    errors[4] = 0.5 * (Q[0, 2] - Q[2, 0])
+    errors[5] = 0.5 * (Q[1, 0] - Q[0, 1])
+    for i in range(3):
+        errors[i] = leader[i] - p_f[i]
+        errors[6 + i] = leader[12 + i] - twist_f[i]
+        errors[9 + i] = 0.5 * (trace * dw[i] - Q_w_l[i] + QT_w_f[i])
+    minus_target = np.empty(6)  # B ė + S e − w
+    for r in range(6):
+        total = -wrench[r]
+        for c in range(6):
+            total += damping[r, c] * errors[6 + c] + stiffness[r, c] * errors[c]
+        minus_target[r] = total
+    minus_y = np.empty(6)  # −y = −D⁻¹(w − B ė − S e)
+    for r in range(6):
+        total = 0.0
+        for c in range(6):
+            total += inverse_inertia[r, c] * minus_target[c]
+        minus_y[r] = total
+    # L̇ᵀω_l − L̇ω_f = ½(tr Q̇ (ω_l − ω_f) − Q̇ ω_l + Q̇ᵀ ω_f), where
+    # Q̇ω_l = ω_l × Qω_l − Q(ω_f × ω_l) and Q̇ᵀω_f = Qᵀ(ω_f × ω_l) + ω_f × Qᵀω_f.
+    trace_dot = -2.0 * (dw[0] * errors[3] + dw[1] * errors[4] + dw[2] * errors[5])
+    w_f_x_w_l = cross3(w_f, w_l)
+    Q_dot_w_l = cross3(w_l, Q_w_l) - _rows(Q, w_f_x_w_l)
+    Q_dot_T_w_f = _columns(Q, w_f_x_w_l) + cross3(w_f, QT_w_f)
+    alpha_l = leader[21:24]
+    Q_alpha_l = _rows(Q, alpha_l)
+    # right-hand side: L̇ᵀω_l − L̇ω_f + Lᵀα_l − y_α, with Lᵀα = ½(tr Q α − Qα)
+    rhs = np.empty(3)
+    for i in range(3):
+        rhs[i] = (0.5 * (trace_dot * dw[i] - Q_dot_w_l[i] + Q_dot_T_w_f[i])
+                  + 0.5 * (trace * alpha_l[i] - Q_alpha_l[i]) + minus_y[3 + i])
+        acceleration[i] = leader[18 + i] + minus_y[i]
+    if not solve_L(Q, trace, rhs, acceleration[3:6]):
+        return LAW_L_SINGULAR
+    return LAW_OK
 
 
-def _subtract(a, b):
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+@kernel
+def _rows(Q, v):
+    """Q v (3)."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = Q[i, 0] * v[0] + Q[i, 1] * v[1] + Q[i, 2] * v[2]
+    return out
 
 
-def _solve_L(q, trace, rhs):
-    """Solve L x = rhs with L = ½(tr Q I − Qᵀ) by Cramer's rule (L is regular for θ < 90°)."""
+@kernel
+def _columns(Q, v):
+    """Qᵀ v (3)."""
+    out = np.empty(3)
+    for j in range(3):
+        out[j] = Q[0, j] * v[0] + Q[1, j] * v[1] + Q[2, j] * v[2]
+    return out
+
+
+@kernel
+def solve_L(Q, trace, rhs, out) -> bool:
+    """L x = rhs with L = ½(tr Q I − Qᵀ), by Cramer's rule, into ``out``; False if L is singular.
+
+    L is regular for θ < 90° (det L = ½ cos θ (1 + cos θ)).
+    """
     h = 0.5 * trace
-    a, b, c = h - 0.5 * q[0][0], -0.5 * q[1][0], -0.5 * q[2][0]
-    d, e, f = -0.5 * q[0][1], h - 0.5 * q[1][1], -0.5 * q[2][1]
-    g, k, m = -0.5 * q[0][2], -0.5 * q[1][2], h - 0.5 * q[2][2]
+    a, b, c = h - 0.5 * Q[0, 0], -0.5 * Q[1, 0], -0.5 * Q[2, 0]
+    d, e, f = -0.5 * Q[0, 1], h - 0.5 * Q[1, 1], -0.5 * Q[2, 1]
+    g, k, m = -0.5 * Q[0, 2], -0.5 * Q[1, 2], h - 0.5 * Q[2, 2]
     cofactor0, cofactor1, cofactor2 = e * m - f * k, f * g - d * m, d * k - e * g
     determinant = a * cofactor0 + b * cofactor1 + c * cofactor2
     if abs(determinant) < 1e-12:
-        raise OrientationErrorTooLarge(
-            f"the angle/axis matrix L is singular (det L = {determinant:.3g}): the orientation "
-            "error has reached 90°")
-    r0, r1, r2 = rhs
-    x0 = (r0 * cofactor0 + r1 * (c * k - b * m) + r2 * (b * f - c * e)) / determinant
-    x1 = (r0 * cofactor1 + r1 * (a * m - c * g) + r2 * (c * d - a * f)) / determinant
-    x2 = (r0 * cofactor2 + r1 * (b * g - a * k) + r2 * (a * e - b * d)) / determinant
-    return (x0, x1, x2)
+        return False
+    r0, r1, r2 = rhs[0], rhs[1], rhs[2]
+    out[0] = (r0 * cofactor0 + r1 * (c * k - b * m) + r2 * (b * f - c * e)) / determinant
+    out[1] = (r0 * cofactor1 + r1 * (a * m - c * g) + r2 * (c * d - a * f)) / determinant
+    out[2] = (r0 * cofactor2 + r1 * (b * g - a * k) + r2 * (a * e - b * d)) / determinant
+    return True
+
+
+@kernel
+def rotation_from_rotation_vector_into(x, y, z, R):
+    """R = exp(Λ(φ)), φ = (x, y, z) = θ k, by Rodrigues' formula (3 x 3, written in place)."""
+    angle = math.sqrt(x * x + y * y + z * z)
+    if angle < 1e-9:  # second-order series: exact to round-off at these angles
+        s, c = 1.0, 0.5
+    else:
+        s = math.sin(angle) / angle
+        c = (1.0 - math.cos(angle)) / (angle * angle)
+    R[0, 0] = 1.0 - c * (y * y + z * z)
+    R[0, 1] = -s * z + c * x * y
+    R[0, 2] = s * y + c * x * z
+    R[1, 0] = s * z + c * x * y
+    R[1, 1] = 1.0 - c * (x * x + z * z)
+    R[1, 2] = -s * x + c * y * z
+    R[2, 0] = -s * y + c * x * z
+    R[2, 1] = s * x + c * y * z
+    R[2, 2] = 1.0 - c * (x * x + y * y)
 
 
 def rotation_from_rotation_vector(rotation_vector) -> np.ndarray:
     """exp(Λ(φ)) by Rodrigues' formula, φ = θ k (3,) -> 3x3."""
     x, y, z = (float(value) for value in rotation_vector)
-    angle = math.sqrt(x * x + y * y + z * z)
-    if angle < 1e-9:  # second-order series: exact to round-off at these angles
-        return np.array([[1.0 - 0.5 * (y * y + z * z), -z + 0.5 * x * y, y + 0.5 * x * z],
-                         [z + 0.5 * x * y, 1.0 - 0.5 * (x * x + z * z), -x + 0.5 * y * z],
-                         [-y + 0.5 * x * z, x + 0.5 * y * z, 1.0 - 0.5 * (x * x + y * y)]])
-    s = math.sin(angle) / angle
-    c = (1.0 - math.cos(angle)) / (angle * angle)
-    return np.array([[1.0 - c * (y * y + z * z), -s * z + c * x * y, s * y + c * x * z],
-                     [s * z + c * x * y, 1.0 - c * (x * x + z * z), -s * x + c * y * z],
-                     [-s * y + c * x * z, s * x + c * y * z, 1.0 - c * (x * x + y * y)]])
+    R = np.empty((3, 3))
+    rotation_from_rotation_vector_into(x, y, z, R)
+    return R
+
+
+@kernel
+def integrate_follower(state, acceleration, dt, out):
+    """One semi-implicit Euler step on SE(3) of a follower state [p (3); R (9, row-major); twist]:
+    twist += dt·acc, then p += dt·v, R ← exp(dt ω) R, written into ``out`` (18).
+
+    World-frame angular velocity, so the rotation increment multiplies from the left.
+    """
+    twist = np.empty(6)
+    for i in range(6):
+        twist[i] = state[12 + i] + dt * acceleration[i]
+    increment = np.empty((3, 3))
+    rotation_from_rotation_vector_into(dt * twist[3], dt * twist[4], dt * twist[5], increment)
+    rotation = np.empty(9)
+    for i in range(3):
+        for j in range(3):
+            rotation[3 * i + j] = (increment[i, 0] * state[3 + j] + increment[i, 1] * state[6 + j]
+                                   + increment[i, 2] * state[9 + j])
+    for i in range(3):
+        out[i] = state[i] + dt * twist[i]
+    out[3:12] = rotation
+    out[12:18] = twist
 
 
 def integrate_motion(p, R, twist, acceleration, dt: float):
-    """One semi-implicit Euler step on SE(3): twist += dt·acc, then p += dt·v, R ← exp(dt ω) R.
-
-    World-frame angular velocity, so the rotation increment multiplies from the left. Returns
-    new (p, R, twist) arrays.
-    """
-    new_twist = twist + dt * acceleration
-    new_p = p + dt * new_twist[:3]
-    new_R = rotation_from_rotation_vector(dt * new_twist[3:]) @ R
-    return new_p, new_R, new_twist
+    """:func:`integrate_follower` on (p, R, twist); returns new (p, R, twist) arrays."""
+    state = np.concatenate((np.ravel(p), np.ravel(R), np.ravel(twist))).astype(np.float64)
+    new = np.empty(18)
+    integrate_follower(state, _vector(acceleration), float(dt), new)
+    return new[:3], new[3:12].reshape(3, 3), new[12:]
 
 
 def tuned_impedance(inertia: np.ndarray, stiffness0, damping0) -> tuple[np.ndarray, np.ndarray]:

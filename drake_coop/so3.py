@@ -29,6 +29,8 @@ singular values are cos θ, cos(θ/2), cos(θ/2); det(L) = ½ cos θ (1 + cos θ
 
 import numpy as np
 
+from drake_coop.jit import kernel
+
 
 def skew(z):
     """Return the skew-symmetric cross-product matrix Λ(z), so Λ(a) b = a × b.
@@ -139,3 +141,13 @@ def angle_axis_L_is_regular(R, R_ref, min_cos_angle=0.0):
     """
     # np.vdot of two matrices is the sum of elementwise products, tr(Rᵀ R_ref).
     return bool(0.5 * (np.vdot(R, R_ref) - 1.0) > min_cos_angle)
+
+
+@kernel
+def cross3(a, b):
+    """a × b of two 3-vectors (compiled, for the per-tick kernels; np.cross costs ~10 µs)."""
+    out = np.empty(3)
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out

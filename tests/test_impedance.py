@@ -13,11 +13,11 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from drake_coop.impedance import (
-    _solve_L,
     follower_acceleration,
     integrate_motion,
     pose_error,
     rotation_from_rotation_vector,
+    solve_L,
     tuned_impedance,
 )
 from drake_coop.so3 import angle_axis_L, angle_axis_L_dot, orientation_error
@@ -340,8 +340,8 @@ def test_solver_refuses_a_90_degree_orientation_error(axis):
     with pytest.raises(np.linalg.LinAlgError, match="90°"):
         follower_acceleration(leader, follower, np.eye(6), np.eye(6), np.eye(6))
     Q = R_leader @ R_follower.T
-    with pytest.raises(np.linalg.LinAlgError, match="90°"):
-        _solve_L(Q.tolist(), float(np.trace(Q)), [1.0, 0.0, 0.0])
+    assert not solve_L(Q, float(np.trace(Q)), np.array([1.0, 0.0, 0.0]), np.empty(3))
+    assert solve_L(np.eye(3), 3.0, np.array([1.0, 0.0, 0.0]), np.empty(3))
 
 
 def test_orientation_errors_beyond_the_limit_are_refused_with_the_angle():

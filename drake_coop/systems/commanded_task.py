@@ -19,9 +19,10 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_coop.cooperative_kinematics import net_object_wrench, split_wrenches
-from drake_coop.impedance import rotation_from_rotation_vector
-from drake_coop.signals import MOTION_SIZE, pack_motion
+from drake_coop.cooperative_kinematics import split_wrenches_into
+from drake_coop.impedance import rotation_from_rotation_vector_into
+from drake_coop.jit import kernel
+from drake_coop.signals import MOTION_SIZE
 
 
 class CommandedTask(LeafSystem):
@@ -61,6 +62,9 @@ class CommandedTask(LeafSystem):
         self._contact_force = contact_force
         self._normal = np.asarray(contact_normal, dtype=float)
         self._p_OE = np.array([X_OE.translation() for X_OE in grasps.values()])
+        self._sticks = np.empty((len(grasps), 3))
+        # the squeeze, its motion-inducing part, h_o: split_wrenches_into's work space
+        self._squeeze_buffer = np.empty(12 * len(grasps) + 6)
         self._last_time = np.nan
         self._last_motion = np.empty(MOTION_SIZE)
         count = len(grasps)
@@ -77,15 +81,9 @@ class CommandedTask(LeafSystem):
     def object_motion(self, t: float) -> np.ndarray:
         """x_oc(t) as a motion 24-vector (a pure function of time, kept for the last t asked)."""
         if t != self._last_time:
-            s = self._motion.value(t)[0, 0]
-            s_dot = self._motion_rate.value(t)[0, 0]
-            s_ddot = self._motion_acceleration.value(t)[0, 0]
-            pack_motion(
-                self._p0 + s * self._displacement,
-                rotation_from_rotation_vector(s * self._rotation) @ self._R0,
-                np.concatenate((s_dot * self._displacement, s_dot * self._rotation)),
-                np.concatenate((s_ddot * self._displacement, s_ddot * self._rotation)),
-                out=self._last_motion)
+            _commanded_motion(self._p0, self._R0, self._displacement, self._rotation,
+                              self._motion.value(t)[0, 0], self._motion_rate.value(t)[0, 0],
+                              self._motion_acceleration.value(t)[0, 0], self._last_motion)
             self._last_time = t
         return self._last_motion
 
@@ -98,17 +96,47 @@ class CommandedTask(LeafSystem):
 
     def _calc_internal(self, context, output):
         t = context.get_time()
-        sticks = -(self._p_OE @ self.object_rotation(t).T)  # p_i = p_WO − p_WE_i
-        magnitude = self._squeeze_force * self._squeeze.value(t)[0, 0]
-        squeeze = np.zeros((len(sticks), 6))
-        squeeze[:, :3] = magnitude * sticks / np.linalg.norm(sticks, axis=1, keepdims=True)
-        wrenches = squeeze.reshape(-1)
-        if np.abs(net_object_wrench(wrenches, sticks)).max() > 1e-12 * (1.0 + magnitude):
-            _, wrenches = split_wrenches(wrenches, sticks)  # keep the internal part only
-        output.SetFromVector(wrenches)
+        _squeeze_wrenches(self._p_OE, self.object_motion(t),
+                          self._squeeze_force * self._squeeze.value(t)[0, 0], self._sticks,
+                          self._squeeze_buffer, output.get_mutable_value())
 
     def _calc_contact(self, context, output):
-        wrench = np.zeros(6)
-        wrench[:3] = -self._contact_force * self._contact.value(context.get_time())[0, 0] \
-            * self._normal
-        output.SetFromVector(wrench)
+        wrench = output.get_mutable_value()
+        wrench[:] = 0.0
+        wrench[:3] = (-self._contact_force * self._contact.value(context.get_time())[0, 0]
+                      * self._normal)
+
+
+@kernel
+def _commanded_motion(p0, R0, displacement, rotation, s, s_dot, s_ddot, out):
+    """x_oc = (p_0 + s Δp, exp(s θ Λ(k)) R_0, ṡ [Δp; θk], s̈ [Δp; θk]) into ``out`` (24)."""
+    turn = np.empty((3, 3))
+    rotation_from_rotation_vector_into(s * rotation[0], s * rotation[1], s * rotation[2], turn)
+    for i in range(3):
+        out[i] = p0[i] + s * displacement[i]
+        for j in range(3):
+            out[3 + 3 * i + j] = (turn[i, 0] * R0[0, j] + turn[i, 1] * R0[1, j]
+                                  + turn[i, 2] * R0[2, j])
+        out[12 + i] = s_dot * displacement[i]
+        out[15 + i] = s_dot * rotation[i]
+        out[18 + i] = s_ddot * displacement[i]
+        out[21 + i] = s_ddot * rotation[i]
+
+
+@kernel
+def _squeeze_wrenches(p_OE, motion, magnitude, sticks, buffer, out):
+    """h_Iid of every hand into ``out`` (6n): ``magnitude`` N along each virtual stick
+    p_i = −R_oc p_OE_i (towards the object's centre), projected onto null(J_oᵀ)."""
+    count = p_OE.shape[0]
+    for e in range(count):
+        norm = 0.0
+        for i in range(3):
+            sticks[e, i] = -(motion[3 + 3 * i] * p_OE[e, 0] + motion[4 + 3 * i] * p_OE[e, 1]
+                             + motion[5 + 3 * i] * p_OE[e, 2])
+            norm += sticks[e, i] ** 2
+        norm = np.sqrt(norm)
+        for i in range(3):
+            buffer[6 * e + i] = magnitude * sticks[e, i] / norm
+            buffer[6 * e + 3 + i] = 0.0
+    # For symmetric grasps (the paper's) the squeeze is internal already; else keep that part.
+    split_wrenches_into(buffer, sticks, buffer[6 * count:12 * count], out, buffer[12 * count:])

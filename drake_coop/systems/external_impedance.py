@@ -31,7 +31,8 @@ The state x_od (pose and twist) advances once per period
 import numpy as np
 from pydrake.systems.framework import BasicVector
 
-from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
+from drake_coop.jit import kernel
+from drake_coop.signals import MOTION_SIZE, POSITION
 from drake_coop.systems.impedance_stage import ImpedanceStage
 
 
@@ -58,10 +59,9 @@ class EnvironmentModel:
     def wrench(self, position, velocity) -> np.ndarray:
         """h_ext, eq. (19): the force the object exerts on the environment ([f; μ], world)."""
         wrench = np.zeros(6)
-        depth = self.penetration(position)
-        if depth > 0.0:
-            rate = -float(self.normal @ velocity)
-            wrench[:3] = -max(0.0, self.stiffness * depth + self.damping * rate) * self.normal
+        _add_model_wrench(self.normal, self.touch_position, self.stiffness, self.damping,
+                          np.asarray(position, dtype=float), np.asarray(velocity, dtype=float),
+                          1.0, wrench)
         return wrench
 
     def shifted_for_force(self, position, force: float) -> np.ndarray:
@@ -105,24 +105,55 @@ class ExternalImpedance(ImpedanceStage):
         self.environment = environment
         self._commanded = self.DeclareVectorInputPort("commanded_motion", MOTION_SIZE)
         self._contact = self.DeclareVectorInputPort("commanded_contact_wrench", 6)
+        self._wrench = np.empty(6)
         self._force_commanded = self.DeclareVectorOutputPort(
-            "force_commanded_motion", BasicVector(MOTION_SIZE),
-            lambda context, output: output.SetFromVector(pack_motion(
-                *self.commanded_leader(context))),
+            "force_commanded_motion", BasicVector(MOTION_SIZE), self._calc_force_commanded,
             prerequisites_of_calc={self.all_input_ports_ticket()},
         )
 
-    def commanded_leader(self, context):
-        """x_oc moved to where the model gives the commanded contact force: (p, R, twist, acc)."""
-        p, R, twist, acceleration = unpack_motion(self._commanded.Eval(context))
-        force = -float(self.environment.normal @ self._contact.Eval(context)[:3])
-        return self.environment.shifted_for_force(p, force), R, twist, acceleration
+    def _calc_force_commanded(self, context, output):
+        """x_oc moved to where the model gives the commanded contact force."""
+        motion = output.get_mutable_value()
+        motion[:] = self._commanded.Eval(context)
+        model = self.environment
+        force = -float(model.normal @ self._contact.Eval(context)[:3])
+        motion[POSITION] = model.shifted_for_force(motion[POSITION], force)
 
-    def leader(self, context):
-        """The force-shifted x_oc (computed once per state: the output port caches it)."""
-        return unpack_motion(self._force_commanded.Eval(context))
+    def leader_vector(self, context) -> np.ndarray:
+        """The force-shifted x_oc (24; computed once per state: its output port caches it)."""
+        return self._force_commanded.Eval(context)
 
-    def wrench(self, context, leader, follower) -> np.ndarray:
+    def wrench(self, context, leader, state) -> np.ndarray:
         """Δh_ext,cd = h_ext(x_oc) − h_ext(x_od), both from the environment model (19)."""
         model = self.environment
-        return model.wrench(leader[0], leader[2][:3]) - model.wrench(follower[0], follower[2][:3])
+        _model_wrench_difference(model.normal, model.touch_position, model.stiffness,
+                                 model.damping, leader, state, self._wrench)
+        return self._wrench
+
+
+@kernel
+def _model_wrench_difference(normal, touch_position, stiffness, damping, leader, follower,
+                             wrench):
+    """wrench = h_ext(leader) − h_ext(follower) of the model (19), from the positions and
+    velocities of a leader motion (24) and a follower state (18)."""
+    wrench[:] = 0.0
+    _add_model_wrench(normal, touch_position, stiffness, damping, leader[0:3], leader[12:15],
+                      1.0, wrench)
+    _add_model_wrench(normal, touch_position, stiffness, damping, follower[0:3],
+                      follower[12:15], -1.0, wrench)
+
+
+@kernel
+def _add_model_wrench(normal, touch_position, stiffness, damping, position, velocity, sign,
+                      wrench):
+    """wrench += sign · h_ext(position, velocity) of the model (19): a one-sided spring–damper
+    along the normal, zero out of contact and never pulling."""
+    depth = 0.0
+    rate = 0.0
+    for i in range(3):
+        depth += normal[i] * (touch_position[i] - position[i])
+        rate -= normal[i] * velocity[i]
+    if depth > 0.0:
+        force = max(0.0, stiffness * depth + damping * rate)
+        for i in range(3):
+            wrench[i] -= sign * force * normal[i]

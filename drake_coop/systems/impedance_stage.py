@@ -5,15 +5,23 @@ behind x_oc, eq. (16)) under D ë + B ė + S e = w (:mod:`drake_coop.impedance`)
 holds the follower's pose and twist as discrete state, outputs them with the acceleration the law
 gives at the current inputs (direct feed-through, so the next stage sees no extra tick of delay),
 and advances them once per period by a semi-implicit Euler step. A subclass says what leads
-(:meth:`leader`) and what wrench drives the error (:meth:`wrench`).
+(:meth:`leader_vector`) and what wrench drives the error (:meth:`wrench`).
 """
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.errors import OrientationErrorTooLarge
-from drake_coop.impedance import follower_acceleration, integrate_motion
-from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
+from drake_coop.impedance import (
+    LAW_OK,
+    follower_law,
+    integrate_follower,
+    orientation_error_too_large,
+)
+from drake_coop.jit import kernel
+from drake_coop.signals import ACCELERATION, MOTION_SIZE, ROTATION, unpack_motion
+
+#: The follower state: [p (3); R (9, row-major); twist (6)], the first 18 entries of a motion.
+STATE_SIZE = 18
 
 
 class ImpedanceStage(LeafSystem):
@@ -21,8 +29,8 @@ class ImpedanceStage(LeafSystem):
 
     The state is [p (3); R (9, row-major); twist (6)]; the output port ``output_name`` carries the
     follower's motion (24, :mod:`drake_coop.signals`) with its acceleration. A subclass defines
-    ``leader(context)`` -> (p, R, twist, acceleration) and ``wrench(context, leader, follower)``
-    -> w (6).
+    ``leader_vector(context)`` -> the leader's motion 24-vector and
+    ``wrench(context, leader, state)`` -> w (6), given that vector and the follower state.
     """
 
     def __init__(self, inertia, damping, stiffness, initial_motion: np.ndarray, period: float,
@@ -33,9 +41,9 @@ class ImpedanceStage(LeafSystem):
         self.stiffness = np.array(stiffness, dtype=float)
         self._inverse_inertia = np.linalg.inv(self.inertia)
         self._period = period
-        p, R, twist, _ = unpack_motion(np.asarray(initial_motion, dtype=float))
-        self._state_index = self.DeclareDiscreteState(np.concatenate((p, R.reshape(9), twist)))
-        self._motion = np.empty(MOTION_SIZE)
+        self._state_index = self.DeclareDiscreteState(
+            np.array(initial_motion, dtype=float)[:STATE_SIZE])
+        self._errors = np.empty(12)
         self._follower_output = self.DeclareVectorOutputPort(
             output_name, BasicVector(MOTION_SIZE), self._calc_follower,
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
@@ -44,27 +52,37 @@ class ImpedanceStage(LeafSystem):
 
     def follower_state(self, context):
         """The follower's (p, R, twist) at ``context``."""
-        state = context.get_discrete_state(self._state_index).get_value()
-        return state[:3], state[3:12].reshape(3, 3), state[12:]
+        p, R, twist, _ = unpack_motion(self._state(context))
+        return p, R, twist
 
-    def follower_acceleration(self, context) -> tuple[np.ndarray, np.ndarray]:
-        """(follower acceleration [a; α], errors [e; ė]) at ``context``."""
-        leader = self.leader(context)
-        follower = self.follower_state(context)
-        try:
-            return follower_acceleration(leader, follower, self._inverse_inertia, self.damping,
-                                         self.stiffness, self.wrench(context, leader, follower))
-        except OrientationErrorTooLarge as error:
-            raise OrientationErrorTooLarge(
-                f"{self.get_name()} at t = {context.get_time():.6g} s: {error}") from error
+    def _state(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._state_index).get_value()
 
     def _calc_follower(self, context, output):
-        p, R, twist = self.follower_state(context)
-        acceleration, _ = self.follower_acceleration(context)
-        output.SetFromVector(pack_motion(p, R, twist, acceleration, out=self._motion))
+        state = self._state(context)
+        leader = self.leader_vector(context)
+        status = follower_motion(leader, state, self._inverse_inertia, self.damping,
+                                 self.stiffness, self.wrench(context, leader, state),
+                                 output.get_mutable_value(), self._errors)
+        if status != LAW_OK:
+            error = orientation_error_too_large(
+                status, leader[ROTATION].reshape(3, 3), state[ROTATION].reshape(3, 3))
+            raise type(error)(f"{self.get_name()} at t = {context.get_time():.6g} s: {error}")
 
     def _update(self, context, discrete_state):
-        p, R, twist = self.follower_state(context)
-        acceleration = self._follower_output.Eval(context)[18:]
-        p, R, twist = integrate_motion(p, R, twist, acceleration, self._period)
-        discrete_state.set_value(self._state_index, np.concatenate((p, R.reshape(9), twist)))
+        acceleration = self._follower_output.Eval(context)[ACCELERATION]
+        integrate_follower(self._state(context), acceleration, self._period,
+                           discrete_state.get_mutable_vector(self._state_index).get_mutable_value())
+
+
+@kernel
+def follower_motion(leader, state, inverse_inertia, damping, stiffness, wrench, out, errors):
+    """:func:`~drake_coop.impedance.follower_law` on a follower state (18): writes the follower's
+    motion (24: the state, then its acceleration) into ``out``; returns the law's status."""
+    rotation = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            rotation[i, j] = state[3 + 3 * i + j]
+    out[:STATE_SIZE] = state
+    return follower_law(leader, state[0:3], rotation, state[12:18], inverse_inertia, damping,
+                        stiffness, wrench, out[18:24], errors)

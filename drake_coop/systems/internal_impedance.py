@@ -29,7 +29,7 @@ motion controller sees no extra delay (:mod:`drake_coop.systems.impedance_stage`
 
 import numpy as np
 
-from drake_coop.signals import MOTION_SIZE, unpack_motion
+from drake_coop.signals import MOTION_SIZE
 from drake_coop.systems.impedance_stage import ImpedanceStage
 
 
@@ -62,11 +62,11 @@ class InternalImpedance(ImpedanceStage):
         #: printed h_Id − h_I, kept so that a test can show that it diverges.
         self.wrench_error_sign = 1.0
 
-    def leader(self, context):
-        """x_id: (p, R, twist, acceleration)."""
-        return unpack_motion(self._desired.Eval(context))
+    def leader_vector(self, context) -> np.ndarray:
+        """x_id (24)."""
+        return self._desired.Eval(context)
 
-    def wrench(self, context, leader, follower) -> np.ndarray:
+    def wrench(self, context, leader, state) -> np.ndarray:
         """Δh_Ii = h_Ii − h_Iid (times ``wrench_error_sign``)."""
         error = self._internal.Eval(context) - self._desired_internal.Eval(context)
         error *= self.wrench_error_sign

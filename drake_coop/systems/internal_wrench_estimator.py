@@ -13,7 +13,8 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_coop.arm_model import ArmModel
-from drake_coop.cooperative_kinematics import net_object_wrench, split_wrenches
+from drake_coop.cooperative_kinematics import split_wrenches_into
+from drake_coop.jit import kernel
 
 
 class InternalWrenchEstimator(LeafSystem):
@@ -43,15 +44,17 @@ class InternalWrenchEstimator(LeafSystem):
         self.set_name(name)
         self._models = [model for model, _ in arms.values()]
         # p_i^E: from the end-effector's origin to the object's, in the end-effector frame.
-        self._sticks_E = [X_OE.inverse().translation() for _, X_OE in arms.values()]
+        self._sticks_E = np.array([X_OE.inverse().translation() for _, X_OE in arms.values()])
         self._states, self._wrenches = [], []
         for arm, (model, _) in arms.items():
             self._states.append(self.DeclareVectorInputPort(f"{arm}_state", 2 * model.num_joints))
             self._wrenches.append(self.DeclareVectorInputPort(f"{arm}_measured_wrench", 6))
         count = len(arms)
         self._count = count
+        self._rotations = np.empty((count, 3, 3))
         self._sticks = np.empty((count, 3))
         self._h = np.empty(6 * count)
+        self._motion_inducing = np.empty(6 * count)
         self.DeclareVectorOutputPort(
             "wrench_split", BasicVector(6 * count + 6), self._calc_split,
             prerequisites_of_calc={self.all_input_ports_ticket()},
@@ -61,7 +64,20 @@ class InternalWrenchEstimator(LeafSystem):
         for i, (model, state, wrench) in enumerate(
                 zip(self._models, self._states, self._wrenches, strict=True)):
             model.set_state(state.Eval(context)[:model.num_joints])
-            self._sticks[i] = model.tool_rotation() @ self._sticks_E[i]
+            self._rotations[i] = model.tool_rotation()
             self._h[6 * i:6 * i + 6] = wrench.Eval(context)
-        _, internal = split_wrenches(self._h, self._sticks)
-        output.SetFromVector(np.concatenate((internal, net_object_wrench(self._h, self._sticks))))
+        _estimate(self._h, self._rotations, self._sticks_E, self._sticks, self._motion_inducing,
+                  output.get_mutable_value())
+
+
+@kernel
+def _estimate(wrenches, rotations, sticks_E, sticks, motion_inducing, split):
+    """split = [h_I; h_o] from the wrenches h, the end-effector rotations R_i and the sticks
+    p_i^E (p_i = R_i p_i^E is written into ``sticks``)."""
+    count = sticks.shape[0]
+    for i in range(count):
+        for k in range(3):
+            sticks[i, k] = (rotations[i, k, 0] * sticks_E[i, 0] + rotations[i, k, 1]
+                            * sticks_E[i, 1] + rotations[i, k, 2] * sticks_E[i, 2])
+    split_wrenches_into(wrenches, sticks, motion_inducing, split[:6 * count],
+                        split[6 * count:])

@@ -3,7 +3,7 @@
     τ_i = C_i q̇_i + g_i + J_iᵀ h_i + M_i J_i⁻¹ (u_i − J̇_i q̇_i)                        (6)
 
 with the task-space input u_i of eq. (7) computed by
-:func:`drake_coop.impedance.follower_acceleration` (leader x_ir, follower x_i, D = I, B = K_v,
+:func:`drake_coop.impedance.follower_law` (leader x_ir, follower x_i, D = I, B = K_v,
 S = K_p). Deviation from the paper as printed: (7) writes K_v,α ξ_i; the error dynamics (10)
 need K_v,α ξ̇_i with ξ̇_i = L_iᵀ ω_ir − L_i ω_i (``tests/test_so3.py`` checks that identity;
 ``tests/test_stages.py`` fits (10) to a closed-loop step response).
@@ -19,9 +19,10 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_coop.arm_model import ArmModel
-from drake_coop.errors import NonFiniteSignalError, OrientationErrorTooLarge, TorqueLimitError
-from drake_coop.impedance import follower_acceleration
-from drake_coop.signals import MOTION_SIZE, unpack_motion
+from drake_coop.errors import NonFiniteSignalError, TorqueLimitError
+from drake_coop.impedance import LAW_OK, follower_law, orientation_error_too_large
+from drake_coop.jit import kernel
+from drake_coop.signals import MOTION_SIZE, ROTATION
 
 
 class MotionController(LeafSystem):
@@ -51,7 +52,6 @@ class MotionController(LeafSystem):
         self._n = n
         self._kp = np.diag(np.asarray(kp, dtype=float))
         self._kv = np.diag(np.asarray(kv, dtype=float))
-        self._identity = np.eye(6)
         self._limits = arm.torque_limits
         self._max_saturation_time = max_saturation_time
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
@@ -63,25 +63,37 @@ class MotionController(LeafSystem):
         self.DeclareStateOutputPort("joint_torque", self._torque_group)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self._twist = np.empty(6)
+        self._u = np.empty(6)
+        self._errors = np.empty(12)
+        self._joint_acceleration = np.empty(n)
+        self._torque = np.empty(n)
 
     def task_space_input(self, context) -> tuple[np.ndarray, np.ndarray]:
         """(u_i, [Δx_i; Δẋ_i]) at ``context``: eq. (7) and the errors of eq. (8)."""
         x = self._state.Eval(context)
         self._arm.set_state(x[:self._n], x[self._n:])
-        u, errors, _ = self._task_space_input(context, x)
-        return u, errors
+        self._solve(context, x)
+        return self._u.copy(), self._errors.copy()
 
-    def _task_space_input(self, context, x):
-        """(u_i, errors, J_i) for the state ``x`` already set in the arm model."""
+    def _solve(self, context, x) -> np.ndarray:
+        """u_i, the errors and q̈_i = J_i⁻¹(u_i − J̇_i q̇_i) for the state set in the model, into
+        the buffers; returns J_i (Drake's order)."""
         arm = self._arm
-        X = arm.tool_pose()
-        J = arm.jacobian()
-        np.matmul(J, x[self._n:], out=self._twist)
-        follower = (X.translation(), X.rotation().matrix(), self._twist)
-        u, errors = follower_acceleration(unpack_motion(self._reference.Eval(context)), follower,
-                                          self._identity, self._kv, self._kp)
-        return u, errors, J
+        reference = self._reference.Eval(context)
+        X = arm.tool_pose_matrix()
+        J = arm.spatial_jacobian()
+        status = task_space_acceleration(
+            reference, X, J, x[self._n:], arm.spatial_bias_acceleration(),
+            self._kv, self._kp, self._u, self._errors, self._joint_acceleration)
+        if status == JACOBIAN_SINGULAR:
+            raise np.linalg.LinAlgError(
+                f"{self.get_name()} at t = {context.get_time():.6g} s: the arm's Jacobian is "
+                f"singular at q = {x[:self._n]} (the arm is at a kinematic singularity)")
+        if status != LAW_OK:
+            error = orientation_error_too_large(status, reference[ROTATION].reshape(3, 3),
+                                                X[:, :3])
+            raise type(error)(f"{self.get_name()} at t = {context.get_time():.6g} s: {error}")
+        return J
 
     def _update(self, context, discrete_state):
         time = context.get_time()
@@ -92,21 +104,18 @@ class MotionController(LeafSystem):
             arm.set_state(x[:n], x[n:])
         except NonFiniteSignalError as error:
             raise NonFiniteSignalError(f"{self.get_name()} at t = {time:.6g} s: {error}") from error
-        try:
-            u, _, J = self._task_space_input(context, x)
-        except OrientationErrorTooLarge as error:
-            raise OrientationErrorTooLarge(
-                f"{self.get_name()} at t = {time:.6g} s: {error}") from error
-        u -= arm.bias_acceleration()
-        torque = arm.inertial_torques(np.linalg.solve(J, u))  # M J⁻¹(u − J̇q̇) + C q̇
-        torque += arm.gravity_torques()
-        torque += J.T @ self._wrench.Eval(context)
-        # One test for both: NaN fails every comparison, so "within limits" also means finite.
-        saturated = not (np.abs(torque) <= self._limits).all()
+        J = self._solve(context, x)
+        torque = self._torque
+        wrench = self._wrench.Eval(context)
+        # τ = (M J⁻¹(u − J̇q̇) + C q̇) + g + Jᵀh: the first term in one Newton–Euler pass.
+        within = finish_torque(arm.inertial_torques(self._joint_acceleration),
+                               arm.generalized_gravity_forces(), J, wrench,
+                               self._limits, torque)
+        saturated = not within
         if saturated and not np.isfinite(torque).all():
             raise NonFiniteSignalError(
                 f"{self.get_name()} at t = {time:.6g} s: non-finite torque {torque} "
-                f"(state {x}, measured wrench {self._wrench.Eval(context)})")
+                f"(state {x}, measured wrench {wrench})")
         since = discrete_state.get_value(self._saturation_group)[0]
         if saturated:
             since = time if since < 0 else since
@@ -117,9 +126,95 @@ class MotionController(LeafSystem):
                     f"has demanded {torque[joint]:.4g} N m, beyond its limit "
                     f"{self._limits[joint]:g} N m, since t = {since:.6g} s (allowed "
                     f"{self._max_saturation_time:g} s)")
+            torque = np.clip(torque, -self._limits, self._limits)
         else:
             since = -1.0
-        if saturated:
-            torque = np.clip(torque, -self._limits, self._limits)
-        discrete_state.set_value(self._torque_group, torque)
-        discrete_state.set_value(self._saturation_group, [since])
+        discrete_state.get_mutable_vector(self._torque_group).set_value(torque)
+        discrete_state.get_mutable_vector(self._saturation_group).SetAtIndex(0, since)
+
+
+#: :func:`task_space_acceleration`'s status beyond the law's (:mod:`drake_coop.impedance`).
+JACOBIAN_SINGULAR = 3
+
+
+@kernel
+def task_space_acceleration(reference, X, J, qdot, bias, kv, kp, u, errors, joint_acceleration):
+    """Eq. (7) and the joint acceleration of (6): u_i into ``u``, [Δx; Δẋ] into ``errors``, and
+    q̈ = J_i⁻¹(u_i − J̇_i q̇_i) into ``joint_acceleration``; returns a status.
+
+    ``reference`` x_ir (motion 24-vector), ``X`` the tool pose [R | p] (3 x 4), ``J`` and
+    ``bias`` (J̇q̇) in Drake's order [ω; v], ``qdot`` q̇_i, ``kv``, ``kp`` 6 x 6. The follower of
+    the law is the end-effector, with D = I, B = K_v, S = K_p, w = 0.
+    """
+    n = qdot.shape[0]
+    jacobian = np.empty((6, n))  # the paper's order [v; ω]
+    jacobian[0:3] = J[3:6]
+    jacobian[3:6] = J[0:3]
+    twist = np.zeros(6)
+    for r in range(6):
+        for c in range(n):
+            twist[r] += jacobian[r, c] * qdot[c]
+    status = follower_law(reference, X[:, 3], X[:, 0:3], twist, np.eye(6), kv, kp, np.zeros(6),
+                          u, errors)
+    if status != LAW_OK:
+        return status
+    rhs = np.empty(6)
+    rhs[0:3] = u[0:3] - bias[3:6]
+    rhs[3:6] = u[3:6] - bias[0:3]
+    if not _solve_in_place(jacobian, rhs):
+        return JACOBIAN_SINGULAR
+    joint_acceleration[:] = rhs
+    return LAW_OK
+
+
+@kernel
+def _solve_in_place(A, b) -> bool:
+    """A x = b by Gaussian elimination with partial pivoting; x overwrites b, A is destroyed.
+
+    False if A is singular to working precision (a pivot below 1e-12 of A's largest entry).
+    """
+    n = b.shape[0]
+    scale = 0.0
+    for i in range(n):
+        for j in range(n):
+            scale = max(scale, abs(A[i, j]))
+    for k in range(n):
+        pivot = k
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > abs(A[pivot, k]):
+                pivot = i
+        if not abs(A[pivot, k]) > 1e-12 * scale:
+            return False
+        if pivot != k:
+            for j in range(n):
+                A[k, j], A[pivot, j] = A[pivot, j], A[k, j]
+            b[k], b[pivot] = b[pivot], b[k]
+        for i in range(k + 1, n):
+            factor = A[i, k] / A[k, k]
+            for j in range(k, n):
+                A[i, j] -= factor * A[k, j]
+            b[i] -= factor * b[k]
+    for k in range(n - 1, -1, -1):
+        total = b[k]
+        for j in range(k + 1, n):
+            total -= A[k, j] * b[j]
+        b[k] = total / A[k, k]
+    return True
+
+
+@kernel
+def finish_torque(inertial, gravity_forces, J, wrench, limits, torque) -> bool:
+    """τ = (M q̈ + C q̇) − τ_g + J_iᵀ h_i into ``torque``; True if within ±``limits`` (and finite).
+
+    ``gravity_forces`` τ_g = −g_i is Drake's generalized gravity force, ``J`` in Drake's order
+    [ω; v], ``wrench`` h_i = [f; μ].
+    """
+    within = True
+    for j in range(torque.shape[0]):
+        value = inertial[j] - gravity_forces[j]
+        for r in range(3):
+            value += J[3 + r, j] * wrench[r] + J[r, j] * wrench[3 + r]
+        torque[j] = value
+        if not abs(value) <= limits[j]:  # NaN fails every comparison
+            within = False
+    return within

@@ -20,9 +20,10 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.cooperative_kinematics import end_effector_motion_arrays
-from drake_coop.impedance import rotation_from_rotation_vector
-from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
+from drake_coop.impedance import rotation_from_rotation_vector_into
+from drake_coop.jit import kernel
+from drake_coop.signals import MOTION_SIZE
+from drake_coop.so3 import cross3
 
 
 class ObjectToEndEffectors(LeafSystem):
@@ -60,28 +61,75 @@ class ObjectToEndEffectors(LeafSystem):
                 "compensated_object_motion", BasicVector(MOTION_SIZE), self._calc_compensated,
                 prerequisites_of_calc=prerequisites)
             prerequisites = {self._compensated.cache_entry().ticket()}
-        self._grasps = [(X_OE.translation().copy(), X_OE.rotation().matrix().copy())
-                        for X_OE in grasps.values()]
+        self._p_OE = np.array([X_OE.translation() for X_OE in grasps.values()])
+        self._R_OE = np.array([X_OE.rotation().matrix() for X_OE in grasps.values()])
         self.DeclareVectorOutputPort(
             "desired_motions", BasicVector(MOTION_SIZE * len(grasps)), self._calc_all,
             prerequisites_of_calc=prerequisites)
 
     def _calc_compensated(self, context, output):
         """x_od moved by K_o⁻¹ h_o: where the rigid grasp must hold the object."""
-        p, R, twist, acceleration = unpack_motion(self._object.Eval(context))
-        h_o = self._wrench.Eval(context)
-        # K_o⁻¹ in world = T C_O Tᵀ with T = diag(R, R): rotate h_o in, the offset out.
-        h_O = np.concatenate((R.T @ h_o[:3], R.T @ h_o[3:]))
-        offset_O = self._compliance @ h_O
-        output.SetFromVector(pack_motion(
-            p + R @ offset_O[:3], rotation_from_rotation_vector(R @ offset_O[3:]) @ R,
-            twist, acceleration))
+        _compensate(self._object.Eval(context), self._wrench.Eval(context), self._compliance,
+                    output.get_mutable_value())
 
     def _calc_all(self, context, output):
         source = self._object if self._compliance is None else self._compensated
-        p, R, twist, acceleration = unpack_motion(source.Eval(context))
-        motions = np.empty(MOTION_SIZE * len(self._grasps))
-        for i, (p_OE, R_OE) in enumerate(self._grasps):
-            pack_motion(*end_effector_motion_arrays(p, R, twist, acceleration, p_OE, R_OE),
-                        out=motions[MOTION_SIZE * i:MOTION_SIZE * (i + 1)])
-        output.SetFromVector(motions)
+        _end_effector_motions(source.Eval(context), self._p_OE, self._R_OE,
+                              output.get_mutable_value())
+
+
+@kernel
+def _compensate(motion, h_o, compliance, out):
+    """out = the object motion with its pose moved by K_o⁻¹ h_o (K_o⁻¹ = ``compliance``, object
+    frame): K_o⁻¹ in world is T C_O Tᵀ with T = diag(R, R), so h_o is rotated in and the offset
+    out; the rotation offset turns the pose from the left."""
+    R = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = motion[3 + 3 * i + j]
+    h_O = np.empty(6)
+    for k in range(3):
+        h_O[k] = R[0, k] * h_o[0] + R[1, k] * h_o[1] + R[2, k] * h_o[2]
+        h_O[3 + k] = R[0, k] * h_o[3] + R[1, k] * h_o[4] + R[2, k] * h_o[5]
+    offset_O = np.zeros(6)
+    for r in range(6):
+        for c in range(6):
+            offset_O[r] += compliance[r, c] * h_O[c]
+    offset = np.zeros(6)  # in world
+    for k in range(3):
+        for m in range(3):
+            offset[k] += R[k, m] * offset_O[m]
+            offset[3 + k] += R[k, m] * offset_O[3 + m]
+    turn = np.empty((3, 3))
+    rotation_from_rotation_vector_into(offset[3], offset[4], offset[5], turn)
+    out[:] = motion
+    for i in range(3):
+        out[i] = motion[i] + offset[i]
+        for j in range(3):
+            out[3 + 3 * i + j] = turn[i, 0] * R[0, j] + turn[i, 1] * R[1, j] + turn[i, 2] * R[2, j]
+
+
+@kernel
+def _end_effector_motions(motion, p_OE, R_OE, out):
+    """Every end-effector's motion (24 each, stacked into ``out``) from the object's (24): with
+    r = R_WO p_OE, X_WE = X_WO X_OE, v_E = v_O + ω × r, a_E = a_O + α × r + ω × (ω × r)."""
+    w = motion[15:18]
+    alpha = motion[21:24]
+    for e in range(p_OE.shape[0]):
+        base = 24 * e
+        r = np.empty(3)
+        for i in range(3):
+            r[i] = (motion[3 + 3 * i] * p_OE[e, 0] + motion[4 + 3 * i] * p_OE[e, 1]
+                    + motion[5 + 3 * i] * p_OE[e, 2])
+        w_x_r = cross3(w, r)
+        w_x_w_x_r = cross3(w, w_x_r)
+        alpha_x_r = cross3(alpha, r)
+        out[base:base + 24] = motion
+        for i in range(3):
+            out[base + i] = motion[i] + r[i]
+            out[base + 12 + i] = motion[12 + i] + w_x_r[i]
+            out[base + 18 + i] = motion[18 + i] + alpha_x_r[i] + w_x_w_x_r[i]
+            for j in range(3):
+                out[base + 3 + 3 * i + j] = (motion[3 + 3 * i] * R_OE[e, 0, j]
+                                             + motion[4 + 3 * i] * R_OE[e, 1, j]
+                                             + motion[5 + 3 * i] * R_OE[e, 2, j])
