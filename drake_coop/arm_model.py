@@ -10,8 +10,6 @@ Order convention: the paper orders twists [v; ω] and wrenches [f; μ]; Drake or
 [ω; v]. :meth:`ArmModel.jacobian` and :meth:`ArmModel.bias_acceleration` return the paper order.
 """
 
-import math
-
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
@@ -19,7 +17,7 @@ from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
 from drake_coop import models
 from drake_coop.errors import NonFiniteSignalError
-from drake_coop.jit import kernel
+from drake_coop.jit import NOT_FINITE, POSITIONS_CHANGED, VELOCITIES_CHANGED, store_state
 
 
 class ArmModel:
@@ -67,13 +65,13 @@ class ArmModel:
         """
         # Several stages query the same arm at the same tick: setting an unchanged state again
         # would only throw away Drake's cached kinematics.
-        change = _store_state(self._qv, np.asarray(q, dtype=np.float64),
+        change = store_state(self._qv, np.asarray(q, dtype=np.float64),
                               self._keep if v is None else np.asarray(v, dtype=np.float64))
-        if change == _POSITIONS_CHANGED:
+        if change == POSITIONS_CHANGED:
             self.plant.SetPositionsAndVelocities(self.context, self._qv)
-        elif change == _VELOCITIES_CHANGED:  # keep the cached position kinematics
+        elif change == VELOCITIES_CHANGED:  # keep the cached position kinematics
             self.plant.SetVelocities(self.context, self._qv[self.num_joints:])
-        elif change == _NOT_FINITE:
+        elif change == NOT_FINITE:
             raise NonFiniteSignalError(f"arm model at base {self.X_WB.translation()}: "
                                        f"non-finite joint state q = {q}, v = {v}")
 
@@ -138,28 +136,3 @@ class ArmModel:
         J = self.jacobian()
         return np.linalg.inv(J @ np.linalg.solve(self.mass_matrix(), J.T))
 
-
-_NOT_FINITE, _UNCHANGED, _VELOCITIES_CHANGED, _POSITIONS_CHANGED = -1, 0, 1, 2
-
-
-@kernel
-def _store_state(stored, q, v):
-    """Copy q (and v, unless empty) into ``stored`` = [q; v]; say what changed (or not finite)."""
-    n = q.shape[0]
-    for value in q:
-        if not math.isfinite(value):
-            return _NOT_FINITE
-    for value in v:
-        if not math.isfinite(value):
-            return _NOT_FINITE
-    change = _UNCHANGED
-    for i in range(n):
-        if stored[i] != q[i]:
-            change = _POSITIONS_CHANGED
-            stored[i] = q[i]
-    for i in range(v.shape[0]):
-        if stored[n + i] != v[i]:
-            if change == _UNCHANGED:
-                change = _VELOCITIES_CHANGED
-            stored[n + i] = v[i]
-    return change

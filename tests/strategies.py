@@ -4,7 +4,8 @@ import numpy as np
 from hypothesis import assume
 from hypothesis import strategies as st
 from pydrake.common.eigen_geometry import AngleAxis, Quaternion
-from pydrake.math import RotationMatrix
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialAcceleration, SpatialVelocity
 
 
 def vectors(bound, size=3):
@@ -36,3 +37,18 @@ def drake_rotation(rotation_vector):
     axis = rotation_vector / angle
     axis /= np.linalg.norm(axis)  # for tiny (subnormal) angles the first division is inexact
     return RotationMatrix(AngleAxis(angle, axis)).matrix()
+
+
+def poses(bound=1.0):
+    """Drake RigidTransforms: random rotations, translations in [−bound, bound]³."""
+    return st.builds(RigidTransform, drake_rotations(), vectors(bound))
+
+
+def spatial_velocities():
+    """Drake SpatialVelocity objects, ω up to 2 rad/s, v up to 1 m/s per axis."""
+    return st.builds(SpatialVelocity, vectors(2.0), vectors(1.0))
+
+
+def spatial_accelerations():
+    """Drake SpatialAcceleration objects, up to 5 per axis."""
+    return st.builds(SpatialAcceleration, vectors(5.0), vectors(5.0))

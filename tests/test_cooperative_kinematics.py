@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.math import SpatialAcceleration, SpatialForce, SpatialVelocity
+from pydrake.multibody.math import SpatialForce, SpatialVelocity
 
 from drake_coop.cooperative_kinematics import (
     end_effector_motion,
@@ -19,22 +19,15 @@ from drake_coop.cooperative_kinematics import (
     twist_from_spatial_velocity,
     wrench_from_spatial_force,
 )
-from tests.strategies import drake_rotation, vectors
-from tests.strategies import drake_rotations as rotations
+from tests.strategies import (
+    drake_rotation,
+    poses,
+    spatial_accelerations,
+    spatial_velocities,
+    vectors,
+)
 
 PROPERTY = settings(max_examples=200, deadline=None)
-
-
-def poses(bound=1.0):
-    return st.builds(RigidTransform, rotations(), vectors(bound))
-
-
-def spatial_velocities():
-    return st.builds(SpatialVelocity, vectors(2.0), vectors(1.0))
-
-
-def spatial_accelerations():
-    return st.builds(SpatialAcceleration, vectors(5.0), vectors(5.0))
 
 
 @st.composite

@@ -139,4 +139,5 @@ def _squeeze_wrenches(p_OE, motion, magnitude, sticks, buffer, out):
             buffer[6 * e + i] = magnitude * sticks[e, i] / norm
             buffer[6 * e + 3 + i] = 0.0
     # For symmetric grasps (the paper's) the squeeze is internal already; else keep that part.
-    split_wrenches_into(buffer, sticks, buffer[6 * count:12 * count], out, buffer[12 * count:])
+    split_wrenches_into(buffer[:6 * count], sticks, buffer[6 * count:12 * count], out,
+                        buffer[12 * count:])

@@ -20,6 +20,7 @@ from pydrake.multibody.tree import LinearBushingRollPitchYaw
 from pydrake.systems.framework import LeafSystem
 
 from drake_coop.errors import NonFiniteSignalError
+from drake_coop.jit import NOT_FINITE, UNCHANGED, kernel, store_state
 
 
 class ForceTorqueSensor(LeafSystem):
@@ -45,7 +46,6 @@ class ForceTorqueSensor(LeafSystem):
         self._bushing = bushing
         self._frame = bushing.frameA()
         self._scratch = scratch or PlantScratch(plant)
-        self._wrench = np.empty(6)
         self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
         self.DeclareVectorOutputPort(
             "measured_wrench", 6, self._calc_wrench,
@@ -54,18 +54,23 @@ class ForceTorqueSensor(LeafSystem):
 
     def _calc_wrench(self, context, output):
         state = self._state.Eval(context)
-        if not np.isfinite(state).all():
+        scratch = self._scratch.context_at(state)
+        if scratch is None:
             raise NonFiniteSignalError(
                 f"{self.get_name()}: the plant state is not finite at "
                 f"t = {context.get_time():.6g} s (the simulation diverged before this read)"
             )
-        context = self._scratch.context_at(state)
-        F_A_A = self._bushing.CalcBushingSpatialForceOnFrameA(context)
-        R_WA = self._frame.CalcRotationMatrixInWorld(context).matrix()
-        wrench = self._wrench
-        wrench[:3] = R_WA @ F_A_A.translational()
-        wrench[3:] = R_WA @ F_A_A.rotational()
-        output.SetFromVector(-wrench)
+        _measured_wrench(self._frame.CalcRotationMatrixInWorld(scratch).matrix(),
+                         self._bushing.CalcBushingSpatialForceOnFrameA(scratch).get_coeffs(),
+                         output.get_mutable_value())
+
+
+@kernel
+def _measured_wrench(R_WA, F_A_A, wrench):
+    """h_i = −[R_WA f; R_WA τ] from the bushing's spatial force [τ; f] on the hand, in A."""
+    for i in range(3):
+        wrench[i] = -(R_WA[i, 0] * F_A_A[3] + R_WA[i, 1] * F_A_A[4] + R_WA[i, 2] * F_A_A[5])
+        wrench[3 + i] = -(R_WA[i, 0] * F_A_A[0] + R_WA[i, 1] * F_A_A[1] + R_WA[i, 2] * F_A_A[2])
 
 
 class PlantScratch:
@@ -75,10 +80,14 @@ class PlantScratch:
         self._plant = plant
         self._context = plant.CreateDefaultContext()
         self._state = plant.GetPositionsAndVelocities(self._context)
+        self._keep = np.empty(0)
 
     def context_at(self, state: np.ndarray):
-        """The scratch context holding ``state`` (the plant's full [q; v])."""
-        if not np.array_equal(state, self._state):
-            self._state[:] = state
-            self._plant.SetPositionsAndVelocities(self._context, state)
+        """The scratch context holding ``state`` (the plant's full [q; v]); None if ``state`` is
+        not finite."""
+        change = store_state(self._state, state, self._keep)
+        if change == NOT_FINITE:
+            return None
+        if change != UNCHANGED:
+            self._plant.SetPositionsAndVelocities(self._context, self._state)
         return self._context

@@ -1,0 +1,242 @@
+"""The stages' compiled kernels (:mod:`drake_coop.jit`) against Drake's own types and numpy.
+
+Each stage computes its law in a numba kernel on its port vectors. These tests run the stages (or
+their kernels) on random inputs and compare with the same quantity computed independently: rigid
+body kinematics with Drake's SpatialVelocity/SpatialAcceleration, eq. (6) with numpy and the arm
+model's mass matrix and bias terms, the commanded task from Drake's AngleAxis, a linear solve with
+numpy.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_coop.arm_model import ArmModel
+from drake_coop.cooperative_kinematics import (
+    end_effector_motion,
+    net_object_wrench,
+    split_wrenches,
+)
+from drake_coop.impedance import follower_acceleration
+from drake_coop.jit import (
+    NOT_FINITE,
+    POSITIONS_CHANGED,
+    UNCHANGED,
+    VELOCITIES_CHANGED,
+    store_state,
+)
+from drake_coop.signals import pack_motion, unpack_motion
+from drake_coop.systems.commanded_task import CommandedTask
+from drake_coop.systems.motion_controller import MotionController, _solve_in_place
+from drake_coop.systems.object_kinematics import ObjectToEndEffectors
+from drake_coop.trajectories import minimum_jerk
+from tests.strategies import (
+    drake_rotation,
+    poses,
+    spatial_accelerations,
+    spatial_velocities,
+    vectors,
+)
+
+PROPERTY = settings(max_examples=100, deadline=None)
+
+
+def _motion_of(X, V, A):
+    """The motion 24-vector of a Drake pose, SpatialVelocity and SpatialAcceleration."""
+    return pack_motion(X.translation(), X.rotation().matrix(),
+                       np.concatenate((V.translational(), V.rotational())),
+                       np.concatenate((A.translational(), A.rotational())))
+
+
+def _fixed_output(system, port, **inputs):
+    context = system.CreateDefaultContext()
+    for name, value in inputs.items():
+        system.GetInputPort(name).FixValue(context, value)
+    return system.GetOutputPort(port).Eval(context)
+
+
+@PROPERTY
+@given(poses(), spatial_velocities(), spatial_accelerations(),
+       st.lists(poses(0.3), min_size=2, max_size=4))
+def test_object_to_end_effectors_is_drakes_rigid_body_kinematics(X_WO, V_WO, A_WO, X_OEs):
+    grasps = {f"arm{i}": X_OE for i, X_OE in enumerate(X_OEs)}
+    motions = _fixed_output(ObjectToEndEffectors(grasps), "desired_motions",
+                            object_motion=_motion_of(X_WO, V_WO, A_WO))
+    for i, X_OE in enumerate(X_OEs):
+        expected = _motion_of(*end_effector_motion(X_WO, V_WO, A_WO, X_OE))
+        np.testing.assert_allclose(motions[24 * i:24 * (i + 1)], expected, rtol=0, atol=1e-12)
+
+
+@st.composite
+def compliances(draw):
+    """K_o⁻¹: symmetric positive definite 6 x 6, entries up to ~1e-3 (m/N, rad/(N m))."""
+    A = draw(vectors(1.0, size=36)).reshape(6, 6)
+    return 1e-3 * (A @ A.T + 0.1 * np.eye(6))
+
+
+@PROPERTY
+@given(poses(), spatial_velocities(), spatial_accelerations(), compliances(), vectors(20.0, 6))
+def test_compliance_compensation_moves_the_object_by_the_compliance(X_WO, V_WO, A_WO,
+                                                                     compliance, h_o):
+    """x_od + K_o⁻¹ h_o, K_o⁻¹ given in the object frame: δ_O = C Tᵀ h_o, δ = T δ_O."""
+    stage = ObjectToEndEffectors({"arm": RigidTransform()}, compliance)
+    motion = _motion_of(X_WO, V_WO, A_WO)
+    compensated = _fixed_output(stage, "compensated_object_motion", object_motion=motion,
+                                object_wrench=h_o)
+    R = X_WO.rotation().matrix()
+    offset_O = compliance @ np.concatenate((R.T @ h_o[:3], R.T @ h_o[3:]))
+    p, R_new, twist, acceleration = unpack_motion(compensated)
+    np.testing.assert_allclose(p, X_WO.translation() + R @ offset_O[:3], rtol=0, atol=1e-13)
+    np.testing.assert_allclose(R_new, drake_rotation(R @ offset_O[3:]) @ R, rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(compensated[12:], motion[12:])
+    # The end-effectors follow the compensated pose (the identity grasp: the object's own).
+    np.testing.assert_allclose(
+        _fixed_output(stage, "desired_motions", object_motion=motion, object_wrench=h_o),
+        compensated, rtol=0, atol=1e-15)
+
+
+@st.composite
+def linear_systems(draw):
+    """(A, b): 6 x 6 with condition number below 1e6, and a right-hand side."""
+    A = draw(vectors(1.0, size=36)).reshape(6, 6)
+    assume(np.linalg.cond(A) < 1e6)
+    return A, draw(vectors(10.0, 6))
+
+
+@PROPERTY
+@given(linear_systems())
+def test_joint_acceleration_solve_matches_numpy(system):
+    A, b = system
+    x = b.copy()
+    assert _solve_in_place(A.copy(), x)
+    np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=1e-8,
+                               atol=1e-8 * np.abs(np.linalg.solve(A, b)).max())
+
+
+def test_joint_acceleration_solve_refuses_a_singular_matrix():
+    A = np.arange(36.0).reshape(6, 6)  # rank 2
+    assert not _solve_in_place(A, np.ones(6))
+
+
+X_WB = RigidTransform([0.0, -0.25, 0.8])
+#: A regular configuration of the arm (as in test_stages.py).
+Q0 = np.radians([10.0, 72.0, -86.0, 0.0, 14.0, 80.0])
+KP, KV = np.array([700.0, 650.0, 720.0, 600.0, 680.0, 710.0]), np.array([30, 28, 31, 25, 27, 33.0])
+
+
+def _controller_torque(q, v, reference, wrench):
+    controller = MotionController(ArmModel(X_WB), KP, KV)
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("arm_state").FixValue(context, np.concatenate((q, v)))
+    controller.GetInputPort("reference_motion").FixValue(context, reference)
+    controller.GetInputPort("measured_wrench").FixValue(context, wrench)
+    update = controller.AllocateDiscreteVariables()
+    controller.CalcForcedDiscreteVariableUpdate(context, update)
+    controller.ExecuteInitializationEvents(context)  # the initialization update: eq. (6) at t=0
+    return controller.GetOutputPort("joint_torque").Eval(context)
+
+
+@PROPERTY
+@given(vectors(0.2, 6), vectors(0.5, 6), vectors(0.02), vectors(0.05), vectors(0.3, 6),
+       vectors(2.0, 6), vectors(20.0, 6))
+def test_motion_controller_torque_is_eq_6(dq, v, dp, dphi, twist_r, acceleration_r, wrench):
+    """τ = C q̇ + g + Jᵀh + M J⁻¹(u − J̇q̇), each term from the arm model and numpy."""
+    q = Q0 + dq
+    model = ArmModel(X_WB)
+    model.set_state(q, v)
+    X = model.tool_pose()
+    reference = pack_motion(X.translation() + dp, drake_rotation(dphi) @ X.rotation().matrix(),
+                            twist_r, acceleration_r)
+    J = model.jacobian().copy()
+    u, _ = follower_acceleration(unpack_motion(reference),
+                                 (X.translation(), X.rotation().matrix(), J @ v), np.eye(6),
+                                 np.diag(KV), np.diag(KP))
+    expected = (model.bias_torques() + model.gravity_torques() + J.T @ wrench
+                + model.mass_matrix() @ np.linalg.solve(J, u - model.bias_acceleration()))
+    assume(np.all(np.abs(expected) <= model.torque_limits))  # clipping is tested elsewhere
+    np.testing.assert_allclose(_controller_torque(q, v, reference, wrench), expected,
+                               rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+
+
+def test_motion_controller_refuses_a_singular_jacobian():
+    """At the stretched-out arm (q = 0) J_i is singular: a named error, not a NaN torque."""
+    model = ArmModel(X_WB)
+    model.set_state(np.zeros(6), np.zeros(6))
+    X = model.tool_pose()
+    reference = pack_motion(X.translation(), X.rotation().matrix(), np.zeros(6), np.zeros(6))
+    with pytest.raises(np.linalg.LinAlgError, match="Jacobian is singular"):
+        _controller_torque(np.zeros(6), np.zeros(6), reference, np.zeros(6))
+
+
+R0_VECTOR = [0.1, -0.2, 0.3]
+
+
+def _task(grasps, squeeze_force=10.0):
+    return CommandedTask(
+        X_WO_start=RigidTransform(RotationMatrix(drake_rotation(R0_VECTOR)), [0.4, 0.0, 0.7]),
+        final_position=[0.45, 0.05, 0.55], rotation_axis=[0.0, 2.0, 0.0],
+        rotation_angle=math.radians(30.0), motion_profile=minimum_jerk(0.0, 0.5),
+        grasps=grasps, squeeze_force=squeeze_force, squeeze_profile=minimum_jerk(0.0, 0.2),
+        contact_normal=[0.0, 0.0, 1.0], contact_force=5.0,
+        contact_profile=minimum_jerk(0.5, 0.7))
+
+
+SYMMETRIC = {"arm1": RigidTransform([0.0, 0.05, 0.0]), "arm2": RigidTransform([0.0, -0.05, 0.0])}
+
+
+@pytest.mark.parametrize("t", [0.0, 0.13, 0.25, 0.4, 0.6])
+def test_commanded_motion_is_a_minimum_jerk_line_and_turn(t):
+    task = _task(SYMMETRIC)
+    context = task.CreateDefaultContext()
+    context.SetTime(t)
+    p, R, twist, acceleration = unpack_motion(
+        task.GetOutputPort("commanded_motion").Eval(context).copy())
+    profile = minimum_jerk(0.0, 0.5)
+    s, s_dot, s_ddot = (profile.EvalDerivative(t, k)[0, 0] for k in range(3))
+    displacement = np.array([0.05, 0.05, -0.15])
+    turn = math.radians(30.0) * np.array([0.0, 1.0, 0.0])
+    np.testing.assert_allclose(p, [0.4, 0.0, 0.7] + s * displacement, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(R, drake_rotation(s * turn) @ drake_rotation(R0_VECTOR),
+                               rtol=0, atol=1e-15)
+    np.testing.assert_allclose(twist, s_dot * np.concatenate((displacement, turn)), atol=1e-15)
+    np.testing.assert_allclose(acceleration, s_ddot * np.concatenate((displacement, turn)),
+                               atol=1e-14)
+
+
+@pytest.mark.parametrize("grasps", [
+    SYMMETRIC,
+    {"a": RigidTransform([0.05, 0.0, 0.0]), "b": RigidTransform([-0.02, 0.04, 0.01]),
+     "c": RigidTransform([-0.03, -0.04, -0.02])},
+], ids=["two arms, symmetric", "three arms, asymmetric"])
+def test_desired_internal_wrenches_are_the_internal_part_of_the_squeeze(grasps):
+    """h_Iid: F/n along each stick towards the centre, projected onto null(J_oᵀ)."""
+    task = _task(grasps, squeeze_force=12.0)
+    context = task.CreateDefaultContext()
+    context.SetTime(0.3)  # squeeze fully ramped, object turned
+    wrenches = task.GetOutputPort("desired_internal_wrenches").Eval(context)
+    R = unpack_motion(task.GetOutputPort("commanded_motion").Eval(context))[1]
+    sticks = np.array([-(R @ X_OE.translation()) for X_OE in grasps.values()])
+    squeeze = np.zeros((len(grasps), 6))
+    squeeze[:, :3] = 12.0 / len(grasps) * sticks / np.linalg.norm(sticks, axis=1)[:, None]
+    np.testing.assert_allclose(wrenches, split_wrenches(squeeze.reshape(-1), sticks)[1],
+                               rtol=0, atol=1e-13)
+    np.testing.assert_allclose(net_object_wrench(wrenches, sticks), np.zeros(6), atol=1e-13)
+    if grasps is SYMMETRIC:  # the squeeze is internal already
+        np.testing.assert_allclose(wrenches, squeeze.reshape(-1), rtol=0, atol=1e-13)
+
+
+def test_store_state_reports_what_changed_and_refuses_nan():
+    stored = np.zeros(4)
+    keep = np.empty(0)
+    assert store_state(stored, np.zeros(2), np.zeros(2)) == UNCHANGED
+    assert store_state(stored, np.zeros(2), np.array([0.0, 1.0])) == VELOCITIES_CHANGED
+    assert store_state(stored, np.array([2.0, 0.0]), keep) == POSITIONS_CHANGED
+    np.testing.assert_array_equal(stored, [2.0, 0.0, 0.0, 1.0])
+    assert store_state(stored, np.array([3.0, 0.0]), np.array([0.0, 5.0])) == POSITIONS_CHANGED
+    for q, v in (([np.nan, 0.0], [0.0, 0.0]), ([0.0, 0.0], [np.inf, 0.0])):
+        assert store_state(stored, np.array(q), np.array(v)) == NOT_FINITE
+    np.testing.assert_array_equal(stored, [3.0, 0.0, 0.0, 5.0])  # untouched by a refusal
