@@ -15,7 +15,8 @@ with L = L(R_f, R_l) of eq. (9) (so that ė really is de/dt, see :mod:`drake_coo
 
 :func:`follower_acceleration` solves this law for the follower's acceleration [a_f; α_f];
 :func:`integrate_motion` advances a follower state by one controller period; :func:`tuned_impedance`
-is the tuning guideline of eqs. (22)–(24).
+is the tuning guideline of eqs. (22)–(24). The stages run the first two as the compiled kernels
+:func:`follower_law` and :func:`integrate_follower` (:mod:`drake_coop.jit`), on their port vectors.
 """
 
 import math
