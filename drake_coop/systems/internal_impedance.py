@@ -61,6 +61,7 @@ class InternalImpedance(ImpedanceStage):
         #: +1: Δh_I = h_I − h_Id (stable, see the module docstring); −1 gives the paper's
         #: printed h_Id − h_I, kept so that a test can show that it diverges.
         self.wrench_error_sign = 1.0
+        self._wrench_error = np.empty(6)
 
     def leader_vector(self, context) -> np.ndarray:
         """x_id (24)."""
@@ -68,6 +69,7 @@ class InternalImpedance(ImpedanceStage):
 
     def wrench(self, context, leader, state) -> np.ndarray:
         """Δh_Ii = h_Ii − h_Iid (times ``wrench_error_sign``)."""
-        error = self._internal.Eval(context) - self._desired_internal.Eval(context)
+        error = np.subtract(self._internal.Eval(context), self._desired_internal.Eval(context),
+                            out=self._wrench_error)
         error *= self.wrench_error_sign
         return error
