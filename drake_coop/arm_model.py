@@ -17,7 +17,13 @@ from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
 from drake_coop import models
 from drake_coop.errors import NonFiniteSignalError
-from drake_coop.jit import NOT_FINITE, POSITIONS_CHANGED, VELOCITIES_CHANGED, store_state
+from drake_coop.jit import (
+    NOT_FINITE,
+    POSITIONS_CHANGED,
+    VELOCITIES_CHANGED,
+    WRONG_SIZE,
+    store_state,
+)
 
 
 class ArmModel:
@@ -61,12 +67,12 @@ class ArmModel:
         :meth:`bias_acceleration` depend on them.
 
         Raises :class:`~drake_coop.errors.NonFiniteSignalError` on NaN or infinity (Drake would
-        abort the process).
+        abort the process), ValueError on a wrong number of entries.
         """
         # Several stages query the same arm at the same tick: setting an unchanged state again
         # would only throw away Drake's cached kinematics.
-        change = store_state(self._qv, np.asarray(q, dtype=np.float64),
-                              self._keep if v is None else np.asarray(v, dtype=np.float64))
+        change = store_state(self._qv, self.num_joints, np.asarray(q, dtype=np.float64),
+                             self._keep if v is None else np.asarray(v, dtype=np.float64))
         if change == POSITIONS_CHANGED:
             self.plant.SetPositionsAndVelocities(self.context, self._qv)
         elif change == VELOCITIES_CHANGED:  # keep the cached position kinematics
@@ -74,6 +80,9 @@ class ArmModel:
         elif change == NOT_FINITE:
             raise NonFiniteSignalError(f"arm model at base {self.X_WB.translation()}: "
                                        f"non-finite joint state q = {q}, v = {v}")
+        elif change == WRONG_SIZE:
+            raise ValueError(f"arm model at base {self.X_WB.translation()}: q and v must have "
+                             f"{self.num_joints} entries each; got q = {q}, v = {v}")
 
     def tool_pose_matrix(self) -> np.ndarray:
         """X_WE as a 3 x 4 array [R_i | x_it] (one call: the per-tick path)."""
@@ -135,4 +144,3 @@ class ArmModel:
         """D_i = (J_i M_i⁻¹ J_iᵀ)⁻¹, the inertia felt at the end-effector, eq. (22)."""
         J = self.jacobian()
         return np.linalg.inv(J @ np.linalg.solve(self.mass_matrix(), J.T))
-

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from drake_coop.errors import OrientationErrorTooLarge
+from drake_coop.errors import NonFiniteSignalError, OrientationErrorTooLarge
 from drake_coop.jit import kernel
 from drake_coop.signals import pack_motion
 from drake_coop.so3 import cross3, orientation_error
@@ -47,8 +47,8 @@ def follower_acceleration(
     twists [v; ω], accelerations [a; α], R as 3x3 arrays); ``inverse_inertia`` is D⁻¹,
     ``wrench`` is w (default 0). Returns (acceleration (6,) [a_f; α_f], errors (12,) [e; ė]).
     Raises :class:`~drake_coop.errors.OrientationErrorTooLarge` beyond
-    MAX_ORIENTATION_ERROR_DEG. The stages call the kernel :func:`follower_law` directly, on
-    their port vectors.
+    MAX_ORIENTATION_ERROR_DEG, :class:`~drake_coop.errors.NonFiniteSignalError` on NaN. The
+    stages call the kernel :func:`follower_law` directly, on their port vectors.
     """
     p_l, R_l, twist_l, acceleration_l = leader
     p_f, R_f, twist_f = follower
@@ -59,7 +59,7 @@ def follower_acceleration(
         _matrix(damping), _matrix(stiffness),
         np.zeros(6) if wrench is None else _vector(wrench), acceleration, errors)
     if status != LAW_OK:
-        raise orientation_error_too_large(status, R_l, R_f)
+        raise law_failure(status, R_l, R_f)
     return acceleration, errors
 
 
@@ -68,15 +68,18 @@ MAX_ORIENTATION_ERROR_DEG = 60.0
 #: tr Q = 1 + 2 cos θ at that angle.
 _MIN_TRACE = 1.0 + 2.0 * math.cos(math.radians(MAX_ORIENTATION_ERROR_DEG))
 #: :func:`follower_law`'s status codes.
-LAW_OK, LAW_ORIENTATION_TOO_LARGE, LAW_L_SINGULAR = 0, 1, 2
+LAW_OK, LAW_ORIENTATION_TOO_LARGE, LAW_L_SINGULAR, LAW_NOT_FINITE = 0, 1, 2, 3
 
 
-def orientation_error_too_large(status: int, R_leader, R_follower) -> OrientationErrorTooLarge:
-    """The error for a failed :func:`follower_law`, with the angle between the two frames.
-
-    (The kernel stops before it computes the angle; this recomputes it from tr Q.)
-    """
-    Q = np.asarray(R_leader) @ np.asarray(R_follower).T
+def law_failure(status: int, R_leader, R_follower) -> Exception:
+    """The named error for a failed :func:`follower_law`: OrientationErrorTooLarge with the angle
+    between the two frames (which the kernel stops before computing), or NonFiniteSignalError.
+    The rotations may be given as 3 x 3 arrays or as their 9 entries, row-major."""
+    if status == LAW_NOT_FINITE:
+        return NonFiniteSignalError(
+            "the law's acceleration or errors are not finite (a NaN or infinite input: leader "
+            f"rotation {np.ravel(R_leader)}, follower rotation {np.ravel(R_follower)})")
+    Q = np.reshape(R_leader, (3, 3)) @ np.reshape(R_follower, (3, 3)).T
     angle = math.degrees(math.acos(max(-1.0, min(1.0, 0.5 * (np.trace(Q) - 1.0)))))
     if status == LAW_L_SINGULAR:
         return OrientationErrorTooLarge(
@@ -102,7 +105,9 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
 
     ``leader`` is a motion 24-vector (:mod:`drake_coop.signals`), the follower p_f (3),
     R_f (3 x 3), twist_f (6); D⁻¹, B, S are 6 x 6, w is 6. Returns LAW_OK, or
-    LAW_ORIENTATION_TOO_LARGE (then nothing is written) or LAW_L_SINGULAR.
+    LAW_ORIENTATION_TOO_LARGE (then nothing is written), LAW_L_SINGULAR (unreachable behind the
+    60° limit, where det L ≥ 3/8; kept in case the limit is raised) or LAW_NOT_FINITE (a NaN or
+    infinity in any input that reached the results).
 
     Derivation: ë = [a_l − a_f; L̇ᵀω_l + Lᵀα_l − L̇ω_f − L α_f]. With y = D⁻¹(w − B ė − S e) the
     required ë, a_f = a_l − y_t and α_f = L⁻¹(L̇ᵀω_l + Lᵀα_l − L̇ω_f − y_α). The 3-vector algebra
@@ -159,6 +164,12 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
         acceleration[i] = leader[18 + i] + minus_y[i]
     if not solve_L(Q, trace, rhs, acceleration[3:6]):
         return LAW_L_SINGULAR
+    for value in acceleration:  # a NaN trace passes the angle test above and lands here
+        if not math.isfinite(value):
+            return LAW_NOT_FINITE
+    for value in errors:
+        if not math.isfinite(value):
+            return LAW_NOT_FINITE
     return LAW_OK
 
 

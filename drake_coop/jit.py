@@ -1,26 +1,63 @@
 """Compiled kernels: the one decorator for the per-tick numerics of every stage.
 
-(The laws' kernels live beside their Python versions; this module holds the decorator and
-:func:`store_state`, which the arm models and the sensors share.)
+(Each kernel lives in the module of its concept, beside the Python function that wraps it for
+users and tests, e.g. ``impedance.follower_law`` beside ``follower_acceleration``; this module
+holds the decorator and :func:`store_state`, which the arm models and the sensors share.)
 
 A control tick runs each stage's law once; written in numpy, each small 3-vector operation costs
 about a microsecond of interpreter and dispatch overhead, so the laws took 30–75 µs a call and
 the paper scenario ran slower than real time (the README's benchmark). The kernels decorated with
 :data:`kernel` are compiled by numba to machine code on first use (and cached on disk beside the
-source, so only the first run after installation pays the compilation, a few seconds), and take
-a microsecond or two a call.
+sources, so only the first run after installing or changing the package pays the compilation,
+about 10 s), and take a microsecond or two a call.
 
-Conventions for a kernel: arguments are float64 numpy arrays (C-contiguous, as the stages
-allocate them) and scalars; results are written into preallocated ``out`` arrays, and failures
-are returned as status codes, never raised, so that the Python wrapper beside each kernel can
-raise the project's named errors (:mod:`drake_coop.errors`) with the stage, the time and the
-value. Every kernel is also plain Python: ``NUMBA_DISABLE_JIT=1`` runs them interpreted (slow),
-which is how to step through one with a debugger.
+Conventions for a kernel: arguments are float64 numpy arrays and scalars; results are written
+into preallocated ``out`` arrays, and failures are returned as status codes, never raised, so
+that the Python code beside each kernel can raise the project's named errors
+(:mod:`drake_coop.errors`) with the stage, the time and the value. Every kernel is also plain
+Python: ``NUMBA_DISABLE_JIT=1`` runs them interpreted (slow), which is how to step through one
+with a debugger.
 """
 
+import hashlib
 import math
+from pathlib import Path
 
 import numba
+
+
+def _drop_stale_cache() -> None:
+    """Delete the package's cached kernels if any of its sources changed since they were cached.
+
+    numba keys a cached kernel by its own source file only: a kernel that calls a kernel of
+    another module (``follower_law`` calls ``so3.cross3``), or uses another module's constant,
+    would keep running the old machine code after that module changed. So the cache is kept
+    only while a hash of all of the package's sources is the one it was built with. (This covers
+    numba's cache in the package's ``__pycache__`` folders, where it goes whenever they are
+    writable, as in a virtual environment.)
+    """
+    package = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for source in sorted(package.rglob("*.py")):
+        digest.update(source.relative_to(package).as_posix().encode())
+        digest.update(source.read_bytes())
+    stamp = package / "__pycache__" / "numba_sources.sha256"
+    try:
+        if stamp.read_text() == digest.hexdigest():
+            return
+    except OSError:  # no stamp yet
+        pass
+    try:
+        for pattern in ("*.nbi", "*.nbc"):
+            for cached in package.rglob(f"__pycache__/{pattern}"):
+                cached.unlink(missing_ok=True)
+        stamp.parent.mkdir(exist_ok=True)
+        stamp.write_text(digest.hexdigest())
+    except OSError:  # a read-only installation: numba caches elsewhere, by file
+        pass
+
+
+_drop_stale_cache()
 
 #: njit with the disk cache; ``error_model="numpy"``: a division by zero gives inf/NaN (which the
 #: stages' finiteness checks report) instead of raising inside compiled code.
@@ -28,18 +65,20 @@ kernel = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 #: :func:`store_state`'s results.
-NOT_FINITE, UNCHANGED, VELOCITIES_CHANGED, POSITIONS_CHANGED = -1, 0, 1, 2
+WRONG_SIZE, NOT_FINITE, UNCHANGED, VELOCITIES_CHANGED, POSITIONS_CHANGED = -2, -1, 0, 1, 2
 
 
 @kernel
-def store_state(stored, q, v):
-    """Copy q (and v, unless empty) into ``stored`` = [q; v]; say what changed, or NOT_FINITE
-    (then nothing is copied).
+def store_state(stored, num_positions, q, v):
+    """Copy q (and v, unless empty) into ``stored`` = [q; v]; say what changed, or NOT_FINITE or
+    WRONG_SIZE (then nothing is copied).
 
     Stages that query a model of the plant at a state set it only when it changed, so as to keep
     Drake's cached kinematics, and must refuse NaN, which Drake would abort the process on.
     """
-    n = q.shape[0]
+    if q.shape[0] != num_positions or (v.shape[0] != 0
+                                       and v.shape[0] != stored.shape[0] - num_positions):
+        return WRONG_SIZE
     for value in q:
         if not math.isfinite(value):
             return NOT_FINITE
@@ -47,13 +86,13 @@ def store_state(stored, q, v):
         if not math.isfinite(value):
             return NOT_FINITE
     change = UNCHANGED
-    for i in range(n):
+    for i in range(num_positions):
         if stored[i] != q[i]:
             change = POSITIONS_CHANGED
             stored[i] = q[i]
     for i in range(v.shape[0]):
-        if stored[n + i] != v[i]:
+        if stored[num_positions + i] != v[i]:
             if change == UNCHANGED:
                 change = VELOCITIES_CHANGED
-            stored[n + i] = v[i]
+            stored[num_positions + i] = v[i]
     return change

@@ -151,3 +151,12 @@ def cross3(a, b):
     out[1] = a[2] * b[0] - a[0] * b[2]
     out[2] = a[0] * b[1] - a[1] * b[0]
     return out
+
+
+@kernel
+def rotate_by_motion(motion, v):
+    """R v for the rotation R of a motion 24-vector (entries 3..11, row-major; compiled)."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = motion[3 + 3 * i] * v[0] + motion[4 + 3 * i] * v[1] + motion[5 + 3 * i] * v[2]
+    return out

@@ -27,10 +27,12 @@ from drake_coop.jit import (
     POSITIONS_CHANGED,
     UNCHANGED,
     VELOCITIES_CHANGED,
+    WRONG_SIZE,
     store_state,
 )
 from drake_coop.signals import pack_motion, unpack_motion
 from drake_coop.systems.commanded_task import CommandedTask
+from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
 from drake_coop.systems.motion_controller import MotionController, _solve_in_place
 from drake_coop.systems.object_kinematics import ObjectToEndEffectors
 from drake_coop.trajectories import minimum_jerk
@@ -99,6 +101,37 @@ def test_compliance_compensation_moves_the_object_by_the_compliance(X_WO, V_WO, 
         compensated, rtol=0, atol=1e-15)
 
 
+@pytest.fixture(scope="module")
+def estimator_case(paper_plant):
+    """(the paper's cell, its estimator, a separate ArmModel of each arm for the reference)."""
+    _, cell = paper_plant
+    estimator = InternalWrenchEstimator({arm.name: (arm.model, arm.X_OG) for arm in cell.arms})
+    return cell, estimator, [ArmModel(arm.model.X_WB) for arm in cell.arms]
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(vectors(0.2, 6), min_size=2, max_size=2), vectors(20.0, 12))
+def test_wrench_estimator_splits_with_the_sticks_of_drakes_tool_poses(estimator_case, dqs,
+                                                                     wrenches):
+    """[h_I; h_o] with p_i = p_WO − p_WE_i from Drake's tool poses and the grasps X_OE."""
+    cell, estimator, models = estimator_case
+    context = estimator.CreateDefaultContext()
+    sticks = []
+    for i, (arm, model, dq) in enumerate(zip(cell.arms, models, dqs, strict=True)):
+        q = arm.initial_positions + dq
+        estimator.GetInputPort(f"{arm.name}_state").FixValue(context, np.concatenate((q, 0 * q)))
+        estimator.GetInputPort(f"{arm.name}_measured_wrench").FixValue(
+            context, wrenches[6 * i:6 * i + 6])
+        model.set_state(q)
+        X_WE = model.tool_pose()
+        sticks.append((X_WE @ arm.X_OG.inverse()).translation() - X_WE.translation())
+    split = estimator.GetOutputPort("wrench_split").Eval(context)
+    np.testing.assert_allclose(split[:12], split_wrenches(wrenches, np.array(sticks))[1],
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(split[12:], net_object_wrench(wrenches, np.array(sticks)),
+                               rtol=0, atol=1e-12)
+
+
 @st.composite
 def linear_systems(draw):
     """(A, b): 6 x 6 with condition number below 1e6, and a right-hand side."""
@@ -128,14 +161,16 @@ Q0 = np.radians([10.0, 72.0, -86.0, 0.0, 14.0, 80.0])
 KP, KV = np.array([700.0, 650.0, 720.0, 600.0, 680.0, 710.0]), np.array([30, 28, 31, 25, 27, 33.0])
 
 
+_CONTROLLER = MotionController(ArmModel(X_WB), KP, KV)
+_MODEL = ArmModel(X_WB)  # the reference computation's own model of the arm
+
+
 def _controller_torque(q, v, reference, wrench):
-    controller = MotionController(ArmModel(X_WB), KP, KV)
+    controller = _CONTROLLER
     context = controller.CreateDefaultContext()
     controller.GetInputPort("arm_state").FixValue(context, np.concatenate((q, v)))
     controller.GetInputPort("reference_motion").FixValue(context, reference)
     controller.GetInputPort("measured_wrench").FixValue(context, wrench)
-    update = controller.AllocateDiscreteVariables()
-    controller.CalcForcedDiscreteVariableUpdate(context, update)
     controller.ExecuteInitializationEvents(context)  # the initialization update: eq. (6) at t=0
     return controller.GetOutputPort("joint_torque").Eval(context)
 
@@ -146,7 +181,7 @@ def _controller_torque(q, v, reference, wrench):
 def test_motion_controller_torque_is_eq_6(dq, v, dp, dphi, twist_r, acceleration_r, wrench):
     """τ = C q̇ + g + Jᵀh + M J⁻¹(u − J̇q̇), each term from the arm model and numpy."""
     q = Q0 + dq
-    model = ArmModel(X_WB)
+    model = _MODEL
     model.set_state(q, v)
     X = model.tool_pose()
     reference = pack_motion(X.translation() + dp, drake_rotation(dphi) @ X.rotation().matrix(),
@@ -164,7 +199,7 @@ def test_motion_controller_torque_is_eq_6(dq, v, dp, dphi, twist_r, acceleration
 
 def test_motion_controller_refuses_a_singular_jacobian():
     """At the stretched-out arm (q = 0) J_i is singular: a named error, not a NaN torque."""
-    model = ArmModel(X_WB)
+    model = _MODEL
     model.set_state(np.zeros(6), np.zeros(6))
     X = model.tool_pose()
     reference = pack_motion(X.translation(), X.rotation().matrix(), np.zeros(6), np.zeros(6))
@@ -205,6 +240,10 @@ def test_commanded_motion_is_a_minimum_jerk_line_and_turn(t):
     np.testing.assert_allclose(twist, s_dot * np.concatenate((displacement, turn)), atol=1e-15)
     np.testing.assert_allclose(acceleration, s_ddot * np.concatenate((displacement, turn)),
                                atol=1e-14)
+    # h_ext,c: the commanded force pushes the object into the surface, along −n.
+    np.testing.assert_allclose(task.GetOutputPort("commanded_contact_wrench").Eval(context),
+                               [0.0, 0.0, -5.0 * minimum_jerk(0.5, 0.7).value(t)[0, 0], 0, 0, 0],
+                               rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize("grasps", [
@@ -229,14 +268,44 @@ def test_desired_internal_wrenches_are_the_internal_part_of_the_squeeze(grasps):
         np.testing.assert_allclose(wrenches, squeeze.reshape(-1), rtol=0, atol=1e-13)
 
 
-def test_store_state_reports_what_changed_and_refuses_nan():
+def test_store_state_reports_what_changed_and_refuses_nan_and_wrong_sizes():
     stored = np.zeros(4)
     keep = np.empty(0)
-    assert store_state(stored, np.zeros(2), np.zeros(2)) == UNCHANGED
-    assert store_state(stored, np.zeros(2), np.array([0.0, 1.0])) == VELOCITIES_CHANGED
-    assert store_state(stored, np.array([2.0, 0.0]), keep) == POSITIONS_CHANGED
+    assert store_state(stored, 2, np.zeros(2), np.zeros(2)) == UNCHANGED
+    assert store_state(stored, 2, np.zeros(2), np.array([0.0, 1.0])) == VELOCITIES_CHANGED
+    assert store_state(stored, 2, np.array([2.0, 0.0]), keep) == POSITIONS_CHANGED
     np.testing.assert_array_equal(stored, [2.0, 0.0, 0.0, 1.0])
-    assert store_state(stored, np.array([3.0, 0.0]), np.array([0.0, 5.0])) == POSITIONS_CHANGED
+    assert store_state(stored, 2, np.array([3.0, 0.0]), np.array([0.0, 5.0])) == POSITIONS_CHANGED
     for q, v in (([np.nan, 0.0], [0.0, 0.0]), ([0.0, 0.0], [np.inf, 0.0])):
-        assert store_state(stored, np.array(q), np.array(v)) == NOT_FINITE
+        assert store_state(stored, 2, np.array(q), np.array(v)) == NOT_FINITE
+    for q, v in ((np.zeros(3), keep), (np.zeros(4), keep), (np.zeros(2), np.zeros(3)),
+                 (np.zeros(1), np.zeros(2))):
+        assert store_state(stored, 2, q, v) == WRONG_SIZE
     np.testing.assert_array_equal(stored, [3.0, 0.0, 0.0, 5.0])  # untouched by a refusal
+
+
+def test_arm_model_refuses_a_state_of_the_wrong_size():
+    model = ArmModel(X_WB)
+    for q, v in ((np.zeros(7), None), (np.zeros(12), None), (np.zeros(6), np.zeros(7))):
+        with pytest.raises(ValueError, match="6 entries each"):
+            model.set_state(q, v)
+
+
+@pytest.mark.parametrize("where", ["leader position", "follower twist", "wrench", "rotation"])
+def test_the_law_refuses_non_finite_inputs(where):
+    """A NaN anywhere in the law's inputs is a named error, not a NaN acceleration."""
+    from drake_coop.errors import NonFiniteSignalError
+
+    leader = [np.zeros(3), np.eye(3), np.zeros(6), np.zeros(6)]
+    follower = [np.zeros(3), np.eye(3), np.zeros(6)]
+    wrench = np.zeros(6)
+    if where == "leader position":
+        leader[0] = np.array([0.0, np.nan, 0.0])
+    elif where == "follower twist":
+        follower[2] = np.array([0.0, 0.0, 0.0, np.inf, 0.0, 0.0])
+    elif where == "wrench":
+        wrench[4] = np.nan
+    else:
+        follower[1] = np.full((3, 3), np.nan)
+    with pytest.raises(NonFiniteSignalError, match="not finite"):
+        follower_acceleration(leader, follower, np.eye(6), np.eye(6), np.eye(6), wrench)

@@ -23,6 +23,7 @@ from drake_coop.cooperative_kinematics import split_wrenches_into
 from drake_coop.impedance import rotation_from_rotation_vector_into
 from drake_coop.jit import kernel
 from drake_coop.signals import MOTION_SIZE
+from drake_coop.so3 import rotate_by_motion
 
 
 class CommandedTask(LeafSystem):
@@ -87,10 +88,6 @@ class CommandedTask(LeafSystem):
             self._last_time = t
         return self._last_motion
 
-    def object_rotation(self, t: float) -> np.ndarray:
-        """R_oc(t)."""
-        return self.object_motion(t)[3:12].reshape(3, 3)
-
     def _calc_motion(self, context, output):
         output.SetFromVector(self.object_motion(context.get_time()))
 
@@ -129,10 +126,9 @@ def _squeeze_wrenches(p_OE, motion, magnitude, sticks, buffer, out):
     p_i = −R_oc p_OE_i (towards the object's centre), projected onto null(J_oᵀ)."""
     count = p_OE.shape[0]
     for e in range(count):
+        sticks[e] = -rotate_by_motion(motion, p_OE[e])
         norm = 0.0
         for i in range(3):
-            sticks[e, i] = -(motion[3 + 3 * i] * p_OE[e, 0] + motion[4 + 3 * i] * p_OE[e, 1]
-                             + motion[5 + 3 * i] * p_OE[e, 2])
             norm += sticks[e, i] ** 2
         norm = np.sqrt(norm)
         for i in range(3):

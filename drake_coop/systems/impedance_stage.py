@@ -11,12 +11,7 @@ and advances them once per period by a semi-implicit Euler step. A subclass says
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.impedance import (
-    LAW_OK,
-    follower_law,
-    integrate_follower,
-    orientation_error_too_large,
-)
+from drake_coop.impedance import LAW_OK, follower_law, integrate_follower, law_failure
 from drake_coop.jit import kernel
 from drake_coop.signals import ACCELERATION, MOTION_SIZE, ROTATION, unpack_motion
 
@@ -65,9 +60,9 @@ class ImpedanceStage(LeafSystem):
                                  self.stiffness, self.wrench(context, leader, state),
                                  output.get_mutable_value(), self._errors)
         if status != LAW_OK:
-            error = orientation_error_too_large(
-                status, leader[ROTATION].reshape(3, 3), state[ROTATION].reshape(3, 3))
-            raise type(error)(f"{self.get_name()} at t = {context.get_time():.6g} s: {error}")
+            error = law_failure(status, leader[ROTATION], state[ROTATION])
+            raise type(error)(
+                f"{self.get_name()} at t = {context.get_time():.6g} s: {error}") from error
 
     def _update(self, context, discrete_state):
         acceleration = self._follower_output.Eval(context)[ACCELERATION]

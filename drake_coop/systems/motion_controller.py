@@ -20,7 +20,7 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_coop.arm_model import ArmModel
 from drake_coop.errors import NonFiniteSignalError, TorqueLimitError
-from drake_coop.impedance import LAW_OK, follower_law, orientation_error_too_large
+from drake_coop.impedance import LAW_OK, follower_law, law_failure
 from drake_coop.jit import kernel
 from drake_coop.signals import MOTION_SIZE, ROTATION
 
@@ -47,6 +47,9 @@ class MotionController(LeafSystem):
                  max_saturation_time: float = 0.01, name: str = "motion_controller"):
         super().__init__()
         self.set_name(name)
+        if arm.num_joints != 6:
+            raise ValueError(f"{name}: eq. (6) needs a square J_i, i.e. an arm of 6 joints; this "
+                             f"arm has {arm.num_joints}")
         self._arm = arm
         n = arm.num_joints
         self._n = n
@@ -71,15 +74,19 @@ class MotionController(LeafSystem):
     def task_space_input(self, context) -> tuple[np.ndarray, np.ndarray]:
         """(u_i, [Δx_i; Δẋ_i]) at ``context``: eq. (7) and the errors of eq. (8)."""
         x = self._state.Eval(context)
+        reference = self._reference.Eval(context)
         self._arm.set_state(x[:self._n], x[self._n:])
-        self._solve(context, x)
+        self._solve(context, x, reference)
         return self._u.copy(), self._errors.copy()
 
-    def _solve(self, context, x) -> np.ndarray:
+    def _solve(self, context, x, reference) -> np.ndarray:
         """u_i, the errors and q̈_i = J_i⁻¹(u_i − J̇_i q̇_i) for the state set in the model, into
-        the buffers; returns J_i (Drake's order)."""
+        the buffers; returns J_i (Drake's order).
+
+        The inputs are evaluated before the state is set: evaluating them runs other stages,
+        which may query the same arm model (the estimator does).
+        """
         arm = self._arm
-        reference = self._reference.Eval(context)
         X = arm.tool_pose_matrix()
         J = arm.spatial_jacobian()
         status = task_space_acceleration(
@@ -90,23 +97,24 @@ class MotionController(LeafSystem):
                 f"{self.get_name()} at t = {context.get_time():.6g} s: the arm's Jacobian is "
                 f"singular at q = {x[:self._n]} (the arm is at a kinematic singularity)")
         if status != LAW_OK:
-            error = orientation_error_too_large(status, reference[ROTATION].reshape(3, 3),
-                                                X[:, :3])
-            raise type(error)(f"{self.get_name()} at t = {context.get_time():.6g} s: {error}")
+            error = law_failure(status, reference[ROTATION], X[:, :3])
+            raise type(error)(
+                f"{self.get_name()} at t = {context.get_time():.6g} s: {error}") from error
         return J
 
     def _update(self, context, discrete_state):
         time = context.get_time()
         x = self._state.Eval(context)
+        reference = self._reference.Eval(context)
+        wrench = self._wrench.Eval(context)
         n = self._n
         arm = self._arm
         try:
             arm.set_state(x[:n], x[n:])
         except NonFiniteSignalError as error:
             raise NonFiniteSignalError(f"{self.get_name()} at t = {time:.6g} s: {error}") from error
-        J = self._solve(context, x)
+        J = self._solve(context, x, reference)
         torque = self._torque
-        wrench = self._wrench.Eval(context)
         # τ = (M J⁻¹(u − J̇q̇) + C q̇) + g + Jᵀh: the first term in one Newton–Euler pass.
         within = finish_torque(arm.inertial_torques(self._joint_acceleration),
                                arm.generalized_gravity_forces(), J, wrench,
@@ -134,7 +142,7 @@ class MotionController(LeafSystem):
 
 
 #: :func:`task_space_acceleration`'s status beyond the law's (:mod:`drake_coop.impedance`).
-JACOBIAN_SINGULAR = 3
+JACOBIAN_SINGULAR = 4
 
 
 @kernel

@@ -23,7 +23,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from drake_coop.impedance import rotation_from_rotation_vector_into
 from drake_coop.jit import kernel
 from drake_coop.signals import MOTION_SIZE
-from drake_coop.so3 import cross3
+from drake_coop.so3 import cross3, rotate_by_motion
 
 
 class ObjectToEndEffectors(LeafSystem):
@@ -117,10 +117,7 @@ def _end_effector_motions(motion, p_OE, R_OE, out):
     alpha = motion[21:24]
     for e in range(p_OE.shape[0]):
         base = 24 * e
-        r = np.empty(3)
-        for i in range(3):
-            r[i] = (motion[3 + 3 * i] * p_OE[e, 0] + motion[4 + 3 * i] * p_OE[e, 1]
-                    + motion[5 + 3 * i] * p_OE[e, 2])
+        r = rotate_by_motion(motion, p_OE[e])
         w_x_r = cross3(w, r)
         w_x_w_x_r = cross3(w, w_x_r)
         alpha_x_r = cross3(alpha, r)

@@ -20,7 +20,7 @@ from pydrake.multibody.tree import LinearBushingRollPitchYaw
 from pydrake.systems.framework import LeafSystem
 
 from drake_coop.errors import NonFiniteSignalError
-from drake_coop.jit import NOT_FINITE, UNCHANGED, kernel, store_state
+from drake_coop.jit import NOT_FINITE, UNCHANGED, WRONG_SIZE, kernel, store_state
 
 
 class ForceTorqueSensor(LeafSystem):
@@ -85,9 +85,11 @@ class PlantScratch:
     def context_at(self, state: np.ndarray):
         """The scratch context holding ``state`` (the plant's full [q; v]); None if ``state`` is
         not finite."""
-        change = store_state(self._state, state, self._keep)
+        change = store_state(self._state, self._state.shape[0], state, self._keep)
         if change == NOT_FINITE:
             return None
+        if change == WRONG_SIZE:
+            raise ValueError(f"a plant state has {self._state.shape[0]} entries; got {state}")
         if change != UNCHANGED:
             self._plant.SetPositionsAndVelocities(self._context, self._state)
         return self._context
