@@ -10,6 +10,7 @@ all is written, so no half-written result folder ever exists.
 """
 
 import collections
+import copy
 import dataclasses as dc
 import json
 import math
@@ -21,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
+from pydrake.common.schema import Transform
 from pydrake.math import RotationMatrix
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
@@ -32,7 +34,7 @@ from drake_coop.diagrams.cooperative_controller import (
 from drake_coop.errors import ConfigError
 from drake_coop.integration import grasp_simulator_config
 from drake_coop.scenario import Scenario, scenario_yaml
-from drake_coop.signals import rotation_matrices
+from drake_coop.signals import motion_pose, rotation_matrices
 from drake_coop.so3 import orientation_error
 
 #: Figures are the largest over this window at the end of each phase (s).
@@ -60,12 +62,14 @@ class RunResult:
 
 def run_scenario(scenario: Scenario, progress: bool = False,
                  analyze_final_hold: bool = True, meshcat=None,
-                 record: bool = False) -> RunResult:
+                 record: bool = False, check_end_of_motion: bool = True) -> RunResult:
     """Build and simulate ``scenario``; ``progress`` shows a progress bar on stderr.
 
     Raises :class:`~drake_coop.errors.ConfigError` (before simulating) on bad input, including a
-    sampled closed loop that is unstable at the start. With ``analyze_final_hold`` the summary
-    also holds the loop's spectral radius at the end of the run (in contact, commands constant).
+    sampled closed loop that is unstable at the start or, with ``check_end_of_motion``, held
+    at the end of the commanded motion (:func:`check_end_of_motion_stable`). With
+    ``analyze_final_hold`` the summary also holds the loop's spectral radius at the end of the
+    run (in contact, commands constant).
     With a ``meshcat`` the run is drawn there live; with ``record`` (a Meshcat of its own if none
     is given) it is also recorded, and ``replay_html`` holds the self-contained replay.
     """
@@ -78,6 +82,7 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     simulator_config = grasp_simulator_config(
         built.diagram, period, scenario.simulation.integration_scheme)
     radius = check_closed_loop_stable(built, period, simulator_config)
+    end_radius = check_end_of_motion_stable(built, period) if check_end_of_motion else None
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(simulator_config, simulator)
     duration = scenario.simulation.duration
@@ -127,6 +132,7 @@ def run_scenario(scenario: Scenario, progress: bool = False,
         status=status, error=error, simulated_time_s=reached, wall_time_s=wall,
         real_time_factor=reached / wall if wall > 0 else math.nan,
         closed_loop_spectral_radius=radius,
+        closed_loop_spectral_radius_end_of_motion=end_radius,
         closed_loop_spectral_radius_final=final_radius,
         integrator={"scheme": simulator_config.integration_scheme,
                     "step_s": simulator_config.max_step_size,
@@ -152,6 +158,46 @@ def check_closed_loop_stable(built: CooperativeDiagram, period: float,
             f"{grasp.translational_stiffness:g} N/m, plant.grasp.damping_ratio = "
             f"{grasp.damping_ratio:g}, controller.rate = {built.scenario.controller.rate:g} Hz);"
             f" a better damped or softer grasp, or a faster controller, is needed")
+    return radius
+
+
+def check_end_of_motion_stable(built: CooperativeDiagram, period: float) -> float:
+    """The closed loop's spectral radius held at the end of the commanded motion; ConfigError
+    if it is not below 1.
+
+    The internal impedance is tuned once, at the start (eq. (22)), and its D_i, S_i, B_i are
+    fixed in the world frame; after the object has turned, they no longer fit the arms, and a
+    stiff grasp's sampled loop can turn unstable there although it is stable at the start. (Three
+    arms on 1e6 N/m sensors after the paper's 20° turn: ρ = 1.131 with the tuning of the start,
+    0.991 re-tuned at that pose.) This builds the cell at rest at x_oc(motion_end), with the
+    run's own tuning, and computes ρ there (:mod:`drake_coop.analysis`), about 0.5 s.
+    """
+    scenario = built.scenario
+    context = built.task.CreateDefaultContext()
+    context.SetTime(scenario.task.motion_end)
+    X_WO = motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))
+    held = copy.deepcopy(scenario)
+    held.plant.ball.initial_pose = Transform(X_WO)
+    held.task.final_position = list(X_WO.translation())
+    held.task.rotation_deg = 0.0
+    held.task.squeeze_force = 0.0
+    held.task.contact_force = 0.0
+    tuning = [(impedance.inertia, impedance.stiffness, impedance.damping)
+              for impedance in built.internal_impedances]
+    hold = build_cooperative_diagram(held, internal_tuning=tuning)
+    radius = initial_spectral_radius(hold.diagram, period, grasp_simulator_config(
+        hold.diagram, period, held.simulation.integration_scheme))
+    if not radius < 1.0:
+        grasp = scenario.plant.grasp
+        raise ConfigError(
+            f"the sampled closed loop is unstable at the end of the commanded motion "
+            f"(t = {scenario.task.motion_end:g} s): one-tick spectral radius {radius:.4f}, must "
+            f"be < 1; the internal impedance, tuned at the start (eq. (22)), no longer fits the "
+            f"arms there (plant.grasp.translational_stiffness = "
+            f"{grasp.translational_stiffness:g} N/m, plant.grasp.damping_ratio = "
+            f"{grasp.damping_ratio:g}, controller.rate = {scenario.controller.rate:g} Hz, "
+            f"task.rotation_deg = {scenario.task.rotation_deg:g}); a softer or better damped "
+            f"grasp, a faster controller or a smaller turn is needed")
     return radius
 
 

@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from drake_coop.cli import main
+from drake_coop.diagrams.cooperative_controller import build_cooperative_diagram
 from drake_coop.errors import ConfigError
-from drake_coop.run import run_scenario
+from drake_coop.run import check_end_of_motion_stable, run_scenario
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml, three_arm_scenario
 
 
@@ -33,6 +34,7 @@ def _assert_meets_acceptance(result, contact_force: float, squeeze: float):
     assert summary["free"]["contact_force_commanded_N"] == pytest.approx(0.0, abs=1e-9)
     assert summary["closed_loop_spectral_radius"] < 1.0
     assert summary["closed_loop_spectral_radius_final"] < 1.0
+    assert summary["closed_loop_spectral_radius_end_of_motion"] < 1.0
 
 
 @pytest.fixture(scope="module")
@@ -195,13 +197,29 @@ def test_commands_can_come_from_outside_the_diagram():
     np.testing.assert_allclose(ball, X_WO.translation(), atol=1e-4)
 
 
-def test_a_loop_that_becomes_unstable_on_the_way_is_diagnosed():
-    """Three arms on 1e6 N/m sensors: stable at the start (ρ = 0.991), the sampled loop turns
-    unstable as the ball turns (ρ ≈ 1.13 by 0.5 s); the failed run says so."""
+def _three_arms_on_stiff_sensors():
     scenario = three_arm_scenario()
     scenario.plant.grasp.translational_stiffness = 1e6
     scenario.plant.grasp.rotational_stiffness = 1e4
-    result = run_scenario(scenario, analyze_final_hold=False)
+    return scenario
+
+
+def test_a_loop_unstable_at_the_end_of_the_motion_is_refused_before_the_run():
+    """Three arms on 1e6 N/m sensors: stable at the start (ρ = 0.991), but with the impedance
+    tuned there, held at the turned end pose ρ = 1.13 (re-tuned there it would be 0.991)."""
+    with pytest.raises(ConfigError, match=r"unstable at the end of the commanded motion "
+                                          r"\(t = 0\.5 s\): one-tick spectral radius 1\.1\d+"):
+        run_scenario(_three_arms_on_stiff_sensors())
+    turned_less = _three_arms_on_stiff_sensors()
+    turned_less.task.rotation_deg = 0.0
+    assert check_end_of_motion_stable(build_cooperative_diagram(turned_less), 1e-3) < 1.0
+
+
+def test_a_loop_that_becomes_unstable_on_the_way_is_diagnosed():
+    """The same cell run without the end-of-motion check: the sampled loop turns unstable as the
+    ball turns (ρ ≈ 1.13 by 0.5 s); the failed run says so."""
+    scenario = _three_arms_on_stiff_sensors()
+    result = run_scenario(scenario, analyze_final_hold=False, check_end_of_motion=False)
     assert result.summary["closed_loop_spectral_radius"] < 1.0
     assert result.status == "failed"
     assert re.search(r"the sampled closed loop was unstable at t = 0\.\d+ s "

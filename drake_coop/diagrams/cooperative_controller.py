@@ -113,7 +113,8 @@ def command_sizes(count: int) -> dict[str, int]:
 
 
 def build_cooperative_diagram(scenario: Scenario, export_commands: bool = False,
-                              meshcat=None) -> CooperativeDiagram:
+                              meshcat=None,
+                              internal_tuning: list[tuple] | None = None) -> CooperativeDiagram:
     """Validate ``scenario``, check the task is feasible, and build the whole diagram.
 
     With ``export_commands`` the diagram has no CommandedTask: its input ports
@@ -122,7 +123,9 @@ def build_cooperative_diagram(scenario: Scenario, export_commands: bool = False,
     from outside (a user's own trajectory sources, a planner, ...); their values at t = 0 must
     agree with the initial state (the ball at rest at ``plant.ball.initial_pose``, no squeeze).
     With a ``meshcat`` (``pydrake.geometry.Meshcat``) the cell and its contact force are drawn
-    there (:mod:`drake_coop.visualization`).
+    there (:mod:`drake_coop.visualization`). ``internal_tuning`` gives each arm's (D_i, S_i, B_i)
+    instead of tuning them at the initial configuration (to analyse another pose with the
+    tuning of a run, :func:`drake_coop.run.check_end_of_motion_stable`).
     """
     validate_scenario(scenario)
     control = scenario.controller
@@ -194,9 +197,12 @@ def build_cooperative_diagram(scenario: Scenario, export_commands: bool = False,
                         estimator.GetInputPort(f"{arm.name}_state"))
         builder.Connect(cell.measured_wrench_output_port(i),
                         estimator.GetInputPort(f"{arm.name}_measured_wrench"))
-        arm.model.set_state(arm.initial_positions)
-        inertia = arm.model.cartesian_inertia()  # D_i, eq. (22), once at the start
-        stiffness, damping = tuned_impedance(inertia, tuning.stiffness, tuning.damping)
+        if internal_tuning is None:
+            arm.model.set_state(arm.initial_positions)
+            inertia = arm.model.cartesian_inertia()  # D_i, eq. (22), once at the start
+            stiffness, damping = tuned_impedance(inertia, tuning.stiffness, tuning.damping)
+        else:
+            inertia, stiffness, damping = internal_tuning[i]
         X_WE = X_WO @ arm.X_OG
         impedance = builder.AddSystem(InternalImpedance(
             inertia, stiffness, damping,
