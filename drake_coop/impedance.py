@@ -26,7 +26,7 @@ import numpy as np
 from drake_coop.errors import NonFiniteSignalError, OrientationErrorTooLarge
 from drake_coop.jit import kernel
 from drake_coop.signals import pack_motion
-from drake_coop.so3 import cross3, orientation_error
+from drake_coop.so3 import cross3, orientation_error, rotate, rotate_transposed
 
 
 def pose_error(p_follower, R_follower, p_leader, R_leader) -> np.ndarray:
@@ -127,8 +127,8 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
     w_l = leader[15:18]
     w_f = twist_f[3:6]
     dw = w_l - w_f
-    Q_w_l = _rows(Q, w_l)
-    QT_w_f = _columns(Q, w_f)
+    Q_w_l = rotate(Q, w_l)
+    QT_w_f = rotate_transposed(Q, w_f)
     errors[3] = 0.5 * (Q[2, 1] - Q[1, 2])
     errors[4] = 0.5 * (Q[0, 2] - Q[2, 0])
     errors[5] = 0.5 * (Q[1, 0] - Q[0, 1])
@@ -152,10 +152,10 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
     # Q̇ω_l = ω_l × Qω_l − Q(ω_f × ω_l) and Q̇ᵀω_f = Qᵀ(ω_f × ω_l) + ω_f × Qᵀω_f.
     trace_dot = -2.0 * (dw[0] * errors[3] + dw[1] * errors[4] + dw[2] * errors[5])
     w_f_x_w_l = cross3(w_f, w_l)
-    Q_dot_w_l = cross3(w_l, Q_w_l) - _rows(Q, w_f_x_w_l)
-    Q_dot_T_w_f = _columns(Q, w_f_x_w_l) + cross3(w_f, QT_w_f)
+    Q_dot_w_l = cross3(w_l, Q_w_l) - rotate(Q, w_f_x_w_l)
+    Q_dot_T_w_f = rotate_transposed(Q, w_f_x_w_l) + cross3(w_f, QT_w_f)
     alpha_l = leader[21:24]
-    Q_alpha_l = _rows(Q, alpha_l)
+    Q_alpha_l = rotate(Q, alpha_l)
     # right-hand side: L̇ᵀω_l − L̇ω_f + Lᵀα_l − y_α, with Lᵀα = ½(tr Q α − Qα)
     rhs = np.empty(3)
     for i in range(3):
@@ -171,24 +171,6 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
         if not math.isfinite(value):
             return LAW_NOT_FINITE
     return LAW_OK
-
-
-@kernel
-def _rows(Q, v):
-    """Q v (3)."""
-    out = np.empty(3)
-    for i in range(3):
-        out[i] = Q[i, 0] * v[0] + Q[i, 1] * v[1] + Q[i, 2] * v[2]
-    return out
-
-
-@kernel
-def _columns(Q, v):
-    """Qᵀ v (3)."""
-    out = np.empty(3)
-    for j in range(3):
-        out[j] = Q[0, j] * v[0] + Q[1, j] * v[1] + Q[2, j] * v[2]
-    return out
 
 
 @kernel
@@ -232,6 +214,18 @@ def rotation_from_rotation_vector_into(x, y, z, R):
     R[2, 2] = 1.0 - c * (x * x + y * y)
 
 
+@kernel
+def turn_rotation(x, y, z, rotation, out):
+    """out = exp(Λ(φ)) R, φ = (x, y, z), for R given and written as 9 entries, row-major (a
+    world-frame turn: it multiplies from the left). ``out`` must not alias ``rotation``."""
+    turn = np.empty((3, 3))
+    rotation_from_rotation_vector_into(x, y, z, turn)
+    for i in range(3):
+        for j in range(3):
+            out[3 * i + j] = (turn[i, 0] * rotation[j] + turn[i, 1] * rotation[3 + j]
+                              + turn[i, 2] * rotation[6 + j])
+
+
 def rotation_from_rotation_vector(rotation_vector) -> np.ndarray:
     """exp(Λ(φ)) by Rodrigues' formula, φ = θ k (3,) -> 3x3."""
     x, y, z = (float(value) for value in rotation_vector)
@@ -243,23 +237,16 @@ def rotation_from_rotation_vector(rotation_vector) -> np.ndarray:
 @kernel
 def integrate_follower(state, acceleration, dt, out):
     """One semi-implicit Euler step on SE(3) of a follower state [p (3); R (9, row-major); twist]:
-    twist += dt·acc, then p += dt·v, R ← exp(dt ω) R, written into ``out`` (18).
+    twist += dt·acc, then p += dt·v, R ← exp(dt ω) R, written into ``out`` (18, not ``state``).
 
     World-frame angular velocity, so the rotation increment multiplies from the left.
     """
     twist = np.empty(6)
     for i in range(6):
         twist[i] = state[12 + i] + dt * acceleration[i]
-    increment = np.empty((3, 3))
-    rotation_from_rotation_vector_into(dt * twist[3], dt * twist[4], dt * twist[5], increment)
-    rotation = np.empty(9)
-    for i in range(3):
-        for j in range(3):
-            rotation[3 * i + j] = (increment[i, 0] * state[3 + j] + increment[i, 1] * state[6 + j]
-                                   + increment[i, 2] * state[9 + j])
+    turn_rotation(dt * twist[3], dt * twist[4], dt * twist[5], state[3:12], out[3:12])
     for i in range(3):
         out[i] = state[i] + dt * twist[i]
-    out[3:12] = rotation
     out[12:18] = twist
 
 

@@ -154,6 +154,24 @@ def cross3(a, b):
 
 
 @kernel
+def rotate(R, v):
+    """R v for a 3 x 3 R and a 3-vector v (compiled)."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = R[i, 0] * v[0] + R[i, 1] * v[1] + R[i, 2] * v[2]
+    return out
+
+
+@kernel
+def rotate_transposed(R, v):
+    """Rᵀ v for a 3 x 3 R and a 3-vector v (compiled)."""
+    out = np.empty(3)
+    for j in range(3):
+        out[j] = R[0, j] * v[0] + R[1, j] * v[1] + R[2, j] * v[2]
+    return out
+
+
+@kernel
 def rotate_by_motion(motion, v):
     """R v for the rotation R of a motion 24-vector (entries 3..11, row-major; compiled)."""
     out = np.empty(3)

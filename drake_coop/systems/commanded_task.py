@@ -20,7 +20,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_coop.cooperative_kinematics import split_wrenches_into
-from drake_coop.impedance import rotation_from_rotation_vector_into
+from drake_coop.impedance import turn_rotation
 from drake_coop.jit import kernel
 from drake_coop.signals import MOTION_SIZE
 from drake_coop.so3 import rotate_by_motion
@@ -50,7 +50,7 @@ class CommandedTask(LeafSystem):
         super().__init__()
         self.set_name(name)
         self._p0 = X_WO_start.translation().copy()
-        self._R0 = X_WO_start.rotation().matrix().copy()
+        self._R0 = X_WO_start.rotation().matrix().reshape(9)  # row-major
         self._displacement = np.asarray(final_position, dtype=float) - self._p0
         axis = np.asarray(rotation_axis, dtype=float)
         self._rotation = rotation_angle * axis / np.linalg.norm(axis)
@@ -106,14 +106,11 @@ class CommandedTask(LeafSystem):
 
 @kernel
 def _commanded_motion(p0, R0, displacement, rotation, s, s_dot, s_ddot, out):
-    """x_oc = (p_0 + s Δp, exp(s θ Λ(k)) R_0, ṡ [Δp; θk], s̈ [Δp; θk]) into ``out`` (24)."""
-    turn = np.empty((3, 3))
-    rotation_from_rotation_vector_into(s * rotation[0], s * rotation[1], s * rotation[2], turn)
+    """x_oc = (p_0 + s Δp, exp(s θ Λ(k)) R_0, ṡ [Δp; θk], s̈ [Δp; θk]) into ``out`` (24);
+    R_0 as 9 entries, row-major."""
+    turn_rotation(s * rotation[0], s * rotation[1], s * rotation[2], R0, out[3:12])
     for i in range(3):
         out[i] = p0[i] + s * displacement[i]
-        for j in range(3):
-            out[3 + 3 * i + j] = (turn[i, 0] * R0[0, j] + turn[i, 1] * R0[1, j]
-                                  + turn[i, 2] * R0[2, j])
         out[12 + i] = s_dot * displacement[i]
         out[15 + i] = s_dot * rotation[i]
         out[18 + i] = s_ddot * displacement[i]

@@ -15,6 +15,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from drake_coop.arm_model import ArmModel
 from drake_coop.cooperative_kinematics import split_wrenches_into
 from drake_coop.jit import kernel
+from drake_coop.so3 import rotate
 
 
 class InternalWrenchEstimator(LeafSystem):
@@ -76,8 +77,6 @@ def _estimate(wrenches, rotations, sticks_E, sticks, motion_inducing, split):
     p_i^E (p_i = R_i p_i^E is written into ``sticks``)."""
     count = sticks.shape[0]
     for i in range(count):
-        for k in range(3):
-            sticks[i, k] = (rotations[i, k, 0] * sticks_E[i, 0] + rotations[i, k, 1]
-                            * sticks_E[i, 1] + rotations[i, k, 2] * sticks_E[i, 2])
+        sticks[i] = rotate(rotations[i], sticks_E[i])
     split_wrenches_into(wrenches, sticks, motion_inducing, split[:6 * count],
                         split[6 * count:])

@@ -20,10 +20,10 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.impedance import rotation_from_rotation_vector_into
+from drake_coop.impedance import turn_rotation
 from drake_coop.jit import kernel
 from drake_coop.signals import MOTION_SIZE
-from drake_coop.so3 import cross3, rotate_by_motion
+from drake_coop.so3 import cross3, rotate, rotate_by_motion, rotate_transposed
 
 
 class ObjectToEndEffectors(LeafSystem):
@@ -83,30 +83,19 @@ def _compensate(motion, h_o, compliance, out):
     """out = the object motion with its pose moved by K_o⁻¹ h_o (K_o⁻¹ = ``compliance``, object
     frame): K_o⁻¹ in world is T C_O Tᵀ with T = diag(R, R), so h_o is rotated in and the offset
     out; the rotation offset turns the pose from the left."""
-    R = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            R[i, j] = motion[3 + 3 * i + j]
-    h_O = np.empty(6)
-    for k in range(3):
-        h_O[k] = R[0, k] * h_o[0] + R[1, k] * h_o[1] + R[2, k] * h_o[2]
-        h_O[3 + k] = R[0, k] * h_o[3] + R[1, k] * h_o[4] + R[2, k] * h_o[5]
+    R = motion[3:12].reshape((3, 3))
+    h_O = np.concatenate((rotate_transposed(R, h_o[0:3]), rotate_transposed(R, h_o[3:6])))
     offset_O = np.zeros(6)
     for r in range(6):
         for c in range(6):
             offset_O[r] += compliance[r, c] * h_O[c]
-    offset = np.zeros(6)  # in world
-    for k in range(3):
-        for m in range(3):
-            offset[k] += R[k, m] * offset_O[m]
-            offset[3 + k] += R[k, m] * offset_O[3 + m]
-    turn = np.empty((3, 3))
-    rotation_from_rotation_vector_into(offset[3], offset[4], offset[5], turn)
+    position_offset = rotate(R, offset_O[0:3])  # in world
+    rotation_offset = rotate(R, offset_O[3:6])
     out[:] = motion
     for i in range(3):
-        out[i] = motion[i] + offset[i]
-        for j in range(3):
-            out[3 + 3 * i + j] = turn[i, 0] * R[0, j] + turn[i, 1] * R[1, j] + turn[i, 2] * R[2, j]
+        out[i] = motion[i] + position_offset[i]
+    turn_rotation(rotation_offset[0], rotation_offset[1], rotation_offset[2], motion[3:12],
+                  out[3:12])
 
 
 @kernel
