@@ -23,10 +23,12 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.config import PlantConfig, load_plant_config
-from drake_coop.diagrams import HOLD_CONTROLLERS, build_hold_diagram
+from drake_coop.diagrams.controllers import controller_names, default_config
+from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.errors import ConfigError
 from drake_coop.integration import grasp_simulator_config
-from drake_coop.run import run_scenario, write_results
+from drake_coop.outputs import write_results
+from drake_coop.run import run_scenario
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
 
 
@@ -82,14 +84,15 @@ def _load_plant(path: str | None) -> PlantConfig:
 
 def demo(config: PlantConfig, duration: float, controller: str) -> None:
     """Hold the ball for ``duration`` s and print what the force/torque sensors measure."""
-    hold = build_hold_diagram(config, controller)
-    simulator_config = grasp_simulator_config(hold.diagram)
+    hold = build_hold_diagram(config, default_config(controller))
+    simulator_config = grasp_simulator_config(hold.diagram, hold.controller.period)
     simulator = Simulator(hold.diagram)
     ApplySimulatorConfig(simulator_config, simulator)
     grasp = config.grasp
     print(f"{len(config.arms)} arms hold a {config.ball.mass} kg ball of radius "
           f"{config.ball.radius} m through F/T sensors of {grasp.translational_stiffness:g} N/m "
-          f"and {grasp.rotational_stiffness:g} N m/rad; controller: {controller} at 1 kHz")
+          f"and {grasp.rotational_stiffness:g} N m/rad; controller: {controller} at "
+          f"{1e-3 / hold.controller.period:g} kHz")
     print(f"integrator: {simulator_config.integration_scheme}, step "
           f"{simulator_config.max_step_size * 1e6:.1f} us")
     simulator.Initialize()
@@ -136,8 +139,9 @@ def main(argv: list[str] | None = None) -> int:
     demo_parser = commands.add_parser("demo", help="hold the ball and print the measured wrenches")
     demo_parser.add_argument("config", nargs="?", help="plant configuration YAML (default: paper)")
     demo_parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds")
-    demo_parser.add_argument("--controller", choices=HOLD_CONTROLLERS,
-                             default="gravity_compensation")
+    demo_parser.add_argument("--controller", choices=controller_names(),
+                             default="GravityCompensationHold",
+                             help="any registered controller, holding the initial pose")
     commands.add_parser("config", help="print the full default scenario as YAML")
     args = parser.parse_args(argv)
     try:

@@ -1,20 +1,24 @@
-"""The paper's Fig. 3 and Fig. 4, drawn from a run's logged signals (matplotlib, no screen)."""
+"""The paper's Fig. 3 and Fig. 4, drawn from a run's logged signals.
+
+Each function takes a :class:`~drake_coop.results.RunResult` and returns a matplotlib ``Figure``
+built with the object API (no pyplot state, no backend switched): it renders in Jupyter (the
+inline backend shows a returned ``Figure``), in scripts and in tests alike; saving is the
+caller's job (:func:`save_figures`).
+"""
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from drake_coop.run import (  # noqa: E402
+from drake_coop.results import (
     RunResult,
     commanded_normal_force,
     contact_normal_force,
+    internal_wrench_errors,
     object_errors,
 )
-from drake_coop.signals import rotation_matrices  # noqa: E402
+from drake_coop.signals import rotation_matrices
 
 _AXES = ("x", "y", "z")
 
@@ -43,8 +47,9 @@ def figure_3(result: RunResult):
     # The commanded turn about the task axis: the angle of R R0ᵀ, signed along the axis.
     turn = np.array([np.arctan2(0.5 * axis @ _vee(Rk @ R0.T - R0 @ Rk.T),
                                 0.5 * (np.trace(Rk @ R0.T) - 1.0)) for Rk in R])
-    position_error, rotation_error = object_errors(logs)
-    figure, axes = plt.subplots(4, 1, figsize=(7, 9), sharex=True)
+    position_error, rotation_error = object_errors(result.scenario, logs)
+    figure = Figure(figsize=(7, 9))
+    axes = figure.subplots(4, 1, sharex=True)
     for k in range(3):
         axes[0].plot(t, commanded[:, k], label=f"$x_{{oc,{_AXES[k]}}}$")
         axes[2].plot(t, position_error[:, k] * 1e3, label=fr"$\Delta x_{{oc,{_AXES[k]}}}$")
@@ -64,14 +69,18 @@ def figure_4(result: RunResult, arm: int = 0):
     t = logs["time"]
     name = result.scenario.plant.arms[arm].name
     desired = logs["desired_internal_wrenches"][:, 6 * arm:6 * arm + 6]
-    error = desired - logs["internal_wrenches"][:, 6 * arm:6 * arm + 6]
-    figure, axes = plt.subplots(4, 1, figsize=(7, 9), sharex=True)
+    error = internal_wrench_errors(logs)[:, 6 * arm:6 * arm + 6]  # h_Id − h_I
+    figure = Figure(figsize=(7, 9))
+    axes = figure.subplots(4, 1, sharex=True)
     for k in range(3):
-        axes[0].plot(t, desired[:, k], label=fr"$f_{{I,{_AXES[k]}d}}$ {name}")
-        axes[2].plot(t, error[:, k], label=fr"$\Delta f_{{I,{_AXES[k]}}}$")
-        axes[3].plot(t, error[:, 3 + k], label=fr"$\Delta \mu_{{I,{_AXES[k]}}}$")
-    axes[1].plot(t, commanded_normal_force(logs), "--", label="commanded $f_{ext,c}$")
-    axes[1].plot(t, contact_normal_force(logs), label="actual $f_{ext}$ (plant contact)")
+        x = _AXES[k]
+        axes[0].plot(t, desired[:, k], label=fr"$f_{{Id,{x}}}$ {name}")
+        axes[2].plot(t, error[:, k], label=fr"$f_{{Id,{x}}} - f_{{I,{x}}}$")
+        axes[3].plot(t, error[:, 3 + k], label=fr"$\mu_{{Id,{x}}} - \mu_{{I,{x}}}$")
+    axes[1].plot(t, commanded_normal_force(result.scenario, logs), "--",
+                 label="commanded $f_{ext,c}$")
+    axes[1].plot(t, contact_normal_force(result.scenario, logs),
+                 label="actual $f_{ext}$ (plant contact)")
     axes[0].set_ylabel("desired internal\nforce (N)")
     axes[1].set_ylabel("contact force (N)")
     axes[2].set_ylabel(f"internal force\nerror {name} (N)")
@@ -86,7 +95,6 @@ def save_figures(result: RunResult, folder: Path) -> list[Path]:
         figure = make(result)
         path = Path(folder) / name
         figure.savefig(path, dpi=110)
-        plt.close(figure)
         paths.append(path)
     return paths
 

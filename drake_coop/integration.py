@@ -31,6 +31,8 @@ import numpy as np
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.framework import Context, Diagram
 
+from drake_coop.errors import ConfigError
+
 #: The fixed-step explicit schemes supported for the grasp.
 EXPLICIT_SCHEMES = ("semi_explicit_euler", "runge_kutta3")
 #: Fraction of the stability bound the chosen step uses.
@@ -119,3 +121,31 @@ def check_simulator_config(
             f"{field}.max_step_size = {config.max_step_size:g} s: {config.integration_scheme} "
             f"is unstable on this plant's fastest-damped modes; allowed < {limit:.3g} s"
         )
+
+
+def resolve_simulator_config(diagram: Diagram, control_period: float,
+                             requested: SimulatorConfig,
+                             field: str = "simulation.simulator") -> SimulatorConfig:
+    """The simulator configuration a run uses, from the scenario's ``requested`` one.
+
+    ``max_step_size == 0`` means derived from the plant's modes (:func:`grasp_simulator_config`,
+    with ``requested.accuracy`` for error-controlled schemes); a nonzero step is used as given,
+    and a fixed explicit step that is unstable on the plant is refused (ConfigError naming
+    ``field``).
+    """
+    if requested.max_step_size == 0.0:
+        config = grasp_simulator_config(diagram, control_period, requested.integration_scheme)
+        if config.use_error_control:
+            config.accuracy = requested.accuracy
+    else:
+        config = SimulatorConfig(
+            integration_scheme=requested.integration_scheme,
+            max_step_size=requested.max_step_size, accuracy=requested.accuracy,
+            use_error_control=requested.use_error_control)
+        try:
+            check_simulator_config(config, diagram, field=field)
+        except ValueError as error:
+            raise ConfigError(str(error)) from error
+    config.target_realtime_rate = requested.target_realtime_rate
+    config.publish_every_time_step = requested.publish_every_time_step
+    return config

@@ -1,63 +1,38 @@
-"""Run a scenario, measure it, and write its results atomically.
+"""Simulate a scenario: build its diagram, check it, run Drake's Simulator, measure the run.
 
-:func:`run_scenario` builds the cooperative diagram, simulates it with Drake's ``Simulator``
+:func:`run_scenario` builds the scenario's diagram (the cell, the task, the chosen controller:
+:mod:`drake_coop.diagrams.scenario_diagram`), refuses a sampled closed loop that is unstable at
+the start or held at the end of the commanded motion, simulates it with Drake's ``Simulator``
 (configured from the plant's modes, :mod:`drake_coop.integration`), and returns the logged
-signals and the summary figures. A run that fails (a non-finite signal, a torque beyond its limit
-for too long, a diverging integrator) keeps what was logged up to then and is marked ``failed``
-with the diagnosis. :func:`write_results` writes ``log.npz``, ``summary.json``, ``scenario.yaml``
-and the figures into a temporary folder beside the target and renames it into place only when
-all is written, so no half-written result folder ever exists.
+signals with the figures of merit and their verdicts (:mod:`drake_coop.results`). A run that
+fails (a non-finite signal, a torque beyond its limit for too long, a diverging integrator) keeps
+what was logged up to then and is marked ``failed`` with the diagnosis. The same function serves
+the CLI, the notebooks, the tests and ``drake-coop compare``; :mod:`drake_coop.outputs` writes
+the result files.
 """
 
 import collections
 import copy
-import dataclasses as dc
-import json
 import math
-import os
-import shutil
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
-from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.schema import Transform
-from pydrake.math import RotationMatrix
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.analysis import closed_loop_multipliers, initial_spectral_radius, spectral_radius
-from drake_coop.diagrams.cooperative_controller import (
-    CooperativeDiagram,
-    build_cooperative_diagram,
-)
+from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.errors import ConfigError
-from drake_coop.integration import grasp_simulator_config
-from drake_coop.scenario import Scenario, scenario_yaml
-from drake_coop.signals import motion_pose, rotation_matrices
-from drake_coop.so3 import orientation_error
+from drake_coop.integration import resolve_simulator_config
+from drake_coop.results import RunResult, commands_met, summarize
+from drake_coop.scenario import Scenario
+from drake_coop.signals import motion_pose
 
-#: Figures are the largest over this window at the end of each phase (s).
-SUMMARY_WINDOW = 0.05
 #: Simulated time per Simulator.AdvanceTo call (s), the progress granularity.
 PROGRESS_CHUNK = 0.01
 #: A failed run is diagnosed at a snapshot of the diagram taken every SNAPSHOT_PERIOD (s),
 #: the older of the last two: 50–100 ms before the failure. (A context clone costs about 0.75 ms.)
 SNAPSHOT_PERIOD = 0.05
-
-
-@dc.dataclass
-class RunResult:
-    """A finished (or failed) run: its logs, its figures of merit, and how it went."""
-
-    scenario: Scenario
-    status: str                      #: "ok" or "failed"
-    error: str | None                #: the diagnosis of a failed run
-    simulated_time: float            #: s reached
-    wall_time: float                 #: s of wall time in the simulator
-    logs: dict[str, np.ndarray]      #: "time" (N,) and each signal (N, size)
-    summary: dict
-    replay_html: str | None = None   #: the Meshcat replay of the run, when recorded
 
 
 def run_scenario(scenario: Scenario, progress: bool = False,
@@ -77,10 +52,10 @@ def run_scenario(scenario: Scenario, progress: bool = False,
         from pydrake.geometry import Meshcat
 
         meshcat = Meshcat()
-    built = build_cooperative_diagram(scenario, meshcat=meshcat)
-    period = 1.0 / scenario.controller.rate
-    simulator_config = grasp_simulator_config(
-        built.diagram, period, scenario.simulation.integration_scheme)
+    built = build_diagram(scenario, meshcat=meshcat)
+    period = built.controller.period
+    simulator_config = resolve_simulator_config(built.diagram, period,
+                                                scenario.simulation.simulator)
     radius = check_closed_loop_stable(built, period, simulator_config)
     end_radius = check_end_of_motion_stable(built, period) if check_end_of_motion else None
     simulator = Simulator(built.diagram)
@@ -129,7 +104,8 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     summary = summarize(scenario, logs)
     reached = float(context.get_time())
     summary.update(
-        status=status, error=error, simulated_time_s=reached, wall_time_s=wall,
+        status=status, error=error, commands_met=status == "ok" and commands_met(summary),
+        simulated_time_s=reached, wall_time_s=wall,
         real_time_factor=reached / wall if wall > 0 else math.nan,
         closed_loop_spectral_radius=radius,
         closed_loop_spectral_radius_end_of_motion=end_radius,
@@ -141,7 +117,7 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     return RunResult(scenario, status, error, reached, wall, logs, summary, replay)
 
 
-def check_closed_loop_stable(built: CooperativeDiagram, period: float,
+def check_closed_loop_stable(built: ScenarioDiagram, period: float,
                              simulator_config) -> float:
     """The closed loop's spectral radius at the start; ConfigError if it is not below 1.
 
@@ -156,12 +132,12 @@ def check_closed_loop_stable(built: CooperativeDiagram, period: float,
             f"the sampled closed loop is unstable at the initial hold: one-tick spectral radius "
             f"{radius:.4f}, must be < 1 (plant.grasp.translational_stiffness = "
             f"{grasp.translational_stiffness:g} N/m, plant.grasp.damping_ratio = "
-            f"{grasp.damping_ratio:g}, controller.rate = {built.scenario.controller.rate:g} Hz);"
+            f"{grasp.damping_ratio:g}, controller.rate = {1.0 / period:g} Hz);"
             f" a better damped or softer grasp, or a faster controller, is needed")
     return radius
 
 
-def check_end_of_motion_stable(built: CooperativeDiagram, period: float) -> float:
+def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     """The closed loop's spectral radius held at the end of the commanded motion; ConfigError
     if it is not below 1.
 
@@ -170,7 +146,8 @@ def check_end_of_motion_stable(built: CooperativeDiagram, period: float) -> floa
     stiff grasp's sampled loop can turn unstable there although it is stable at the start. (Three
     arms on 1e6 N/m sensors after the paper's 20° turn: ρ = 1.131 with the tuning of the start,
     0.991 re-tuned at that pose.) This builds the cell at rest at x_oc(motion_end), with the
-    run's own tuning, and computes ρ there (:mod:`drake_coop.analysis`), about 0.5 s.
+    run's own tuning (the controller's ``tuning``), and computes ρ there
+    (:mod:`drake_coop.analysis`), about 0.5 s.
     """
     scenario = built.scenario
     context = built.task.CreateDefaultContext()
@@ -182,11 +159,9 @@ def check_end_of_motion_stable(built: CooperativeDiagram, period: float) -> floa
     held.task.rotation_deg = 0.0
     held.task.squeeze_force = 0.0
     held.task.contact_force = 0.0
-    tuning = [(impedance.inertia, impedance.stiffness, impedance.damping)
-              for impedance in built.internal_impedances]
-    hold = build_cooperative_diagram(held, internal_tuning=tuning)
-    radius = initial_spectral_radius(hold.diagram, period, grasp_simulator_config(
-        hold.diagram, period, held.simulation.integration_scheme))
+    hold = build_diagram(held, tuning=built.controller.tuning)
+    radius = initial_spectral_radius(hold.diagram, period, resolve_simulator_config(
+        hold.diagram, period, held.simulation.simulator))
     if not radius < 1.0:
         grasp = scenario.plant.grasp
         raise ConfigError(
@@ -195,7 +170,7 @@ def check_end_of_motion_stable(built: CooperativeDiagram, period: float) -> floa
             f"be < 1; the internal impedance, tuned at the start (eq. (22)), no longer fits the "
             f"arms there (plant.grasp.translational_stiffness = "
             f"{grasp.translational_stiffness:g} N/m, plant.grasp.damping_ratio = "
-            f"{grasp.damping_ratio:g}, controller.rate = {scenario.controller.rate:g} Hz, "
+            f"{grasp.damping_ratio:g}, controller.rate = {1.0 / period:g} Hz, "
             f"task.rotation_deg = {scenario.task.rotation_deg:g}); a softer or better damped "
             f"grasp, a faster controller or a smaller turn is needed")
     return radius
@@ -205,7 +180,7 @@ def check_end_of_motion_stable(built: CooperativeDiagram, period: float) -> floa
 MARGINAL = 1e-3
 
 
-def _diagnose_loop(built: CooperativeDiagram, snapshot, period: float, simulator_config) -> str:
+def _diagnose_loop(built: ScenarioDiagram, snapshot, period: float, simulator_config) -> str:
     """Whether the sampled closed loop was unstable shortly before a failure, in words."""
     radius = spectral_radius(
         closed_loop_multipliers(built.diagram, snapshot, period, simulator_config))
@@ -221,7 +196,7 @@ def _progress_bar(duration: float):
     return tqdm(total=round(duration * 1000), unit="ms", desc="simulating", leave=False)
 
 
-def _collect_logs(built: CooperativeDiagram, context) -> dict[str, np.ndarray]:
+def _collect_logs(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
     logs = {}
     for name, logger in built.loggers.items():
         log = logger.FindLog(context)
@@ -229,99 +204,3 @@ def _collect_logs(built: CooperativeDiagram, context) -> dict[str, np.ndarray]:
         logs[name] = log.data().T.copy()
     n = min(len(data) for data in logs.values())  # a failed run may leave one sample short
     return {name: data[:n] for name, data in logs.items()}
-
-
-def object_errors(logs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """(Δx_oc,t, ξ_oc) per sample: the object's position and orientation errors of Fig. 3.
-
-    Measured from the commanded pose moved by the commanded contact force into the surface
-    (``force_commanded_motion``, see :mod:`drake_coop.systems.external_impedance`); the ball's
-    pose comes from its logged state [quaternion; position; ...].
-    """
-    commanded = logs["force_commanded_motion"]
-    ball = logs["ball_state"]
-    position_error = commanded[:, :3] - ball[:, 4:7]
-    quaternions = ball[:, :4] / np.linalg.norm(ball[:, :4], axis=1, keepdims=True)
-    R_ball = np.array([RotationMatrix(Quaternion(q)).matrix() for q in quaternions])
-    R_commanded = rotation_matrices(commanded.T)
-    rotation_error = np.array([orientation_error(R, Rc) for R, Rc in zip(R_ball, R_commanded,
-                                                                          strict=True)])
-    return position_error, rotation_error
-
-
-def contact_normal_force(logs: dict[str, np.ndarray]) -> np.ndarray:
-    """The actual normal contact force (N) per sample: the plant's contact force on the ball
-    along the surface normal (+z), i.e. how hard the ball presses into the surface."""
-    return logs["ball_contact_wrench"][:, 5]
-
-
-def commanded_normal_force(logs: dict[str, np.ndarray]) -> np.ndarray:
-    """The commanded normal contact force (N) per sample."""
-    return -logs["commanded_contact_wrench"][:, 2]
-
-
-def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
-    """The figures of merit: per phase, each the largest over the phase's last 50 ms."""
-    times = logs["time"]
-    arms = [arm.name for arm in scenario.plant.arms]
-    phase_ends = {"free": scenario.task.motion_end, "contact": scenario.simulation.duration}
-    summary: dict = {
-        "arms": arms,
-        "controller_rate_hz": scenario.controller.rate,
-        "grasp_stiffness_N_per_m": scenario.plant.grasp.translational_stiffness,
-        "summary_window_s": SUMMARY_WINDOW,
-    }
-    if len(times) == 0:
-        return summary
-    position_error, rotation_error = object_errors(logs)
-    internal_error = logs["desired_internal_wrenches"] - logs["internal_wrenches"]
-    actual, commanded = contact_normal_force(logs), commanded_normal_force(logs)
-    for phase, end in phase_ends.items():
-        window = (times >= end - SUMMARY_WINDOW - 1e-9) & (times <= end + 1e-9)
-        if times[-1] < end - 1e-9 or not window.any():
-            summary[phase] = None  # the run ended (failed) before this phase's end
-            continue
-        summary[phase] = {
-            "window_s": [end - SUMMARY_WINDOW, end],
-            "object_position_error_m": _largest_norm(position_error[window]),
-            "object_orientation_error_rad": _largest_norm(rotation_error[window]),
-            "internal_force_error_N": [
-                _largest_norm(internal_error[window, 6 * i:6 * i + 3]) for i in range(len(arms))],
-            "internal_moment_error_Nm": [
-                _largest_norm(internal_error[window, 6 * i + 3:6 * i + 6])
-                for i in range(len(arms))],
-            "internal_force_commanded_N": scenario.task.squeeze_force,
-            "contact_force_N": float(actual[window].max()),
-            "contact_force_min_N": float(actual[window].min()),
-            "contact_force_commanded_N": float(commanded[window].max()),
-        }
-    return summary
-
-
-def _largest_norm(vectors: np.ndarray) -> float:
-    return float(np.linalg.norm(vectors, axis=1).max())
-
-
-def write_results(result: RunResult, out_dir: Path, overwrite: bool = False) -> None:
-    """Write the run's files into ``out_dir``, atomically (see the module docstring)."""
-    from drake_coop.figures import save_figures
-
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not overwrite and any(out_dir.iterdir()):
-        raise FileExistsError(f"{out_dir}: exists and is not empty (use --overwrite)")
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
-        np.savez_compressed(staging / "log.npz", **{
-            name.replace("/", "."): data for name, data in result.logs.items()})
-        (staging / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
-        (staging / "scenario.yaml").write_text(scenario_yaml(result.scenario))
-        save_figures(result, staging)
-        if result.replay_html is not None:
-            (staging / "replay.html").write_text(result.replay_html)
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        os.replace(staging, out_dir)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise

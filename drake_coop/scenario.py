@@ -1,5 +1,9 @@
 """The whole experiment in one YAML file: the cell, the controller, the task, the simulation.
 
+``controller`` is any registered controller's config, written with its YAML tag
+(``controller: !HeckCascade {...}``, :mod:`drake_coop.diagrams.controllers`); ``simulation``
+holds Drake's own ``SimulatorConfig``.
+
 :class:`Scenario`'s defaults are the paper's simulation study (section VI): two human-sized arms
 hold the 0.1 m / 0.1 kg ball; over 0–0.5 s it moves 5 cm down onto the surface at z = 0.4 m while
 turning 20° about y_w, and is squeezed with 10 N of internal force (ramped over 0–0.2 s); from
@@ -16,6 +20,7 @@ import math
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.systems.analysis import SimulatorConfig
 
 from drake_coop.config import (
     PlantConfig,
@@ -24,66 +29,14 @@ from drake_coop.config import (
     _require_vector,
     validate_plant_config,
 )
+from drake_coop.diagrams.controllers import (
+    REGISTRY,
+    ControllerConfig,
+    HeckCascade,
+    controller_name,
+    validate_controller,
+)
 from drake_coop.errors import ConfigError
-
-
-def _six(value: float):
-    return dc.field(default_factory=lambda: [value] * 6)
-
-
-@dc.dataclass
-class MotionControlConfig:
-    """Gains of the motion controller (7): diagonals of K_p = diag(K_p,t, K_p,α) and K_v."""
-
-    kp: list[float] = _six(700.0)
-    kv: list[float] = _six(30.0)
-
-
-@dc.dataclass
-class InternalImpedanceConfig:
-    """Tuning (22)–(24) of the internal impedance: diagonals of S_i0 (1/s²) and B_i0 (ratio)."""
-
-    stiffness: list[float] = _six(100.0)
-    damping: list[float] = _six(1.0)
-
-
-@dc.dataclass
-class ExternalImpedanceConfig:
-    """The external impedance (16) as the paper gives it: diagonals of D_o, B_o − ΣB_env and
-    S_o − ΣS_env (Proposition 2 needs all three positive definite)."""
-
-    inertia: list[float] = _six(0.1)
-    damping: list[float] = _six(6.28)
-    stiffness: list[float] = _six(98.70)
-
-
-@dc.dataclass
-class EnvironmentModelConfig:
-    """What the controller assumes of the environment, model (19): S_env (N/m), B_env (N s/m).
-
-    The contact direction is the surface normal and x_env the ball touching the surface, both
-    from the plant's environment. Remark 2: over-estimates keep Proposition 2 satisfied.
-    """
-
-    stiffness: float = 1.0e4
-    damping: float = 1.0
-
-
-@dc.dataclass
-class ControllerConfig:
-    """The cascade: rate (Hz), gains, the environment model, the grasp compliance compensation
-    (:mod:`drake_coop.systems.object_kinematics`; uses the sensors' stiffness from
-    ``plant.grasp``), and the torque-limit watchdog (s beyond a limit before the run stops)."""
-
-    rate: float = 1000.0
-    motion: MotionControlConfig = dc.field(default_factory=MotionControlConfig)
-    internal_impedance: InternalImpedanceConfig = dc.field(
-        default_factory=InternalImpedanceConfig)
-    external_impedance: ExternalImpedanceConfig = dc.field(
-        default_factory=ExternalImpedanceConfig)
-    environment_model: EnvironmentModelConfig = dc.field(default_factory=EnvironmentModelConfig)
-    compensate_grasp_compliance: bool = True
-    max_saturation_time: float = 0.01
 
 
 @dc.dataclass
@@ -109,13 +62,27 @@ class TaskConfig:
     contact_end: float = 0.7
 
 
+def default_simulator_config() -> SimulatorConfig:
+    """The plant's integrator: semi-explicit Euler at a fixed step derived from the plant's
+    fastest mode (``max_step_size: 0``, :func:`drake_coop.integration.resolve_simulator_config`)."""
+    return SimulatorConfig(integration_scheme="semi_explicit_euler", max_step_size=0.0,
+                           accuracy=1e-3, use_error_control=False, target_realtime_rate=0.0,
+                           publish_every_time_step=False)
+
+
 @dc.dataclass
 class SimulationConfig:
-    """How long to simulate, how to integrate the plant, how often to log (s)."""
+    """How long to simulate (s), how often to log (s), and Drake's ``SimulatorConfig``.
+
+    ``simulator.max_step_size: 0`` means the step is derived from the plant's modes: for a
+    fixed-step explicit scheme the largest divisor of the control period that is stable on the
+    stiff grasp; for an error-controlled scheme, steps up to the control period at
+    ``simulator.accuracy``. A nonzero step is used as given (and refused if unstable).
+    """
 
     duration: float = 1.0
-    integration_scheme: str = "semi_explicit_euler"
     log_period: float = 1e-3
+    simulator: SimulatorConfig = dc.field(default_factory=default_simulator_config)
 
 
 @dc.dataclass
@@ -123,14 +90,22 @@ class Scenario:
     """Everything about one run; the defaults are the paper's section VI."""
 
     plant: PlantConfig = dc.field(default_factory=PlantConfig)
-    controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
+    controller: ControllerConfig = dc.field(default_factory=HeckCascade)
     task: TaskConfig = dc.field(default_factory=TaskConfig)
     simulation: SimulationConfig = dc.field(default_factory=SimulationConfig)
 
 
 def scenario_yaml(scenario: Scenario) -> str:
-    """The YAML text of ``scenario`` (what ``drake-coop config`` prints)."""
-    return yaml_dump_typed(scenario)
+    """The YAML text of ``scenario`` (what ``drake-coop config`` prints).
+
+    The controller is always written with its tag; Drake's yaml leaves the tag of a Union's
+    first type out (and reads an untagged mapping as that type), so it is added here.
+    """
+    text = yaml_dump_typed(scenario)
+    if type(scenario.controller) is next(iter(REGISTRY)):
+        tag = controller_name(scenario.controller)
+        text = text.replace("\ncontroller:\n", f"\ncontroller: !{tag}\n", 1)
+    return text
 
 
 def load_scenario(text: str, source: str = "scenario") -> Scenario:
@@ -147,48 +122,30 @@ SCHEMES = ("semi_explicit_euler", "runge_kutta3", "implicit_euler", "radau3",
            "velocity_implicit_euler")
 
 
-def _require_positive_vector(field: str, value) -> np.ndarray:
-    vector = _require_vector(field, value, 6)
-    if np.any(vector <= 0):
-        raise ConfigError(
-            f"{field} = {list(vector)}: every entry must be > 0 (a positive definite diagonal)")
-    return vector
-
-
 def validate_scenario(scenario: Scenario) -> None:
     """Raise :class:`ConfigError` (field and allowed range) if ``scenario`` cannot be run.
 
     The geometric checks that need the arms' models (reach along the task, singular or
     near-singular configurations, L and L̃ regular) run when the diagram is built, still before
-    any simulation (:func:`drake_coop.diagrams.cooperative_controller.check_task_feasible`).
+    any simulation (:func:`drake_coop.diagrams.scenario_diagram.check_task_feasible`).
     """
     validate_plant_config(scenario.plant)
-    control = scenario.controller
-    _require_positive("controller.rate", control.rate)
-    _require_positive_vector("controller.motion.kp", control.motion.kp)
-    _require_positive_vector("controller.motion.kv", control.motion.kv)
-    _require_positive_vector("controller.internal_impedance.stiffness",
-                             control.internal_impedance.stiffness)
-    _require_positive_vector("controller.internal_impedance.damping",
-                             control.internal_impedance.damping)
-    # Proposition 2: D_o, B_o − ΣB_env, S_o − ΣS_env positive definite.
-    for name in ("inertia", "damping", "stiffness"):
-        _require_positive_vector(f"controller.external_impedance.{name}",
-                                 getattr(control.external_impedance, name))
-    _require_positive("controller.environment_model.stiffness",
-                      control.environment_model.stiffness)
-    if not (math.isfinite(control.environment_model.damping)
-            and control.environment_model.damping >= 0):
-        raise ConfigError(f"controller.environment_model.damping = "
-                          f"{control.environment_model.damping!r}: must be a finite number >= 0")
-    _require_positive("controller.max_saturation_time", control.max_saturation_time)
+    validate_controller(scenario.controller, "controller")
 
     task, simulation = scenario.task, scenario.simulation
     _require_positive("simulation.duration", simulation.duration)
     _require_positive("simulation.log_period", simulation.log_period)
-    if simulation.integration_scheme not in SCHEMES:
-        raise ConfigError(f"simulation.integration_scheme = {simulation.integration_scheme!r}: "
-                          f"must be one of {SCHEMES}")
+    simulator = simulation.simulator
+    if simulator.integration_scheme not in SCHEMES:
+        raise ConfigError(f"simulation.simulator.integration_scheme = "
+                          f"{simulator.integration_scheme!r}: must be one of {SCHEMES}")
+    _require_nonnegative("simulation.simulator.max_step_size", simulator.max_step_size)
+    _require_positive("simulation.simulator.accuracy", simulator.accuracy)
+    _require_nonnegative("simulation.simulator.target_realtime_rate",
+                         simulator.target_realtime_rate)
+    if simulator.start_time != 0.0:
+        raise ConfigError(f"simulation.simulator.start_time = {simulator.start_time!r}: must be "
+                          f"0 (the task's times count from the start of the run)")
     _require_vector("task.final_position", task.final_position, 3)
     axis = _require_vector("task.rotation_axis", task.rotation_axis, 3)
     if np.linalg.norm(axis) < 1e-9:

@@ -11,13 +11,13 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_coop.diagrams.cooperative_plant import CooperativePlant
+from drake_coop.diagrams.cell import Cell
 
 #: Length of the contact force arrow: 0.02 m per N (the paper's 5 N: 10 cm).
 CONTACT_ARROW_SCALE = 0.02
 
 
-def add_meshcat(builder: DiagramBuilder, cell: CooperativePlant,
+def add_meshcat(builder: DiagramBuilder, cell: Cell,
                 meshcat: Meshcat) -> MeshcatVisualizer:
     """Add the cell's visualizer and its contact-force visualizer; returns the visualizer."""
     meshcat.SetProperty("/Background", "visible", False)

@@ -5,13 +5,13 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_coop.config import PlantConfig
-from drake_coop.diagrams import add_cooperative_plant
+from drake_coop.diagrams import add_cell
 
 
 def build_plant(config: PlantConfig | None = None, export_actuation: bool = True):
     """The plant diagram alone, actuation inputs exported (to be fixed by the test)."""
     builder = DiagramBuilder()
-    cell = add_cooperative_plant(builder, config or PlantConfig())
+    cell = add_cell(builder, config or PlantConfig())
     if export_actuation:
         for i, arm in enumerate(cell.arms):
             builder.ExportInput(cell.actuation_input_port(i), f"{arm.name}_actuation")

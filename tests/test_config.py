@@ -11,7 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 from drake_coop.arm_model import ArmModel
 from drake_coop.cli import main
 from drake_coop.config import PlantConfig, load_plant_config, validate_plant_config, world_pose
-from drake_coop.diagrams import add_cooperative_plant
+from drake_coop.diagrams import add_cell
 from drake_coop.errors import ConfigError
 from drake_coop.initial_conditions import UnreachableGraspError, solve_arm_inverse_kinematics
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
@@ -21,7 +21,7 @@ def _refused(config: PlantConfig, match: str) -> None:
     """``config`` is refused naming ``match``, and the builder is left untouched."""
     builder = DiagramBuilder()
     with pytest.raises(ConfigError, match=match):
-        add_cooperative_plant(builder, config)
+        add_cell(builder, config)
     assert len(builder.GetSystems()) == 0
 
 
@@ -59,7 +59,7 @@ def test_unreachable_pose_is_refused_naming_the_arm():
     config.ball.initial_pose = world_pose([1.2, 0.0, 0.6])
     builder = DiagramBuilder()
     with pytest.raises(UnreachableGraspError, match=r"arms\[0\] \('arm1'\): no joint positions"):
-        add_cooperative_plant(builder, config)
+        add_cell(builder, config)
     assert len(builder.GetSystems()) == 0
 
 

@@ -5,7 +5,7 @@ import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
 from drake_coop.config import PlantConfig
-from drake_coop.diagrams import build_hold_diagram
+from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.errors import NonFiniteSignalError
 from drake_coop.integration import (
     STEP_SAFETY,

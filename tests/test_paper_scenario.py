@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from drake_coop.cli import main
-from drake_coop.diagrams.cooperative_controller import build_cooperative_diagram
+from drake_coop.diagrams.scenario_diagram import build_diagram
 from drake_coop.errors import ConfigError
 from drake_coop.run import check_end_of_motion_stable, run_scenario
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml, three_arm_scenario
@@ -133,7 +133,7 @@ def test_cli_run_writes_every_result_and_the_scenario(tmp_path):
 def test_results_are_written_atomically(paper_run, tmp_path, monkeypatch):
     """A failure while writing leaves neither the output folder nor a staging folder."""
     import drake_coop.figures
-    from drake_coop.run import write_results
+    from drake_coop.outputs import write_results
 
     def broken(*args):
         raise OSError("disk full")
@@ -150,13 +150,15 @@ def test_internal_force_error_sign_is_proved_in_closed_loop(sign, diverges):
     paper's printed Δh_I = h_Id − h_I makes the stiff grasp diverge within tens of ms."""
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-    from drake_coop.diagrams.cooperative_controller import build_cooperative_diagram
+    from drake_coop.diagrams.scenario_diagram import build_diagram
     from drake_coop.integration import grasp_simulator_config
 
-    built = build_cooperative_diagram(Scenario())
-    for impedance in built.internal_impedances:
-        impedance.wrench_error_sign = sign
+    built = build_diagram(Scenario())
     simulator = Simulator(built.diagram)
+    for arm in built.cell.arms:
+        impedance = built.controller.stages[f"{arm.name}/internal_impedance"]
+        impedance.set_wrench_error_sign(
+            impedance.GetMyMutableContextFromRoot(simulator.get_mutable_context()), sign)
     ApplySimulatorConfig(grasp_simulator_config(built.diagram), simulator)
     if diverges:
         with pytest.raises((RuntimeError, ValueError)) as failure:
@@ -172,12 +174,12 @@ def test_commands_can_come_from_outside_the_diagram():
     """With export_commands the cascade follows commands fixed on the diagram's input ports."""
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-    from drake_coop.diagrams.cooperative_controller import build_cooperative_diagram
+    from drake_coop.diagrams.scenario_diagram import build_diagram
     from drake_coop.integration import grasp_simulator_config
     from drake_coop.signals import pack_motion
 
     scenario = Scenario()
-    built = build_cooperative_diagram(scenario, export_commands=True)
+    built = build_diagram(scenario, export_commands=True)
     assert built.task is None
     diagram = built.diagram
     context = diagram.CreateDefaultContext()
@@ -212,7 +214,7 @@ def test_a_loop_unstable_at_the_end_of_the_motion_is_refused_before_the_run():
         run_scenario(_three_arms_on_stiff_sensors())
     turned_less = _three_arms_on_stiff_sensors()
     turned_less.task.rotation_deg = 0.0
-    assert check_end_of_motion_stable(build_cooperative_diagram(turned_less), 1e-3) < 1.0
+    assert check_end_of_motion_stable(build_diagram(turned_less), 1e-3) < 1.0
 
 
 def test_a_loop_that_becomes_unstable_on_the_way_is_diagnosed():

@@ -14,7 +14,7 @@ from drake_coop.cooperative_kinematics import (
     object_jacobian,
     split_wrenches,
 )
-from drake_coop.diagrams import build_hold_diagram
+from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.integration import grasp_simulator_config
 from tests.conftest import build_plant, holding_torques
 

@@ -8,7 +8,8 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from drake_coop.run import run_scenario, write_results
+from drake_coop.outputs import write_results
+from drake_coop.run import run_scenario
 from drake_coop.scenario import Scenario
 
 BROWSER = shutil.which("chromium") or shutil.which("chromium-browser")

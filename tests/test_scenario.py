@@ -5,7 +5,7 @@ import re
 import pytest
 
 from drake_coop.cli import main
-from drake_coop.diagrams.cooperative_controller import build_cooperative_diagram
+from drake_coop.diagrams.scenario_diagram import build_diagram
 from drake_coop.errors import ConfigError
 from drake_coop.initial_conditions import UnreachableGraspError
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml, validate_scenario
@@ -57,22 +57,22 @@ def test_malformed_files_are_refused(pattern, replacement, match):
      r"task\.contact_force = 5\.0 N needs the ball on the surface"),
     (lambda s: setattr(s.task, "contact_start", 0.3), r"task\.contact_start = 0\.3"),
     (lambda s: setattr(s.task, "squeeze_end", 0.0), r"task\.squeeze_end = 0\.0: must be later"),
-    (lambda s: setattr(s.simulation, "integration_scheme", "euler"),
-     r"simulation\.integration_scheme = 'euler'"),
+    (lambda s: setattr(s.simulation.simulator, "integration_scheme", "euler"),
+     r"simulation\.simulator\.integration_scheme = 'euler'"),
     (lambda s: setattr(s.simulation, "duration", 0.4), r"simulation\.duration = 0\.4"),
 ])
 def test_out_of_range_scenarios_are_refused(edit, match):
     scenario = Scenario()
     edit(scenario)
     with pytest.raises(ConfigError, match=match):
-        build_cooperative_diagram(scenario)
+        build_diagram(scenario)
 
 
 def test_a_task_out_of_reach_names_the_arm_and_the_time():
     scenario = Scenario()
     scenario.task.final_position = [0.9, 0.0, 0.5]
     with pytest.raises(UnreachableGraspError, match=r"task at t = .* s, arms\[0\] \('arm1'\)"):
-        build_cooperative_diagram(scenario)
+        build_diagram(scenario)
 
 
 def test_cli_refuses_bad_input_with_status_2_and_no_output(tmp_path, capsys):

@@ -162,7 +162,9 @@ def _internal_impedance_run(inertia, p_d, R_d, damping0, internal_wrench, desire
     else:
         start = pack_motion(p_d, R_d, AT_REST, AT_REST)
     builder = DiagramBuilder()
-    stage = builder.AddSystem(InternalImpedance(inertia, stiffness, damping, start, PERIOD))
+    stage = builder.AddSystem(InternalImpedance(inertia=inertia, stiffness=stiffness,
+                                                damping=damping, initial_motion=start,
+                                                period=PERIOD))
     for port, value in (("desired_motion", pack_motion(p_d, R_d, AT_REST, AT_REST)),
                         ("internal_wrench", internal_wrench),
                         ("desired_internal_wrench", desired_internal_wrench)):
@@ -267,8 +269,9 @@ def _external_impedance_run(commanded, contact_force, start, duration=0.5):
     environment = EnvironmentModel(**ENVIRONMENT)
     identity = np.eye(6)
     builder = DiagramBuilder()
-    stage = builder.AddSystem(ExternalImpedance(D_O * identity, B_O * identity, S_O * identity,
-                                                environment, start, PERIOD))
+    stage = builder.AddSystem(ExternalImpedance(
+        inertia=D_O * identity, damping=B_O * identity, stiffness=S_O * identity,
+        environment=environment, initial_motion=start, period=PERIOD))
     builder.AddSystem(commanded)
     builder.Connect(commanded.get_output_port(), stage.GetInputPort("commanded_motion"))
     wrench = builder.AddSystem(ConstantVectorSource(np.array([0, 0, -contact_force, 0, 0, 0.0])))

@@ -1,17 +1,12 @@
-"""Builders that wire the cooperative plant, its sensors and controllers in a DiagramBuilder."""
+"""Builders that wire the cell, the task and a controller in a DiagramBuilder.
 
-from drake_coop.diagrams.cooperative_plant import (
-    ArmHandles,
-    CooperativePlant,
-    add_cooperative_plant,
-)
-from drake_coop.diagrams.hold import HOLD_CONTROLLERS, HoldDiagram, build_hold_diagram
+* :mod:`~drake_coop.diagrams.cell`: the hardware (plant, arms, ball, surface, F/T sensors) and
+  its ports, no controller;
+* :mod:`~drake_coop.diagrams.controllers`: the controllers a scenario chooses by its YAML tag;
+* :mod:`~drake_coop.diagrams.scenario_diagram`: a scenario's whole diagram, logged;
+* :mod:`~drake_coop.diagrams.hold`: the cell held at rest by any controller.
+"""
 
-__all__ = [
-    "ArmHandles",
-    "CooperativePlant",
-    "HOLD_CONTROLLERS",
-    "HoldDiagram",
-    "add_cooperative_plant",
-    "build_hold_diagram",
-]
+from drake_coop.diagrams.cell import ArmHandles, Cell, add_cell
+
+__all__ = ["ArmHandles", "Cell", "add_cell"]

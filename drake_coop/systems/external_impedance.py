@@ -93,14 +93,15 @@ class ExternalImpedance(ImpedanceStage):
     (6 x 6); the stage adds ΣB_env and ΣS_env of ``environment`` itself.
     """
 
-    def __init__(self, inertia, damping, stiffness, environment: EnvironmentModel,
+    def __init__(self, *, inertia, damping, stiffness, environment: EnvironmentModel,
                  initial_motion: np.ndarray, period: float = 1e-3,
                  name: str = "external_impedance"):
         selection = environment.selection
         super().__init__(
-            inertia, np.array(damping, dtype=float) + environment.damping * selection,
-            np.array(stiffness, dtype=float) + environment.stiffness * selection,
-            initial_motion, period, "desired_motion")
+            inertia=inertia,
+            damping=np.array(damping, dtype=float) + environment.damping * selection,
+            stiffness=np.array(stiffness, dtype=float) + environment.stiffness * selection,
+            initial_motion=initial_motion, period=period, output_name="desired_motion")
         self.set_name(name)
         self.environment = environment
         self._commanded = self.DeclareVectorInputPort("commanded_motion", MOTION_SIZE)

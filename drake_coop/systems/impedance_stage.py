@@ -28,8 +28,8 @@ class ImpedanceStage(LeafSystem):
     ``wrench(context, leader, state)`` -> w (6), given that vector and the follower state.
     """
 
-    def __init__(self, inertia, damping, stiffness, initial_motion: np.ndarray, period: float,
-                 output_name: str):
+    def __init__(self, *, inertia, damping, stiffness, initial_motion: np.ndarray,
+                 period: float, output_name: str):
         super().__init__()
         self.inertia = np.array(inertia, dtype=float)
         self.damping = np.array(damping, dtype=float)

@@ -28,6 +28,7 @@ motion controller sees no extra delay (:mod:`drake_coop.systems.impedance_stage`
 """
 
 import numpy as np
+from pydrake.systems.framework import BasicVector
 
 from drake_coop.signals import MOTION_SIZE
 from drake_coop.systems.impedance_stage import ImpedanceStage
@@ -48,28 +49,36 @@ class InternalImpedance(ImpedanceStage):
 
     ``desired_motion`` x_id (24), ``internal_wrench`` h_Ii and ``desired_internal_wrench`` h_Iid
     (6 each, [f; μ], world), ``reference_motion`` x_ir (24, with its acceleration). ``inertia``,
-    ``stiffness``, ``damping`` are D_i, S_i, B_i (6 x 6, from the tuning (22)–(24)).
+    ``stiffness``, ``damping`` are D_i, S_i, B_i (6 x 6, from the tuning (22)–(24));
+    keyword-only, so that they cannot be swapped silently.
     """
 
-    def __init__(self, inertia, stiffness, damping, initial_motion: np.ndarray,
+    def __init__(self, *, inertia, stiffness, damping, initial_motion: np.ndarray,
                  period: float = 1e-3, name: str = "internal_impedance"):
-        super().__init__(inertia, damping, stiffness, initial_motion, period, "reference_motion")
+        super().__init__(inertia=inertia, damping=damping, stiffness=stiffness,
+                         initial_motion=initial_motion, period=period,
+                         output_name="reference_motion")
         self.set_name(name)
         self._desired = self.DeclareVectorInputPort("desired_motion", MOTION_SIZE)
         self._internal = self.DeclareVectorInputPort("internal_wrench", 6)
         self._desired_internal = self.DeclareVectorInputPort("desired_internal_wrench", 6)
-        #: +1: Δh_I = h_I − h_Id (stable, see the module docstring); −1 gives the paper's
-        #: printed h_Id − h_I, kept so that a test can show that it diverges.
-        self.wrench_error_sign = 1.0
+        # A numeric parameter of the context: +1, Δh_I = h_I − h_Id (stable, see the module
+        # docstring); −1 gives the paper's printed h_Id − h_I, so that a test can show, on a
+        # context of the production diagram, that it diverges.
+        self._sign = self.DeclareNumericParameter(BasicVector([1.0]))
         self._wrench_error = np.empty(6)
+
+    def set_wrench_error_sign(self, context, sign: float) -> None:
+        """Set the sign of Δh_I in this stage's ``context`` (+1: h_I − h_Id, the default)."""
+        context.get_mutable_numeric_parameter(self._sign).SetAtIndex(0, float(sign))
 
     def leader_vector(self, context) -> np.ndarray:
         """x_id (24)."""
         return self._desired.Eval(context)
 
     def wrench(self, context, leader, state) -> np.ndarray:
-        """Δh_Ii = h_Ii − h_Iid (times ``wrench_error_sign``)."""
+        """Δh_Ii = h_Ii − h_Iid (times the context's wrench-error sign)."""
         error = np.subtract(self._internal.Eval(context), self._desired_internal.Eval(context),
                             out=self._wrench_error)
-        error *= self.wrench_error_sign
+        error *= context.get_numeric_parameter(self._sign).GetAtIndex(0)
         return error

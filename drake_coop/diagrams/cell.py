@@ -1,6 +1,10 @@
-"""The cooperative plant: n arms tightly grasping one ball above a compliant surface.
+"""The cell: n arms tightly grasping one ball above a compliant surface, and no controller.
 
-:func:`add_cooperative_plant` adds to a ``DiagramBuilder``
+It is the station every controller, test, notebook and benchmark builds on (as Drake's
+``examples/hardware_sim`` and the manipulation course's ``MakeHardwareStation``: the station holds
+the hardware and exports ports; what drives it is chosen elsewhere, here by the scenario's
+controller config, :mod:`drake_coop.diagrams.controllers`). :func:`add_cell` adds to a
+``DiagramBuilder``
 
 * a continuous-time ``MultibodyPlant`` (and its ``SceneGraph``) with n >= 2 human-sized arms
   welded at their bases, the ball as a free body and the surface welded at its height;
@@ -67,8 +71,14 @@ class ArmHandles:
 
 
 @dc.dataclass
-class CooperativePlant:
-    """What :func:`add_cooperative_plant` added, with the ports users connect to."""
+class Cell:
+    """What :func:`add_cell` added, with the ports a controller connects to.
+
+    The ports are the cell's whole interface to a controller: per arm its state, its measured
+    wrench and its actuation input; the ball's state; the contact wrench on the ball (measured,
+    e.g. by a force plate under the surface). ``arms[i].model`` is the controller's own model of
+    arm i (a separate plant; :class:`~drake_coop.arm_model.ArmModel`), ``arms[i].X_OG`` its grasp.
+    """
 
     config: PlantConfig
     plant: MultibodyPlant
@@ -80,6 +90,10 @@ class CooperativePlant:
     def actuation_input_port(self, i: int) -> InputPort:
         """Joint torques τ_i of arm i (6)."""
         return self.plant.get_actuation_input_port(self.arms[i].model_instance)
+
+    def applied_torque_output_port(self, i: int) -> OutputPort:
+        """The joint torques the plant applies to arm i (6): its actuation input, as applied."""
+        return self.plant.get_net_actuation_output_port(self.arms[i].model_instance)
 
     def arm_state_output_port(self, i: int) -> OutputPort:
         """[q_i; q̇_i] of arm i (12)."""
@@ -101,9 +115,25 @@ class CooperativePlant:
         """
         return self.plant.get_generalized_contact_forces_output_port(self.ball.model_instance())
 
+    @property
+    def surface_normal(self) -> np.ndarray:
+        """n: the environment surface's unit normal in world, out of the surface (3)."""
+        return surface_normal(self.config)
+
     def contact_results_output_port(self) -> OutputPort:
         """Drake's ``ContactResults`` (ball–surface point contact)."""
         return self.plant.get_contact_results_output_port()
+
+
+def surface_pose(config: PlantConfig) -> RigidTransform:
+    """X_WS: the surface frame in world, welded level at ``environment.height``, z out of it."""
+    return RigidTransform([0.0, 0.0, config.environment.height])
+
+
+def surface_normal(config: PlantConfig) -> np.ndarray:
+    """n: the surface's unit normal in world, out of it (the contact direction of model (19))."""
+    X_WS = surface_pose(config)
+    return X_WS.rotation().matrix()[:, 2].copy()
 
 
 def _contact_properties(config: PlantConfig) -> ProximityProperties:
@@ -123,7 +153,7 @@ def _assign_contact_properties(plant, scene_graph, body, properties) -> None:
         scene_graph.AssignRole(plant.get_source_id(), geometry_id, properties, RoleAssign.kReplace)
 
 
-def add_cooperative_plant(builder: DiagramBuilder, config: PlantConfig) -> CooperativePlant:
+def add_cell(builder: DiagramBuilder, config: PlantConfig) -> Cell:
     """Add the cell of ``config`` to ``builder``; see the module docstring.
 
     Raises :class:`~drake_coop.config.ConfigError` (before touching ``builder``) if the
@@ -154,7 +184,7 @@ def add_cooperative_plant(builder: DiagramBuilder, config: PlantConfig) -> Coope
     surface = plant.GetBodyByName(models.SURFACE_BODY, surface_instance)
     plant.WeldFrames(
         plant.world_frame(), surface.body_frame(),
-        RigidTransform([0.0, 0.0, config.environment.height]),
+        surface_pose(config),
     )
     contact = _contact_properties(config)
     for body in (ball, surface):
@@ -193,4 +223,4 @@ def add_cooperative_plant(builder: DiagramBuilder, config: PlantConfig) -> Coope
             grasp_frame=grasp_frames[i], X_OG=X_OGs[i], bushing=bushings[i], sensor=sensor,
             model=arm_models[i], initial_positions=initial_state.arm_positions[i],
         ))
-    return CooperativePlant(config, plant, scene_graph, arms, ball, initial_state)
+    return Cell(config, plant, scene_graph, arms, ball, initial_state)

@@ -1,0 +1,79 @@
+"""What every controller builder receives and returns: the seam between the cell and a controller.
+
+A controller is added to a ``DiagramBuilder`` around a :class:`~drake_coop.diagrams.cell.Cell` by
+a function ``add(builder, cell, commands, config, tuning=None) -> ControllerParts``:
+
+* ``cell`` gives the hardware's ports (per arm: state, measured wrench, actuation; the ball's
+  state; the measured contact wrench) and each arm's own model;
+* ``commands`` gives the task's command ports (:class:`Commands`), the same for every controller;
+* ``config`` is the controller's own config dataclass (its YAML tag in a scenario);
+* ``tuning`` is what an earlier build of the same controller returned as
+  :attr:`ControllerParts.tuning`, to rebuild it at another pose with the same gains (the
+  end-of-motion stability check, :func:`drake_coop.run.check_end_of_motion_stable`).
+
+A controller knows the cell's ports and nothing of the run; the run knows a controller only
+through the :class:`ControllerParts` it returns.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.systems.framework import OutputPort, System
+
+from drake_coop.config import _require_positive, _require_vector
+from drake_coop.errors import ConfigError
+
+
+@dc.dataclass
+class Commands:
+    """The task's command signals (output ports in the builder), shared by every controller.
+
+    ``commanded_motion`` x_oc (24, :mod:`drake_coop.signals`; on or above the surface),
+    ``commanded_contact_wrench`` h_ext,c (6, [f; μ] the object shall exert on the environment),
+    ``desired_internal_wrenches`` h_Iid of every arm (6n, [f; μ], world).
+    """
+
+    commanded_motion: OutputPort
+    commanded_contact_wrench: OutputPort
+    desired_internal_wrenches: OutputPort
+
+
+@dc.dataclass
+class ControllerParts:
+    """What a controller builder added, as far as the run needs to know."""
+
+    period: float                      #: the control period (s); the stability checks sample it
+    signals: dict[str, OutputPort]     #: the controller's own signals to log, by log name
+    stages: dict[str, System]          #: its systems by role (for tests, benchmarks, notebooks)
+    tuning: object = None              #: opaque; give it back to ``add`` to rebuild elsewhere
+
+
+@dc.dataclass
+class MotionControlConfig:
+    """Gains of the motion controller (7): diagonals of K_p = diag(K_p,t, K_p,α) and K_v."""
+
+    kp: list[float] = dc.field(default_factory=lambda: [700.0] * 6)
+    kv: list[float] = dc.field(default_factory=lambda: [30.0] * 6)
+
+
+def require_positive_diagonal(field: str, value) -> np.ndarray:
+    """The 6 entries of a positive definite diagonal; ConfigError naming ``field`` otherwise."""
+    vector = _require_vector(field, value, 6)
+    if np.any(vector <= 0):
+        raise ConfigError(
+            f"{field} = {[float(v) for v in vector]}: every entry must be > 0 "
+            f"(a positive definite diagonal)")
+    return vector
+
+
+def validate_rate(field: str, config) -> None:
+    """``config.rate`` (Hz) and ``config.max_saturation_time`` (s), where the config has them."""
+    _require_positive(f"{field}.rate", config.rate)
+    if hasattr(config, "max_saturation_time"):
+        _require_positive(f"{field}.max_saturation_time", config.max_saturation_time)
+
+
+def validate_motion_gains(field: str, motion: MotionControlConfig) -> None:
+    """Proposition 1's K_p, K_v positive definite."""
+    require_positive_diagonal(f"{field}.kp", motion.kp)
+    require_positive_diagonal(f"{field}.kv", motion.kv)

@@ -1,0 +1,242 @@
+"""The paper's cascade (Heck et al. 2013), and the cascade without its external stage.
+
+:func:`add_heck_cascade` wires, for n arms (see the README's architecture diagram):
+
+    x_oc, h_ext,c ─> ExternalImpedance (16) ─ x_od ─> ObjectToEndEffectors (2)
+        ─ x_id ─> InternalImpedance_i (12) ─ x_ir ─> MotionController_i (6) ─ τ_i ─> cell
+    cell ─ q_i, q̇_i; h_i ─> InternalWrenchEstimator (II-C) ─ h_Ii ─> InternalImpedance_i
+    h_Iid ─> InternalImpedance_i
+
+Every stage is a discrete system at ``rate`` (1 kHz by default): the stateful stages (the two
+impedances, the motion controllers) update once per tick; the stateless ones (kinematics,
+estimator) are output computations evaluated on demand at the ticks. The impedance matrices are
+tuned once from each arm's initial configuration, eq. (22).
+
+:func:`add_internal_impedance_only` is the baseline of Bonitz & Hsia, "Internal force-based
+impedance control for cooperating manipulators", IEEE Trans. Robotics and Automation 12(1), 1996
+(the paper's reference [5]): the same internal impedance and motion controllers, but the commanded
+object pose is sent straight to the object (x_od = x_oc), with no external impedance; the
+commanded contact force therefore has no way into the loop.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer
+
+from drake_coop.config import _require_nonnegative, _require_positive
+from drake_coop.diagrams.cell import Cell
+from drake_coop.diagrams.controllers.base import (
+    Commands,
+    ControllerParts,
+    MotionControlConfig,
+    require_positive_diagonal,
+    validate_motion_gains,
+    validate_rate,
+)
+from drake_coop.impedance import tuned_impedance
+from drake_coop.initial_conditions import grasp_stiffness_on_object
+from drake_coop.signals import MOTION_SIZE, pack_motion
+from drake_coop.systems.external_impedance import EnvironmentModel, ExternalImpedance
+from drake_coop.systems.internal_impedance import InternalImpedance
+from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
+from drake_coop.systems.motion_controller import MotionController
+from drake_coop.systems.object_kinematics import ObjectToEndEffectors
+
+
+def _six(value: float):
+    return dc.field(default_factory=lambda: [value] * 6)
+
+
+@dc.dataclass
+class InternalImpedanceConfig:
+    """Tuning (22)–(24) of the internal impedance: diagonals of S_i0 (1/s²) and B_i0 (ratio)."""
+
+    stiffness: list[float] = _six(100.0)
+    damping: list[float] = _six(1.0)
+
+
+@dc.dataclass
+class ExternalImpedanceConfig:
+    """The external impedance (16) as the paper gives it: diagonals of D_o, B_o − ΣB_env and
+    S_o − ΣS_env (Proposition 2 needs all three positive definite)."""
+
+    inertia: list[float] = _six(0.1)
+    damping: list[float] = _six(6.28)
+    stiffness: list[float] = _six(98.70)
+
+
+@dc.dataclass
+class EnvironmentModelConfig:
+    """What the controller assumes of the environment, model (19): S_env (N/m), B_env (N s/m).
+
+    The contact direction is the surface normal and x_env the ball touching the surface, both
+    from the cell's environment. Remark 2: over-estimates keep Proposition 2 satisfied.
+    """
+
+    stiffness: float = 1.0e4
+    damping: float = 1.0
+
+
+@dc.dataclass
+class HeckCascade:
+    """The paper's cascade (YAML tag ``!HeckCascade``): rate (Hz), gains, the environment model,
+    the grasp compliance compensation (:mod:`drake_coop.systems.object_kinematics`; uses the
+    sensors' stiffness from ``plant.grasp``), and the torque-limit watchdog (s beyond a limit
+    before the run stops)."""
+
+    rate: float = 1000.0
+    motion: MotionControlConfig = dc.field(default_factory=MotionControlConfig)
+    internal_impedance: InternalImpedanceConfig = dc.field(
+        default_factory=InternalImpedanceConfig)
+    external_impedance: ExternalImpedanceConfig = dc.field(
+        default_factory=ExternalImpedanceConfig)
+    environment_model: EnvironmentModelConfig = dc.field(default_factory=EnvironmentModelConfig)
+    compensate_grasp_compliance: bool = True
+    max_saturation_time: float = 0.01
+
+
+@dc.dataclass
+class InternalImpedanceOnly:
+    """Bonitz & Hsia (1996) (YAML tag ``!InternalImpedanceOnly``): the cascade's internal
+    impedance and motion controllers with the commanded object motion as the desired one."""
+
+    rate: float = 1000.0
+    motion: MotionControlConfig = dc.field(default_factory=MotionControlConfig)
+    internal_impedance: InternalImpedanceConfig = dc.field(
+        default_factory=InternalImpedanceConfig)
+    compensate_grasp_compliance: bool = True
+    max_saturation_time: float = 0.01
+
+
+def validate_internal_impedance_only(config: InternalImpedanceOnly, field: str) -> None:
+    """Proposition 1: K_p, K_v, S_i0, B_i0 positive definite (D_i is by construction)."""
+    validate_rate(field, config)
+    validate_motion_gains(f"{field}.motion", config.motion)
+    require_positive_diagonal(f"{field}.internal_impedance.stiffness",
+                              config.internal_impedance.stiffness)
+    require_positive_diagonal(f"{field}.internal_impedance.damping",
+                              config.internal_impedance.damping)
+
+
+def validate_heck_cascade(config: HeckCascade, field: str) -> None:
+    """Propositions 1–2: the gains positive definite, and D_o, B_o − ΣB_env, S_o − ΣS_env too."""
+    validate_internal_impedance_only(config, field)
+    for name in ("inertia", "damping", "stiffness"):
+        require_positive_diagonal(f"{field}.external_impedance.{name}",
+                                  getattr(config.external_impedance, name))
+    _require_positive(f"{field}.environment_model.stiffness", config.environment_model.stiffness)
+    _require_nonnegative(f"{field}.environment_model.damping", config.environment_model.damping)
+
+
+def add_heck_cascade(builder: DiagramBuilder, cell: Cell, commands: Commands,
+                     config: HeckCascade, tuning: list[tuple] | None = None) -> ControllerParts:
+    """The paper's cascade around ``cell`` (see the module docstring).
+
+    ``tuning`` gives each arm's (D_i, S_i, B_i) instead of tuning them at the cell's initial
+    configuration (the parts' ``tuning`` of an earlier build).
+    """
+    return _add_cascade(builder, cell, commands, config, tuning, external=True)
+
+
+def add_internal_impedance_only(builder: DiagramBuilder, cell: Cell, commands: Commands,
+                                config: InternalImpedanceOnly,
+                                tuning: list[tuple] | None = None) -> ControllerParts:
+    """Bonitz & Hsia's internal impedance: the cascade with x_od = x_oc."""
+    return _add_cascade(builder, cell, commands, config, tuning, external=False)
+
+
+def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, external: bool):
+    period = 1.0 / config.rate
+    plant_config = cell.config
+    X_WO = plant_config.ball.initial_pose.GetDeterministicValue()
+    at_rest = np.zeros(6)
+    grasps = {arm.name: arm.X_OG for arm in cell.arms}
+    stages, signals = {}, {}
+    if external:
+        environment = EnvironmentModel(
+            normal=cell.surface_normal,
+            touch_position=cell.surface_normal * (plant_config.environment.height
+                                                  + plant_config.ball.radius),
+            stiffness=config.environment_model.stiffness,
+            damping=config.environment_model.damping,
+        )
+        gains = config.external_impedance
+        object_stage = builder.AddSystem(ExternalImpedance(
+            inertia=np.diag(gains.inertia), damping=np.diag(gains.damping),
+            stiffness=np.diag(gains.stiffness), environment=environment,
+            initial_motion=pack_motion(X_WO.translation(), X_WO.rotation().matrix(), at_rest,
+                                       at_rest), period=period))
+        builder.Connect(commands.commanded_motion, object_stage.GetInputPort("commanded_motion"))
+        builder.Connect(commands.commanded_contact_wrench,
+                        object_stage.GetInputPort("commanded_contact_wrench"))
+        desired_object_motion = object_stage.GetOutputPort("desired_motion")
+        stages["external_impedance"] = object_stage
+        signals["force_commanded_motion"] = object_stage.GetOutputPort("force_commanded_motion")
+    else:
+        desired_object_motion = commands.commanded_motion
+    signals["desired_object_motion"] = desired_object_motion
+
+    compliance = None
+    if config.compensate_grasp_compliance:
+        sticks_O = np.array([-arm.X_OG.translation() for arm in cell.arms])
+        compliance = np.linalg.inv(grasp_stiffness_on_object(plant_config, sticks_O))
+    kinematics = builder.AddSystem(ObjectToEndEffectors(grasps, compliance))
+    estimator = builder.AddSystem(InternalWrenchEstimator(
+        {arm.name: (arm.model, arm.X_OG) for arm in cell.arms}))
+    stages.update(object_to_end_effectors=kinematics, estimator=estimator)
+    count = len(cell.arms)
+    # C++ demultiplexers hand each arm its part of the stacked signals (no Python per arm).
+    split = builder.AddNamedSystem("wrench_split", Demultiplexer([6] * count + [6]))
+    builder.Connect(estimator.GetOutputPort("wrench_split"), split.get_input_port())
+    desired_motions = builder.AddNamedSystem(
+        "desired_motions", Demultiplexer([MOTION_SIZE] * count))
+    builder.Connect(kinematics.GetOutputPort("desired_motions"),
+                    desired_motions.get_input_port())
+    desired_internal = builder.AddNamedSystem("desired_internal_wrench_split",
+                                              Demultiplexer([6] * count))
+    builder.Connect(commands.desired_internal_wrenches, desired_internal.get_input_port())
+    if compliance is not None:
+        builder.Connect(split.get_output_port(count), kinematics.GetInputPort("object_wrench"))
+    builder.Connect(desired_object_motion, kinematics.GetInputPort("object_motion"))
+
+    gains = config.internal_impedance
+    tunings = []
+    for i, arm in enumerate(cell.arms):
+        builder.Connect(cell.arm_state_output_port(i),
+                        estimator.GetInputPort(f"{arm.name}_state"))
+        builder.Connect(cell.measured_wrench_output_port(i),
+                        estimator.GetInputPort(f"{arm.name}_measured_wrench"))
+        if tuning is None:
+            arm.model.set_state(arm.initial_positions)
+            inertia = arm.model.cartesian_inertia()  # D_i, eq. (22), once at the start
+            stiffness, damping = tuned_impedance(inertia, gains.stiffness, gains.damping)
+        else:
+            inertia, stiffness, damping = tuning[i]
+        tunings.append((inertia, stiffness, damping))
+        X_WE = X_WO @ arm.X_OG
+        impedance = builder.AddSystem(InternalImpedance(
+            inertia=inertia, stiffness=stiffness, damping=damping,
+            initial_motion=pack_motion(X_WE.translation(), X_WE.rotation().matrix(), at_rest,
+                                       at_rest),
+            period=period, name=f"{arm.name}_internal_impedance"))
+        controller = builder.AddSystem(MotionController(
+            arm.model, config.motion.kp, config.motion.kv, period,
+            config.max_saturation_time, name=f"{arm.name}_motion_controller"))
+        builder.Connect(desired_motions.get_output_port(i),
+                        impedance.GetInputPort("desired_motion"))
+        builder.Connect(split.get_output_port(i), impedance.GetInputPort("internal_wrench"))
+        builder.Connect(desired_internal.get_output_port(i),
+                        impedance.GetInputPort("desired_internal_wrench"))
+        builder.Connect(impedance.GetOutputPort("reference_motion"),
+                        controller.GetInputPort("reference_motion"))
+        builder.Connect(cell.arm_state_output_port(i), controller.GetInputPort("arm_state"))
+        builder.Connect(cell.measured_wrench_output_port(i),
+                        controller.GetInputPort("measured_wrench"))
+        builder.Connect(controller.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
+        stages[f"{arm.name}/internal_impedance"] = impedance
+        stages[f"{arm.name}/motion_controller"] = controller
+        signals[f"{arm.name}/desired_motion"] = desired_motions.get_output_port(i)
+        signals[f"{arm.name}/reference_motion"] = impedance.GetOutputPort("reference_motion")
+    return ControllerParts(period=period, signals=signals, stages=stages, tuning=tunings)

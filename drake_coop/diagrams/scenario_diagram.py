@@ -1,0 +1,174 @@
+"""The whole diagram of a scenario: the cell, the task's commands, the chosen controller, loggers.
+
+:func:`build_diagram` validates the scenario, adds the cell (:mod:`drake_coop.diagrams.cell`),
+the commands (the paper's :class:`~drake_coop.systems.CommandedTask`, or input ports with
+``export_commands``), checks that every arm reaches its grasp along the commanded path, adds the
+scenario's controller through the registry (:mod:`drake_coop.diagrams.controllers`), and logs
+with Drake's ``VectorLogSink`` at ``simulation.log_period``:
+
+* the cell's signals, the same for every controller: ``ball_state``, ``ball_contact_wrench``, and
+  per arm ``<arm>/state``, ``<arm>/measured_wrench``, ``<arm>/joint_torque`` (the plant's net
+  actuation);
+* the commands: ``commanded_motion``, ``commanded_contact_wrench``,
+  ``desired_internal_wrenches``;
+* ``internal_wrenches``: h_I of every arm, split from the measured wrenches (section II-C) by an
+  :class:`~drake_coop.systems.InternalWrenchEstimator` of its own, with its own arm models, so
+  that every controller is measured by the same instrument;
+* the controller's own signals (:attr:`ControllerParts.signals`).
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    LogVectorOutput,
+    PassThrough,
+    VectorLogSink,
+)
+
+from drake_coop.arm_model import ArmModel
+from drake_coop.diagrams.cell import Cell, add_cell
+from drake_coop.diagrams.controllers import Commands, ControllerParts, lookup
+from drake_coop.initial_conditions import solve_arm_inverse_kinematics
+from drake_coop.scenario import Scenario, validate_scenario
+from drake_coop.signals import MOTION_SIZE, motion_pose
+from drake_coop.systems.commanded_task import CommandedTask
+from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
+from drake_coop.trajectories import minimum_jerk
+
+#: Number of poses along the commanded path checked for reach before building.
+FEASIBILITY_SAMPLES = 11
+
+
+@dc.dataclass
+class ScenarioDiagram:
+    """The built diagram, its cell, its controller's parts, and the loggers by signal name."""
+
+    scenario: Scenario
+    diagram: Diagram
+    cell: Cell
+    controller: ControllerParts
+    task: CommandedTask | None  #: None when the commands are exported input ports
+    loggers: dict[str, VectorLogSink]
+    visualizer: object = None  #: the MeshcatVisualizer, when built with a Meshcat
+
+
+def make_commanded_task(scenario: Scenario, grasps: dict[str, RigidTransform],
+                        surface_normal) -> CommandedTask:
+    """The paper's commanded task from ``scenario.task``."""
+    task = scenario.task
+    return CommandedTask(
+        X_WO_start=scenario.plant.ball.initial_pose.GetDeterministicValue(),
+        final_position=task.final_position,
+        rotation_axis=task.rotation_axis,
+        rotation_angle=math.radians(task.rotation_deg),
+        motion_profile=minimum_jerk(task.motion_start, task.motion_end),
+        grasps=grasps,
+        squeeze_force=task.squeeze_force,
+        squeeze_profile=minimum_jerk(task.squeeze_start, task.squeeze_end),
+        contact_normal=surface_normal,
+        contact_force=task.contact_force,
+        contact_profile=minimum_jerk(task.contact_start, task.contact_end),
+    )
+
+
+def check_task_feasible(scenario: Scenario, cell: Cell, task: CommandedTask) -> None:
+    """Every arm reaches its grasp, away from singularities, all along the commanded path.
+
+    Solves the IK at FEASIBILITY_SAMPLES poses of x_oc(t) over the motion, each from the
+    previous solution; raises :class:`~drake_coop.initial_conditions.UnreachableGraspError`
+    naming the arm and the time.
+    """
+    context = task.CreateDefaultContext()
+    port = task.GetOutputPort("commanded_motion")
+    timing = scenario.task
+    positions = [arm.initial_positions for arm in cell.arms]
+    for t in np.linspace(timing.motion_start, timing.motion_end, FEASIBILITY_SAMPLES):
+        context.SetTime(t)
+        X_WO = motion_pose(port.Eval(context))
+        for i, arm in enumerate(cell.arms):
+            positions[i] = solve_arm_inverse_kinematics(
+                arm.model, X_WO @ arm.X_OG, positions[i],
+                label=f"task at t = {t:.3g} s, arms[{i}] ({arm.name!r})")
+
+
+def command_sizes(count: int) -> dict[str, int]:
+    """The command signals of a cell of ``count`` arms: name -> size.
+
+    With ``export_commands`` they are the diagram's input ports, otherwise the CommandedTask of
+    ``scenario.task`` drives them.
+    """
+    return {"commanded_motion": MOTION_SIZE, "commanded_contact_wrench": 6,
+            "desired_internal_wrenches": 6 * count}
+
+
+def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=None,
+                  tuning=None) -> ScenarioDiagram:
+    """Validate ``scenario``, check the task is feasible, and build the whole diagram.
+
+    With ``export_commands`` the diagram has no CommandedTask: its input ports
+    ``commanded_motion`` (x_oc, 24, :mod:`drake_coop.signals`), ``commanded_contact_wrench``
+    (h_ext,c, 6) and ``desired_internal_wrenches`` (h_Iid of every arm, 6n) take the commands
+    from outside (a user's own trajectory sources, a planner, ...); their values at t = 0 must
+    agree with the initial state (the ball at rest at ``plant.ball.initial_pose``, no squeeze).
+    With a ``meshcat`` (``pydrake.geometry.Meshcat``) the cell and its contact force are drawn
+    there (:mod:`drake_coop.visualization`). ``tuning`` is handed to the controller's builder
+    (the ``tuning`` of an earlier build's parts: the same gains at another pose).
+    """
+    validate_scenario(scenario)
+    builder = DiagramBuilder()
+    cell = add_cell(builder, scenario.plant)
+    # The commands pass through C++ PassThrough systems: from the task, or from exported inputs.
+    passes = {name: builder.AddNamedSystem(f"{name}_command", PassThrough(size))
+              for name, size in command_sizes(len(cell.arms)).items()}
+    task = None
+    if export_commands:
+        for name, system in passes.items():
+            builder.ExportInput(system.get_input_port(), name)
+    else:
+        task = builder.AddSystem(make_commanded_task(
+            scenario, {arm.name: arm.X_OG for arm in cell.arms}, cell.surface_normal))
+        check_task_feasible(scenario, cell, task)
+        for name, system in passes.items():
+            builder.Connect(task.GetOutputPort(name), system.get_input_port())
+    commands = Commands(**{name: system.get_output_port() for name, system in passes.items()})
+    parts = lookup(scenario.controller).add(builder, cell, commands, scenario.controller,
+                                            tuning=tuning)
+
+    instrument = builder.AddNamedSystem("internal_wrench_instrument", InternalWrenchEstimator(
+        {arm.name: (ArmModel(arm.model.X_WB), arm.X_OG) for arm in cell.arms}))
+    logged = {name: getattr(commands, name) for name in command_sizes(len(cell.arms))}
+    logged.update(ball_state=cell.ball_state_output_port(),
+                  ball_contact_wrench=cell.ball_contact_wrench_output_port())
+    count = len(cell.arms)
+    for i, arm in enumerate(cell.arms):
+        builder.Connect(cell.arm_state_output_port(i),
+                        instrument.GetInputPort(f"{arm.name}_state"))
+        builder.Connect(cell.measured_wrench_output_port(i),
+                        instrument.GetInputPort(f"{arm.name}_measured_wrench"))
+        logged[f"{arm.name}/measured_wrench"] = cell.measured_wrench_output_port(i)
+        logged[f"{arm.name}/state"] = cell.arm_state_output_port(i)
+        logged[f"{arm.name}/joint_torque"] = cell.applied_torque_output_port(i)
+    internal = builder.AddNamedSystem("internal_wrench_split", Demultiplexer([6 * count, 6]))
+    builder.Connect(instrument.GetOutputPort("wrench_split"), internal.get_input_port())
+    logged["internal_wrenches"] = internal.get_output_port(0)
+    for name, port in parts.signals.items():
+        if name in logged:
+            raise ValueError(f"controller signal {name!r} clashes with a cell or task signal")
+        logged[name] = port
+    loggers = {}
+    for name, port in logged.items():
+        logger = LogVectorOutput(port, builder, scenario.simulation.log_period)
+        logger.set_name(f"log[{name}]")
+        loggers[name] = logger
+    visualizer = None
+    if meshcat is not None:
+        from drake_coop.visualization import add_meshcat
+
+        visualizer = add_meshcat(builder, cell, meshcat)
+    return ScenarioDiagram(scenario, builder.Build(), cell, parts, task, loggers, visualizer)
+

@@ -1,0 +1,186 @@
+"""A run's results: its logs, the figures of merit measured from them, and the verdicts.
+
+Every metric reads the signals that the cell and the task log for every controller
+(:mod:`drake_coop.diagrams.scenario_diagram`): the ball's state and contact wrench, the measured
+wrenches split into internal wrenches by the diagram's own instrument, and the commands. So the
+same numbers mean the same thing under every controller. Per phase (the free motion, ending at
+``task.motion_end``; the contact phase, ending at ``simulation.duration``) each figure is the
+largest over the phase's last ``SUMMARY_WINDOW`` s, and each verdict says whether the figure meets
+its bound in :data:`ACCEPTANCE`.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
+
+from drake_coop.diagrams.cell import surface_normal
+from drake_coop.diagrams.controllers import controller_name
+from drake_coop.scenario import Scenario
+from drake_coop.signals import POSITION, rotation_matrices
+from drake_coop.so3 import orientation_error
+
+#: Figures are the largest over this window at the end of each phase (s).
+SUMMARY_WINDOW = 0.05
+
+
+@dc.dataclass(frozen=True)
+class Acceptance:
+    """The bounds a run's figures must meet for its commands to count as met.
+
+    The paper's Section VI claims: motion errors converge, the internal force error converges,
+    the contact force reaches its command. As numbers: the object within ``position_m`` and
+    ``orientation_rad`` of its commanded pose in both phases; each arm's internal force within
+    ``internal_force_fraction`` of the commanded squeeze (at least ``internal_force_floor_N``);
+    in the contact phase the contact force within ``contact_force_fraction`` of its command (at
+    least ``contact_force_floor_N``) over the whole window.
+    """
+
+    position_m: float = 1e-3
+    orientation_rad: float = 1e-3
+    internal_force_fraction: float = 0.01
+    internal_force_floor_N: float = 0.01
+    contact_force_fraction: float = 0.02
+    contact_force_floor_N: float = 0.05
+
+
+ACCEPTANCE = Acceptance()
+
+
+@dc.dataclass
+class RunResult:
+    """A finished (or failed) run: its logs, its figures of merit, and how it went."""
+
+    scenario: Scenario
+    status: str                      #: "ok" or "failed"
+    error: str | None                #: the diagnosis of a failed run
+    simulated_time: float            #: s reached
+    wall_time: float                 #: s of wall time in the simulator
+    logs: dict[str, np.ndarray]      #: "time" (N,) and each signal (N, size)
+    summary: dict
+    replay_html: str | None = None   #: the Meshcat replay of the run, when recorded
+
+
+def force_commanded_positions(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.ndarray:
+    """x_oc,t moved f_c / s_env into the surface (N, 3): where the real surface, a spring of
+    ``plant.environment.stiffness``, gives the commanded contact force f_c. The object's
+    position error is measured from there (on the surface, f_c = 0, it is x_oc,t itself)."""
+    normal = surface_normal(scenario.plant)
+    force = -(logs["commanded_contact_wrench"][:, :3] @ normal)
+    shift = (force / scenario.plant.environment.stiffness)[:, None] * normal
+    return logs["commanded_motion"][:, POSITION] - shift
+
+
+def object_errors(scenario: Scenario,
+                  logs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(Δx_oc,t, ξ_oc) per sample: the object's position and orientation errors of Fig. 3.
+
+    Δx_oc,t is measured from :func:`force_commanded_positions`, ξ_oc = ξ(R_o, R_oc) of eq. (8);
+    the ball's pose comes from its logged state [quaternion; position; ω; v] (Drake's order).
+    """
+    ball = logs["ball_state"]
+    position_error = force_commanded_positions(scenario, logs) - ball[:, 4:7]
+    quaternions = ball[:, :4] / np.linalg.norm(ball[:, :4], axis=1, keepdims=True)
+    R_ball = np.array([RotationMatrix(Quaternion(q)).matrix() for q in quaternions])
+    R_commanded = rotation_matrices(logs["commanded_motion"].T)
+    rotation_error = np.array([orientation_error(R, Rc) for R, Rc in zip(R_ball, R_commanded,
+                                                                          strict=True)])
+    return position_error.reshape(-1, 3), rotation_error.reshape(-1, 3)
+
+
+def contact_normal_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.ndarray:
+    """The actual normal contact force (N) per sample: the plant's contact force on the ball
+    along the surface normal, i.e. how hard the ball presses into the surface."""
+    return logs["ball_contact_wrench"][:, 3:6] @ surface_normal(scenario.plant)
+
+
+def commanded_normal_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.ndarray:
+    """The commanded normal contact force (N) per sample (h_ext,c points into the surface)."""
+    return -(logs["commanded_contact_wrench"][:, :3] @ surface_normal(scenario.plant))
+
+
+def internal_wrench_errors(logs: dict[str, np.ndarray]) -> np.ndarray:
+    """Δh_I = h_Id − h_I of every arm per sample (N, 6n): desired minus measured internal
+    wrench (the sign of the paper's Fig. 4; the cascade's own law uses the opposite,
+    :mod:`drake_coop.systems.internal_impedance`)."""
+    return logs["desired_internal_wrenches"] - logs["internal_wrenches"]
+
+
+def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
+    """The figures of merit and their verdicts: per phase, each the largest over the phase's last
+    ``SUMMARY_WINDOW`` s (a phase the run did not reach is None)."""
+    times = logs["time"]
+    arms = [arm.name for arm in scenario.plant.arms]
+    phase_ends = {"free": scenario.task.motion_end, "contact": scenario.simulation.duration}
+    summary: dict = {
+        "controller": controller_name(scenario.controller),
+        "arms": arms,
+        "controller_rate_hz": scenario.controller.rate,
+        "grasp_stiffness_N_per_m": scenario.plant.grasp.translational_stiffness,
+        "summary_window_s": SUMMARY_WINDOW,
+    }
+    if len(times) == 0:
+        return summary | {"free": None, "contact": None}
+    position_error, rotation_error = object_errors(scenario, logs)
+    internal_error = internal_wrench_errors(logs)
+    actual = contact_normal_force(scenario, logs)
+    commanded = commanded_normal_force(scenario, logs)
+    for phase, end in phase_ends.items():
+        window = (times >= end - SUMMARY_WINDOW - 1e-9) & (times <= end + 1e-9)
+        if times[-1] < end - 1e-9 or not window.any():
+            summary[phase] = None  # the run ended (failed) before this phase's end
+            continue
+        figures = {
+            "window_s": [end - SUMMARY_WINDOW, end],
+            "object_position_error_m": _largest_norm(position_error[window]),
+            "object_orientation_error_rad": _largest_norm(rotation_error[window]),
+            "internal_force_error_N": [
+                _largest_norm(internal_error[window, 6 * i:6 * i + 3]) for i in range(len(arms))],
+            "internal_moment_error_Nm": [
+                _largest_norm(internal_error[window, 6 * i + 3:6 * i + 6])
+                for i in range(len(arms))],
+            "internal_force_commanded_N": scenario.task.squeeze_force,
+            "contact_force_N": float(actual[window].max()),
+            "contact_force_min_N": float(actual[window].min()),
+            "contact_force_commanded_N": float(commanded[window].max()),
+        }
+        figures["verdicts"] = phase_verdicts(figures, phase)
+        summary[phase] = figures
+    return summary
+
+
+def phase_verdicts(figures: dict, phase: str, acceptance: Acceptance = ACCEPTANCE) -> dict:
+    """Whether one phase's figures meet ``acceptance``: a bool per command, and ``met``.
+
+    The contact force is judged in the contact phase only (in the free phase the ball lands at
+    its end, where no force is commanded).
+    """
+    squeeze_tolerance = max(acceptance.internal_force_fraction
+                            * figures["internal_force_commanded_N"],
+                            acceptance.internal_force_floor_N)
+    verdicts = {
+        "object_position": figures["object_position_error_m"] < acceptance.position_m,
+        "object_orientation": figures["object_orientation_error_rad"] < acceptance.orientation_rad,
+        "internal_force": max(figures["internal_force_error_N"]) < squeeze_tolerance,
+    }
+    if phase == "contact":
+        command = figures["contact_force_commanded_N"]
+        tolerance = max(acceptance.contact_force_fraction * command,
+                        acceptance.contact_force_floor_N)
+        verdicts["contact_force"] = bool(
+            abs(figures["contact_force_N"] - command) < tolerance
+            and abs(figures["contact_force_min_N"] - command) < tolerance)
+    verdicts = {name: bool(value) for name, value in verdicts.items()}
+    verdicts["met"] = all(verdicts.values())
+    return verdicts
+
+
+def commands_met(summary: dict) -> bool:
+    """True when the run reached the end of both phases and every verdict in both is met."""
+    return all(summary.get(phase) is not None and summary[phase]["verdicts"]["met"]
+               for phase in ("free", "contact"))
+
+
+def _largest_norm(vectors: np.ndarray) -> float:
+    return float(np.linalg.norm(vectors, axis=1).max())
