@@ -21,14 +21,15 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.config import PlantConfig
-from drake_coop.diagrams import build_hold_diagram
-from drake_coop.diagrams.cooperative_controller import build_cooperative_diagram
+from drake_coop.diagrams.controllers import GravityCompensationHold, JointInverseDynamicsHold
+from drake_coop.diagrams.hold import build_hold_diagram
+from drake_coop.diagrams.scenario_diagram import build_diagram
 from drake_coop.integration import grasp_simulator_config
 from drake_coop.run import run_scenario
 from drake_coop.scenario import Scenario
 
 
-def hold_real_time_factor(controller: str, scheme: str, duration: float) -> tuple[float, int]:
+def hold_real_time_factor(controller, scheme: str, duration: float) -> tuple[float, int]:
     hold = build_hold_diagram(PlantConfig(), controller)
     config = grasp_simulator_config(hold.diagram, 1e-3, scheme)
     simulator = Simulator(hold.diagram)
@@ -67,7 +68,8 @@ def stage_tick_times(repeats: int = 2000) -> dict[str, float]:
     re-fixed (or the time advanced) so that nothing is served from Drake's caches; that cost is
     measured alone and subtracted.
     """
-    built = build_cooperative_diagram(Scenario())
+    built = build_diagram(Scenario())
+    stages_of = built.controller.stages
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(grasp_simulator_config(built.diagram), simulator)
     simulator.AdvanceTo(0.6)
@@ -82,18 +84,18 @@ def stage_tick_times(repeats: int = 2000) -> dict[str, float]:
             system.EvalUniquePeriodicDiscreteUpdate(context)
         return work
 
-    kinematics = built.diagram.GetSubsystemByName("object_to_end_effectors")
+    kinematics = stages_of["object_to_end_effectors"]
     stages = {
         "CommandedTask": (built.task, outputs("commanded_motion", "desired_internal_wrenches",
                                               "commanded_contact_wrench"), True),
-        "ExternalImpedance": (built.external_impedance,
+        "ExternalImpedance": (stages_of["external_impedance"],
                               with_update("desired_motion", "force_commanded_motion"), False),
         "ObjectToEndEffectors": (kinematics, outputs("compensated_object_motion",
                                                      "desired_motions"), False),
-        "InternalWrenchEstimator": (built.estimator, outputs("wrench_split"), False),
-        "InternalImpedance (per arm)": (built.internal_impedances[0],
+        "InternalWrenchEstimator": (stages_of["estimator"], outputs("wrench_split"), False),
+        "InternalImpedance (per arm)": (stages_of["arm1/internal_impedance"],
                                         with_update("reference_motion"), False),
-        "MotionController (per arm)": (built.motion_controllers[0],
+        "MotionController (per arm)": (stages_of["arm1/motion_controller"],
                                        lambda system, context:
                                        system.EvalUniquePeriodicDiscreteUpdate(context), False),
         "ForceTorqueSensor (per arm)": (built.cell.arms[0].sensor, outputs("measured_wrench"),
@@ -136,13 +138,13 @@ def main() -> None:
     grasp = PlantConfig().grasp
     rows = [
         ("hold, GravityCompensation (Python, 1 kHz)", "semi_explicit_euler",
-         lambda: hold_real_time_factor("gravity_compensation", "semi_explicit_euler", 1.0)),
+         lambda: hold_real_time_factor(GravityCompensationHold(), "semi_explicit_euler", 1.0)),
         ("hold, InverseDynamicsController (C++)", "semi_explicit_euler",
-         lambda: hold_real_time_factor("inverse_dynamics", "semi_explicit_euler", 1.0)),
+         lambda: hold_real_time_factor(JointInverseDynamicsHold(), "semi_explicit_euler", 1.0)),
         ("hold, GravityCompensation (Python, 1 kHz)", "implicit_euler",
-         lambda: hold_real_time_factor("gravity_compensation", "implicit_euler", 1.0)),
+         lambda: hold_real_time_factor(GravityCompensationHold(), "implicit_euler", 1.0)),
         ("hold, InverseDynamicsController (C++)", "implicit_euler",
-         lambda: hold_real_time_factor("inverse_dynamics", "implicit_euler", 1.0)),
+         lambda: hold_real_time_factor(JointInverseDynamicsHold(), "implicit_euler", 1.0)),
         ("paper scenario, full cascade (1 kHz)", "semi_explicit_euler",
          scenario_real_time_factor),
     ]

@@ -4,9 +4,13 @@
         Runs a scenario (the paper's section VI when no file is given) and writes log.npz,
         summary.json, scenario.yaml, fig3_object_motion.png and fig4_forces.png into DIR;
         --meshcat shows it live in the browser, --replay adds replay.html (a Meshcat replay).
-    drake-coop config
-        Prints the full default scenario as YAML, to copy and edit.
-    drake-coop demo [PLANT.yaml] [--duration 1.0] [--controller gravity_compensation]
+    drake-coop compare [SCENARIO.yaml] --out DIR [--controllers NAME,...] [--workers N]
+        Runs the scenario's cell and task under every registered controller (or the named
+        ones) in parallel, writes DIR/<controller>/ (run folders), DIR/comparison.json and
+        DIR/comparison.png, and prints a table.
+    drake-coop config [--controller NAME]
+        Prints the full default scenario as YAML (with that controller), to copy and edit.
+    drake-coop demo [PLANT.yaml] [--duration 1.0] [--controller GravityCompensationHold]
         The plant alone holding the ball: prints the wrenches the sensors measure.
 
 Bad input (a malformed file, a value out of range, a grasp no arm can reach) prints one message
@@ -78,6 +82,24 @@ def run(args) -> int:
     return 0
 
 
+def compare(args) -> int:
+    """``drake-coop compare``: every controller on the scenario's cell and task."""
+    from drake_coop.compare import compare_controllers, comparison_table
+
+    scenario = _load_scenario(args.scenario)
+    names = None
+    if args.controllers:
+        names = [name.strip() for name in args.controllers.split(",") if name.strip()]
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers = {args.workers}: must be >= 1")
+    summaries = compare_controllers(scenario, Path(args.out), names, workers=args.workers,
+                                    overwrite=args.overwrite)
+    print(comparison_table(summaries))
+    print(f"\nresults in {args.out}/ (comparison.json, comparison.png, one folder per "
+          f"controller)")
+    return 0
+
+
 def _load_plant(path: str | None) -> PlantConfig:
     return PlantConfig() if path is None else load_plant_config(_read(path))
 
@@ -136,17 +158,34 @@ def main(argv: list[str] | None = None) -> int:
                             help="show the run live in Meshcat (prints the URL); implies --replay")
     run_parser.add_argument("--replay", action="store_true",
                             help="also write replay.html, a self-contained Meshcat replay")
+    compare_parser = commands.add_parser(
+        "compare", help="run the scenario under every controller and compare them")
+    compare_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")
+    compare_parser.add_argument("--out", required=True, help="output folder")
+    compare_parser.add_argument("--controllers",
+                                help=f"comma-separated, of {','.join(controller_names())}")
+    compare_parser.add_argument("--workers", type=int,
+                                help="parallel processes (default: one per core)")
+    compare_parser.add_argument("--overwrite", action="store_true",
+                                help="replace an existing output folder")
     demo_parser = commands.add_parser("demo", help="hold the ball and print the measured wrenches")
     demo_parser.add_argument("config", nargs="?", help="plant configuration YAML (default: paper)")
     demo_parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds")
     demo_parser.add_argument("--controller", choices=controller_names(),
                              default="GravityCompensationHold",
                              help="any registered controller, holding the initial pose")
-    commands.add_parser("config", help="print the full default scenario as YAML")
+    config_parser = commands.add_parser("config", help="print the full default scenario as YAML")
+    config_parser.add_argument("--controller", choices=controller_names(),
+                               help="with this controller's default config")
     args = parser.parse_args(argv)
     try:
         if args.command == "config":
-            print(scenario_yaml(Scenario()), end="")
+            scenario = Scenario()
+            if args.controller:
+                scenario.controller = default_config(args.controller)
+            print(scenario_yaml(scenario), end="")
+        elif args.command == "compare":
+            return compare(args)
         elif args.command == "run":
             return run(args)
         else:

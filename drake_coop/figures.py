@@ -108,3 +108,40 @@ def _axis_name(axis: np.ndarray) -> str:
         if abs(abs(axis[k]) - 1.0) < 1e-12:
             return name
     return str(np.round(axis, 3).tolist())
+
+
+def comparison(scenario, runs: dict[str, dict[str, np.ndarray]]) -> Figure:
+    """The controllers of ``drake-coop compare`` overlaid: the object's position and orientation
+    errors, the largest internal force error over the arms, and the contact force against its
+    command. ``runs`` maps a controller's name to its logs; ``scenario`` is the shared cell
+    and task (for the surface and the phase boundary)."""
+    figure = Figure(figsize=(8, 10))
+    axes = figure.subplots(4, 1, sharex=True)
+    command_drawn = False
+    for name, logs in runs.items():
+        t = logs["time"]
+        position_error, rotation_error = object_errors(scenario, logs)
+        internal = internal_wrench_errors(logs)
+        arms = internal.shape[1] // 6
+        internal_force = np.max([np.linalg.norm(internal[:, 6 * i:6 * i + 3], axis=1)
+                                 for i in range(arms)], axis=0)
+        axes[0].semilogy(t, np.maximum(np.linalg.norm(position_error, axis=1), 1e-9), label=name)
+        axes[1].semilogy(t, np.maximum(np.linalg.norm(rotation_error, axis=1), 1e-9), label=name)
+        axes[2].semilogy(t, np.maximum(internal_force, 1e-6), label=name)
+        if not command_drawn:
+            axes[3].plot(t, commanded_normal_force(scenario, logs), "k--", label="commanded")
+            command_drawn = True
+        axes[3].plot(t, contact_normal_force(scenario, logs), label=name)
+    axes[0].set_ylabel("object position\nerror (m)")
+    axes[1].set_ylabel("object orientation\nerror (rad)")
+    axes[2].set_ylabel("internal force error\n(largest arm, N)")
+    axes[3].set_ylabel("contact force (N)")
+    axes[-1].set_xlabel("time (s)")
+    for ax in axes:
+        ax.axvline(scenario.task.motion_end, color="k", linewidth=1.0)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[3].legend(loc="best", fontsize=8)
+    figure.suptitle("One cell, one task, each controller")
+    figure.tight_layout()
+    return figure

@@ -35,13 +35,13 @@ def write_results(result: RunResult, out_dir: Path, overwrite: bool = False) -> 
         figures.save_figures(result, staging)
         if result.replay_html is not None:
             (staging / "replay.html").write_text(result.replay_html)
-        _swap_into_place(staging, out_dir)
+        swap_into_place(staging, out_dir)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
 
 
-def _swap_into_place(staging: Path, out_dir: Path) -> None:
+def swap_into_place(staging: Path, out_dir: Path) -> None:
     """Rename ``staging`` to ``out_dir``; an existing ``out_dir`` is renamed aside first and
     removed last."""
     if not out_dir.exists():

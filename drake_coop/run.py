@@ -126,7 +126,7 @@ def check_closed_loop_stable(built: ScenarioDiagram, period: float,
     (ρ = 1.06 at 1e6 N/m, ζ = 0.05, 1 kHz), which a run would only show as a torque blow-up.
     """
     radius = initial_spectral_radius(built.diagram, period, simulator_config)
-    if not radius < 1.0:
+    if not _acceptable(radius, built):
         grasp = built.scenario.plant.grasp
         raise ConfigError(
             f"the sampled closed loop is unstable at the initial hold: one-tick spectral radius "
@@ -162,7 +162,7 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     hold = build_diagram(held, tuning=built.controller.tuning)
     radius = initial_spectral_radius(hold.diagram, period, resolve_simulator_config(
         hold.diagram, period, held.simulation.simulator))
-    if not radius < 1.0:
+    if not _acceptable(radius, built):
         grasp = scenario.plant.grasp
         raise ConfigError(
             f"the sampled closed loop is unstable at the end of the commanded motion "
@@ -178,6 +178,14 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
 
 #: Spectral radii this close to 1 are called marginal, neither stable nor unstable.
 MARGINAL = 1e-3
+
+
+def _acceptable(radius: float, built: ScenarioDiagram) -> bool:
+    """ρ < 1; or, for a controller that leaves motions without feedback by design (a hold),
+    ρ <= 1 + MARGINAL."""
+    if built.controller.asymptotically_stable:
+        return radius < 1.0
+    return radius <= 1.0 + MARGINAL
 
 
 def _diagnose_loop(built: ScenarioDiagram, snapshot, period: float, simulator_config) -> str:

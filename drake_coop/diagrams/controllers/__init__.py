@@ -19,14 +19,6 @@ import typing
 from collections.abc import Callable
 
 from drake_coop.diagrams.controllers.base import Commands, ControllerParts, MotionControlConfig
-from drake_coop.diagrams.controllers.holds import (
-    GravityCompensationHold,
-    JointInverseDynamicsHold,
-    add_gravity_compensation_hold,
-    add_joint_inverse_dynamics_hold,
-    validate_gravity_compensation_hold,
-    validate_joint_inverse_dynamics_hold,
-)
 from drake_coop.diagrams.controllers.heck_cascade import (
     EnvironmentModelConfig,
     ExternalImpedanceConfig,
@@ -37,6 +29,19 @@ from drake_coop.diagrams.controllers.heck_cascade import (
     add_internal_impedance_only,
     validate_heck_cascade,
     validate_internal_impedance_only,
+)
+from drake_coop.diagrams.controllers.holds import (
+    GravityCompensationHold,
+    JointInverseDynamicsHold,
+    add_gravity_compensation_hold,
+    add_joint_inverse_dynamics_hold,
+    validate_gravity_compensation_hold,
+    validate_joint_inverse_dynamics_hold,
+)
+from drake_coop.diagrams.controllers.hybrid_force_position import (
+    HybridForcePosition,
+    add_hybrid_force_position,
+    validate_hybrid_force_position,
 )
 from drake_coop.diagrams.controllers.motion_only import (
     MotionControlOnly,
@@ -64,6 +69,8 @@ REGISTRY: dict[type, Controller] = {
     InternalImpedanceOnly: Controller(add_internal_impedance_only,
                                       validate_internal_impedance_only,
                                       "internal impedance only (Bonitz & Hsia 1996)"),
+    HybridForcePosition: Controller(add_hybrid_force_position, validate_hybrid_force_position,
+                                    "hybrid position/force at object level (Raibert & Craig 1981)"),
     GravityCompensationHold: Controller(add_gravity_compensation_hold,
                                         validate_gravity_compensation_hold,
                                         "gravity compensation, no feedback (holds still)"),
@@ -119,6 +126,7 @@ __all__ = [
     "ExternalImpedanceConfig",
     "GravityCompensationHold",
     "HeckCascade",
+    "HybridForcePosition",
     "InternalImpedanceConfig",
     "InternalImpedanceOnly",
     "JointInverseDynamicsHold",

@@ -46,6 +46,10 @@ class ControllerParts:
     signals: dict[str, OutputPort]     #: the controller's own signals to log, by log name
     stages: dict[str, System]          #: its systems by role (for tests, benchmarks, notebooks)
     tuning: object = None              #: opaque; give it back to ``add`` to rebuild elsewhere
+    #: False for a controller that leaves some motions without feedback (a gravity-compensation
+    #: hold): its sampled loop is marginal by design, and the run's stability checks then
+    #: refuse only a loop that grows (spectral radius beyond 1 + ``drake_coop.run.MARGINAL``).
+    asymptotically_stable: bool = True
 
 
 @dc.dataclass

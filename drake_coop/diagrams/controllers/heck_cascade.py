@@ -147,7 +147,10 @@ def add_internal_impedance_only(builder: DiagramBuilder, cell: Cell, commands: C
     return _add_cascade(builder, cell, commands, config, tuning, external=False)
 
 
-def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, external: bool):
+def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, external: bool,
+                 desired_object_motion=None):
+    """The cascade; without the external stage its desired object motion is
+    ``desired_object_motion`` (an OutputPort, 24) if given, else the commands' x_oc."""
     period = 1.0 / config.rate
     plant_config = cell.config
     X_WO = plant_config.ball.initial_pose.GetDeterministicValue()
@@ -174,7 +177,7 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
         desired_object_motion = object_stage.GetOutputPort("desired_motion")
         stages["external_impedance"] = object_stage
         signals["force_commanded_motion"] = object_stage.GetOutputPort("force_commanded_motion")
-    else:
+    elif desired_object_motion is None:
         desired_object_motion = commands.commanded_motion
     signals["desired_object_motion"] = desired_object_motion
 

@@ -18,8 +18,8 @@ from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from drake_coop.diagrams.cell import Cell
 from drake_coop.config import _require_positive
+from drake_coop.diagrams.cell import Cell
 from drake_coop.diagrams.controllers.base import Commands, ControllerParts, validate_rate
 from drake_coop.systems.gravity_compensation import GravityCompensation
 
@@ -51,7 +51,8 @@ def add_gravity_compensation_hold(builder: DiagramBuilder, cell: Cell, commands:
                         system.GetInputPort("measured_wrench"))
         builder.Connect(system.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
         stages[f"{arm.name}/gravity_compensation"] = system
-    return ControllerParts(period=period, signals={}, stages=stages)
+    return ControllerParts(period=period, signals={}, stages=stages,
+                           asymptotically_stable=False)
 
 
 @dc.dataclass

@@ -1,0 +1,162 @@
+"""One cell, one task, every controller: ``drake-coop compare``.
+
+:func:`compare_controllers` runs a scenario's cell and task under each named controller (by
+default every registered one, :mod:`drake_coop.diagrams.controllers`), in parallel processes on
+this machine's cores, and writes into one output folder:
+
+* ``<controller>/``: that controller's run folder, as ``drake-coop run`` writes it (a design the
+  run refuses before simulating, e.g. an unstable sampled loop, gets ``summary.json`` with
+  ``"status": "refused"`` and its reason, and ``scenario.yaml``);
+* ``comparison.json``: controller name -> its summary;
+* ``comparison.png``: the object's motion error, each arm's internal force error and the contact
+  force against its command, every controller overlaid (:func:`drake_coop.figures.comparison`).
+
+A controller whose run fails or is refused is a row with its diagnosis, never a crashed
+comparison. The whole folder is staged and swapped into place like a run folder
+(:mod:`drake_coop.outputs`).
+
+The scenario's own controller config is used for its type (so a tuned cascade is compared as
+tuned); every other controller runs with its defaults.
+"""
+
+import concurrent.futures
+import copy
+import json
+import multiprocessing
+import os
+import shutil
+import tempfile
+import traceback
+from pathlib import Path
+
+import numpy as np
+
+from drake_coop.diagrams.controllers import controller_name, controller_names, default_config
+from drake_coop.errors import ConfigError
+from drake_coop.figures import comparison
+from drake_coop.outputs import swap_into_place
+from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
+
+#: The logged signals the comparison figure reads back from each run folder.
+COMPARED_SIGNALS = ("time", "commanded_motion", "commanded_contact_wrench", "ball_state",
+                    "ball_contact_wrench", "internal_wrenches", "desired_internal_wrenches")
+
+
+def scenario_for(scenario: Scenario, name: str) -> Scenario:
+    """``scenario`` with the controller ``name``: its own config if it is of that type, else that
+    controller's defaults."""
+    variant = copy.deepcopy(scenario)
+    if controller_name(scenario.controller) != name:
+        variant.controller = default_config(name)
+    return variant
+
+
+def _run_one(scenario_text: str, folder: str) -> dict:
+    """Run one scenario (given as YAML, so that it crosses process boundaries as text) and write
+    its folder; returns its summary. Runs in a worker process."""
+    from drake_coop.outputs import write_results
+    from drake_coop.run import run_scenario
+
+    scenario = load_scenario(scenario_text)
+    try:
+        result = run_scenario(scenario)
+    except ConfigError as error:
+        summary = {"controller": controller_name(scenario.controller), "status": "refused",
+                   "error": str(error), "commands_met": False}
+        Path(folder).mkdir(parents=True)
+        (Path(folder) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        (Path(folder) / "scenario.yaml").write_text(scenario_text)
+        return summary
+    write_results(result, Path(folder))
+    return result.summary
+
+
+def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | None = None,
+                        workers: int | None = None, overwrite: bool = False) -> dict[str, dict]:
+    """Run ``scenario`` under each controller in ``names`` (default: all registered), write the
+    comparison into ``out_dir`` (see the module docstring) and return name -> summary."""
+    names = controller_names() if names is None else list(names)
+    for name in names:
+        default_config(name)  # ConfigError naming the choices, before anything runs
+    if len(set(names)) != len(names):
+        raise ConfigError(f"--controllers {','.join(names)}: a controller is named twice")
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not overwrite and (not out_dir.is_dir() or any(out_dir.iterdir())):
+        raise ConfigError(f"--out {out_dir}: exists and is not empty (pass --overwrite to "
+                          f"replace)")
+    texts = {name: scenario_yaml(scenario_for(scenario, name)) for name in names}
+    for text in texts.values():
+        load_scenario(text)  # every variant is valid before any process starts
+    workers = workers or min(len(names), os.cpu_count() or 1)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        summaries = _run_all(texts, staging, workers)
+        (staging / "comparison.json").write_text(json.dumps(summaries, indent=2) + "\n")
+        runs = {name: _load_logs(staging / name) for name in names}
+        comparison(scenario, {name: logs for name, logs in runs.items() if logs is not None}
+                   ).savefig(staging / "comparison.png", dpi=110)
+        swap_into_place(staging, out_dir)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return summaries
+
+
+def _run_all(texts: dict[str, str], staging: Path, workers: int) -> dict[str, dict]:
+    """Every run, in ``workers`` spawned processes; a run that raises or whose process dies is a
+    row with ``"status": "failed"`` and the diagnosis."""
+    summaries = {}
+    context = multiprocessing.get_context("spawn")  # no fork of a process that holds Drake
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
+                                                mp_context=context) as pool:
+        futures = {pool.submit(_run_one, text, str(staging / name)): name
+                   for name, text in texts.items()}
+        for future in concurrent.futures.as_completed(futures):
+            name = futures[future]
+            try:
+                summaries[name] = future.result()
+            except Exception as error:  # a crash in the run itself, or a dead worker
+                summaries[name] = {
+                    "controller": name, "status": "failed", "commands_met": False,
+                    "error": f"{type(error).__name__}: {error}".strip(),
+                    "traceback": traceback.format_exception(error)[-3:]}
+    return {name: summaries[name] for name in texts}
+
+
+def _load_logs(folder: Path) -> dict[str, np.ndarray] | None:
+    path = folder / "log.npz"
+    if not path.is_file():
+        return None
+    with np.load(path) as log:
+        return {name: log[name] for name in COMPARED_SIGNALS if name in log.files}
+
+
+def comparison_table(summaries: dict[str, dict]) -> str:
+    """The comparison as a plain-text table (what ``drake-coop compare`` prints)."""
+    header = ("controller", "status", "met", "pos err free/contact (m)", "rot err (rad)",
+              "internal force err (N)", "contact force (N, cmd)", "rho", "rt factor")
+    rows = [header]
+    for name, summary in summaries.items():
+        free, contact = summary.get("free"), summary.get("contact")
+        if summary.get("status") in ("refused",) or free is None or contact is None:
+            rows.append((name, summary.get("status", "?"), "no", "-", "-", "-", "-", "-", "-"))
+            continue
+        rotation = max(free["object_orientation_error_rad"],
+                       contact["object_orientation_error_rad"])
+        rows.append((
+            name, summary["status"], "yes" if summary.get("commands_met") else "no",
+            f"{free['object_position_error_m']:.1e} / {contact['object_position_error_m']:.1e}",
+            f"{rotation:.1e}",
+            f"{max(contact['internal_force_error_N']):.2e}",
+            f"{contact['contact_force_min_N']:.3f}-{contact['contact_force_N']:.3f} "
+            f"({contact['contact_force_commanded_N']:g})",
+            f"{summary['closed_loop_spectral_radius']:.4f}",
+            f"{summary['real_time_factor']:.2f}"))
+    widths = [max(len(str(row[k])) for row in rows) for k in range(len(header))]
+    lines = ["  ".join(str(cell).ljust(width) for cell, width in zip(row, widths, strict=True))
+             for row in rows]
+    lines.insert(1, "  ".join("-" * width for width in widths))
+    notes = [f"{name}: {summary['error']}" for name, summary in summaries.items()
+             if summary.get("error")]
+    return "\n".join(lines + ([""] + notes if notes else []))

@@ -1,0 +1,113 @@
+"""The baseline of hybrid position/force control at object level (YAML tag
+``!HybridForcePosition``).
+
+Raibert & Craig, "Hybrid position/force control of manipulators", ASME J. Dynamic Systems,
+Measurement, and Control 103(2), 1981: a selection Σ = n nᵀ splits the task space into the
+force-controlled direction (the surface normal n, ``cell.surface_normal``) and the
+position-controlled ones (I − Σ); for cooperating arms the selection is applied to the object's
+motion (e.g. Uchiyama & Dauchez, IEEE ICRA 1988; the paper's references [3], [4]). Here the force
+loop is explicit, with integral action on the *measured* contact force (the cell's contact wrench
+port), and acts through the object's desired position
+(:class:`~drake_coop.systems.hybrid_force_position.HybridForcePosition`):
+
+    x_oc, h_ext,c, measured contact wrench ─> HybridForcePosition ─ x_od ─> ObjectToEndEffectors
+        ─ x_id ─> InternalImpedance_i ─ x_ir ─> MotionController_i ─ τ_i ─> cell
+
+with x_od = x_oc − δ n, δ̇ = k_i (f_c − f); orientation and the tangential directions are
+position controlled on x_oc. Downstream everything is the paper's cascade without its external
+stage (exactly :func:`~drake_coop.diagrams.controllers.heck_cascade.add_internal_impedance_only`
+with x_od in place of x_oc): the internal impedance and the motion controllers are kept so that a
+comparison with :class:`~drake_coop.diagrams.controllers.heck_cascade.HeckCascade` isolates the
+object–environment part, the external impedance on a model (16)–(21) against a measured-force
+loop with a selection.
+
+The gain: k_i = ``force_bandwidth`` / ``environment_stiffness``. If the object tracked x_od
+exactly, the contact force on a spring s_env would obey ḟ = k_i s_env (f_c − f), a first-order
+loop with its pole at k_i s_env; the default puts it at the bandwidth of the paper's external
+impedance, √(98.7 / 0.1) = 31.4 rad/s, for the *model* stiffness 1e4 N/m. The controller never
+reads the real environment (``plant.environment``): a stiffer real surface raises the loop's pole
+in proportion. (In the closed loop the force loop rides on the motion controller's
+K_p = 700, K_v = 30; with the rate δ̇ fed forward the three poles are −15.5 and −7.2 ± 36.9j at
+the default gain, so the contact force overshoots and rings a little; a smaller
+``force_bandwidth`` settles it better damped.)
+"""
+
+import dataclasses as dc
+
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_coop.config import _require_positive
+from drake_coop.diagrams.cell import Cell
+from drake_coop.diagrams.controllers.base import (
+    Commands,
+    ControllerParts,
+    MotionControlConfig,
+    require_positive_diagonal,
+    validate_motion_gains,
+    validate_rate,
+)
+from drake_coop.diagrams.controllers.heck_cascade import InternalImpedanceConfig, _add_cascade
+from drake_coop.systems.hybrid_force_position import HybridForcePosition as HybridStage
+
+
+@dc.dataclass
+class HybridForcePosition:
+    """Hybrid position/force control at object level (YAML tag ``!HybridForcePosition``).
+
+    ``rate`` (Hz), the motion controller's and the internal impedance's gains, the grasp
+    compliance compensation and the torque-limit watchdog (s) as in
+    :class:`~drake_coop.diagrams.controllers.heck_cascade.InternalImpedanceOnly`; the force loop:
+    ``environment_stiffness`` the model s_env (N/m) the integral gain is designed for,
+    ``force_bandwidth`` the loop's pole k_i s_env (rad/s), so k_i = force_bandwidth /
+    environment_stiffness (m/(N s)); ``max_depth`` (m) the clamp of δ against windup.
+    """
+
+    rate: float = 1000.0
+    motion: MotionControlConfig = dc.field(default_factory=MotionControlConfig)
+    internal_impedance: InternalImpedanceConfig = dc.field(
+        default_factory=InternalImpedanceConfig)
+    compensate_grasp_compliance: bool = True
+    max_saturation_time: float = 0.01
+    environment_stiffness: float = 1.0e4
+    force_bandwidth: float = 31.4
+    max_depth: float = 0.005
+
+    @property
+    def integral_gain(self) -> float:
+        """k_i (m/(N s)) = force_bandwidth / environment_stiffness."""
+        return self.force_bandwidth / self.environment_stiffness
+
+
+def validate_hybrid_force_position(config: HybridForcePosition, field: str) -> None:
+    """K_p, K_v, S_i0, B_i0 positive definite; the model stiffness, the force bandwidth and the
+    depth clamp positive."""
+    validate_rate(field, config)
+    validate_motion_gains(f"{field}.motion", config.motion)
+    require_positive_diagonal(f"{field}.internal_impedance.stiffness",
+                              config.internal_impedance.stiffness)
+    require_positive_diagonal(f"{field}.internal_impedance.damping",
+                              config.internal_impedance.damping)
+    for name in ("environment_stiffness", "force_bandwidth", "max_depth"):
+        _require_positive(f"{field}.{name}", getattr(config, name))
+
+
+def add_hybrid_force_position(builder: DiagramBuilder, cell: Cell, commands: Commands,
+                              config: HybridForcePosition,
+                              tuning: list[tuple] | None = None) -> ControllerParts:
+    """The hybrid stage on x_oc, h_ext,c and the cell's measured contact wrench, then the
+    cascade's internal impedance and motion controllers on its x_od (see the module docstring).
+
+    ``tuning`` gives each arm's (D_i, S_i, B_i), as for the cascade (the parts' ``tuning`` of an
+    earlier build; the end-of-motion stability check rebuilds with it).
+    """
+    stage = builder.AddSystem(HybridStage(
+        normal=cell.surface_normal, integral_gain=config.integral_gain,
+        max_depth=config.max_depth, period=1.0 / config.rate))
+    builder.Connect(commands.commanded_motion, stage.GetInputPort("commanded_motion"))
+    builder.Connect(commands.commanded_contact_wrench,
+                    stage.GetInputPort("commanded_contact_wrench"))
+    builder.Connect(cell.ball_contact_wrench_output_port(), stage.GetInputPort("contact_wrench"))
+    parts = _add_cascade(builder, cell, commands, config, tuning, external=False,
+                         desired_object_motion=stage.GetOutputPort("desired_motion"))
+    parts.stages["hybrid_force_position"] = stage
+    return parts

@@ -1,0 +1,165 @@
+"""Hybrid position/force control at object level: the desired object motion x_od from x_oc and
+an explicit loop on the measured contact force.
+
+The selection of Raibert & Craig, "Hybrid position/force control of manipulators", ASME J.
+Dynamic Systems, Measurement, and Control 103(2), 1981, applied to the grasped object as in
+Uchiyama & Dauchez, "A symmetric hybrid position/force control scheme for the coordination of two
+robots", IEEE ICRA 1988 (the paper's references [3], [4]): along the surface normal n the object
+is force controlled, in the other directions (and in orientation) position controlled,
+
+    Σ = n nᵀ,    p_od = (I − Σ) p_oc + Σ (p_oc − δ n) = p_oc − δ n,    R_od = R_oc,
+
+with δ (m, positive into the surface) the output of an integral force loop on the *measured*
+contact force (the cell's force plate, not a model of the environment as in the paper's
+eq. (19)):
+
+    δ̇ = k_i (f_c − f),    f = n · f_ball,    f_c = −n · f_ext,c,
+
+f_ball the contact force on the ball (up, out of the surface), f_ext,c the commanded contact
+force the object shall exert on the environment (into the surface). If the object tracks x_od
+and the surface is a spring of stiffness s_env, f = s_env δ and the loop is first order with its
+pole at k_i s_env; the controller's config chooses k_i from a *model* s_env and that pole
+(:mod:`drake_coop.diagrams.controllers.hybrid_force_position`).
+
+The rate is fed forward: x_od's velocity is v_oc − δ̇ n, so the motion controller sees the
+reference the integrator is moving and damps the loop (with the position alone the loop
+s³ + K_v s² + K_p s + K_p k_i s_env of the motion controller's (10) is unstable for
+k_i s_env > K_v = 30 rad/s; with the rate it is stable for every gain in continuous time).
+Its acceleration is not fed forward (that would need the rate of the measured force);
+x_od's acceleration is x_oc's.
+
+Anti-windup: δ is clamped to [0, ``max_depth``] and the fed-forward rate is the rate actually
+applied (zero while clamped; conditional integration). The lower bound 0: the loop only ever
+presses the object from x_oc into the surface, never lifts it above the commanded path (x_oc lies
+on or above the surface, :class:`~drake_coop.diagrams.controllers.base.Commands`), so in free
+motion (f_c = 0, f ≥ 0) δ stays exactly 0 and the object is purely position controlled on x_oc,
+even if it grazes the surface while landing; without it such a touch would wind δ negative and
+leave the object hovering above the surface when the force is commanded. The upper bound: with a
+force commanded and no surface where expected, δ would grow without bound (at k_i f_c: 1.6 cm/s
+for the default gain and 5 N); clamped, the object is pushed at most ``max_depth`` past x_oc.
+
+δ and δ̇ are discrete state, advanced once per period by a periodic discrete update from the
+inputs sampled at the tick; the output depends on x_oc and that state only (no direct
+feed-through from the measured force, so the loop through the plant holds no algebraic loop, and
+the force measured at a tick acts on the reference from the next tick on). The law is in the
+plain numpy functions below, testable without a diagram.
+"""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_coop.signals import MOTION_SIZE, POSITION
+
+#: The stage's state: [δ (m); δ̇ (m/s)].
+STATE_SIZE = 2
+#: The velocity v of a motion 24-vector (:mod:`drake_coop.signals`).
+VELOCITY = slice(12, 15)
+
+
+def selection_matrices(normal) -> tuple[np.ndarray, np.ndarray]:
+    """(Σ, I − Σ) of the unit ``normal`` n (3): Σ = n nᵀ selects the force-controlled direction,
+    I − Σ the position-controlled ones (Raibert & Craig 1981)."""
+    n = np.asarray(normal, dtype=float)
+    selection = np.outer(n, n)
+    return selection, np.eye(3) - selection
+
+
+def normal_contact_force(normal, contact_wrench) -> float:
+    """f = n · f_ball (N): how hard the ball presses on the surface, from the measured contact
+    wrench on the ball ([τ; f], Drake's order, the cell's ``ball_contact_wrench_output_port``)."""
+    return float(np.dot(normal, np.asarray(contact_wrench)[3:6]))
+
+
+def commanded_normal_force(normal, commanded_contact_wrench) -> float:
+    """f_c = −n · f_ext,c (N), from h_ext,c = [f; μ] the object shall exert on the environment
+    (it points into the surface)."""
+    return -float(np.dot(normal, np.asarray(commanded_contact_wrench)[:3]))
+
+
+def integral_step(depth: float, commanded_force: float, measured_force: float, gain: float,
+                  period: float, max_depth: float) -> tuple[float, float]:
+    """One tick of δ̇ = k_i (f_c − f), clamped: (δ_next, δ̇) with δ_next in [0, max_depth].
+
+    Explicit Euler over ``period``; the returned rate is the one applied,
+    (δ_next − δ) / period, so it is zero while the clamp holds (conditional integration).
+    """
+    unclamped = depth + period * gain * (commanded_force - measured_force)
+    next_depth = min(max(unclamped, 0.0), max_depth)
+    return next_depth, (next_depth - depth) / period
+
+
+def hybrid_motion(commanded_motion, selection, complement, normal, depth: float, rate: float,
+                  out: np.ndarray | None = None) -> np.ndarray:
+    """x_od (24): x_oc position controlled along I − Σ and moved δ into the surface along Σ,
+    velocity likewise with δ̇; rotation, angular velocity and accelerations x_oc's."""
+    commanded = np.asarray(commanded_motion, dtype=float)
+    motion = np.empty(MOTION_SIZE) if out is None else out
+    motion[:] = commanded
+    n = np.asarray(normal, dtype=float)
+    p, v = commanded[POSITION], commanded[VELOCITY]
+    motion[POSITION] = complement @ p + selection @ (p - depth * n)
+    motion[VELOCITY] = complement @ v + selection @ (v - rate * n)
+    return motion
+
+
+class HybridForcePosition(LeafSystem):
+    """x_od from x_oc, the commanded contact wrench and the measured one (see the module).
+
+    .. pydrake_system::
+
+        name: HybridForcePosition
+        input_ports:
+        - commanded_motion
+        - commanded_contact_wrench
+        - contact_wrench
+        output_ports:
+        - desired_motion
+
+    ``commanded_motion`` x_oc (24, :mod:`drake_coop.signals`, on or above the surface),
+    ``commanded_contact_wrench`` h_ext,c (6, [f; μ] the object shall exert on the environment,
+    world), ``contact_wrench`` the measured contact wrench on the ball (6, [τ; f], Drake's order,
+    about its centre), ``desired_motion`` x_od (24). ``normal`` n (3, out of the surface),
+    ``integral_gain`` k_i (m/(N s)), ``max_depth`` the upper clamp of δ (m).
+    """
+
+    def __init__(self, *, normal, integral_gain: float, max_depth: float, period: float = 1e-3,
+                 name: str = "hybrid_force_position"):
+        super().__init__()
+        self.set_name(name)
+        normal = np.asarray(normal, dtype=float)
+        if normal.shape != (3,) or not np.isclose(np.linalg.norm(normal), 1.0):
+            raise ValueError(f"{name}: normal = {normal!r} must be a unit 3-vector")
+        for label, value in (("integral_gain", integral_gain), ("max_depth", max_depth),
+                             ("period", period)):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: {label} = {value!r} must be a finite number > 0")
+        self.normal = normal
+        self.selection, self.complement = selection_matrices(normal)
+        self.integral_gain = float(integral_gain)
+        self.max_depth = float(max_depth)
+        self._period = float(period)
+        self._commanded = self.DeclareVectorInputPort("commanded_motion", MOTION_SIZE)
+        self._commanded_wrench = self.DeclareVectorInputPort("commanded_contact_wrench", 6)
+        self._contact_wrench = self.DeclareVectorInputPort("contact_wrench", 6)
+        self._state_index = self.DeclareDiscreteState(np.zeros(STATE_SIZE))
+        self.DeclareVectorOutputPort(
+            "desired_motion", BasicVector(MOTION_SIZE), self._calc_desired,
+            prerequisites_of_calc={self._commanded.ticket(), self.xd_ticket()})
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+
+    def offset(self, context) -> tuple[float, float]:
+        """(δ, δ̇) at ``context``: how far x_od lies below x_oc along n, and its rate."""
+        depth, rate = context.get_discrete_state(self._state_index).get_value()
+        return float(depth), float(rate)
+
+    def _calc_desired(self, context, output):
+        depth, rate = self.offset(context)
+        hybrid_motion(self._commanded.Eval(context), self.selection, self.complement,
+                      self.normal, depth, rate, output.get_mutable_value())
+
+    def _update(self, context, discrete_state):
+        depth, _ = self.offset(context)
+        commanded = commanded_normal_force(self.normal, self._commanded_wrench.Eval(context))
+        measured = normal_contact_force(self.normal, self._contact_wrench.Eval(context))
+        discrete_state.get_mutable_vector(self._state_index).set_value(integral_step(
+            depth, commanded, measured, self.integral_gain, self._period, self.max_depth))

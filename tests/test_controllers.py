@@ -1,0 +1,181 @@
+"""Every registered controller on the same cell: a hold at rest, and the paper's task.
+
+Each result must be finite, its summary complete, and its verdicts true to its logs: the test
+recomputes each verdict from the logged signals with its own oracle and compares.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from oracles import ball_rotations, orientation_error_oracle
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from drake_coop.config import PlantConfig
+from drake_coop.diagrams.controllers import (
+    REGISTRY,
+    ControllerParts,
+    HeckCascade,
+    controller_name,
+    controller_names,
+    default_config,
+)
+from drake_coop.diagrams.hold import build_hold_diagram
+from drake_coop.errors import ConfigError
+from drake_coop.integration import grasp_simulator_config
+from drake_coop.results import ACCEPTANCE, SUMMARY_WINDOW
+from drake_coop.run import run_scenario
+from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
+
+CONTROLLERS = controller_names()
+#: The holds ignore the task; the ID hold sags under the ball (no wrench feed-forward).
+HOLDS = {"GravityCompensationHold", "JointInverseDynamicsHold"}
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_every_controller_holds_the_cell_at_rest(name):
+    """Commands constant at the initial pose, no squeeze: the ball stays put and the sensors
+    carry its weight, m g / n each."""
+    config = PlantConfig()
+    hold = build_hold_diagram(config, default_config(name))
+    assert isinstance(hold.controller, ControllerParts) and hold.controller.period > 0
+    simulator = Simulator(hold.diagram)
+    ApplySimulatorConfig(grasp_simulator_config(hold.diagram, hold.controller.period), simulator)
+    simulator.AdvanceTo(0.3)
+    context = simulator.get_context()
+    ball = hold.ball_logger.FindLog(context).data()
+    assert np.all(np.isfinite(ball))
+    drift = np.linalg.norm(ball[4:7, -1] - ball[4:7, 0])
+    assert drift < (2e-3 if name == "JointInverseDynamicsHold" else 1e-4), drift
+    weight = config.ball.mass * config.gravity
+    total = sum(logger.FindLog(context).data()[:, -1] for logger in hold.wrench_loggers)
+    assert total[2] == pytest.approx(weight, abs=0.02 * weight)
+
+
+@pytest.fixture(scope="module")
+def paper_runs():
+    """The paper's task under every registered controller (one run each)."""
+    runs = {}
+    for name in CONTROLLERS:
+        scenario = Scenario()
+        scenario.controller = default_config(name)
+        runs[name] = run_scenario(scenario)
+    return runs
+
+
+SUMMARY_KEYS = {"controller", "arms", "controller_rate_hz", "status", "error", "commands_met",
+                "free", "contact", "simulated_time_s", "wall_time_s", "real_time_factor",
+                "closed_loop_spectral_radius", "closed_loop_spectral_radius_end_of_motion",
+                "closed_loop_spectral_radius_final", "integrator"}
+PHASE_KEYS = {"window_s", "object_position_error_m", "object_orientation_error_rad",
+              "internal_force_error_N", "internal_moment_error_Nm", "internal_force_commanded_N",
+              "contact_force_N", "contact_force_min_N", "contact_force_commanded_N", "verdicts"}
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_every_controller_runs_the_paper_task(paper_runs, name):
+    result = paper_runs[name]
+    assert result.status == "ok", result.error
+    assert result.summary["controller"] == name
+    assert SUMMARY_KEYS <= set(result.summary), SUMMARY_KEYS - set(result.summary)
+    for signal, data in result.logs.items():
+        assert np.all(np.isfinite(data)), signal
+    assert result.logs["time"][-1] == pytest.approx(result.scenario.simulation.duration)
+    for phase in ("free", "contact"):
+        assert PHASE_KEYS <= set(result.summary[phase]), phase
+
+
+def _window(times, end):
+    return (times >= end - SUMMARY_WINDOW - 1e-9) & (times <= end + 1e-9)
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_verdicts_are_true_to_the_logs(paper_runs, name):
+    """Each verdict recomputed from the logs with the test's own formulas."""
+    result = paper_runs[name]
+    scenario, logs, summary = result.scenario, result.logs, result.summary
+    times = logs["time"]
+    env = scenario.plant.environment
+    force_command = -logs["commanded_contact_wrench"][:, 2]          # into the surface, +z up
+    target = logs["commanded_motion"][:, 0:3].copy()
+    target[:, 2] -= force_command / env.stiffness
+    position_error = np.linalg.norm(target - logs["ball_state"][:, 4:7], axis=1)
+    R_commanded = logs["commanded_motion"][:, 3:12].reshape(-1, 3, 3)
+    rotation_error = np.array([np.linalg.norm(orientation_error_oracle(R, Rc)) for R, Rc in
+                               zip(ball_rotations(logs["ball_state"]), R_commanded,
+                                   strict=True)])
+    internal_error = logs["desired_internal_wrenches"] - logs["internal_wrenches"]
+    contact = logs["ball_contact_wrench"][:, 5]
+    squeeze = scenario.task.squeeze_force
+    expected_met = True
+    for phase, end in (("free", scenario.task.motion_end),
+                       ("contact", scenario.simulation.duration)):
+        window = _window(times, end)
+        verdicts = summary[phase]["verdicts"]
+        arms = internal_error.shape[1] // 6
+        force_errors = [np.linalg.norm(internal_error[window, 6 * i:6 * i + 3], axis=1).max()
+                        for i in range(arms)]
+        expected = {
+            "object_position": position_error[window].max() < ACCEPTANCE.position_m,
+            "object_orientation": rotation_error[window].max() < ACCEPTANCE.orientation_rad,
+            "internal_force": max(force_errors) < max(0.01 * squeeze, 0.01),
+        }
+        if phase == "contact":
+            command = force_command[window].max()
+            tolerance = max(0.02 * command, 0.05)
+            expected["contact_force"] = bool(np.all(np.abs(contact[window] - command)
+                                                    < tolerance))
+        for key, value in expected.items():
+            assert verdicts[key] == bool(value), (phase, key)
+        assert verdicts["met"] == all(expected.values())
+        expected_met &= all(expected.values())
+    assert summary["commands_met"] == expected_met
+
+
+def test_only_the_paper_cascade_meets_every_command_of_the_paper_task(paper_runs):
+    met = {name: result.summary["commands_met"] for name, result in paper_runs.items()}
+    assert met["HeckCascade"]
+    for name in ("MotionControlOnly", "InternalImpedanceOnly", "GravityCompensationHold",
+                 "JointInverseDynamicsHold"):
+        assert not met[name], name
+
+
+def test_the_baselines_miss_what_the_cascade_adds(paper_runs):
+    """Motion control alone leaves the squeeze to chance; without the external impedance the
+    commanded contact force never arrives."""
+    contact = {name: result.summary["contact"] for name, result in paper_runs.items()}
+    assert max(contact["MotionControlOnly"]["internal_force_error_N"]) > 1.0  # of 5 N per arm
+    assert contact["InternalImpedanceOnly"]["contact_force_N"] < 0.5           # of 5 N
+    assert max(contact["InternalImpedanceOnly"]["internal_force_error_N"]) < 0.1
+    assert abs(contact["HeckCascade"]["contact_force_N"] - 5.0) < 0.1
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_every_controller_config_round_trips_through_its_yaml_tag(name):
+    scenario = Scenario()
+    scenario.controller = default_config(name)
+    text = scenario_yaml(scenario)
+    assert f"controller: !{name}\n" in text
+    loaded = load_scenario(text)
+    assert controller_name(loaded.controller) == name
+    assert scenario_yaml(loaded) == text
+
+
+def test_an_untagged_controller_reads_as_the_paper_cascade():
+    text = scenario_yaml(Scenario()).replace("controller: !HeckCascade\n", "controller:\n")
+    assert isinstance(load_scenario(text).controller, HeckCascade)
+
+
+def test_an_unknown_controller_tag_names_the_choices():
+    text = scenario_yaml(Scenario()).replace("!HeckCascade", "!PidOfMyOwn")
+    with pytest.raises(ConfigError, match="PidOfMyOwn"):
+        load_scenario(text)
+    with pytest.raises(ConfigError, match="HeckCascade"):
+        default_config("PidOfMyOwn")
+
+
+def test_the_registry_holds_the_paper_cascade_first_and_every_baseline():
+    assert next(iter(REGISTRY)) is HeckCascade
+    assert {"MotionControlOnly", "InternalImpedanceOnly", "GravityCompensationHold"} <= set(
+        CONTROLLERS)
+    assert all(math.isfinite(default_config(name).rate) for name in CONTROLLERS)
