@@ -98,8 +98,9 @@ def stage_tick_times(repeats: int = 2000) -> dict[str, float]:
         "MotionController (per arm)": (stages_of["arm1/motion_controller"],
                                        lambda system, context:
                                        system.EvalUniquePeriodicDiscreteUpdate(context), False),
-        "ForceTorqueSensor (per arm)": (built.cell.arms[0].sensor, outputs("measured_wrench"),
-                                        False),
+        "ForceTorqueSensors (all arms)": (built.cell.sensors,
+                                          outputs(*(f"{arm.name}_measured_wrench"
+                                                    for arm in built.cell.arms)), False),
     }
     times = {}
     for stage, (system, work, time_driven) in stages.items():
@@ -110,7 +111,7 @@ def stage_tick_times(repeats: int = 2000) -> dict[str, float]:
         else:
             port = system.get_input_port(0)
             value = port.Eval(context).copy()
-            if stage.startswith("ForceTorqueSensor"):
+            if stage.startswith("ForceTorqueSensors"):
                 # the scratch context skips unchanged states: alternate two
                 values = itertools.cycle([value, value + 1e-12])
 

@@ -8,29 +8,32 @@ so every quantity is expressed in the world frame like the paper's.
 
 Order convention: the paper orders twists [v; ω] and wrenches [f; μ]; Drake orders spatial vectors
 [ω; v]. :meth:`ArmModel.jacobian` and :meth:`ArmModel.bias_acceleration` return the paper order.
+
+Where the arm's state lives. A stage that needs the model in a simulation keeps a context of the
+arm's plant as a *cache entry of its own context* (:meth:`ArmModel.declare_arm_context`, as Drake's
+C++ ``InverseDynamics`` does), set from its ``arm_state`` input whenever that input changes, so
+nothing is kept outside Drake's ``Context`` and the evaluation order of the stages does not
+matter. Every query takes that context. Outside a simulation (inverse kinematics, tuning, tests)
+:meth:`ArmModel.set_state` sets the model's own offline context, which the queries use when
+given none.
 """
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
+from pydrake.systems.framework import CacheEntry, InputPort, LeafSystem, ValueProducer
 
 from drake_coop import models
 from drake_coop.errors import NonFiniteSignalError
-from drake_coop.jit import (
-    NOT_FINITE,
-    POSITIONS_CHANGED,
-    VELOCITIES_CHANGED,
-    WRONG_SIZE,
-    store_state,
-)
 
 
 class ArmModel:
-    """The model of one arm welded at ``X_WB``: call :meth:`set_state`, then query.
+    """The model of one arm welded at ``X_WB``; every query takes a context of :attr:`plant`.
 
-    The queries reuse one plant context, so after ``set_state(q, v)`` each of them costs only the
-    Drake computation it needs (Drake caches the kinematics between queries).
+    In a LeafSystem, :meth:`declare_arm_context` gives the context; offline, :meth:`set_state`
+    sets the model's own, which a query uses when given ``context=None``.
     """
 
     def __init__(self, X_WB: RigidTransform):
@@ -42,6 +45,7 @@ class ArmModel:
         self.plant.Finalize()
         self.X_WB = RigidTransform(X_WB)
         self.tool_frame = self.plant.GetFrameByName(models.TOOL_FRAME, instance)
+        #: The offline context (:meth:`set_state`); stages never use it.
         self.context = self.plant.CreateDefaultContext()
         self.num_joints = self.plant.num_positions()
         self.position_lower_limits = self.plant.GetPositionLowerLimits()
@@ -53,94 +57,113 @@ class ArmModel:
         ]
         self._world = self.plant.world_frame()
         self._origin = np.zeros(3)
-        self._jacobian = np.empty((6, self.num_joints))
-        # The state last set into ``context`` (the default context's: zero).
-        self._qv = np.concatenate((self.plant.GetPositions(self.context),
-                                   self.plant.GetVelocities(self.context)))
         self._no_forces = MultibodyForces(self.plant)
-        self._keep = np.empty(0)  # set_state's "velocities unchanged"
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
-        """Set the joint positions q_i and velocities q̇_i the queries refer to.
+        """Set the joint positions q_i (and velocities q̇_i) of the offline context.
 
-        With ``v`` omitted the velocities stay as they were; only :meth:`bias_torques` and
-        :meth:`bias_acceleration` depend on them.
-
-        Raises :class:`~drake_coop.errors.NonFiniteSignalError` on NaN or infinity (Drake would
-        abort the process), ValueError on a wrong number of entries.
+        With ``v`` omitted the velocities stay as they were. Raises
+        :class:`~drake_coop.errors.NonFiniteSignalError` on NaN or infinity (Drake would abort
+        the process), ValueError on a wrong number of entries.
         """
-        # Several stages query the same arm at the same tick: setting an unchanged state again
-        # would only throw away Drake's cached kinematics.
-        change = store_state(self._qv, self.num_joints, np.asarray(q, dtype=np.float64),
-                             self._keep if v is None else np.asarray(v, dtype=np.float64))
-        if change == POSITIONS_CHANGED:
-            self.plant.SetPositionsAndVelocities(self.context, self._qv)
-        elif change == VELOCITIES_CHANGED:  # keep the cached position kinematics
-            self.plant.SetVelocities(self.context, self._qv[self.num_joints:])
-        elif change == NOT_FINITE:
-            raise NonFiniteSignalError(f"arm model at base {self.X_WB.translation()}: "
-                                       f"non-finite joint state q = {q}, v = {v}")
-        elif change == WRONG_SIZE:
+        q = np.asarray(q, dtype=float)
+        v = None if v is None else np.asarray(v, dtype=float)
+        if q.shape != (self.num_joints,) or (v is not None and v.shape != (self.num_joints,)):
             raise ValueError(f"arm model at base {self.X_WB.translation()}: q and v must have "
                              f"{self.num_joints} entries each; got q = {q}, v = {v}")
+        if not np.isfinite(q).all() or (v is not None and not np.isfinite(v).all()):
+            raise NonFiniteSignalError(f"arm model at base {self.X_WB.translation()}: "
+                                       f"non-finite joint state q = {q}, v = {v}")
+        self.plant.SetPositions(self.context, q)
+        if v is not None:
+            self.plant.SetVelocities(self.context, v)
 
-    def tool_pose_matrix(self) -> np.ndarray:
+    def declare_arm_context(self, system: LeafSystem, state: InputPort,
+                            positions_only: bool = False) -> CacheEntry:
+        """Declare in ``system`` a cache entry holding a context of this arm's plant at the state
+        on ``state`` ([q_i; q̇_i], 2n), recomputed only when that input changes; its ``Eval``
+        raises :class:`~drake_coop.errors.NonFiniteSignalError` (naming ``system`` and the time)
+        on a non-finite state. With ``positions_only`` only q_i is set (the velocities stay 0).
+        """
+        n = self.num_joints
+        plant = self.plant
+
+        def calc(context, value):
+            x = state.Eval(context)
+            if not np.isfinite(x).all():
+                raise NonFiniteSignalError(
+                    f"{system.get_name()} at t = {context.get_time():.6g} s: non-finite arm "
+                    f"state {x}")
+            if positions_only:
+                plant.SetPositions(value.get_mutable_value(), x[:n])
+            else:
+                plant.SetPositionsAndVelocities(value.get_mutable_value(), x)
+
+        return system.DeclareCacheEntry(
+            description=f"arm plant context at {state.get_name()}",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()), calc=calc),
+            prerequisites_of_calc={state.ticket()})
+
+    def _at(self, context):
+        return self.context if context is None else context
+
+    def tool_pose_matrix(self, context=None) -> np.ndarray:
         """X_WE as a 3 x 4 array [R_i | x_it] (one call: the per-tick path)."""
-        return self.tool_frame.CalcPoseInWorld(self.context).GetAsMatrix34()
+        return self.tool_frame.CalcPoseInWorld(self._at(context)).GetAsMatrix34()
 
-    def spatial_jacobian(self) -> np.ndarray:
+    def spatial_jacobian(self, context=None) -> np.ndarray:
         """J_i in Drake's order: [ω_i; v_i] = J q̇_i (6 x 6; :meth:`jacobian` is the paper's)."""
         return self.plant.CalcJacobianSpatialVelocity(
-            self.context, JacobianWrtVariable.kV, self.tool_frame, self._origin,
+            self._at(context), JacobianWrtVariable.kV, self.tool_frame, self._origin,
             self._world, self._world)
 
-    def spatial_bias_acceleration(self) -> np.ndarray:
+    def spatial_bias_acceleration(self, context=None) -> np.ndarray:
         """J̇_i q̇_i in Drake's order [α; a] (6; :meth:`bias_acceleration` is the paper's)."""
         return self.plant.CalcBiasSpatialAcceleration(
-            self.context, JacobianWrtVariable.kV, self.tool_frame, self._origin,
+            self._at(context), JacobianWrtVariable.kV, self.tool_frame, self._origin,
             self._world, self._world).get_coeffs()
 
-    def generalized_gravity_forces(self) -> np.ndarray:
+    def generalized_gravity_forces(self, context=None) -> np.ndarray:
         """τ_g = −g_i(q_i), Drake's generalized gravity forces (6; the per-tick path)."""
-        return self.plant.CalcGravityGeneralizedForces(self.context)
+        return self.plant.CalcGravityGeneralizedForces(self._at(context))
 
-    def tool_rotation(self) -> np.ndarray:
+    def tool_rotation(self, context=None) -> np.ndarray:
         """R_i: the end-effector frame's orientation in world (3 x 3)."""
-        return self.tool_frame.CalcRotationMatrixInWorld(self.context).matrix()
+        return self.tool_frame.CalcRotationMatrixInWorld(self._at(context)).matrix()
 
-    def tool_pose(self) -> RigidTransform:
+    def tool_pose(self, context=None) -> RigidTransform:
         """X_WE: the end-effector (tool) frame's pose in world; x_it and R_i of the paper."""
-        return self.tool_frame.CalcPoseInWorld(self.context)
+        return self.tool_frame.CalcPoseInWorld(self._at(context))
 
-    def jacobian(self) -> np.ndarray:
+    def jacobian(self, context=None) -> np.ndarray:
         """J_i, eq. (1): [v_i; ω_i] = J_i q̇_i for the tool frame origin, world frame (6 x 6)."""
-        J_drake = self.spatial_jacobian()
-        self._jacobian[:3] = J_drake[3:]
-        self._jacobian[3:] = J_drake[:3]
-        return self._jacobian
+        J_drake = self.spatial_jacobian(context)
+        return np.concatenate((J_drake[3:], J_drake[:3]))
 
-    def bias_acceleration(self) -> np.ndarray:
+    def bias_acceleration(self, context=None) -> np.ndarray:
         """J̇_i q̇_i in paper order [a; α] for the tool frame origin, world frame (6,)."""
-        coefficients = self.spatial_bias_acceleration()  # [α; a]
+        coefficients = self.spatial_bias_acceleration(context)  # [α; a]
         return np.concatenate((coefficients[3:], coefficients[:3]))
 
-    def inertial_torques(self, joint_acceleration: np.ndarray) -> np.ndarray:
+    def inertial_torques(self, joint_acceleration: np.ndarray, context=None) -> np.ndarray:
         """M_i q̈_i + C_i q̇_i for the given q̈_i, in one recursive Newton–Euler pass (6,)."""
-        return self.plant.CalcInverseDynamics(self.context, joint_acceleration, self._no_forces)
+        return self.plant.CalcInverseDynamics(self._at(context), joint_acceleration,
+                                              self._no_forces)
 
-    def mass_matrix(self) -> np.ndarray:
+    def mass_matrix(self, context=None) -> np.ndarray:
         """M_i(q_i), the arm's joint-space inertia matrix (6 x 6)."""
-        return self.plant.CalcMassMatrix(self.context)
+        return self.plant.CalcMassMatrix(self._at(context))
 
-    def bias_torques(self) -> np.ndarray:
+    def bias_torques(self, context=None) -> np.ndarray:
         """C_i(q_i, q̇_i) q̇_i, the Coriolis and centrifugal torques (6,)."""
-        return self.plant.CalcBiasTerm(self.context)
+        return self.plant.CalcBiasTerm(self._at(context))
 
-    def gravity_torques(self) -> np.ndarray:
+    def gravity_torques(self, context=None) -> np.ndarray:
         """g_i(q_i) of eq. (3): the joint torques that balance gravity (6,)."""
-        return -self.generalized_gravity_forces()
+        return -self.generalized_gravity_forces(context)
 
-    def cartesian_inertia(self) -> np.ndarray:
+    def cartesian_inertia(self, context=None) -> np.ndarray:
         """D_i = (J_i M_i⁻¹ J_iᵀ)⁻¹, the inertia felt at the end-effector, eq. (22)."""
-        J = self.jacobian()
-        return np.linalg.inv(J @ np.linalg.solve(self.mass_matrix(), J.T))
+        J = self.jacobian(context)
+        return np.linalg.inv(J @ np.linalg.solve(self.mass_matrix(context), J.T))

@@ -2,7 +2,7 @@
 
 (Each kernel lives in the module of its concept, beside the Python function that wraps it for
 users and tests, e.g. ``impedance.follower_law`` beside ``follower_acceleration``; this module
-holds the decorator and :func:`store_state`, which the arm models and the sensors share.)
+holds the decorator.)
 
 A control tick runs each stage's law once; written in numpy, each small 3-vector operation costs
 about a microsecond of interpreter and dispatch overhead, so the laws took 30–75 µs a call and
@@ -20,7 +20,6 @@ with a debugger.
 """
 
 import hashlib
-import math
 from pathlib import Path
 
 import numba
@@ -62,37 +61,3 @@ _drop_stale_cache()
 #: njit with the disk cache; ``error_model="numpy"``: a division by zero gives inf/NaN (which the
 #: stages' finiteness checks report) instead of raising inside compiled code.
 kernel = numba.njit(cache=True, nogil=True, error_model="numpy")
-
-
-#: :func:`store_state`'s results.
-WRONG_SIZE, NOT_FINITE, UNCHANGED, VELOCITIES_CHANGED, POSITIONS_CHANGED = -2, -1, 0, 1, 2
-
-
-@kernel
-def store_state(stored, num_positions, q, v):
-    """Copy q (and v, unless empty) into ``stored`` = [q; v]; say what changed, or NOT_FINITE or
-    WRONG_SIZE (then nothing is copied).
-
-    Stages that query a model of the plant at a state set it only when it changed, so as to keep
-    Drake's cached kinematics, and must refuse NaN, which Drake would abort the process on.
-    """
-    if q.shape[0] != num_positions or (v.shape[0] != 0
-                                       and v.shape[0] != stored.shape[0] - num_positions):
-        return WRONG_SIZE
-    for value in q:
-        if not math.isfinite(value):
-            return NOT_FINITE
-    for value in v:
-        if not math.isfinite(value):
-            return NOT_FINITE
-    change = UNCHANGED
-    for i in range(num_positions):
-        if stored[i] != q[i]:
-            change = POSITIONS_CHANGED
-            stored[i] = q[i]
-    for i in range(v.shape[0]):
-        if stored[num_positions + i] != v[i]:
-            if change == UNCHANGED:
-                change = VELOCITIES_CHANGED
-            stored[num_positions + i] = v[i]
-    return change

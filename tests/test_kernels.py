@@ -22,14 +22,6 @@ from drake_coop.cooperative_kinematics import (
     split_wrenches,
 )
 from drake_coop.impedance import follower_acceleration
-from drake_coop.jit import (
-    NOT_FINITE,
-    POSITIONS_CHANGED,
-    UNCHANGED,
-    VELOCITIES_CHANGED,
-    WRONG_SIZE,
-    store_state,
-)
 from drake_coop.signals import pack_motion, unpack_motion
 from drake_coop.systems.commanded_task import CommandedTask
 from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
@@ -268,20 +260,54 @@ def test_desired_internal_wrenches_are_the_internal_part_of_the_squeeze(grasps):
         np.testing.assert_allclose(wrenches, squeeze.reshape(-1), rtol=0, atol=1e-13)
 
 
-def test_store_state_reports_what_changed_and_refuses_nan_and_wrong_sizes():
-    stored = np.zeros(4)
-    keep = np.empty(0)
-    assert store_state(stored, 2, np.zeros(2), np.zeros(2)) == UNCHANGED
-    assert store_state(stored, 2, np.zeros(2), np.array([0.0, 1.0])) == VELOCITIES_CHANGED
-    assert store_state(stored, 2, np.array([2.0, 0.0]), keep) == POSITIONS_CHANGED
-    np.testing.assert_array_equal(stored, [2.0, 0.0, 0.0, 1.0])
-    assert store_state(stored, 2, np.array([3.0, 0.0]), np.array([0.0, 5.0])) == POSITIONS_CHANGED
-    for q, v in (([np.nan, 0.0], [0.0, 0.0]), ([0.0, 0.0], [np.inf, 0.0])):
-        assert store_state(stored, 2, np.array(q), np.array(v)) == NOT_FINITE
-    for q, v in ((np.zeros(3), keep), (np.zeros(4), keep), (np.zeros(2), np.zeros(3)),
-                 (np.zeros(1), np.zeros(2))):
-        assert store_state(stored, 2, q, v) == WRONG_SIZE
-    np.testing.assert_array_equal(stored, [3.0, 0.0, 0.0, 5.0])  # untouched by a refusal
+def test_a_stage_keeps_its_arm_model_in_its_own_context():
+    """Two contexts of one MotionController at different arm states compute each its own torque,
+    in any order: the arm's plant context is a cache entry of the stage's context, not state
+    kept on the object. A NaN state is a named error."""
+    from drake_coop.errors import NonFiniteSignalError
+
+    model = ArmModel(X_WB)
+    controller = MotionController(model, [700.0] * 6, [30.0] * 6, name="arm_under_test")
+    q0 = np.radians([10.0, 60.0, -90.0, 0.0, 30.0, 60.0])
+    model.set_state(q0, np.zeros(6))
+    X = model.tool_pose()
+    reference = pack_motion(X.translation(), X.rotation().matrix(), np.zeros(6), np.zeros(6))
+    contexts = [controller.CreateDefaultContext() for _ in range(2)]
+    for context, q in zip(contexts, (q0, q0 + 0.01), strict=True):
+        controller.GetInputPort("arm_state").FixValue(context, np.concatenate((q, np.zeros(6))))
+        controller.GetInputPort("measured_wrench").FixValue(context, np.zeros(6))
+        controller.GetInputPort("reference_motion").FixValue(context, reference)
+
+    def torque(context):
+        return controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).CopyToVector()
+
+    first, second = torque(contexts[0]), torque(contexts[1])
+    np.testing.assert_array_equal(torque(contexts[0]), first)
+    np.testing.assert_array_equal(torque(contexts[1]), second)
+    assert np.linalg.norm(first - second) > 1.0
+    controller.GetInputPort("arm_state").FixValue(contexts[0], np.full(12, np.nan))
+    with pytest.raises(NonFiniteSignalError, match="arm_under_test at t = 0 s: non-finite"):
+        torque(contexts[0])
+
+
+def test_gains_are_parameters_of_the_context():
+    """Re-tuning a built controller is setting its context's parameters."""
+    model = ArmModel(X_WB)
+    controller = MotionController(model, [700.0] * 6, [30.0] * 6)
+    context = controller.CreateDefaultContext()
+    q0 = np.radians([10.0, 60.0, -90.0, 0.0, 30.0, 60.0])
+    model.set_state(q0, np.zeros(6))
+    X = model.tool_pose()
+    reference = pack_motion(X.translation() + [0.001, 0.0, 0.0], X.rotation().matrix(),
+                            np.zeros(6), np.zeros(6))
+    controller.GetInputPort("arm_state").FixValue(context, np.concatenate((q0, np.zeros(6))))
+    controller.GetInputPort("reference_motion").FixValue(context, reference)
+    u, _ = controller.task_space_input(context)
+    np.testing.assert_allclose(u[:3], [0.7, 0.0, 0.0], atol=1e-9)  # K_p Δx
+    controller.set_gains(context, [100.0] * 6, [20.0] * 6)
+    np.testing.assert_array_equal(controller.gains(context)[0], [100.0] * 6)
+    u, _ = controller.task_space_input(context)
+    np.testing.assert_allclose(u[:3], [0.1, 0.0, 0.0], atol=1e-9)
 
 
 def test_arm_model_refuses_a_state_of_the_wrong_size():

@@ -23,7 +23,7 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 
 def _wrenches(diagram, cell, context):
     return [
-        cell.measured_wrench_output_port(i).Eval(arm.sensor.GetMyContextFromRoot(context))
+        cell.measured_wrench_output_port(i).Eval(cell.sensors.GetMyContextFromRoot(context))
         for i, arm in enumerate(cell.arms)
     ]
 

@@ -10,8 +10,8 @@ controller config, :mod:`drake_coop.diagrams.controllers`). :func:`add_cell` add
   welded at their bases, the ball as a free body and the surface welded at its height;
 * the tight grasp of the paper's section II: each hand's tool frame is joined to its grasp frame
   on the ball by a stiff ``LinearBushingRollPitchYaw`` — the hand's 6-axis force/torque sensor;
-* one :class:`~drake_coop.systems.ForceTorqueSensor` per arm, whose ``measured_wrench`` output is
-  h_i, the wrench the hand exerts on the ball ([f; μ], world, about the tool frame origin);
+* :class:`~drake_coop.systems.ForceTorqueSensors`, whose ``<arm>_measured_wrench`` outputs are
+  each h_i, the wrench the hand exerts on the ball ([f; μ], world, about the tool frame origin);
 * compliant point contact between ball and surface, a spring–damper in the normal like model (19)
   (see :class:`~drake_coop.config.EnvironmentConfig` for how Drake's contact parameters are set).
 
@@ -52,7 +52,7 @@ from drake_coop import models
 from drake_coop.arm_model import ArmModel
 from drake_coop.config import PlantConfig, grasp_damping, grasp_frame_pose, validate_plant_config
 from drake_coop.initial_conditions import InitialState, solve_initial_state
-from drake_coop.systems.wrench_sensor import ForceTorqueSensor, PlantScratch
+from drake_coop.systems.wrench_sensor import ForceTorqueSensors
 
 
 @dc.dataclass
@@ -64,8 +64,7 @@ class ArmHandles:
     tool_frame: Frame        #: the end-effector frame T_i (the sensor's origin)
     grasp_frame: Frame       #: the ball's frame that the tool frame is held to
     X_OG: RigidTransform     #: grasp frame in the ball frame
-    bushing: LinearBushingRollPitchYaw
-    sensor: ForceTorqueSensor
+    bushing: LinearBushingRollPitchYaw  #: its F/T sensor's element
     model: ArmModel          #: the controller's own model of this arm, welded at the same base
     initial_positions: np.ndarray
 
@@ -86,6 +85,7 @@ class Cell:
     arms: list[ArmHandles]
     ball: RigidBody
     initial_state: InitialState
+    sensors: ForceTorqueSensors  #: every hand's F/T sensor, one system
 
     def actuation_input_port(self, i: int) -> InputPort:
         """Joint torques τ_i of arm i (6)."""
@@ -101,7 +101,7 @@ class Cell:
 
     def measured_wrench_output_port(self, i: int) -> OutputPort:
         """h_i of arm i (6): [f; μ] the hand exerts on the ball, world, about the tool origin."""
-        return self.arms[i].sensor.get_output_port()
+        return self.sensors.GetOutputPort(f"{self.arms[i].name}_measured_wrench")
 
     def ball_state_output_port(self) -> OutputPort:
         """The ball's free-body state [quaternion; position; ω; v] (13), Drake's order."""
@@ -210,17 +210,15 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig) -> Cell:
         plant.SetDefaultPositions(instance, q)
     plant.SetDefaultFloatingBaseBodyPose(ball, initial_state.ball_pose)
 
+    sensors = builder.AddSystem(ForceTorqueSensors(
+        plant, {arm.name: bushing for arm, bushing in zip(config.arms, bushings, strict=True)}))
+    builder.Connect(plant.get_state_output_port(), sensors.get_input_port())
     arms = []
-    scratch = PlantScratch(plant)
     for i, arm in enumerate(config.arms):
-        sensor = builder.AddNamedSystem(
-            f"{arm.name}_force_torque_sensor", ForceTorqueSensor(plant, bushings[i], scratch)
-        )
-        builder.Connect(plant.get_state_output_port(), sensor.get_input_port())
         arms.append(ArmHandles(
             name=arm.name, model_instance=instances[i],
             tool_frame=plant.GetFrameByName(models.TOOL_FRAME, instances[i]),
-            grasp_frame=grasp_frames[i], X_OG=X_OGs[i], bushing=bushings[i], sensor=sensor,
+            grasp_frame=grasp_frames[i], X_OG=X_OGs[i], bushing=bushings[i],
             model=arm_models[i], initial_positions=initial_state.arm_positions[i],
         ))
-    return Cell(config, plant, scene_graph, arms, ball, initial_state)
+    return Cell(config, plant, scene_graph, arms, ball, initial_state, sensors)

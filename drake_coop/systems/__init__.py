@@ -8,18 +8,17 @@ from drake_coop.systems.internal_impedance import InternalImpedance
 from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
 from drake_coop.systems.motion_controller import MotionController
 from drake_coop.systems.object_kinematics import ObjectToEndEffectors
-from drake_coop.systems.wrench_sensor import ForceTorqueSensor, PlantScratch
+from drake_coop.systems.wrench_sensor import ForceTorqueSensors
 
 __all__ = [
     "CommandedTask",
     "EnvironmentModel",
     "ExternalImpedance",
-    "ForceTorqueSensor",
+    "ForceTorqueSensors",
     "GravityCompensation",
     "ImpedanceStage",
     "InternalImpedance",
     "InternalWrenchEstimator",
     "MotionController",
     "ObjectToEndEffectors",
-    "PlantScratch",
 ]

@@ -10,7 +10,6 @@ position, so a disturbance is not corrected: for holding against disturbances us
 from pydrake.systems.framework import LeafSystem
 
 from drake_coop.arm_model import ArmModel
-from drake_coop.errors import NonFiniteSignalError
 
 
 class GravityCompensation(LeafSystem):
@@ -36,18 +35,14 @@ class GravityCompensation(LeafSystem):
         n = arm.num_joints
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self._wrench = self.DeclareVectorInputPort("measured_wrench", 6)
+        self._arm_context = arm.declare_arm_context(self, self._state, positions_only=True)
         torque = self.DeclareDiscreteState(n)
         self.DeclareStateOutputPort("joint_torque", torque)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
     def _update(self, context, discrete_state):
-        x = self._state.Eval(context)
-        n = self._arm.num_joints
-        try:
-            self._arm.set_state(x[:n])
-        except NonFiniteSignalError as error:
-            raise NonFiniteSignalError(
-                f"{self.get_name()} at t = {context.get_time():.6g} s: {error}") from error
-        torque = self._arm.gravity_torques() + self._arm.jacobian().T @ self._wrench.Eval(context)
+        arm_context = self._arm_context.Eval(context)
+        torque = (self._arm.gravity_torques(arm_context)
+                  + self._arm.jacobian(arm_context).T @ self._wrench.Eval(context))
         discrete_state.set_value(0, torque)

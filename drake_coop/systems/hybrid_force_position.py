@@ -21,12 +21,21 @@ and the surface is a spring of stiffness s_env, f = s_env δ and the loop is fir
 pole at k_i s_env; the controller's config chooses k_i from a *model* s_env and that pole
 (:mod:`drake_coop.diagrams.controllers.hybrid_force_position`).
 
-The rate is fed forward: x_od's velocity is v_oc − δ̇ n, so the motion controller sees the
-reference the integrator is moving and damps the loop (with the position alone the loop
-s³ + K_v s² + K_p s + K_p k_i s_env of the motion controller's (10) is unstable for
-k_i s_env > K_v = 30 rad/s; with the rate it is stable for every gain in continuous time).
-Its acceleration is not fed forward (that would need the rate of the measured force);
-x_od's acceleration is x_oc's.
+The offset is fed forward with its rate and acceleration, and they are consistent under the
+semi-implicit Euler step with which the downstream followers integrate
+(:mod:`drake_coop.systems.impedance_stage`): δ_{k+1} = δ_k + T δ̇_{k+1}, δ̇_{k+1} = δ̇_k + T δ̈_k. The
+rate k_i (f_c − f) computed at tick k becomes the offset's velocity at tick k + 1, and the
+acceleration at tick k is the step to it, (k_i (f_c − f)_k − δ̇_k) / T. The internal impedance
+(:class:`~drake_coop.systems.InternalImpedance`, a follower of x_id) and the motion controller
+then pass x_od through without lag, and the force loop is the first-order one above with one tick
+of delay. (The acceleration is thus k_i times the difference of the sampled force error over a
+tick: the loop acts on the measured force's rate too, through the motion controller's
+feed-forward.) Fed forward inconsistently they filter it instead: with the rate only
+(acceleration x_oc's) the internal impedance lags x_od at its 10 rad/s, and at the default gain
+the contact force overshot to 6.2 N and still rang between 4.91 and 5.16 N at 0.95–1 s of the
+paper's task (measured); with the position only the loop s³ + K_v s² + K_p s + K_p k_i s_env
+through the motion controller's (10) is unstable for k_i s_env > K_v = 30 rad/s (continuous-time
+analysis).
 
 Anti-windup: δ is clamped to [0, ``max_depth``] and the fed-forward rate is the rate actually
 applied (zero while clamped; conditional integration). The lower bound 0: the loop only ever
@@ -38,22 +47,22 @@ leave the object hovering above the surface when the force is commanded. The upp
 force commanded and no surface where expected, δ would grow without bound (at k_i f_c: 1.6 cm/s
 for the default gain and 5 N); clamped, the object is pushed at most ``max_depth`` past x_oc.
 
-δ and δ̇ are discrete state, advanced once per period by a periodic discrete update from the
-inputs sampled at the tick; the output depends on x_oc and that state only (no direct
-feed-through from the measured force, so the loop through the plant holds no algebraic loop, and
-the force measured at a tick acts on the reference from the next tick on). The law is in the
-plain numpy functions below, testable without a diagram.
+The offset [δ; δ̇; k_i (f_c − f)] is discrete state, advanced once per period by a periodic
+discrete update from the inputs sampled at the tick; the output depends on x_oc and that state
+only (no direct feed-through from the measured force, so the loop through the plant holds no
+algebraic loop). The law is in the plain numpy functions below, testable without a diagram.
 """
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.signals import MOTION_SIZE, POSITION
+from drake_coop.signals import ACCELERATION, MOTION_SIZE, POSITION
 
-#: The stage's state: [δ (m); δ̇ (m/s)].
-STATE_SIZE = 2
-#: The velocity v of a motion 24-vector (:mod:`drake_coop.signals`).
+#: The stage's state, the offset along −n: [δ (m); δ̇ (m/s); the rate for the next tick (m/s)].
+STATE_SIZE = 3
+#: The velocity v and the acceleration a of a motion 24-vector (:mod:`drake_coop.signals`).
 VELOCITY = slice(12, 15)
+LINEAR_ACCELERATION = slice(ACCELERATION.start, ACCELERATION.start + 3)
 
 
 def selection_matrices(normal) -> tuple[np.ndarray, np.ndarray]:
@@ -88,17 +97,37 @@ def integral_step(depth: float, commanded_force: float, measured_force: float, g
     return next_depth, (next_depth - depth) / period
 
 
-def hybrid_motion(commanded_motion, selection, complement, normal, depth: float, rate: float,
+def advance_offset(offset, commanded_force: float, measured_force: float, gain: float,
+                   period: float, max_depth: float) -> np.ndarray:
+    """The offset [δ; δ̇; rate] one tick on: the pending rate becomes the velocity (δ moves by
+    ``period`` times it), and the integral step from there gives the next pending rate."""
+    depth, _, rate = offset
+    depth += period * rate
+    _, next_rate = integral_step(depth, commanded_force, measured_force, gain, period, max_depth)
+    return np.array([depth, rate, next_rate])
+
+
+def offset_acceleration(offset, period: float) -> float:
+    """δ̈ (m/s²) of an offset [δ; δ̇; rate]: the step of its velocity to the pending rate."""
+    return (offset[2] - offset[1]) / period
+
+
+def hybrid_motion(commanded_motion, normal, offset, period: float,
                   out: np.ndarray | None = None) -> np.ndarray:
-    """x_od (24): x_oc position controlled along I − Σ and moved δ into the surface along Σ,
-    velocity likewise with δ̇; rotation, angular velocity and accelerations x_oc's."""
+    """x_od (24): x_oc position controlled along I − Σ and moved δ into the surface along Σ;
+    its velocity and acceleration likewise with δ̇ and δ̈; its rotation and angular motion
+    x_oc's. ``offset`` is the state [δ; δ̇; rate].
+
+    (I − Σ) x + Σ (x − δ n) = x − δ n since Σ n = n; computed in the second form, so that with
+    δ = 0 x_od is x_oc to the bit (pure position control, as in free motion).
+    """
     commanded = np.asarray(commanded_motion, dtype=float)
     motion = np.empty(MOTION_SIZE) if out is None else out
     motion[:] = commanded
     n = np.asarray(normal, dtype=float)
-    p, v = commanded[POSITION], commanded[VELOCITY]
-    motion[POSITION] = complement @ p + selection @ (p - depth * n)
-    motion[VELOCITY] = complement @ v + selection @ (v - rate * n)
+    motion[POSITION] -= offset[0] * n
+    motion[VELOCITY] -= offset[1] * n
+    motion[LINEAR_ACCELERATION] -= offset_acceleration(offset, period) * n
     return motion
 
 
@@ -134,10 +163,9 @@ class HybridForcePosition(LeafSystem):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name}: {label} = {value!r} must be a finite number > 0")
         self.normal = normal
-        self.selection, self.complement = selection_matrices(normal)
         self.integral_gain = float(integral_gain)
         self.max_depth = float(max_depth)
-        self._period = float(period)
+        self.period = float(period)
         self._commanded = self.DeclareVectorInputPort("commanded_motion", MOTION_SIZE)
         self._commanded_wrench = self.DeclareVectorInputPort("commanded_contact_wrench", 6)
         self._contact_wrench = self.DeclareVectorInputPort("contact_wrench", 6)
@@ -145,21 +173,23 @@ class HybridForcePosition(LeafSystem):
         self.DeclareVectorOutputPort(
             "desired_motion", BasicVector(MOTION_SIZE), self._calc_desired,
             prerequisites_of_calc={self._commanded.ticket(), self.xd_ticket()})
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
 
-    def offset(self, context) -> tuple[float, float]:
-        """(δ, δ̇) at ``context``: how far x_od lies below x_oc along n, and its rate."""
-        depth, rate = context.get_discrete_state(self._state_index).get_value()
-        return float(depth), float(rate)
+    def offset(self, context) -> tuple[float, float, float]:
+        """(δ, δ̇, δ̈) at ``context``: how far x_od lies below x_oc along n, and its rates."""
+        state = self._state(context)
+        return float(state[0]), float(state[1]), float(offset_acceleration(state, self.period))
+
+    def _state(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._state_index).get_value()
 
     def _calc_desired(self, context, output):
-        depth, rate = self.offset(context)
-        hybrid_motion(self._commanded.Eval(context), self.selection, self.complement,
-                      self.normal, depth, rate, output.get_mutable_value())
+        hybrid_motion(self._commanded.Eval(context), self.normal, self._state(context),
+                      self.period, output.get_mutable_value())
 
     def _update(self, context, discrete_state):
-        depth, _ = self.offset(context)
         commanded = commanded_normal_force(self.normal, self._commanded_wrench.Eval(context))
         measured = normal_contact_force(self.normal, self._contact_wrench.Eval(context))
-        discrete_state.get_mutable_vector(self._state_index).set_value(integral_step(
-            depth, commanded, measured, self.integral_gain, self._period, self.max_depth))
+        discrete_state.get_mutable_vector(self._state_index).set_value(advance_offset(
+            self._state(context), commanded, measured, self.integral_gain, self.period,
+            self.max_depth))

@@ -6,10 +6,20 @@ holds the follower's pose and twist as discrete state, outputs them with the acc
 gives at the current inputs (direct feed-through, so the next stage sees no extra tick of delay),
 and advances them once per period by a semi-implicit Euler step. A subclass says what leads
 (:meth:`leader_vector`) and what wrench drives the error (:meth:`wrench`).
+
+D, B, S are a numeric parameter of the stage's context (108 entries: D, B, S row-major), so a
+built diagram is re-tuned by :meth:`ImpedanceStage.set_impedance` on its context; D⁻¹ is a cache
+entry computed from it.
 """
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (
+    BasicVector,
+    LeafSystem,
+    NumericParameterIndex,
+    ValueProducer,
+)
 
 from drake_coop.impedance import LAW_OK, follower_law, integrate_follower, law_failure
 from drake_coop.jit import kernel
@@ -31,10 +41,15 @@ class ImpedanceStage(LeafSystem):
     def __init__(self, *, inertia, damping, stiffness, initial_motion: np.ndarray,
                  period: float, output_name: str):
         super().__init__()
-        self.inertia = np.array(inertia, dtype=float)
-        self.damping = np.array(damping, dtype=float)
-        self.stiffness = np.array(stiffness, dtype=float)
-        self._inverse_inertia = np.linalg.inv(self.inertia)
+        self._matrices = self.DeclareNumericParameter(BasicVector(_pack(inertia, damping,
+                                                                          stiffness)))
+        self._law = self.DeclareCacheEntry(
+            description="D⁻¹, B, S of the law",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make((np.eye(6), np.eye(6), np.eye(6))),
+                calc=self._calc_law),
+            prerequisites_of_calc={
+                self.numeric_parameter_ticket(NumericParameterIndex(self._matrices))})
         self._period = period
         self._state_index = self.DeclareDiscreteState(
             np.array(initial_motion, dtype=float)[:STATE_SIZE])
@@ -44,6 +59,21 @@ class ImpedanceStage(LeafSystem):
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
         )
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+
+    def impedance(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(D, B, S) of the law in ``context`` (6 x 6 each)."""
+        values = context.get_numeric_parameter(self._matrices).get_value()
+        return tuple(values[36 * k:36 * k + 36].reshape(6, 6).copy() for k in range(3))
+
+    def set_impedance(self, context, *, inertia, damping, stiffness) -> None:
+        """Set D, B, S of the law (6 x 6 each) in this stage's ``context``."""
+        np.linalg.inv(inertia)  # LinAlgError now rather than at the next tick
+        context.get_mutable_numeric_parameter(self._matrices).SetFromVector(
+            _pack(inertia, damping, stiffness))
+
+    def _calc_law(self, context, value) -> None:
+        inertia, damping, stiffness = self.impedance(context)
+        value.set_value((np.linalg.inv(inertia), damping, stiffness))
 
     def follower_state(self, context):
         """The follower's (p, R, twist) at ``context``."""
@@ -56,8 +86,9 @@ class ImpedanceStage(LeafSystem):
     def _calc_follower(self, context, output):
         state = self._state(context)
         leader = self.leader_vector(context)
-        status = follower_motion(leader, state, self._inverse_inertia, self.damping,
-                                 self.stiffness, self.wrench(context, leader, state),
+        inverse_inertia, damping, stiffness = self._law.Eval(context)
+        status = follower_motion(leader, state, inverse_inertia, damping,
+                                 stiffness, self.wrench(context, leader, state),
                                  output.get_mutable_value(), self._errors)
         if status != LAW_OK:
             error = law_failure(status, leader[ROTATION], state[ROTATION])
@@ -68,6 +99,14 @@ class ImpedanceStage(LeafSystem):
         acceleration = self._follower_output.Eval(context)[ACCELERATION]
         integrate_follower(self._state(context), acceleration, self._period,
                            discrete_state.get_mutable_vector(self._state_index).get_mutable_value())
+
+
+def _pack(inertia, damping, stiffness) -> np.ndarray:
+    matrices = [np.asarray(m, dtype=float) for m in (inertia, damping, stiffness)]
+    for matrix in matrices:
+        if matrix.shape != (6, 6):
+            raise ValueError(f"an impedance matrix must be 6 x 6; got shape {matrix.shape}")
+    return np.concatenate([matrix.reshape(36) for matrix in matrices])
 
 
 @kernel

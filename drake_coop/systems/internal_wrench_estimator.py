@@ -2,8 +2,8 @@
 
 h_I = (I − (J_oᵀ)^# J_oᵀ) h with the object Jacobian J_o(p) of the *actual* grasp geometry: the
 virtual sticks p_i = R_i p_i^E from each end-effector's actual orientation R_i (forward
-kinematics of the arm's own model) and the constant stick p_i^E from the end-effector to the
-object's centre in the end-effector frame
+kinematics of the arm's own model, whose context is a cache entry of this system's) and the
+constant stick p_i^E from the end-effector to the object's centre in the end-effector frame
 (:func:`drake_coop.cooperative_kinematics.split_wrenches`).
 It also reports h_o = J_oᵀ h, the net wrench the grasp exerts on the object.
 """
@@ -46,10 +46,11 @@ class InternalWrenchEstimator(LeafSystem):
         self._models = [model for model, _ in arms.values()]
         # p_i^E: from the end-effector's origin to the object's, in the end-effector frame.
         self._sticks_E = np.array([X_OE.inverse().translation() for _, X_OE in arms.values()])
-        self._states, self._wrenches = [], []
+        self._arm_contexts, self._wrenches = [], []
         for arm, (model, _) in arms.items():
-            self._states.append(self.DeclareVectorInputPort(f"{arm}_state", 2 * model.num_joints))
+            state = self.DeclareVectorInputPort(f"{arm}_state", 2 * model.num_joints)
             self._wrenches.append(self.DeclareVectorInputPort(f"{arm}_measured_wrench", 6))
+            self._arm_contexts.append(model.declare_arm_context(self, state, positions_only=True))
         count = len(arms)
         self._count = count
         self._rotations = np.empty((count, 3, 3))
@@ -62,10 +63,9 @@ class InternalWrenchEstimator(LeafSystem):
         )
 
     def _calc_split(self, context, output):
-        for i, (model, state, wrench) in enumerate(
-                zip(self._models, self._states, self._wrenches, strict=True)):
-            model.set_state(state.Eval(context)[:model.num_joints])
-            self._rotations[i] = model.tool_rotation()
+        for i, (model, arm_context, wrench) in enumerate(
+                zip(self._models, self._arm_contexts, self._wrenches, strict=True)):
+            self._rotations[i] = model.tool_rotation(arm_context.Eval(context))
             self._h[6 * i:6 * i + 6] = wrench.Eval(context)
         _estimate(self._h, self._rotations, self._sticks_E, self._sticks, self._motion_inducing,
                   output.get_mutable_value())

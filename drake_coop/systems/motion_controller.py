@@ -8,7 +8,9 @@ S = K_p). Deviation from the paper as printed: (7) writes K_v,α ξ_i; the error
 need K_v,α ξ̇_i with ξ̇_i = L_iᵀ ω_ir − L_i ω_i (``tests/test_so3.py`` checks that identity;
 ``tests/test_stages.py`` fits (10) to a closed-loop step response).
 
-The controller uses its own model of its arm (:class:`~drake_coop.arm_model.ArmModel`), runs every
+The controller uses its own model of its arm (:class:`~drake_coop.arm_model.ArmModel`), whose
+context is a cache entry of the controller's own context; K_p and K_v are numeric parameters of
+that context (:meth:`MotionController.set_gains` re-tunes a built diagram). It runs every
 ``period`` seconds and holds its torque in between (discrete state). It clips the torque to the
 arm's torque limits, as the drives would; a demand beyond a limit for longer than
 ``max_saturation_time`` stops the run with :class:`TorqueLimitError` (which arm, which joint, when).
@@ -16,7 +18,13 @@ arm's torque limits, as the drives would; a demand beyond a limit for longer tha
 
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (
+    BasicVector,
+    LeafSystem,
+    NumericParameterIndex,
+    ValueProducer,
+)
 
 from drake_coop.arm_model import ArmModel
 from drake_coop.errors import NonFiniteSignalError, TorqueLimitError
@@ -53,45 +61,59 @@ class MotionController(LeafSystem):
         self._arm = arm
         n = arm.num_joints
         self._n = n
-        self._kp = np.diag(np.asarray(kp, dtype=float))
-        self._kv = np.diag(np.asarray(kv, dtype=float))
         self._limits = arm.torque_limits
         self._max_saturation_time = max_saturation_time
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self._wrench = self.DeclareVectorInputPort("measured_wrench", 6)
         self._reference = self.DeclareVectorInputPort("reference_motion", MOTION_SIZE)
+        self._kp = self.DeclareNumericParameter(BasicVector(np.asarray(kp, dtype=float)))
+        self._kv = self.DeclareNumericParameter(BasicVector(np.asarray(kv, dtype=float)))
+        self._gains = self.DeclareCacheEntry(
+            description="K_p, K_v as 6 x 6 matrices",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make((np.eye(6), np.eye(6))),
+                calc=self._calc_gains),
+            prerequisites_of_calc={self.numeric_parameter_ticket(NumericParameterIndex(i))
+                                   for i in (self._kp, self._kv)})
+        self._arm_context = arm.declare_arm_context(self, self._state)
         self._torque_group = self.DeclareDiscreteState(n)
         # The time the torque demand first exceeded a limit in the current stretch (-1: never).
         self._saturation_group = self.DeclareDiscreteState(np.array([-1.0]))
         self.DeclareStateOutputPort("joint_torque", self._torque_group)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self._u = np.empty(6)
-        self._errors = np.empty(12)
-        self._joint_acceleration = np.empty(n)
-        self._torque = np.empty(n)
+
+    def set_gains(self, context, kp, kv) -> None:
+        """Set the diagonals of K_p and K_v (6 each, > 0) in this controller's ``context``."""
+        context.get_mutable_numeric_parameter(self._kp).SetFromVector(np.asarray(kp, float))
+        context.get_mutable_numeric_parameter(self._kv).SetFromVector(np.asarray(kv, float))
+
+    def gains(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """The diagonals of (K_p, K_v) in ``context``."""
+        return (context.get_numeric_parameter(self._kp).CopyToVector(),
+                context.get_numeric_parameter(self._kv).CopyToVector())
+
+    def _calc_gains(self, context, value) -> None:
+        kp, kv = self.gains(context)
+        value.set_value((np.diag(kp), np.diag(kv)))
 
     def task_space_input(self, context) -> tuple[np.ndarray, np.ndarray]:
         """(u_i, [Δx_i; Δẋ_i]) at ``context``: eq. (7) and the errors of eq. (8)."""
         x = self._state.Eval(context)
-        reference = self._reference.Eval(context)
-        self._arm.set_state(x[:self._n], x[self._n:])
-        self._solve(context, x, reference)
-        return self._u.copy(), self._errors.copy()
+        u, errors, _, _ = self._solve(context, x, self._reference.Eval(context))
+        return u, errors
 
-    def _solve(self, context, x, reference) -> np.ndarray:
-        """u_i, the errors and q̈_i = J_i⁻¹(u_i − J̇_i q̇_i) for the state set in the model, into
-        the buffers; returns J_i (Drake's order).
-
-        The inputs are evaluated before the state is set: evaluating them runs other stages,
-        which may query the same arm model (the estimator does).
-        """
+    def _solve(self, context, x, reference):
+        """(u_i, the errors, q̈_i = J_i⁻¹(u_i − J̇_i q̇_i), J_i in Drake's order) at ``context``."""
         arm = self._arm
-        X = arm.tool_pose_matrix()
-        J = arm.spatial_jacobian()
+        arm_context = self._arm_context.Eval(context)
+        X = arm.tool_pose_matrix(arm_context)
+        J = arm.spatial_jacobian(arm_context)
+        kp, kv = self._gains.Eval(context)
+        u, errors, joint_acceleration = np.empty(6), np.empty(12), np.empty(self._n)
         status = task_space_acceleration(
-            reference, X, J, x[self._n:], arm.spatial_bias_acceleration(),
-            self._kv, self._kp, self._u, self._errors, self._joint_acceleration)
+            reference, X, J, x[self._n:], arm.spatial_bias_acceleration(arm_context),
+            kv, kp, u, errors, joint_acceleration)
         if status == JACOBIAN_SINGULAR:
             raise np.linalg.LinAlgError(
                 f"{self.get_name()} at t = {context.get_time():.6g} s: the arm's Jacobian is "
@@ -100,24 +122,20 @@ class MotionController(LeafSystem):
             error = law_failure(status, reference[ROTATION], X[:, :3])
             raise type(error)(
                 f"{self.get_name()} at t = {context.get_time():.6g} s: {error}") from error
-        return J
+        return u, errors, joint_acceleration, J
 
     def _update(self, context, discrete_state):
         time = context.get_time()
         x = self._state.Eval(context)
         reference = self._reference.Eval(context)
         wrench = self._wrench.Eval(context)
-        n = self._n
         arm = self._arm
-        try:
-            arm.set_state(x[:n], x[n:])
-        except NonFiniteSignalError as error:
-            raise NonFiniteSignalError(f"{self.get_name()} at t = {time:.6g} s: {error}") from error
-        J = self._solve(context, x, reference)
-        torque = self._torque
+        _, _, joint_acceleration, J = self._solve(context, x, reference)
+        arm_context = self._arm_context.Eval(context)
+        torque = np.empty(self._n)
         # τ = (M J⁻¹(u − J̇q̇) + C q̇) + g + Jᵀh: the first term in one Newton–Euler pass.
-        within = finish_torque(arm.inertial_torques(self._joint_acceleration),
-                               arm.generalized_gravity_forces(), J, wrench,
+        within = finish_torque(arm.inertial_torques(joint_acceleration, arm_context),
+                               arm.generalized_gravity_forces(arm_context), J, wrench,
                                self._limits, torque)
         saturated = not within
         if saturated and not np.isfinite(torque).all():

@@ -1,8 +1,8 @@
-"""The 6-axis force/torque sensor through which a hand holds the object (the tight grasp).
+"""The 6-axis force/torque sensors through which the hands hold the object (the tight grasp).
 
 In the plant, each hand's tool frame E and the ball's grasp frame G are joined by a stiff
 ``LinearBushingRollPitchYaw``: that spring–damper *is* the sensor element, and its force is what
-the sensor measures. :class:`ForceTorqueSensor` reads it and reports
+the sensor measures. :class:`ForceTorqueSensors` reads every hand's bushing and reports
 
     h_i = [f_i; μ_i] — the wrench that end-effector i exerts on the object,
 
@@ -15,53 +15,66 @@ puts on the arm.
 
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import LinearBushingRollPitchYaw
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_coop.errors import NonFiniteSignalError
-from drake_coop.jit import NOT_FINITE, UNCHANGED, WRONG_SIZE, kernel, store_state
+from drake_coop.jit import kernel
 
 
-class ForceTorqueSensor(LeafSystem):
-    """Measures the wrench h_i a hand exerts on the object through its grasp sensor.
+class ForceTorqueSensors(LeafSystem):
+    """Measures the wrench h_i each hand exerts on the object through its grasp sensor.
 
     .. pydrake_system::
 
-        name: ForceTorqueSensor
+        name: ForceTorqueSensors
         input_ports:
         - plant_state
         output_ports:
-        - measured_wrench
+        - arm1_measured_wrench
+        - ...
+        - armN_measured_wrench
 
-    ``plant_state`` is the full state of the cooperative plant; ``measured_wrench`` is h_i (6),
-    [f; μ] in world, about the tool frame origin. The sensor evaluates the bushing on a scratch
-    context of ``plant`` (default parameters); the sensors of one plant can share one
-    :class:`PlantScratch`, so that the plant's kinematics are computed once per state for all.
+    ``plant_state`` is the full state of the cooperative plant; ``<arm>_measured_wrench`` is h_i
+    (6), [f; μ] in world, about the tool frame origin, for each entry of ``bushings`` (arm name ->
+    its sensor's bushing). The plant's context at the input state is a cache entry of this
+    system's context (its prerequisite: the input), so the plant's kinematics are computed once
+    per state for all sensors, and nothing is kept outside Drake's ``Context``.
     """
 
-    def __init__(self, plant: MultibodyPlant, bushing: LinearBushingRollPitchYaw,
-                 scratch: "PlantScratch | None" = None):
+    def __init__(self, plant: MultibodyPlant, bushings: dict[str, LinearBushingRollPitchYaw],
+                 name: str = "force_torque_sensors"):
         super().__init__()
-        self._bushing = bushing
-        self._frame = bushing.frameA()
-        self._scratch = scratch or PlantScratch(plant)
+        self.set_name(name)
+        self._plant = plant
         self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
-        self.DeclareVectorOutputPort(
-            "measured_wrench", 6, self._calc_wrench,
-            prerequisites_of_calc={self._state.ticket()},
-        )
+        self._plant_context = self.DeclareCacheEntry(
+            description="the plant's context at the input state",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
+                calc=self._calc_plant_context),
+            prerequisites_of_calc={self._state.ticket()})
+        for arm, bushing in bushings.items():
+            self.DeclareVectorOutputPort(
+                f"{arm}_measured_wrench", 6,
+                lambda context, output, bushing=bushing: self._calc_wrench(bushing, context,
+                                                                           output),
+                prerequisites_of_calc={self._plant_context.ticket()})
 
-    def _calc_wrench(self, context, output):
+    def _calc_plant_context(self, context, value) -> None:
         state = self._state.Eval(context)
-        scratch = self._scratch.context_at(state)
-        if scratch is None:
+        if not np.isfinite(state).all():  # Drake would abort on a NaN state
             raise NonFiniteSignalError(
                 f"{self.get_name()}: the plant state is not finite at "
-                f"t = {context.get_time():.6g} s (the simulation diverged before this read)"
-            )
-        _measured_wrench(self._frame.CalcRotationMatrixInWorld(scratch).matrix(),
-                         self._bushing.CalcBushingSpatialForceOnFrameA(scratch).get_coeffs(),
+                f"t = {context.get_time():.6g} s (the simulation diverged before this read)")
+        self._plant.SetPositionsAndVelocities(value.get_mutable_value(), state)
+
+    def _calc_wrench(self, bushing, context, output) -> None:
+        plant_context = self._plant_context.Eval(context)
+        _measured_wrench(bushing.frameA().CalcRotationMatrixInWorld(plant_context).matrix(),
+                         bushing.CalcBushingSpatialForceOnFrameA(plant_context).get_coeffs(),
                          output.get_mutable_value())
 
 
@@ -71,25 +84,3 @@ def _measured_wrench(R_WA, F_A_A, wrench):
     for i in range(3):
         wrench[i] = -(R_WA[i, 0] * F_A_A[3] + R_WA[i, 1] * F_A_A[4] + R_WA[i, 2] * F_A_A[5])
         wrench[3 + i] = -(R_WA[i, 0] * F_A_A[0] + R_WA[i, 1] * F_A_A[1] + R_WA[i, 2] * F_A_A[2])
-
-
-class PlantScratch:
-    """A scratch context of a plant, set to a given state only when that state changes."""
-
-    def __init__(self, plant: MultibodyPlant):
-        self._plant = plant
-        self._context = plant.CreateDefaultContext()
-        self._state = plant.GetPositionsAndVelocities(self._context)
-        self._keep = np.empty(0)
-
-    def context_at(self, state: np.ndarray):
-        """The scratch context holding ``state`` (the plant's full [q; v]); None if ``state`` is
-        not finite."""
-        change = store_state(self._state, self._state.shape[0], state, self._keep)
-        if change == NOT_FINITE:
-            return None
-        if change == WRONG_SIZE:
-            raise ValueError(f"a plant state has {self._state.shape[0]} entries; got {state}")
-        if change != UNCHANGED:
-            self._plant.SetPositionsAndVelocities(self._context, self._state)
-        return self._context

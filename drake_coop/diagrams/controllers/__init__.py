@@ -48,6 +48,11 @@ from drake_coop.diagrams.controllers.motion_only import (
     add_motion_control_only,
     validate_motion_control_only,
 )
+from drake_coop.diagrams.controllers.object_impedance import (
+    ObjectImpedance,
+    add_object_impedance,
+    validate_object_impedance,
+)
 from drake_coop.errors import ConfigError
 
 
@@ -71,6 +76,8 @@ REGISTRY: dict[type, Controller] = {
                                       "internal impedance only (Bonitz & Hsia 1996)"),
     HybridForcePosition: Controller(add_hybrid_force_position, validate_hybrid_force_position,
                                     "hybrid position/force at object level (Raibert & Craig 1981)"),
+    ObjectImpedance: Controller(add_object_impedance, validate_object_impedance,
+                                "object impedance (Schneider & Cannon 1992)"),
     GravityCompensationHold: Controller(add_gravity_compensation_hold,
                                         validate_gravity_compensation_hold,
                                         "gravity compensation, no feedback (holds still)"),
@@ -132,6 +139,7 @@ __all__ = [
     "JointInverseDynamicsHold",
     "MotionControlConfig",
     "MotionControlOnly",
+    "ObjectImpedance",
     "controller_name",
     "controller_names",
     "default_config",

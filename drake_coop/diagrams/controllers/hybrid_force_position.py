@@ -21,15 +21,18 @@ comparison with :class:`~drake_coop.diagrams.controllers.heck_cascade.HeckCascad
 object–environment part, the external impedance on a model (16)–(21) against a measured-force
 loop with a selection.
 
-The gain: k_i = ``force_bandwidth`` / ``environment_stiffness``. If the object tracked x_od
-exactly, the contact force on a spring s_env would obey ḟ = k_i s_env (f_c − f), a first-order
-loop with its pole at k_i s_env; the default puts it at the bandwidth of the paper's external
-impedance, √(98.7 / 0.1) = 31.4 rad/s, for the *model* stiffness 1e4 N/m. The controller never
-reads the real environment (``plant.environment``): a stiffer real surface raises the loop's pole
-in proportion. (In the closed loop the force loop rides on the motion controller's
-K_p = 700, K_v = 30; with the rate δ̇ fed forward the three poles are −15.5 and −7.2 ± 36.9j at
-the default gain, so the contact force overshoots and rings a little; a smaller
-``force_bandwidth`` settles it better damped.)
+The gain: k_i = ``force_bandwidth`` / ``environment_stiffness``. If the object tracks x_od
+exactly, the contact force on a spring s_env obeys ḟ = k_i s_env (f_c − f), a first-order loop
+with its pole at k_i s_env; the default puts it at the bandwidth of the paper's external
+impedance, √(98.7 / 0.1) = 31.4 rad/s, for the *model* stiffness 1e4 N/m (k_i = 3.14e-3
+m/(N s)). The stage feeds the offset's rate and acceleration forward consistently, so the
+internal impedance and the motion controllers do track x_od
+(:mod:`drake_coop.systems.hybrid_force_position`). The controller never reads the real
+environment (``plant.environment``): a stiffer real surface raises the loop's pole in proportion
+and the loop still settles on the measured force (on the paper's task with a 3e4 or 1e5 N/m
+surface it reached 5.01 N where the cascade, which trusts its model (19), pressed 14.8 N and
+47 N; ``tests/test_hybrid_force_position.py``). Anti-windup: δ is clamped to [0, ``max_depth``]
+(the stage's docstring says why).
 """
 
 import dataclasses as dc

@@ -1,0 +1,115 @@
+"""Object impedance control (a baseline): an impedance between the commanded and the actual object.
+
+After S. A. Schneider and R. H. Cannon, "Object impedance control for cooperative manipulation:
+theory and experimental results", IEEE Trans. Robotics and Automation 8(3), 1992, and
+F. Caccavale, P. Chiacchio, A. Marino and L. Villani, "Six-DOF impedance control of dual-arm
+cooperative manipulators", IEEE/ASME Trans. Mechatronics 13(5), 2008. The law and its
+derivation are in :mod:`drake_coop.systems.object_impedance`; :func:`add_object_impedance` wires,
+for n arms,
+
+    x_oc, ball state, contact wrench, h_Id ─> ObjectImpedanceController
+        ─ [x_o; v_o; a_o*] ─> ObjectToEndEffectors (2) ─ [x_i; v_i; a_i*] ─> MotionController_i
+        ─ h_d ─> MotionController_i (its wrench input) ─ τ_i ─> cell
+
+The arm level is eq. (6) with the existing stages: the object's *actual* motion with the
+impedance's acceleration a_o*, mapped through the rigid grasp, gives each hand a reference whose
+acceleration is a_i* = a_o* + α* × r + ω × (ω × r); a MotionController with K_p = K_v = 0 then
+computes τ_i = M_i J_i⁻¹(a_i* − J̇_i q̇_i) + C_i q̇_i + g_i + J_iᵀ h_di, its wrench input fed with
+the desired h_di instead of the measured h_i. (With zero gains eq. (7) is u_i = a_i* for the
+translation and L⁻¹(Lᵀ α* + L̇ᵀ ω − L̇ ω_i) for the rotation, L of the hand's tiny sensor
+deflection from the reference: α* to within that deflection, some 1e-5 rad.)
+
+Unlike the paper's cascade there is no internal-force loop (the squeeze is fed forward through
+h_d) and the commanded contact force has no way into the loop: in contact the object is the spring
+K_d against the surface, and the contact force goes to K_d times the commanded pose's penetration
+of the surface, zero for the paper's task, instead of the commanded force.
+
+The defaults give the object level the paper's external-impedance bandwidth: M_d = 0.1 I,
+D_d = 6.28 I, K_d = 98.7 I, critically damped (ζ = 1.00) at √(K_d / M_d) = 31.4 rad/s.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer
+
+from drake_coop.diagrams.cell import Cell
+from drake_coop.diagrams.controllers.base import (
+    Commands,
+    ControllerParts,
+    require_positive_diagonal,
+    validate_rate,
+)
+from drake_coop.signals import MOTION_SIZE
+from drake_coop.systems.motion_controller import MotionController
+from drake_coop.systems.object_impedance import ObjectImpedanceController
+from drake_coop.systems.object_kinematics import ObjectToEndEffectors
+
+
+def _six(value: float):
+    return dc.field(default_factory=lambda: [value] * 6)
+
+
+@dc.dataclass
+class ObjectImpedance:
+    """Object impedance control (YAML tag ``!ObjectImpedance``): rate (Hz), the diagonals of the
+    object impedance M_d (``inertia``: kg, kg m²), D_d (``damping``) and K_d (``stiffness``),
+    translation then rotation, and the torque-limit watchdog (s)."""
+
+    rate: float = 1000.0
+    inertia: list[float] = _six(0.1)
+    damping: list[float] = _six(6.28)
+    stiffness: list[float] = _six(98.70)
+    max_saturation_time: float = 0.01
+
+
+def validate_object_impedance(config: ObjectImpedance, field: str) -> None:
+    """A positive rate and watchdog; M_d, D_d, K_d positive definite diagonals."""
+    validate_rate(field, config)
+    for name in ("inertia", "damping", "stiffness"):
+        require_positive_diagonal(f"{field}.{name}", getattr(config, name))
+
+
+def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands,
+                         config: ObjectImpedance, tuning=None) -> ControllerParts:
+    """The object impedance around ``cell`` (see the module docstring); ``tuning`` is unused
+    (the gains do not depend on the pose)."""
+    period = 1.0 / config.rate
+    plant_config = cell.config
+    ball = plant_config.ball
+    grasps = {arm.name: arm.X_OG for arm in cell.arms}
+    count = len(cell.arms)
+    impedance = builder.AddSystem(ObjectImpedanceController(
+        grasps=grasps, mass=ball.mass, inertia=0.4 * ball.mass * ball.radius**2 * np.eye(3),
+        gravity=[0.0, 0.0, -plant_config.gravity], impedance_inertia=np.diag(config.inertia),
+        damping=np.diag(config.damping), stiffness=np.diag(config.stiffness)))
+    builder.Connect(commands.commanded_motion, impedance.GetInputPort("commanded_motion"))
+    builder.Connect(cell.ball_state_output_port(), impedance.GetInputPort("object_state"))
+    builder.Connect(cell.ball_contact_wrench_output_port(),
+                    impedance.GetInputPort("contact_wrench"))
+    builder.Connect(commands.desired_internal_wrenches,
+                    impedance.GetInputPort("desired_internal_wrenches"))
+    kinematics = builder.AddSystem(ObjectToEndEffectors(grasps))
+    builder.Connect(impedance.GetOutputPort("object_motion"),
+                    kinematics.GetInputPort("object_motion"))
+    # C++ demultiplexers hand each arm its part (no Python per arm).
+    references = builder.AddNamedSystem("hand_references", Demultiplexer([MOTION_SIZE] * count))
+    builder.Connect(kinematics.GetOutputPort("desired_motions"), references.get_input_port())
+    wrenches = builder.AddNamedSystem("desired_wrench_split", Demultiplexer([6] * count))
+    builder.Connect(impedance.GetOutputPort("desired_wrenches"), wrenches.get_input_port())
+    stages = {"object_impedance": impedance, "object_to_end_effectors": kinematics}
+    signals = {"object_motion": impedance.GetOutputPort("object_motion"),
+               "desired_wrenches": impedance.GetOutputPort("desired_wrenches")}
+    no_feedback = np.zeros(6)
+    for i, arm in enumerate(cell.arms):
+        controller = builder.AddSystem(MotionController(
+            arm.model, no_feedback, no_feedback, period, config.max_saturation_time,
+            name=f"{arm.name}_motion_controller"))
+        builder.Connect(references.get_output_port(i), controller.GetInputPort("reference_motion"))
+        builder.Connect(cell.arm_state_output_port(i), controller.GetInputPort("arm_state"))
+        builder.Connect(wrenches.get_output_port(i), controller.GetInputPort("measured_wrench"))
+        builder.Connect(controller.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
+        stages[f"{arm.name}/motion_controller"] = controller
+        signals[f"{arm.name}/reference_motion"] = references.get_output_port(i)
+    return ControllerParts(period=period, signals=signals, stages=stages)
