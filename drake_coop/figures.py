@@ -1,9 +1,13 @@
 """The paper's Fig. 3 and Fig. 4, drawn from a run's logged signals.
 
 Each function takes a :class:`~drake_coop.results.RunResult` and returns a matplotlib ``Figure``
-built with the object API (no pyplot state, no backend switched): it renders in Jupyter (the
-inline backend shows a returned ``Figure``), in scripts and in tests alike; saving is the
-caller's job (:func:`save_figures`).
+built with the object API (no pyplot state, no backend switched), so it works in scripts and
+tests alike; saving is the caller's job (:func:`save_figures`). In Jupyter a returned (or
+``display``-ed) ``Figure`` is drawn as an image by the inline backend's formatters, which are
+registered by ``%matplotlib inline`` (or by importing pyplot under the inline backend), not by
+this module: without them the cell shows ``<Figure size 700x900 with 4 Axes>`` as text. The
+notebooks start with ``%matplotlib inline``; ``tests/test_notebooks.py`` fails a cell that makes
+a figure and shows no image.
 """
 
 from pathlib import Path

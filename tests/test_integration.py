@@ -79,3 +79,28 @@ def test_an_unstable_step_diverges_with_a_named_error():
         use_error_control=False), simulator)
     with pytest.raises((NonFiniteSignalError, RuntimeError), match="not finite|non-finite|NaN"):
         simulator.AdvanceTo(0.2)
+
+
+def test_the_scenario_simulator_config_auto_step_and_a_given_one(hold):
+    """simulation.simulator is Drake's SimulatorConfig: a step of 0 is derived from the plant,
+    a given step is used as given, and an unstable given step is refused, naming the field."""
+    from drake_coop.errors import ConfigError
+    from drake_coop.integration import resolve_simulator_config
+    from drake_coop.scenario import default_simulator_config
+
+    requested = default_simulator_config()
+    assert requested.max_step_size == 0.0
+    auto = resolve_simulator_config(hold.diagram, 1e-3, requested)
+    assert auto.max_step_size == grasp_simulator_config(hold.diagram, 1e-3).max_step_size
+    given = SimulatorConfig(integration_scheme="semi_explicit_euler", max_step_size=1e-4,
+                            use_error_control=False)
+    assert resolve_simulator_config(hold.diagram, 1e-3, given).max_step_size == 1e-4
+    implicit = SimulatorConfig(integration_scheme="implicit_euler", max_step_size=0.0,
+                               accuracy=1e-4, use_error_control=True)
+    resolved = resolve_simulator_config(hold.diagram, 1e-3, implicit)
+    assert (resolved.max_step_size, resolved.accuracy, resolved.use_error_control) == (
+        1e-3, 1e-4, True)
+    unstable = SimulatorConfig(integration_scheme="semi_explicit_euler", max_step_size=1e-3,
+                               use_error_control=False)
+    with pytest.raises(ConfigError, match=r"simulation\.simulator\.max_step_size = 0\.001 s"):
+        resolve_simulator_config(hold.diagram, 1e-3, unstable)

@@ -378,3 +378,22 @@ def test_external_impedance_out_of_contact_is_stiff_and_light_in_the_normal():
     np.testing.assert_allclose(errors[:, 0], tangential, rtol=0, atol=1e-15)
     assert errors[:, 2].max() > 0.5e-3  # rings: overshoots by more than half the offset
     assert errors[:, 0].max() < 1e-9  # while the tangential error creeps in from below
+
+
+def test_an_impedance_is_retuned_on_its_context_not_rebuilt():
+    """D, B, S are a parameter of the stage's context: doubling D halves the follower's response
+    to the same wrench error, on the same built system."""
+    start = pack_motion([0.3, 0.0, 0.5], np.eye(3), np.zeros(6), np.zeros(6))
+    stage = InternalImpedance(inertia=np.eye(6), stiffness=np.eye(6), damping=np.eye(6),
+                              initial_motion=start, period=PERIOD)
+    context = stage.CreateDefaultContext()
+    stage.GetInputPort("desired_motion").FixValue(context, start)
+    stage.GetInputPort("internal_wrench").FixValue(context, np.array([1.0, 0, 0, 0, 0, 0]))
+    stage.GetInputPort("desired_internal_wrench").FixValue(context, np.zeros(6))
+    first = stage.GetOutputPort("reference_motion").Eval(context)[18:24].copy()
+    assert abs(first[0]) == pytest.approx(1.0)
+    stage.set_impedance(context, inertia=2 * np.eye(6), damping=np.eye(6),
+                        stiffness=np.eye(6))
+    np.testing.assert_allclose(stage.impedance(context)[0], 2 * np.eye(6))
+    second = stage.GetOutputPort("reference_motion").Eval(context)[18:24]
+    np.testing.assert_allclose(second, first / 2, atol=1e-15)

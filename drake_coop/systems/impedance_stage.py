@@ -56,7 +56,8 @@ class ImpedanceStage(LeafSystem):
         self._errors = np.empty(12)
         self._follower_output = self.DeclareVectorOutputPort(
             output_name, BasicVector(MOTION_SIZE), self._calc_follower,
-            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket(),
+                                   self.all_parameters_ticket()},
         )
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 

@@ -15,7 +15,7 @@ must move its reference *into* the object, i.e. make x_id − x_ir point outward
     Δh_Ii = h_Ii − h_Iid,
 
 the opposite of the paper's printed Δh_Ii = h_Iid − h_Ii, which with this h makes the stiff grasp
-diverge within tens of milliseconds (``shared/notes/cascade-findings.md``;
+diverge within tens of milliseconds (``docs/conventions.md``, deviation 3;
 ``tests/test_stages.py`` checks the stage's sign; ``tests/test_paper_scenario.py`` shows the
 printed sign diverging in the full closed loop).
 

@@ -13,7 +13,8 @@ sensors' stiffness seen by the object. With ``grasp_compliance`` = K_o⁻¹ (in 
 given, this stage aims the hands at the object pose x_od + K_o⁻¹ h_o (h_o measured,
 quasi-statically: the offset's rate is not fed forward) so that the object itself ends up at x_od.
 Without it a 1e5 N/m grasp gives way by (5 N + m g) / K_o under the contact load and the contact
-force falls about 4 % short of its command (``shared/notes/cascade-findings.md``).
+force falls about 4 % short of its command (the README's grasp study,
+``benchmarks/grasp_study.py``).
 """
 
 import numpy as np
