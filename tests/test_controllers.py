@@ -132,7 +132,8 @@ def test_verdicts_are_true_to_the_logs(paper_runs, name):
     assert summary["commands_met"] == expected_met
 
 
-def test_only_the_paper_cascade_meets_every_command_of_the_paper_task(paper_runs):
+def test_the_cascade_meets_the_paper_task_and_the_baselines_without_a_contact_loop_miss_it(
+        paper_runs):
     met = {name: result.summary["commands_met"] for name, result in paper_runs.items()}
     assert met["HeckCascade"]
     for name in ("MotionControlOnly", "InternalImpedanceOnly", "GravityCompensationHold",

@@ -281,14 +281,16 @@ def test_paper_task_free_motion_is_pure_position_control(paper_run):
 
 def test_paper_task_tangential_motion_errors_stay_small(paper_run):
     """The position-controlled directions, (I − Σ)(x_oc − p_o), and the orientation: within
-    0.1 mm and 1 mrad over the whole run, 10 µm and 0.1 mrad in the last 50 ms (measured 35 µm,
-    0.47 mrad at most in the free motion; 2 µm and 26 µrad at the end)."""
+    20 µm and 1 mrad over the whole run, 10 µm and 0.1 mrad in the last 50 ms (measured at most
+    4.1 µm, at 0.68 s, and 0.59 mrad, at 0.29 s in the free motion; 1.6 µm and 26 µrad at the
+    end). The error along
+    the normal is the free motion's lag before landing (measured 0.14 mm at most)."""
     result = paper_run
     position_error, rotation_error = object_errors(result.scenario, result.logs)
     _, complement = selection_matrices(surface_normal(result.scenario.plant))
     tangential = np.linalg.norm(position_error @ complement, axis=1)
     angle = np.linalg.norm(rotation_error, axis=1)
-    assert tangential.max() < 1e-4 and angle.max() < 1e-3
+    assert tangential.max() < 2e-5 and angle.max() < 1e-3
     end = result.logs["time"] >= result.scenario.simulation.duration - 0.05
     assert tangential[end].max() < 1e-5 and angle[end].max() < 1e-4
     contact = result.summary["contact"]

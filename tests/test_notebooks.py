@@ -113,7 +113,8 @@ def test_notebook_runs_and_shows_its_figures(path, kernel_environment):
               for output in cell.get("outputs", []) if output.get("output_type") == "error"]
     assert not errors
     assert sum(made.values()) > 0, "every notebook draws figures"
-    assert not figure_problems(book, made)
+    problems = figure_problems(book, made)
+    assert not problems, "\n".join(problems)
     assert elapsed < TIME_LIMIT, f"{path.name} took {elapsed:.1f} s (short horizon)"
     assert os.environ.get("DRAKE_COOP_NOTEBOOK_SHORT") == "1"
 

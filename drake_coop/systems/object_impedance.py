@@ -41,8 +41,9 @@ Signs: pressed onto the surface, h_e points into it (−n f, f > 0), so −M_d�
 accelerates the object away from the surface: it yields like the spring K_d. In free motion
 (h_e = 0) and with the arms realising (d) exactly, (b) is M_d ë + D_d ė + K_d e = 0: e decays
 from any start, critically damped at √(K_d / M_d) for D_d = 2 √(K_d M_d). (With M_d = m I₃,
-the paper's 0.1 kg for its 0.1 kg ball, the translational h_e of (c) and (d) cancels: the arms
-then ignore the measured contact force and only the spring K_d holds the object against it.)
+the paper's 0.1 kg for its 0.1 kg ball, the translational h_e cancels in the net wrench (d),
+though not in a_o*, which the hands' accelerations follow: sampled, that path is what limits the
+loop in contact, see :mod:`drake_coop.diagrams.controllers.object_impedance`.)
 
 **What it does with a contact force.** At rest in contact (Δv = 0, a_o* = 0) eq. (b) reads
 K_d Δx = h_e: the contact force is that of the spring K_d stretched from x_o to x_oc. Against an
@@ -88,8 +89,14 @@ its signals).
 import math
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import (
+    BasicVector,
+    LeafSystem,
+    NumericParameterIndex,
+    ValueProducer,
+)
 
 from drake_coop.cooperative_kinematics import split_wrenches_into
 from drake_coop.impedance import (
@@ -135,8 +142,9 @@ class ObjectImpedanceController(LeafSystem):
     ``grasps`` maps each arm's name to X_OE (its hand's pose in the object frame); ``mass`` m
     (kg) and ``inertia`` I_B (3 x 3, object frame, about the centre) are the object's;
     ``gravity`` the gravity vector (3, world); ``impedance_inertia``, ``damping``, ``stiffness``
-    M_d, D_d, K_d (6 x 6, paper order). Outputs are computed on demand from the inputs (no state;
-    see the module docstring).
+    M_d, D_d, K_d (6 x 6, paper order), a numeric parameter of the context (108 entries, M_d,
+    D_d, K_d row-major; :meth:`set_impedance` re-tunes a built diagram). Outputs are computed on
+    demand from the inputs (no state; see the module docstring).
     """
 
     def __init__(self, *, grasps: dict[str, RigidTransform], mass: float, inertia,
@@ -150,10 +158,16 @@ class ObjectImpedanceController(LeafSystem):
         self._mass = float(mass)
         self._inertia = np.ascontiguousarray(inertia, dtype=float).reshape(3, 3)
         self._gravity = np.ascontiguousarray(gravity, dtype=float).reshape(3)
-        self.impedance_inertia = np.array(impedance_inertia, dtype=float).reshape(6, 6)
-        self.damping = np.array(damping, dtype=float).reshape(6, 6)
-        self.stiffness = np.array(stiffness, dtype=float).reshape(6, 6)
-        self._inverse_inertia = np.linalg.inv(self.impedance_inertia)
+        np.linalg.inv(impedance_inertia)  # LinAlgError here rather than at the first tick
+        self._matrices = self.DeclareNumericParameter(BasicVector(_pack(
+            impedance_inertia, damping, stiffness)))
+        self._law = self.DeclareCacheEntry(
+            description="M_d⁻¹, D_d, K_d of the object impedance",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make((np.eye(6), np.eye(6), np.eye(6))),
+                calc=self._calc_law),
+            prerequisites_of_calc={
+                self.numeric_parameter_ticket(NumericParameterIndex(self._matrices))})
         self._commanded = self.DeclareVectorInputPort("commanded_motion", MOTION_SIZE)
         self._object = self.DeclareVectorInputPort("object_state", OBJECT_STATE_SIZE)
         self._contact = self.DeclareVectorInputPort("contact_wrench", 6)
@@ -161,21 +175,35 @@ class ObjectImpedanceController(LeafSystem):
         self._motion = self.DeclareVectorOutputPort(
             "object_motion", BasicVector(MOTION_SIZE), self._calc_motion,
             prerequisites_of_calc={self._commanded.ticket(), self._object.ticket(),
-                                   self._contact.ticket()})
+                                   self._contact.ticket(), self._law.ticket()})
         self.DeclareVectorOutputPort(
             "desired_wrenches", BasicVector(6 * count), self._calc_wrenches,
             prerequisites_of_calc={self._motion.cache_entry().ticket(), self._contact.ticket(),
                                    self._internal.ticket()})
-        self._errors = np.empty(12)
-        self._object_wrench = np.empty(6)
-        self._scratch = np.empty((3, 6 * count))
+        self._count = count
+
+    def impedance(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M_d, D_d, K_d) in ``context`` (6 x 6 each)."""
+        values = context.get_numeric_parameter(self._matrices).get_value()
+        return tuple(values[36 * k:36 * k + 36].reshape(6, 6).copy() for k in range(3))
+
+    def set_impedance(self, context, *, inertia, damping, stiffness) -> None:
+        """Set M_d, D_d, K_d (6 x 6 each) in this stage's ``context``."""
+        np.linalg.inv(inertia)  # LinAlgError now rather than at the next tick
+        context.get_mutable_numeric_parameter(self._matrices).SetFromVector(
+            _pack(inertia, damping, stiffness))
+
+    def _calc_law(self, context, value) -> None:
+        inertia, damping, stiffness = self.impedance(context)
+        value.set_value((np.linalg.inv(inertia), damping, stiffness))
 
     def _calc_motion(self, context, output):
         commanded = self._commanded.Eval(context)
         state = self._object.Eval(context)
+        inverse_inertia, damping, stiffness = self._law.Eval(context)
         status = object_impedance_acceleration_into(
-            commanded, state, self._contact.Eval(context), self._inverse_inertia, self.damping,
-            self.stiffness, output.get_mutable_value(), self._errors)
+            commanded, state, self._contact.Eval(context), inverse_inertia, damping, stiffness,
+            output.get_mutable_value(), np.empty(12))
         if status != LAW_OK:
             error = law_failure(status, commanded[ROTATION], _rotation_or_nan(state))
             raise type(error)(
@@ -183,10 +211,19 @@ class ObjectImpedanceController(LeafSystem):
 
     def _calc_wrenches(self, context, output):
         motion = self._motion.Eval(context)
+        wrench = np.empty(6)  # h_o*; no buffers kept in the system: contexts may be many
         object_wrench_into(motion, self._contact.Eval(context), self._mass, self._inertia,
-                           self._gravity, self._object_wrench)
-        distribute_object_wrench_into(motion, self._object_wrench, self._internal.Eval(context),
-                                      self._p_OE, output.get_mutable_value(), self._scratch)
+                           self._gravity, wrench)
+        distribute_object_wrench_into(motion, wrench, self._internal.Eval(context), self._p_OE,
+                                      output.get_mutable_value(), np.empty((3, 6 * self._count)))
+
+
+def _pack(inertia, damping, stiffness) -> np.ndarray:
+    matrices = [np.asarray(m, dtype=float) for m in (inertia, damping, stiffness)]
+    for matrix in matrices:
+        if matrix.shape != (6, 6):
+            raise ValueError(f"an impedance matrix must be 6 x 6; got shape {matrix.shape}")
+    return np.concatenate([matrix.reshape(36) for matrix in matrices])
 
 
 def _rotation_or_nan(state) -> np.ndarray:

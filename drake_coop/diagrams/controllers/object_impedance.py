@@ -25,7 +25,18 @@ K_d against the surface, and the contact force goes to K_d times the commanded p
 of the surface, zero for the paper's task, instead of the commanded force.
 
 The defaults give the object level the paper's external-impedance bandwidth: M_d = 0.1 I,
-D_d = 6.28 I, K_d = 98.7 I, critically damped (ζ = 1.00) at √(K_d / M_d) = 31.4 rad/s.
+D_d = 6.28 I, K_d = 98.7 I, critically damped (ζ = 1.00) at √(K_d / M_d) = 31.4 rad/s. The
+sampled loop's one-tick spectral radius is then 0.972 in free space (e^{−31.4 T} = 0.969: the
+object mode), on the paper's cell at 1 kHz.
+
+In contact the margin is small, and it is the measured contact force that costs it: h_e reaches
+the hands' accelerations a_i* through (c) one sample-and-hold later, and that delay takes most
+of the damping of the contact mode (√((K_d + S_env) / M_d) = 318 rad/s on the paper's 1e4 N/m
+surface): it decays at 11 rad/s instead of D_d / (2 M_d) = 31 rad/s (ρ = 0.989), and a surface
+of 2e4 N/m is unstable at 1 kHz (ρ = 1.010; 4e4 N/m: 1.055), while with h_e left out of the law
+ρ stays 0.972 for all three (``tests/test_object_impedance.py``). The run's end-of-motion check
+(:func:`drake_coop.run.check_end_of_motion_stable`) refuses such a cell before simulating. The
+paper's external impedance takes its contact wrenches from a model instead (its Remark 1).
 """
 
 import dataclasses as dc
