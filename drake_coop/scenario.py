@@ -17,6 +17,7 @@ built, raising :class:`~drake_coop.errors.ConfigError` with the field and its al
 
 import dataclasses as dc
 import math
+import typing
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
@@ -101,7 +102,7 @@ def scenario_yaml(scenario: Scenario) -> str:
     The controller is always written with its tag; Drake's yaml leaves the tag of a Union's
     first type out (and reads an untagged mapping as that type), so it is added here.
     """
-    text = yaml_dump_typed(scenario)
+    text = yaml_dump_typed(scenario, schema=_schema())
     if type(scenario.controller) is next(iter(REGISTRY)):
         tag = controller_name(scenario.controller)
         text = text.replace("\ncontroller:\n", f"\ncontroller: !{tag}\n", 1)
@@ -111,11 +112,27 @@ def scenario_yaml(scenario: Scenario) -> str:
 def load_scenario(text: str, source: str = "scenario") -> Scenario:
     """Parse YAML text strictly into a validated :class:`Scenario`."""
     try:
-        scenario = yaml_load_typed(schema=Scenario, data=text, allow_schema_with_no_yaml=False)
+        loaded = yaml_load_typed(schema=_schema(), data=text, allow_schema_with_no_yaml=False)
     except (RuntimeError, ValueError, TypeError) as error:
         raise ConfigError(f"{source}: malformed scenario: {error}") from error
+    scenario = Scenario(**{field.name: getattr(loaded, field.name)
+                           for field in dc.fields(Scenario)})
     validate_scenario(scenario)
     return scenario
+
+
+def _schema() -> type:
+    """The YAML schema of a scenario: :class:`Scenario`, its ``controller`` any controller
+    registered *now* (a controller registered after this module was imported, e.g. in a
+    notebook, is read and written with its tag too)."""
+    registered = tuple(REGISTRY)
+    if registered == typing.get_args(ControllerConfig):
+        return Scenario
+    fields = []
+    for field in dc.fields(Scenario):
+        kind = typing.Union[registered] if field.name == "controller" else field.type  # noqa: UP007
+        fields.append((field.name, kind, dc.field(default_factory=field.default_factory)))
+    return dc.make_dataclass("Scenario", fields)
 
 
 SCHEMES = ("semi_explicit_euler", "runge_kutta3", "implicit_euler", "radau3",

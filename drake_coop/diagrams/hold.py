@@ -36,6 +36,7 @@ class HoldDiagram:
     controller: ControllerParts
     wrench_loggers: list[VectorLogSink]   #: h_i of each arm, [f; μ] in world
     ball_logger: VectorLogSink            #: the ball's state, Drake order
+    signal_loggers: dict[str, VectorLogSink]  #: the controller's own signals, by name
 
 
 def build_hold_diagram(config: PlantConfig, controller=None,
@@ -63,4 +64,6 @@ def build_hold_diagram(config: PlantConfig, controller=None,
         for i in range(len(cell.arms))
     ]
     ball_logger = LogVectorOutput(cell.ball_state_output_port(), builder, log_period)
-    return HoldDiagram(builder.Build(), cell, parts, wrench_loggers, ball_logger)
+    signal_loggers = {name: LogVectorOutput(port, builder, log_period)
+                      for name, port in parts.signals.items()}
+    return HoldDiagram(builder.Build(), cell, parts, wrench_loggers, ball_logger, signal_loggers)

@@ -6,7 +6,9 @@ a function ``add(builder, cell, commands, config, tuning=None) -> ControllerPart
 * ``cell`` gives the hardware's ports (per arm: state, measured wrench, actuation; the ball's
   state; the measured contact wrench) and each arm's own model;
 * ``commands`` gives the task's command ports (:class:`Commands`), the same for every controller;
-* ``config`` is the controller's own config dataclass (its YAML tag in a scenario);
+* ``config`` is the controller's own config dataclass (its YAML tag in a scenario); every
+  config has a ``rate`` (Hz), the rate its discrete stages run at (for a continuous controller,
+  the period its sampled loop is analysed at), which the summary reports;
 * ``tuning`` is what an earlier build of the same controller returned as
   :attr:`ControllerParts.tuning`, to rebuild it at another pose with the same gains (the
   end-of-motion stability check, :func:`drake_coop.run.check_end_of_motion_stable`).
