@@ -21,7 +21,7 @@ from pydrake.common.schema import Transform
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.analysis import closed_loop_multipliers, initial_spectral_radius, spectral_radius
-from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
+from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram, derived_signals
 from drake_coop.errors import ConfigError
 from drake_coop.integration import resolve_simulator_config
 from drake_coop.results import RunResult, commands_met, summarize
@@ -100,7 +100,7 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     if status == "ok" and analyze_final_hold:
         final_radius = spectral_radius(
             closed_loop_multipliers(built.diagram, context, period, simulator_config))
-    logs = _collect_logs(built, context)
+    logs = collect_logs(built, context)
     summary = summarize(scenario, logs)
     reached = float(context.get_time())
     summary.update(
@@ -204,11 +204,14 @@ def _progress_bar(duration: float):
     return tqdm(total=round(duration * 1000), unit="ms", desc="simulating", leave=False)
 
 
-def _collect_logs(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
+def collect_logs(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
+    """Every logged signal of ``built`` at ``context`` (a Simulator's), with the derived ones:
+    "time" (N,) and each signal (N, size)."""
     logs = {}
     for name, logger in built.loggers.items():
         log = logger.FindLog(context)
         logs.setdefault("time", log.sample_times().copy())
         logs[name] = log.data().T.copy()
     n = min(len(data) for data in logs.values())  # a failed run may leave one sample short
-    return {name: data[:n] for name, data in logs.items()}
+    logs = {name: data[:n] for name, data in logs.items()}
+    return logs | derived_signals(built, logs)

@@ -15,7 +15,7 @@ import pytest
 from drake_coop.cli import main
 from drake_coop.diagrams.scenario_diagram import build_diagram
 from drake_coop.errors import ConfigError
-from drake_coop.run import check_end_of_motion_stable, run_scenario
+from drake_coop.run import check_end_of_motion_stable, collect_logs, run_scenario
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml, three_arm_scenario
 
 
@@ -166,8 +166,8 @@ def test_internal_force_error_sign_is_proved_in_closed_loop(sign, diverges):
         assert simulator.get_context().get_time() < 0.1, failure.value
     else:
         simulator.AdvanceTo(0.2)
-        squeeze = built.loggers["internal_wrenches"].FindLog(simulator.get_context()).data()
-        assert squeeze[1, -1] > 4.5  # arm 1 already pushes most of its 5 N along +y
+        squeeze = collect_logs(built, simulator.get_context())["internal_wrenches"]
+        assert squeeze[-1, 1] > 4.5  # arm 1 already pushes most of its 5 N along +y
 
 
 def test_commands_can_come_from_outside_the_diagram():
@@ -193,7 +193,7 @@ def test_commands_can_come_from_outside_the_diagram():
     simulator = Simulator(diagram, context)
     ApplySimulatorConfig(grasp_simulator_config(diagram), simulator)
     simulator.AdvanceTo(0.6)
-    internal = built.loggers["internal_wrenches"].FindLog(simulator.get_context()).data()[:, -1]
+    internal = collect_logs(built, simulator.get_context())["internal_wrenches"][-1]
     np.testing.assert_allclose(internal[[1, 7]], [2.0, -2.0], atol=0.02)
     ball = built.loggers["ball_state"].FindLog(simulator.get_context()).data()[4:7, -1]
     np.testing.assert_allclose(ball, X_WO.translation(), atol=1e-4)

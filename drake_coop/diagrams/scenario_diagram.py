@@ -11,10 +11,13 @@ with Drake's ``VectorLogSink`` at ``simulation.log_period``:
   actuation);
 * the commands: ``commanded_motion``, ``commanded_contact_wrench``,
   ``desired_internal_wrenches``;
-* ``internal_wrenches``: h_I of every arm, split from the measured wrenches (section II-C) by an
-  :class:`~drake_coop.systems.InternalWrenchEstimator` of its own, with its own arm models, so
-  that every controller is measured by the same instrument;
 * the controller's own signals (:attr:`ControllerParts.signals`).
+
+:func:`derived_signals` adds what is computed from those logs after the run, the same for every
+controller: ``internal_wrenches``, h_I of every arm split from the measured wrenches (section
+II-C) by the internal wrench estimator's law (:func:`~drake_coop.systems.internal_wrench_estimator
+.internal_wrenches_of`) at each logged sample — the instrument every controller is measured by,
+at no cost per control tick.
 """
 
 import dataclasses as dc
@@ -23,21 +26,15 @@ import math
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import (
-    Demultiplexer,
-    LogVectorOutput,
-    PassThrough,
-    VectorLogSink,
-)
+from pydrake.systems.primitives import LogVectorOutput, PassThrough, VectorLogSink
 
-from drake_coop.arm_model import ArmModel
 from drake_coop.diagrams.cell import Cell, add_cell
 from drake_coop.diagrams.controllers import Commands, ControllerParts, lookup
 from drake_coop.initial_conditions import solve_arm_inverse_kinematics
 from drake_coop.scenario import Scenario, validate_scenario
 from drake_coop.signals import MOTION_SIZE, motion_pose
 from drake_coop.systems.commanded_task import CommandedTask
-from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
+from drake_coop.systems.internal_wrench_estimator import internal_wrenches_of
 from drake_coop.trajectories import minimum_jerk
 
 #: Number of poses along the commanded path checked for reach before building.
@@ -139,25 +136,15 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
     parts = lookup(scenario.controller).add(builder, cell, commands, scenario.controller,
                                             tuning=tuning)
 
-    instrument = builder.AddNamedSystem("internal_wrench_instrument", InternalWrenchEstimator(
-        {arm.name: (ArmModel(arm.model.X_WB), arm.X_OG) for arm in cell.arms}))
     logged = {name: getattr(commands, name) for name in command_sizes(len(cell.arms))}
     logged.update(ball_state=cell.ball_state_output_port(),
                   ball_contact_wrench=cell.ball_contact_wrench_output_port())
-    count = len(cell.arms)
     for i, arm in enumerate(cell.arms):
-        builder.Connect(cell.arm_state_output_port(i),
-                        instrument.GetInputPort(f"{arm.name}_state"))
-        builder.Connect(cell.measured_wrench_output_port(i),
-                        instrument.GetInputPort(f"{arm.name}_measured_wrench"))
         logged[f"{arm.name}/measured_wrench"] = cell.measured_wrench_output_port(i)
         logged[f"{arm.name}/state"] = cell.arm_state_output_port(i)
         logged[f"{arm.name}/joint_torque"] = cell.applied_torque_output_port(i)
-    internal = builder.AddNamedSystem("internal_wrench_split", Demultiplexer([6 * count, 6]))
-    builder.Connect(instrument.GetOutputPort("wrench_split"), internal.get_input_port())
-    logged["internal_wrenches"] = internal.get_output_port(0)
     for name, port in parts.signals.items():
-        if name in logged:
+        if name in logged or name in DERIVED_SIGNALS:
             raise ValueError(f"controller signal {name!r} clashes with a cell or task signal")
         logged[name] = port
     loggers = {}
@@ -172,3 +159,16 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
         visualizer = add_meshcat(builder, cell, meshcat)
     return ScenarioDiagram(scenario, builder.Build(), cell, parts, task, loggers, visualizer)
 
+
+
+#: The signals :func:`derived_signals` computes from the logs after a run.
+DERIVED_SIGNALS = ("internal_wrenches",)
+
+
+def derived_signals(built: ScenarioDiagram, logs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The signals computed from a run's logged cell signals (see the module docstring)."""
+    arms = built.cell.arms
+    return {"internal_wrenches": internal_wrenches_of(
+        {arm.name: (arm.model, arm.X_OG) for arm in arms},
+        [logs[f"{arm.name}/state"] for arm in arms],
+        [logs[f"{arm.name}/measured_wrench"] for arm in arms])}

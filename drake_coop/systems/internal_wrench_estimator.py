@@ -71,6 +71,31 @@ class InternalWrenchEstimator(LeafSystem):
                   output.get_mutable_value())
 
 
+def internal_wrenches_of(arms: dict[str, tuple[ArmModel, RigidTransform]],
+                         states: list[np.ndarray], wrenches: list[np.ndarray]) -> np.ndarray:
+    """The estimator's law on N samples, outside a simulation: h_I of every arm (N, 6n).
+
+    ``arms`` as for :class:`InternalWrenchEstimator`; ``states[i]`` (N, 2n_i) and
+    ``wrenches[i]`` (N, 6) are arm i's logged [q_i; q̇_i] and h_i. Uses each model's offline
+    context (:meth:`~drake_coop.arm_model.ArmModel.set_state`); the same computation as the
+    system's, so it gives the same numbers for the same samples.
+    """
+    models = [model for model, _ in arms.values()]
+    sticks_E = np.array([X_OE.inverse().translation() for _, X_OE in arms.values()])
+    count, samples = len(models), len(states[0])
+    rotations, sticks = np.empty((count, 3, 3)), np.empty((count, 3))
+    h, motion_inducing, split = np.empty(6 * count), np.empty(6 * count), np.empty(6 * count + 6)
+    internal = np.empty((samples, 6 * count))
+    for k in range(samples):
+        for i, model in enumerate(models):
+            model.set_state(states[i][k, :model.num_joints])
+            rotations[i] = model.tool_rotation()
+            h[6 * i:6 * i + 6] = wrenches[i][k]
+        _estimate(h, rotations, sticks_E, sticks, motion_inducing, split)
+        internal[k] = split[:6 * count]
+    return internal
+
+
 @kernel
 def _estimate(wrenches, rotations, sticks_E, sticks, motion_inducing, split):
     """split = [h_I; h_o] from the wrenches h, the end-effector rotations R_i and the sticks

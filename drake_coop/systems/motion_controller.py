@@ -82,6 +82,11 @@ class MotionController(LeafSystem):
         self.DeclareStateOutputPort("joint_torque", self._torque_group)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        # Scratch for the per-tick kernels (written and read within one update; no state).
+        self._u = np.empty(6)
+        self._errors = np.empty(12)
+        self._joint_acceleration = np.empty(n)
+        self._torque = np.empty(n)
 
     def set_gains(self, context, kp, kv) -> None:
         """Set the diagonals of K_p and K_v (6 each, > 0) in this controller's ``context``."""
@@ -100,20 +105,19 @@ class MotionController(LeafSystem):
     def task_space_input(self, context) -> tuple[np.ndarray, np.ndarray]:
         """(u_i, [Δx_i; Δẋ_i]) at ``context``: eq. (7) and the errors of eq. (8)."""
         x = self._state.Eval(context)
-        u, errors, _, _ = self._solve(context, x, self._reference.Eval(context))
-        return u, errors
+        self._solve(context, self._arm_context.Eval(context), x, self._reference.Eval(context))
+        return self._u.copy(), self._errors.copy()
 
-    def _solve(self, context, x, reference):
-        """(u_i, the errors, q̈_i = J_i⁻¹(u_i − J̇_i q̇_i), J_i in Drake's order) at ``context``."""
+    def _solve(self, context, arm_context, x, reference) -> np.ndarray:
+        """u_i, the errors and q̈_i = J_i⁻¹(u_i − J̇_i q̇_i) into the scratch buffers; returns J_i
+        (Drake's order)."""
         arm = self._arm
-        arm_context = self._arm_context.Eval(context)
         X = arm.tool_pose_matrix(arm_context)
         J = arm.spatial_jacobian(arm_context)
         kp, kv = self._gains.Eval(context)
-        u, errors, joint_acceleration = np.empty(6), np.empty(12), np.empty(self._n)
         status = task_space_acceleration(
             reference, X, J, x[self._n:], arm.spatial_bias_acceleration(arm_context),
-            kv, kp, u, errors, joint_acceleration)
+            kv, kp, self._u, self._errors, self._joint_acceleration)
         if status == JACOBIAN_SINGULAR:
             raise np.linalg.LinAlgError(
                 f"{self.get_name()} at t = {context.get_time():.6g} s: the arm's Jacobian is "
@@ -122,7 +126,7 @@ class MotionController(LeafSystem):
             error = law_failure(status, reference[ROTATION], X[:, :3])
             raise type(error)(
                 f"{self.get_name()} at t = {context.get_time():.6g} s: {error}") from error
-        return u, errors, joint_acceleration, J
+        return J
 
     def _update(self, context, discrete_state):
         time = context.get_time()
@@ -130,11 +134,11 @@ class MotionController(LeafSystem):
         reference = self._reference.Eval(context)
         wrench = self._wrench.Eval(context)
         arm = self._arm
-        _, _, joint_acceleration, J = self._solve(context, x, reference)
         arm_context = self._arm_context.Eval(context)
-        torque = np.empty(self._n)
+        J = self._solve(context, arm_context, x, reference)
+        torque = self._torque
         # τ = (M J⁻¹(u − J̇q̇) + C q̇) + g + Jᵀh: the first term in one Newton–Euler pass.
-        within = finish_torque(arm.inertial_torques(joint_acceleration, arm_context),
+        within = finish_torque(arm.inertial_torques(self._joint_acceleration, arm_context),
                                arm.generalized_gravity_forces(arm_context), J, wrench,
                                self._limits, torque)
         saturated = not within
