@@ -75,7 +75,12 @@ def run(args) -> int:
               f"internal force error {max(figures['internal_force_error_N']):.2e} N, "
               f"contact force {figures['contact_force_min_N']:.4f}–"
               f"{figures['contact_force_N']:.4f} N (commanded "
-              f"{figures['contact_force_commanded_N']:.3f} N)")
+              f"{round(figures['contact_force_commanded_N'], 3) + 0.0:.3f} N)")
+    missed = [f"{phase}.{name}" for phase in ("free", "contact") if summary.get(phase)
+              for name, met in summary[phase]["verdicts"].items() if name != "met" and not met]
+    if result.status == "ok":
+        print("  commands met" if summary["commands_met"] else
+              f"  commands missed: {', '.join(missed) or 'a phase was not reached'}")
     if result.status != "ok":
         print(f"drake-coop: run failed: {result.error}", file=sys.stderr)
         return 1

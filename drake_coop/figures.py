@@ -122,20 +122,23 @@ def comparison(scenario, runs: dict[str, dict[str, np.ndarray]]) -> Figure:
     figure = Figure(figsize=(8, 10))
     axes = figure.subplots(4, 1, sharex=True)
     command_drawn = False
-    for name, logs in runs.items():
+    for k, (name, logs) in enumerate(runs.items()):
+        style = {"label": name, "linestyle": ("-", "--", "-.", ":")[k % 4],
+                 "color": f"C{k % 10}"}
         t = logs["time"]
         position_error, rotation_error = object_errors(scenario, logs)
         internal = internal_wrench_errors(logs)
         arms = internal.shape[1] // 6
         internal_force = np.max([np.linalg.norm(internal[:, 6 * i:6 * i + 3], axis=1)
                                  for i in range(arms)], axis=0)
-        axes[0].semilogy(t, np.maximum(np.linalg.norm(position_error, axis=1), 1e-9), label=name)
-        axes[1].semilogy(t, np.maximum(np.linalg.norm(rotation_error, axis=1), 1e-9), label=name)
-        axes[2].semilogy(t, np.maximum(internal_force, 1e-6), label=name)
+        axes[0].semilogy(t, np.maximum(np.linalg.norm(position_error, axis=1), 1e-9), **style)
+        axes[1].semilogy(t, np.maximum(np.linalg.norm(rotation_error, axis=1), 1e-9), **style)
+        axes[2].semilogy(t, np.maximum(internal_force, 1e-6), **style)
         if not command_drawn:
-            axes[3].plot(t, commanded_normal_force(scenario, logs), "k--", label="commanded")
+            axes[3].plot(t, commanded_normal_force(scenario, logs), color="k", linewidth=3,
+                         alpha=0.3, label="commanded")
             command_drawn = True
-        axes[3].plot(t, contact_normal_force(scenario, logs), label=name)
+        axes[3].plot(t, contact_normal_force(scenario, logs), **style)
     axes[0].set_ylabel("object position\nerror (m)")
     axes[1].set_ylabel("object orientation\nerror (rad)")
     axes[2].set_ylabel("internal force error\n(largest arm, N)")

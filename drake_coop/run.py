@@ -21,6 +21,7 @@ from pydrake.common.schema import Transform
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.analysis import closed_loop_multipliers, initial_spectral_radius, spectral_radius
+from drake_coop.diagrams.controllers import controller_name
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram, derived_signals
 from drake_coop.errors import ConfigError
 from drake_coop.integration import resolve_simulator_config
@@ -163,16 +164,21 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     radius = initial_spectral_radius(hold.diagram, period, resolve_simulator_config(
         hold.diagram, period, held.simulation.simulator))
     if not _acceptable(radius, built):
-        grasp = scenario.plant.grasp
+        grasp, env = scenario.plant.grasp, scenario.plant.environment
+        cause = ("the internal impedance, tuned at the start (eq. (22)), no longer fits the arms "
+                 "there; " if built.controller.tuning is not None else "")
+        on_surface = held.task.final_position[2] - scenario.plant.ball.radius <= env.height + 1e-6
         raise ConfigError(
-            f"the sampled closed loop is unstable at the end of the commanded motion "
-            f"(t = {scenario.task.motion_end:g} s): one-tick spectral radius {radius:.4f}, must "
-            f"be < 1; the internal impedance, tuned at the start (eq. (22)), no longer fits the "
-            f"arms there (plant.grasp.translational_stiffness = "
+            f"the sampled closed loop of {controller_name(scenario.controller)} is unstable at "
+            f"the end of the commanded motion (t = {scenario.task.motion_end:g} s"
+            f"{', the ball on the surface' if on_surface else ''}): one-tick spectral radius "
+            f"{radius:.4f}, must be < 1; {cause}plant.grasp.translational_stiffness = "
             f"{grasp.translational_stiffness:g} N/m, plant.grasp.damping_ratio = "
             f"{grasp.damping_ratio:g}, controller.rate = {1.0 / period:g} Hz, "
-            f"task.rotation_deg = {scenario.task.rotation_deg:g}); a softer or better damped "
-            f"grasp, a faster controller or a smaller turn is needed")
+            f"task.rotation_deg = {scenario.task.rotation_deg:g}"
+            f"{f', plant.environment.stiffness = {env.stiffness:g} N/m' if on_surface else ''}"
+            f"; a softer or better damped grasp, a faster controller, a smaller turn or other "
+            f"gains are needed")
     return radius
 
 

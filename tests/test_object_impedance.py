@@ -384,3 +384,15 @@ def test_set_impedance_retunes_a_built_diagram():
     stage.set_impedance(context, inertia=inertia, damping=damping, stiffness=2.0 * stiffness)
     after = stage.GetOutputPort("object_motion").Eval(context)[18:24]
     np.testing.assert_allclose(after, 2.0 * before, rtol=1e-9, atol=1e-12)
+
+
+def test_a_stiffer_surface_is_refused_before_the_run_naming_the_surface():
+    """Its measured contact force comes back a tick late: on a 2e4 N/m surface the loop held at
+    the end of the motion (the ball on the surface) is unstable, and the refusal says where."""
+    scenario = Scenario(controller=ObjectImpedance())
+    scenario.plant.environment.stiffness = 2e4
+    with pytest.raises(ConfigError, match=r"ObjectImpedance is unstable at the end of the "
+                                          r"commanded motion \(t = 0\.5 s, the ball on the "
+                                          r"surface\): one-tick spectral radius 1\.0\d+, must be < 1; plant"
+                                          r".*plant\.environment\.stiffness = 20000 N/m"):
+        run_scenario(scenario)

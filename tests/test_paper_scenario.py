@@ -209,8 +209,10 @@ def _three_arms_on_stiff_sensors():
 def test_a_loop_unstable_at_the_end_of_the_motion_is_refused_before_the_run():
     """Three arms on 1e6 N/m sensors: stable at the start (ρ = 0.991), but with the impedance
     tuned there, held at the turned end pose ρ = 1.13 (re-tuned there it would be 0.991)."""
-    with pytest.raises(ConfigError, match=r"unstable at the end of the commanded motion "
-                                          r"\(t = 0\.5 s\): one-tick spectral radius 1\.1\d+"):
+    with pytest.raises(ConfigError, match=r"HeckCascade is unstable at the end of the commanded "
+                                          r"motion \(t = 0\.5 s, the ball on the surface\): "
+                                          r"one-tick spectral radius 1\.1\d+, must be < 1; the internal "
+                                          r"impedance, tuned at the start"):
         run_scenario(_three_arms_on_stiff_sensors())
     turned_less = _three_arms_on_stiff_sensors()
     turned_less.task.rotation_deg = 0.0
