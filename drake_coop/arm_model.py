@@ -7,7 +7,10 @@ geometric Jacobian J_i(q_i) of eq. (1) and J̇_i q̇_i. :class:`ArmModel` comput
 so every quantity is expressed in the world frame like the paper's.
 
 Order convention: the paper orders twists [v; ω] and wrenches [f; μ]; Drake orders spatial vectors
-[ω; v]. :meth:`ArmModel.jacobian` and :meth:`ArmModel.bias_acceleration` return the paper order.
+[ω; v]. :meth:`ArmModel.jacobian` and :meth:`ArmModel.bias_acceleration` return the paper order
+(converted by :mod:`drake_coop.spatial`), :meth:`ArmModel.spatial_jacobian` and
+:meth:`ArmModel.spatial_bias_acceleration` Drake's (for the per-tick kernels, which convert
+themselves).
 
 Where the arm's state lives. A stage that needs the model in a simulation keeps a context of the
 arm's plant as a *cache entry of its own context* (:meth:`ArmModel.declare_arm_context`, as Drake's
@@ -27,6 +30,7 @@ from pydrake.systems.framework import CacheEntry, InputPort, LeafSystem, ValuePr
 
 from drake_coop import models
 from drake_coop.errors import NonFiniteSignalError
+from drake_coop.spatial import jacobian_to_paper, to_paper
 
 
 class ArmModel:
@@ -138,13 +142,11 @@ class ArmModel:
 
     def jacobian(self, context=None) -> np.ndarray:
         """J_i, eq. (1): [v_i; ω_i] = J_i q̇_i for the tool frame origin, world frame (6 x 6)."""
-        J_drake = self.spatial_jacobian(context)
-        return np.concatenate((J_drake[3:], J_drake[:3]))
+        return jacobian_to_paper(self.spatial_jacobian(context))
 
     def bias_acceleration(self, context=None) -> np.ndarray:
         """J̇_i q̇_i in paper order [a; α] for the tool frame origin, world frame (6,)."""
-        coefficients = self.spatial_bias_acceleration(context)  # [α; a]
-        return np.concatenate((coefficients[3:], coefficients[:3]))
+        return to_paper(self.spatial_bias_acceleration(context))  # from Drake's [α; a]
 
     def inertial_torques(self, joint_acceleration: np.ndarray, context=None) -> np.ndarray:
         """M_i q̈_i + C_i q̇_i for the given q̈_i, in one recursive Newton–Euler pass (6,)."""

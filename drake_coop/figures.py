@@ -23,6 +23,7 @@ from drake_coop.results import (
     object_errors,
 )
 from drake_coop.signals import rotation_matrices
+from drake_coop.spatial import ANG, LINEAR, SPATIAL_SIZE
 
 _AXES = ("x", "y", "z")
 
@@ -72,15 +73,16 @@ def figure_4(result: RunResult, arm: int = 0):
     logs = result.logs
     t = logs["time"]
     name = result.scenario.plant.arms[arm].name
-    desired = logs["desired_internal_wrenches"][:, 6 * arm:6 * arm + 6]
-    error = internal_wrench_errors(logs)[:, 6 * arm:6 * arm + 6]  # h_Id − h_I
+    arm_part = slice(SPATIAL_SIZE * arm, SPATIAL_SIZE * (arm + 1))
+    desired = logs["desired_internal_wrenches"][:, arm_part]
+    error = internal_wrench_errors(logs)[:, arm_part]  # h_Id − h_I, [f; μ]
     figure = Figure(figsize=(7, 9))
     axes = figure.subplots(4, 1, sharex=True)
     for k in range(3):
         x = _AXES[k]
         axes[0].plot(t, desired[:, k], label=fr"$f_{{Id,{x}}}$ {name}")
         axes[2].plot(t, error[:, k], label=fr"$f_{{Id,{x}}} - f_{{I,{x}}}$")
-        axes[3].plot(t, error[:, 3 + k], label=fr"$\mu_{{Id,{x}}} - \mu_{{I,{x}}}$")
+        axes[3].plot(t, error[:, ANG + k], label=fr"$\mu_{{Id,{x}}} - \mu_{{I,{x}}}$")
     axes[1].plot(t, commanded_normal_force(result.scenario, logs), "--",
                  label="commanded $f_{ext,c}$")
     axes[1].plot(t, contact_normal_force(result.scenario, logs),
@@ -128,9 +130,10 @@ def comparison(scenario, runs: dict[str, dict[str, np.ndarray]]) -> Figure:
         t = logs["time"]
         position_error, rotation_error = object_errors(scenario, logs)
         internal = internal_wrench_errors(logs)
-        arms = internal.shape[1] // 6
-        internal_force = np.max([np.linalg.norm(internal[:, 6 * i:6 * i + 3], axis=1)
-                                 for i in range(arms)], axis=0)
+        arms = internal.shape[1] // SPATIAL_SIZE
+        internal_force = np.max([
+            np.linalg.norm(internal[:, SPATIAL_SIZE * i:SPATIAL_SIZE * (i + 1)][:, LINEAR], axis=1)
+            for i in range(arms)], axis=0)
         axes[0].semilogy(t, np.maximum(np.linalg.norm(position_error, axis=1), 1e-9), **style)
         axes[1].semilogy(t, np.maximum(np.linalg.norm(rotation_error, axis=1), 1e-9), **style)
         axes[2].semilogy(t, np.maximum(internal_force, 1e-6), **style)

@@ -13,10 +13,13 @@ with L = L(R_f, R_l) of eq. (9) (so that ė really is de/dt, see :mod:`drake_coo
   (ξ̃ and L̃ of (13), (15) are ξ and L with R_ir in place of R_i);
 * the external impedance, eqs. (16)–(18): leader x_oc, follower x_od, w the contact-wrench error.
 
-:func:`follower_acceleration` solves this law for the follower's acceleration [a_f; α_f];
-:func:`integrate_motion` advances a follower state by one controller period; :func:`tuned_impedance`
-is the tuning guideline of eqs. (22)–(24). The stages run the first two as the compiled kernels
-:func:`follower_law` and :func:`integrate_follower` (:mod:`drake_coop.jit`), on their port vectors.
+:func:`follower_acceleration` solves this law for the follower's acceleration [a_f; α_f] (and
+returns [e; ė], laid out as :data:`ERROR`, :data:`ERROR_RATE` say); :func:`integrate_motion`
+advances a follower state by one controller period; :func:`tuned_impedance` is the tuning
+guideline of eqs. (22)–(24). The stages run the first two as the compiled kernels
+:func:`follower_law` and :func:`integrate_follower` (:mod:`drake_coop.jit`), on their port vectors
+(:mod:`drake_coop.signals`); :func:`rotation_from_rotation_vector` is the exponential map that
+:func:`integrate_follower` turns with.
 """
 
 import math
@@ -25,16 +28,25 @@ import numpy as np
 
 from drake_coop.errors import NonFiniteSignalError, OrientationErrorTooLarge
 from drake_coop.jit import kernel
-from drake_coop.signals import pack_motion
-from drake_coop.so3 import cross3, orientation_error, rotate, rotate_transposed
+from drake_coop.signals import (
+    ANGULAR_ACCELERATION,
+    ANGULAR_VELOCITY,
+    FOLLOWER_STATE_SIZE,
+    MOTION_A,
+    MOTION_P,
+    MOTION_R,
+    MOTION_V,
+    POSITION,
+    ROTATION,
+    TWIST,
+    pack_motion,
+)
+from drake_coop.so3 import cross3, rotate, rotate_transposed
+from drake_coop.spatial import ANG, ANGULAR, LIN, SPATIAL_SIZE
 
-
-def pose_error(p_follower, R_follower, p_leader, R_leader) -> np.ndarray:
-    """e = [p_l − p_f; ξ(R_f, R_l)] (6,), the pose error of eqs. (8), (13), (17)."""
-    error = np.empty(6)
-    error[:3] = p_leader - p_follower
-    error[3:] = orientation_error(R_follower, R_leader)
-    return error
+#: The law's errors [e (6); ė (6)], e = [p_l − p_f; ξ(R_f, R_l)] of eqs. (8), (13), (17) and its
+#: rate, both in the paper's order: where e and ė start, and the size.
+ERROR, ERROR_RATE, ERRORS_SIZE = 0, SPATIAL_SIZE, 2 * SPATIAL_SIZE
 
 
 def follower_acceleration(
@@ -53,11 +65,11 @@ def follower_acceleration(
     p_l, R_l, twist_l, acceleration_l = leader
     p_f, R_f, twist_f = follower
     leader_vector = pack_motion(p_l, R_l, twist_l, acceleration_l)
-    acceleration, errors = np.empty(6), np.empty(12)
+    acceleration, errors = np.empty(SPATIAL_SIZE), np.empty(ERRORS_SIZE)
     status = follower_law(
         leader_vector, _vector(p_f), _matrix(R_f), _vector(twist_f), _matrix(inverse_inertia),
         _matrix(damping), _matrix(stiffness),
-        np.zeros(6) if wrench is None else _vector(wrench), acceleration, errors)
+        np.zeros(SPATIAL_SIZE) if wrench is None else _vector(wrench), acceleration, errors)
     if status != LAW_OK:
         raise law_failure(status, R_l, R_f)
     return acceleration, errors
@@ -114,55 +126,57 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
     is written out in the closed forms of :mod:`drake_coop.so3` in Q = R_l R_fᵀ:
     L = ½(tr Q I − Qᵀ), Lᵀω_l − Lω_f = ½(tr Q (ω_l − ω_f) − Q ω_l + Qᵀ ω_f),
     Q̇ = Λ(ω_l)Q − QΛ(ω_f), tr Q̇ = −2 (ω_l − ω_f)·ξ; ``tests/test_impedance.py`` checks it
-    against :func:`~drake_coop.so3.angle_axis_L`, :func:`~drake_coop.so3.angle_axis_L_dot`.
+    against the literal L and L̇ of ``tests/oracles.py``.
     """
-    Q = np.empty((3, 3))  # R_l is the leader's entries 3..11, row-major
+    Q = np.empty((3, 3))  # R_l is the leader's rotation entries, row-major
     for i in range(3):
+        row = MOTION_R + 3 * i
         for j in range(3):
-            Q[i, j] = (leader[3 + 3 * i] * R_f[j, 0] + leader[4 + 3 * i] * R_f[j, 1]
-                       + leader[5 + 3 * i] * R_f[j, 2])
+            Q[i, j] = (leader[row] * R_f[j, 0] + leader[row + 1] * R_f[j, 1]
+                       + leader[row + 2] * R_f[j, 2])
     trace = Q[0, 0] + Q[1, 1] + Q[2, 2]
     if trace < _MIN_TRACE:  # cos θ = (tr Q − 1) / 2
         return LAW_ORIENTATION_TOO_LARGE
-    w_l = leader[15:18]
-    w_f = twist_f[3:6]
+    w_l = leader[ANGULAR_VELOCITY]
+    w_f = twist_f[ANGULAR]
     dw = w_l - w_f
     Q_w_l = rotate(Q, w_l)
     QT_w_f = rotate_transposed(Q, w_f)
-    errors[3] = 0.5 * (Q[2, 1] - Q[1, 2])
-    errors[4] = 0.5 * (Q[0, 2] - Q[2, 0])
-    errors[5] = 0.5 * (Q[1, 0] - Q[0, 1])
+    xi = ERROR + ANG  # where ξ(R_f, R_l) = ½ vee(Q − Qᵀ) goes in [e; ė]
+    errors[xi] = 0.5 * (Q[2, 1] - Q[1, 2])
+    errors[xi + 1] = 0.5 * (Q[0, 2] - Q[2, 0])
+    errors[xi + 2] = 0.5 * (Q[1, 0] - Q[0, 1])
     for i in range(3):
-        errors[i] = leader[i] - p_f[i]
-        errors[6 + i] = leader[12 + i] - twist_f[i]
-        errors[9 + i] = 0.5 * (trace * dw[i] - Q_w_l[i] + QT_w_f[i])
-    minus_target = np.empty(6)  # B ė + S e − w
-    for r in range(6):
+        errors[ERROR + LIN + i] = leader[MOTION_P + i] - p_f[i]
+        errors[ERROR_RATE + LIN + i] = leader[MOTION_V + i] - twist_f[LIN + i]
+        errors[ERROR_RATE + ANG + i] = 0.5 * (trace * dw[i] - Q_w_l[i] + QT_w_f[i])
+    minus_target = np.empty(SPATIAL_SIZE)  # B ė + S e − w
+    for r in range(SPATIAL_SIZE):
         total = -wrench[r]
-        for c in range(6):
-            total += damping[r, c] * errors[6 + c] + stiffness[r, c] * errors[c]
+        for c in range(SPATIAL_SIZE):
+            total += damping[r, c] * errors[ERROR_RATE + c] + stiffness[r, c] * errors[ERROR + c]
         minus_target[r] = total
-    minus_y = np.empty(6)  # −y = −D⁻¹(w − B ė − S e)
-    for r in range(6):
+    minus_y = np.empty(SPATIAL_SIZE)  # −y = −D⁻¹(w − B ė − S e)
+    for r in range(SPATIAL_SIZE):
         total = 0.0
-        for c in range(6):
+        for c in range(SPATIAL_SIZE):
             total += inverse_inertia[r, c] * minus_target[c]
         minus_y[r] = total
     # L̇ᵀω_l − L̇ω_f = ½(tr Q̇ (ω_l − ω_f) − Q̇ ω_l + Q̇ᵀ ω_f), where
     # Q̇ω_l = ω_l × Qω_l − Q(ω_f × ω_l) and Q̇ᵀω_f = Qᵀ(ω_f × ω_l) + ω_f × Qᵀω_f.
-    trace_dot = -2.0 * (dw[0] * errors[3] + dw[1] * errors[4] + dw[2] * errors[5])
+    trace_dot = -2.0 * (dw[0] * errors[xi] + dw[1] * errors[xi + 1] + dw[2] * errors[xi + 2])
     w_f_x_w_l = cross3(w_f, w_l)
     Q_dot_w_l = cross3(w_l, Q_w_l) - rotate(Q, w_f_x_w_l)
     Q_dot_T_w_f = rotate_transposed(Q, w_f_x_w_l) + cross3(w_f, QT_w_f)
-    alpha_l = leader[21:24]
+    alpha_l = leader[ANGULAR_ACCELERATION]
     Q_alpha_l = rotate(Q, alpha_l)
     # right-hand side: L̇ᵀω_l − L̇ω_f + Lᵀα_l − y_α, with Lᵀα = ½(tr Q α − Qα)
     rhs = np.empty(3)
     for i in range(3):
         rhs[i] = (0.5 * (trace_dot * dw[i] - Q_dot_w_l[i] + Q_dot_T_w_f[i])
-                  + 0.5 * (trace * alpha_l[i] - Q_alpha_l[i]) + minus_y[3 + i])
-        acceleration[i] = leader[18 + i] + minus_y[i]
-    if not solve_L(Q, trace, rhs, acceleration[3:6]):
+                  + 0.5 * (trace * alpha_l[i] - Q_alpha_l[i]) + minus_y[ANG + i])
+        acceleration[LIN + i] = leader[MOTION_A + i] + minus_y[LIN + i]
+    if not solve_L(Q, trace, rhs, acceleration[ANGULAR]):
         return LAW_L_SINGULAR
     for value in acceleration:  # a NaN trace passes the angle test above and lands here
         if not math.isfinite(value):
@@ -236,26 +250,28 @@ def rotation_from_rotation_vector(rotation_vector) -> np.ndarray:
 
 @kernel
 def integrate_follower(state, acceleration, dt, out):
-    """One semi-implicit Euler step on SE(3) of a follower state [p (3); R (9, row-major); twist]:
-    twist += dt·acc, then p += dt·v, R ← exp(dt ω) R, written into ``out`` (18, not ``state``).
+    """One semi-implicit Euler step on SE(3) of a follower state [p (3); R (9, row-major); twist]
+    (:mod:`drake_coop.signals`): twist += dt·acc, then p += dt·v, R ← exp(dt ω) R, written into
+    ``out`` (18, not ``state``).
 
     World-frame angular velocity, so the rotation increment multiplies from the left.
     """
-    twist = np.empty(6)
-    for i in range(6):
-        twist[i] = state[12 + i] + dt * acceleration[i]
-    turn_rotation(dt * twist[3], dt * twist[4], dt * twist[5], state[3:12], out[3:12])
+    twist = np.empty(SPATIAL_SIZE)
+    for i in range(SPATIAL_SIZE):
+        twist[i] = state[MOTION_V + i] + dt * acceleration[i]
+    turn_rotation(dt * twist[ANG], dt * twist[ANG + 1], dt * twist[ANG + 2], state[ROTATION],
+                  out[ROTATION])
     for i in range(3):
-        out[i] = state[i] + dt * twist[i]
-    out[12:18] = twist
+        out[MOTION_P + i] = state[MOTION_P + i] + dt * twist[LIN + i]
+    out[TWIST] = twist
 
 
 def integrate_motion(p, R, twist, acceleration, dt: float):
     """:func:`integrate_follower` on (p, R, twist); returns new (p, R, twist) arrays."""
     state = np.concatenate((np.ravel(p), np.ravel(R), np.ravel(twist))).astype(np.float64)
-    new = np.empty(18)
+    new = np.empty(FOLLOWER_STATE_SIZE)
     integrate_follower(state, _vector(acceleration), float(dt), new)
-    return new[:3], new[3:12].reshape(3, 3), new[12:]
+    return new[POSITION], new[ROTATION].reshape(3, 3), new[TWIST]
 
 
 def tuned_impedance(inertia: np.ndarray, stiffness0, damping0) -> tuple[np.ndarray, np.ndarray]:

@@ -21,6 +21,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from drake_coop.arm_model import ArmModel
 from drake_coop.config import ConfigError, PlantConfig, grasp_frame_pose
 from drake_coop.cooperative_kinematics import object_jacobian
+from drake_coop.spatial import ANGULAR, LINEAR
 
 #: Largest accepted condition number of an arm's Jacobian at its initial configuration.
 MAX_JACOBIAN_CONDITION = 200.0
@@ -59,8 +60,9 @@ def solve_arm_inverse_kinematics(
         raise UnreachableGraspError(
             f"{label}: no joint positions reach the grasp pose (position "
             f"{np.round(X_WE.translation(), 4).tolist()} m); the closest found misses by "
-            f"{np.linalg.norm(error[:3]):.3g} m and {np.linalg.norm(error[3:]):.3g} rad — move the "
-            f"arm's base_pose, the grasp_point or ball.initial_pose, or change initial_guess_deg"
+            f"{np.linalg.norm(error[LINEAR]):.3g} m and {np.linalg.norm(error[ANGULAR]):.3g} rad — "
+            f"move the arm's base_pose, the grasp_point or ball.initial_pose, or change "
+            f"initial_guess_deg"
         )
     q = np.arctan2(np.sin(q), np.cos(q))  # the joints are revolute: wrap into (-pi, pi]
     outside = (q < arm.position_lower_limits) | (q > arm.position_upper_limits)
@@ -98,8 +100,9 @@ def preloaded_ball_pose(config: PlantConfig, X_WO: RigidTransform) -> RigidTrans
     sticks = np.array([X_WO.translation() - (X_WO @ X_OG).translation() for X_OG in X_OGs])
     weight = np.array([0.0, 0.0, -config.ball.mass * config.gravity, 0.0, 0.0, 0.0])
     deflection = np.linalg.solve(grasp_stiffness_on_object(config, sticks), weight)
-    rotation = RotationMatrix(AngleAxis(np.linalg.norm(deflection[3:]), _unit(deflection[3:])))
-    return RigidTransform(rotation @ X_WO.rotation(), X_WO.translation() + deflection[:3])
+    turn = deflection[ANGULAR]
+    rotation = RotationMatrix(AngleAxis(np.linalg.norm(turn), _unit(turn)))
+    return RigidTransform(rotation @ X_WO.rotation(), X_WO.translation() + deflection[LINEAR])
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

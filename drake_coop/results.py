@@ -20,6 +20,14 @@ from drake_coop.diagrams.controllers import controller_name
 from drake_coop.scenario import Scenario
 from drake_coop.signals import POSITION, rotation_matrices
 from drake_coop.so3 import orientation_error
+from drake_coop.spatial import (
+    ANGULAR,
+    BALL_POSITION,
+    BALL_QUATERNION,
+    DRAKE_LINEAR,
+    LINEAR,
+    SPATIAL_SIZE,
+)
 
 #: Figures are the largest over this window at the end of each phase (s).
 SUMMARY_WINDOW = 0.05
@@ -67,7 +75,7 @@ def force_commanded_positions(scenario: Scenario, logs: dict[str, np.ndarray]) -
     ``plant.environment.stiffness``, gives the commanded contact force f_c. The object's
     position error is measured from there (on the surface, f_c = 0, it is x_oc,t itself)."""
     normal = surface_normal(scenario.plant)
-    force = -(logs["commanded_contact_wrench"][:, :3] @ normal)
+    force = -(logs["commanded_contact_wrench"][:, LINEAR] @ normal)
     shift = (force / scenario.plant.environment.stiffness)[:, None] * normal
     return logs["commanded_motion"][:, POSITION] - shift
 
@@ -77,11 +85,13 @@ def object_errors(scenario: Scenario,
     """(Δx_oc,t, ξ_oc) per sample: the object's position and orientation errors of Fig. 3.
 
     Δx_oc,t is measured from :func:`force_commanded_positions`, ξ_oc = ξ(R_o, R_oc) of eq. (8);
-    the ball's pose comes from its logged state [quaternion; position; ω; v] (Drake's order).
+    the ball's pose comes from its logged state [quaternion; position; ω; v] (Drake's order,
+    :mod:`drake_coop.spatial`).
     """
     ball = logs["ball_state"]
-    position_error = force_commanded_positions(scenario, logs) - ball[:, 4:7]
-    quaternions = ball[:, :4] / np.linalg.norm(ball[:, :4], axis=1, keepdims=True)
+    position_error = force_commanded_positions(scenario, logs) - ball[:, BALL_POSITION]
+    quaternions = ball[:, BALL_QUATERNION]
+    quaternions = quaternions / np.linalg.norm(quaternions, axis=1, keepdims=True)
     R_ball = np.array([RotationMatrix(Quaternion(q)).matrix() for q in quaternions])
     R_commanded = rotation_matrices(logs["commanded_motion"].T)
     rotation_error = np.array([orientation_error(R, Rc) for R, Rc in zip(R_ball, R_commanded,
@@ -91,13 +101,14 @@ def object_errors(scenario: Scenario,
 
 def contact_normal_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.ndarray:
     """The actual normal contact force (N) per sample: the plant's contact force on the ball
-    along the surface normal, i.e. how hard the ball presses into the surface."""
-    return logs["ball_contact_wrench"][:, 3:6] @ surface_normal(scenario.plant)
+    along the surface normal, i.e. how hard the ball presses into the surface (the force half of
+    the logged [τ; f], Drake's order)."""
+    return logs["ball_contact_wrench"][:, DRAKE_LINEAR] @ surface_normal(scenario.plant)
 
 
 def commanded_normal_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.ndarray:
     """The commanded normal contact force (N) per sample (h_ext,c points into the surface)."""
-    return -(logs["commanded_contact_wrench"][:, :3] @ surface_normal(scenario.plant))
+    return -(logs["commanded_contact_wrench"][:, LINEAR] @ surface_normal(scenario.plant))
 
 
 def internal_wrench_errors(logs: dict[str, np.ndarray]) -> np.ndarray:
@@ -136,9 +147,10 @@ def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
             "object_position_error_m": _largest_norm(position_error[window]),
             "object_orientation_error_rad": _largest_norm(rotation_error[window]),
             "internal_force_error_N": [
-                _largest_norm(internal_error[window, 6 * i:6 * i + 3]) for i in range(len(arms))],
+                _largest_norm(_arm_part(internal_error[window], i)[:, LINEAR])
+                for i in range(len(arms))],
             "internal_moment_error_Nm": [
-                _largest_norm(internal_error[window, 6 * i + 3:6 * i + 6])
+                _largest_norm(_arm_part(internal_error[window], i)[:, ANGULAR])
                 for i in range(len(arms))],
             "internal_force_commanded_N": scenario.task.squeeze_force,
             "contact_force_N": float(actual[window].max()),
@@ -180,6 +192,11 @@ def commands_met(summary: dict) -> bool:
     """True when the run reached the end of both phases and every verdict in both is met."""
     return all(summary.get(phase) is not None and summary[phase]["verdicts"]["met"]
                for phase in ("free", "contact"))
+
+
+def _arm_part(stacked: np.ndarray, arm: int) -> np.ndarray:
+    """Arm ``arm``'s wrench (N, 6, [f; μ]) of stacked per-arm wrenches (N, 6n)."""
+    return stacked[:, SPATIAL_SIZE * arm:SPATIAL_SIZE * (arm + 1)]
 
 
 def _largest_norm(vectors: np.ndarray) -> float:

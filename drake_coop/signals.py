@@ -8,18 +8,36 @@ world frame and the paper's order:
 
 p is the frame origin's position, R its rotation matrix, [v; ω] its twist and [a; α] its
 acceleration (of the origin; angular acceleration). Poses are carried as R rather than a
-quaternion so that loggers record exactly what the controllers use.
+quaternion so that loggers record exactly what the controllers use. A stage that integrates a
+*follower* motion keeps its first 18 entries, [p; R; v; ω], as its state
+(:data:`FOLLOWER_STATE_SIZE`), at the same places.
+
+Kernels index these vectors with the start constants :data:`MOTION_P`, :data:`MOTION_R`,
+:data:`MOTION_V`, :data:`MOTION_W`, :data:`MOTION_A`, :data:`MOTION_ALPHA` (ints, which numba
+freezes as compile-time constants: ``motion[MOTION_W + i]`` is ω_i, ``motion[MOTION_R + 3 * i + j]``
+is R_ij); numpy code uses the slices. (The halves of a six-vector and the conversion from Drake's
+order are :mod:`drake_coop.spatial`'s.)
 """
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 MOTION_SIZE = 24
+#: A follower's state: the first 18 entries of its motion, [p (3); R (9, row-major); v; ω].
+FOLLOWER_STATE_SIZE = 18
 
-POSITION = slice(0, 3)
-ROTATION = slice(3, 12)
-TWIST = slice(12, 18)
-ACCELERATION = slice(18, 24)
+#: Where each part of a motion (and of a follower state) starts: p, R (row-major), v, ω, a, α.
+MOTION_P, MOTION_R, MOTION_V, MOTION_W, MOTION_A, MOTION_ALPHA = 0, 3, 12, 15, 18, 21
+
+POSITION = slice(MOTION_P, MOTION_P + 3)
+ROTATION = slice(MOTION_R, MOTION_R + 9)
+TWIST = slice(MOTION_V, MOTION_V + 6)
+ACCELERATION = slice(MOTION_A, MOTION_A + 6)
+#: The halves of the twist and of the acceleration.
+VELOCITY = slice(MOTION_V, MOTION_V + 3)
+ANGULAR_VELOCITY = slice(MOTION_W, MOTION_W + 3)
+LINEAR_ACCELERATION = slice(MOTION_A, MOTION_A + 3)
+ANGULAR_ACCELERATION = slice(MOTION_ALPHA, MOTION_ALPHA + 3)
 
 
 def pack_motion(p, R, twist, acceleration, out: np.ndarray | None = None) -> np.ndarray:

@@ -1,13 +1,18 @@
-"""Angle/axis orientation error on SO(3) for the task-space motion controller.
+"""Angle/axis orientation error on SO(3), and the 3-vector kernels of the per-tick laws.
 
 Heck et al. (2013), Sec. III, write the orientation part of the tracking
-error and of the control input (7) with the angle/axis quantities
+error and of the control input (7) with the angle/axis quantities ξ of
+eq. (8), L of eq. (9) and dL/dt. This module holds
 
-* ``skew``                     Λ(z), the cross-product matrix (used in (2), (9));
-* ``orientation_error``        ξ, eq. (8) (and ξ̃ of eq. (13));
-* ``angle_axis_L``             L, eq. (9) (and L̃ of eq. (15));
-* ``angle_axis_L_dot``         dL/dt, which appears in eq. (7);
-* ``angle_axis_L_is_regular``  the condition under which L⁻¹ in (7) exists.
+* ``skew``                 Λ(z), the cross-product matrix (used in (2), (9));
+* ``orientation_error``    ξ, eq. (8) (and ξ̃ of eq. (13)), on numpy arrays: the metrics of
+  a run's logs (:mod:`drake_coop.results`) use it;
+* ``cross3``, ``rotate``, ``rotate_transposed``, ``rotate_by_motion``: the compiled 3-vector
+  algebra the per-tick kernels are written in (:mod:`drake_coop.jit`).
+
+L and dL/dt exist only inside the one kernel that uses them,
+:func:`drake_coop.impedance.follower_law`, in the closed forms below (the literal forms of
+eqs. (8), (9) are the tests' oracles, ``tests/oracles.py``).
 
 Conventions: every vector is expressed in the world frame, and a rotation
 matrix R = [n s a] has columns n, s, a (its frame's x, y, z axes in world).
@@ -20,16 +25,22 @@ Q = Rot(k, θ) with θ ∈ [0, π]. From a × b = vee(b aᵀ − a bᵀ) and
 
     ξ = ½ vee(Q − Qᵀ) = sin(θ) k,
     L = ½ (tr(Q) I − Qᵀ),
-    dξ/dt = Lᵀ ω_ref − L ω.
+    dξ/dt = Lᵀ ω_ref − L ω,
+    dL/dt = ½ (tr(Q̇) I − Q̇ᵀ),   Q̇ = Λ(ω_ref) Q − Q Λ(ω).
 
-The last identity is what eq. (7) needs: the paper prints K_v ξ there, but
+The third identity is what eq. (7) needs: the paper prints K_v ξ there, but
 the damping term must act on dξ/dt. Since Q is normal, so is L, and its
-singular values are cos θ, cos(θ/2), cos(θ/2); det(L) = ½ cos θ (1 + cos θ).
+singular values are cos θ, cos(θ/2), cos(θ/2); det(L) = ½ cos θ (1 + cos θ),
+so L is regular exactly for θ < π/2, cos θ = (tr(Q) − 1) / 2. (The paper's
+condition nᵀn_r, sᵀs_r, aᵀa_r > 0 after eq. (9) follows from θ < π/2 but does
+not imply it: for θ = π/2 about (1, 1, 1)/√3 all three products are 1/3 while
+L is singular; the stages test θ itself, :data:`drake_coop.impedance.MAX_ORIENTATION_ERROR_DEG`.)
 """
 
 import numpy as np
 
 from drake_coop.jit import kernel
+from drake_coop.signals import MOTION_R
 
 
 def skew(z):
@@ -75,74 +86,6 @@ def orientation_error(R, R_ref):
     return 0.5 * np.array([Q[2, 1] - Q[1, 2], Q[0, 2] - Q[2, 0], Q[1, 0] - Q[0, 1]])
 
 
-def angle_axis_L(R, R_ref):
-    """Return the angle/axis matrix L of eq. (9).
-
-    L = −½ (Λ(n_r) Λ(n) + Λ(s_r) Λ(s) + Λ(a_r) Λ(a)) = ½ (tr(Q) I − Qᵀ) with
-    Q = R_ref Rᵀ. It maps angular velocities to the rate of the orientation
-    error: dξ/dt = Lᵀ ω_ref − L ω. L(R, R) = I.
-
-    Args:
-        R: (3, 3) actual rotation matrix [n s a].
-        R_ref: (3, 3) reference rotation matrix [n_r s_r a_r].
-
-    Returns:
-        (3, 3) float64 array L.
-    """
-    Q_transpose = R @ R_ref.T
-    L = -0.5 * Q_transpose
-    L.flat[::4] += 0.5 * np.trace(Q_transpose)  # flat[::4] is the diagonal.
-    return L
-
-
-def angle_axis_L_dot(R, R_ref, omega, omega_ref):
-    """Return dL/dt, the time derivative of L (eq. (9)) used in eq. (7).
-
-    With Q = R_ref Rᵀ and world-frame angular velocities, Ṙ = Λ(ω) R and
-    Ṙ_ref = Λ(ω_ref) R_ref give Q̇ = Λ(ω_ref) Q − Q Λ(ω), and
-    dL/dt = ½ (tr(Q̇) I − Q̇ᵀ).
-
-    Args:
-        R: (3, 3) actual rotation matrix.
-        R_ref: (3, 3) reference rotation matrix.
-        omega: (3,) angular velocity ω of R, in world.
-        omega_ref: (3,) angular velocity ω_ref of R_ref, in world.
-
-    Returns:
-        (3, 3) float64 array dL/dt.
-    """
-    Q = R_ref @ R.T
-    Q_dot = skew(omega_ref) @ Q - Q @ skew(omega)
-    L_dot = -0.5 * Q_dot.T
-    L_dot.flat[::4] += 0.5 * np.trace(Q_dot)
-    return L_dot
-
-
-def angle_axis_L_is_regular(R, R_ref, min_cos_angle=0.0):
-    """Return True iff cos θ > min_cos_angle, where R_ref Rᵀ = Rot(k, θ).
-
-    With the default ``min_cos_angle = 0`` this is θ < π/2, which is exactly
-    where L of eq. (9) is nonsingular with det(L) > 0; the smallest singular
-    value of L is then cos θ, so a positive ``min_cos_angle`` bounds
-    ‖L⁻¹‖₂ ≤ 1 / min_cos_angle. Here cos θ = (tr(Rᵀ R_ref) − 1) / 2.
-
-    The paper (Sec. III, after eq. (9)) states nᵀn_r, sᵀs_r, aᵀa_r > 0 as the
-    condition for a nonsingular L. That condition follows from θ < π/2 but
-    does not imply it: for θ = π/2 about k = (1, 1, 1)/√3 all three products
-    equal 1/3 while L is singular. This predicate therefore tests θ directly.
-
-    Args:
-        R: (3, 3) actual rotation matrix.
-        R_ref: (3, 3) reference rotation matrix.
-        min_cos_angle: margin in [0, 1).
-
-    Returns:
-        bool.
-    """
-    # np.vdot of two matrices is the sum of elementwise products, tr(Rᵀ R_ref).
-    return bool(0.5 * (np.vdot(R, R_ref) - 1.0) > min_cos_angle)
-
-
 @kernel
 def cross3(a, b):
     """a × b of two 3-vectors (compiled, for the per-tick kernels; np.cross costs ~10 µs)."""
@@ -173,8 +116,9 @@ def rotate_transposed(R, v):
 
 @kernel
 def rotate_by_motion(motion, v):
-    """R v for the rotation R of a motion 24-vector (entries 3..11, row-major; compiled)."""
+    """R v for the rotation R of a motion 24-vector (:mod:`drake_coop.signals`; compiled)."""
     out = np.empty(3)
     for i in range(3):
-        out[i] = motion[3 + 3 * i] * v[0] + motion[4 + 3 * i] * v[1] + motion[5 + 3 * i] * v[2]
+        row = MOTION_R + 3 * i  # R is row-major
+        out[i] = motion[row] * v[0] + motion[row + 1] * v[1] + motion[row + 2] * v[2]
     return out

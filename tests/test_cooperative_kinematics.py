@@ -1,24 +1,38 @@
-"""Property tests for drake_coop.cooperative_kinematics (Heck et al. Sec. II)."""
+"""Property tests for the rigid-grasp kinematics (Heck et al. Sec. II) and the order conventions.
+
+The package's J_oi (:func:`~drake_coop.cooperative_kinematics.object_jacobian`), its wrench split
+and net wrench (:func:`~drake_coop.cooperative_kinematics.split_wrenches_into`), the
+object-to-end-effector kinematics (the kernel of :class:`~drake_coop.systems.ObjectToEndEffectors`)
+and the order conversions (:mod:`drake_coop.spatial`) against Drake's own rigid-body types, numpy
+and the literal formulas of ``tests/oracles.py``.
+"""
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.math import SpatialForce, SpatialVelocity
-
-from drake_coop.cooperative_kinematics import (
-    end_effector_motion,
+from oracles import (
     grasp_sticks,
     net_object_wrench,
-    object_jacobian,
     object_motion,
-    spatial_force_from_wrench,
-    spatial_velocity_from_twist,
-    split_wrenches,
+    spatial_force_of,
+    spatial_velocity_of,
     stacked_object_jacobian,
-    twist_from_spatial_velocity,
-    wrench_from_spatial_force,
+    twist_of,
+    wrench_of,
 )
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialAcceleration, SpatialForce, SpatialVelocity
+
+from drake_coop.cooperative_kinematics import object_jacobian, split_wrenches, split_wrenches_into
+from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
+from drake_coop.spatial import (
+    jacobian_paper_from_drake,
+    jacobian_to_paper,
+    paper_from_drake,
+    to_drake,
+    to_paper,
+)
+from drake_coop.systems.object_kinematics import _end_effector_motions
 from tests.strategies import (
     drake_rotation,
     poses,
@@ -54,22 +68,38 @@ def vee(skew_matrix):
 @PROPERTY
 @given(vectors(1.0), vectors(2.0))
 def test_conversions_reorder_drake_coefficients_into_paper_order(linear, angular):
-    V = SpatialVelocity(w=angular, v=linear)
-    twist = twist_from_spatial_velocity(V)
-    np.testing.assert_array_equal(twist, np.concatenate((linear, angular)))
-    np.testing.assert_array_equal(spatial_velocity_from_twist(twist).get_coeffs(), V.get_coeffs())
-
-    F = SpatialForce(tau=angular, f=linear)
-    wrench = wrench_from_spatial_force(F)
-    np.testing.assert_array_equal(wrench, np.concatenate((linear, angular)))
-    np.testing.assert_array_equal(spatial_force_from_wrench(wrench).get_coeffs(), F.get_coeffs())
+    """The one conversion (:mod:`drake_coop.spatial`) puts the translational half of Drake's
+    SpatialVelocity, SpatialAcceleration and SpatialForce first, and back."""
+    for drake in (SpatialVelocity(w=angular, v=linear), SpatialAcceleration(alpha=angular,
+                                                                            a=linear),
+                  SpatialForce(tau=angular, f=linear)):
+        paper = to_paper(drake.get_coeffs())
+        np.testing.assert_array_equal(paper, np.concatenate((drake.translational(),
+                                                             drake.rotational())))
+        np.testing.assert_array_equal(to_drake(paper), drake.get_coeffs())
+        out = np.empty(6)  # the kernel itself, as the per-tick kernels call it
+        paper_from_drake(drake.get_coeffs(), out)
+        np.testing.assert_array_equal(out, paper)
+    twist = to_paper(SpatialVelocity(w=angular, v=linear).get_coeffs())
+    np.testing.assert_array_equal(twist, twist_of(SpatialVelocity(w=angular, v=linear)))
+    np.testing.assert_array_equal(to_drake(twist), spatial_velocity_of(twist).get_coeffs())
+    wrench = to_paper(SpatialForce(tau=angular, f=linear).get_coeffs())
+    np.testing.assert_array_equal(wrench, wrench_of(SpatialForce(tau=angular, f=linear)))
+    np.testing.assert_array_equal(to_drake(wrench), spatial_force_of(wrench).get_coeffs())
 
 
 @PROPERTY
-@given(poses(), st.lists(poses(), min_size=2, max_size=4))
-def test_grasp_sticks_point_from_end_effectors_to_object_origin(X_WO, X_OEs):
-    expected = [X_WO.translation() - (X_WO @ X_OE).translation() for X_OE in X_OEs]
-    np.testing.assert_allclose(grasp_sticks(X_WO, X_OEs), expected, atol=1e-12)
+@given(vectors(1.0, size=36), vectors(1.0, size=6))
+def test_a_jacobian_in_paper_order_maps_to_the_paper_order_twist(entries, qdot):
+    """J (rows [ω; v], Drake's) -> rows [v; ω]: J_paper q̇ = the paper-order twist of J q̇, for a
+    C- and a Fortran-ordered J (Drake returns the latter)."""
+    J = entries.reshape(6, 6)
+    for layout in (np.ascontiguousarray(J), np.asfortranarray(J)):
+        paper = jacobian_to_paper(layout)
+        np.testing.assert_allclose(paper @ qdot, to_paper(layout @ qdot), rtol=0, atol=1e-14)
+        out = np.empty((6, 6))
+        jacobian_paper_from_drake(layout, out)
+        np.testing.assert_array_equal(out, paper)
 
 
 @PROPERTY
@@ -79,8 +109,8 @@ def test_object_jacobian_transfers_twists_like_a_rigid_body(X_WO, X_OE, V_WO):
     p_OE_W = (X_WO @ X_OE).translation() - X_WO.translation()
     V_WE = V_WO.Shift(p_OE_W)
     np.testing.assert_allclose(
-        object_jacobian(stick) @ twist_from_spatial_velocity(V_WO),
-        twist_from_spatial_velocity(V_WE),
+        object_jacobian(stick) @ twist_of(V_WO),
+        twist_of(V_WE),
         atol=1e-12,
     )
 
@@ -99,7 +129,7 @@ def test_object_jacobian_is_positive_definite_only_for_short_sticks(stick):
 
 @PROPERTY
 @given(sticks_and_wrenches())
-def test_stacked_jacobian_stacks_per_arm_jacobians(sticks_wrenches):
+def test_object_jacobian_is_the_literal_one_of_eq_2(sticks_wrenches):
     sticks, _ = sticks_wrenches
     expected = np.vstack([object_jacobian(stick) for stick in sticks])
     np.testing.assert_array_equal(stacked_object_jacobian(sticks), expected)
@@ -108,6 +138,8 @@ def test_stacked_jacobian_stacks_per_arm_jacobians(sticks_wrenches):
 @PROPERTY
 @given(grasps())
 def test_net_object_wrench_equals_sum_of_drake_forces_shifted_to_object(grasp):
+    """h_o = J_oᵀ h, as the split's kernel reports it, is Drake's sum of the hands' spatial
+    forces shifted to the object's origin (and the literal J_oᵀ h)."""
     X_WO, X_OEs, wrenches = grasp
     sticks = grasp_sticks(X_WO, X_OEs)
     net_about_object_origin = SpatialForce.Zero()
@@ -118,6 +150,9 @@ def test_net_object_wrench_equals_sum_of_drake_forces_shifted_to_object(grasp):
     expected = np.concatenate(
         (net_about_object_origin.translational(), net_about_object_origin.rotational())
     )
+    net = np.empty(6)
+    split_wrenches_into(wrenches, sticks, np.empty_like(wrenches), np.empty_like(wrenches), net)
+    np.testing.assert_allclose(net, expected, atol=1e-10)
     np.testing.assert_allclose(net_object_wrench(wrenches, sticks), expected, atol=1e-10)
     np.testing.assert_allclose(stacked_object_jacobian(sticks).T @ wrenches, expected, atol=1e-10)
 
@@ -161,6 +196,19 @@ def test_squeezing_a_bar_is_purely_internal():
     np.testing.assert_allclose(internal, wrenches, atol=1e-12)
 
 
+def end_effector_motion(X_WO, V_WO, A_WO, X_OE):
+    """The package's rigid-grasp kinematics (the kernel of ObjectToEndEffectors) on Drake's
+    types: (X_WE, V_WE, A_WE) of the frame E fixed to O at X_OE."""
+    motion = pack_motion(X_WO.translation(), X_WO.rotation().matrix(), twist_of(V_WO),
+                         twist_of(A_WO))
+    out = np.empty(MOTION_SIZE)
+    _end_effector_motions(motion, X_OE.translation().reshape(1, 3),
+                          X_OE.rotation().matrix().reshape(1, 3, 3), out)
+    p, R, twist, acceleration = unpack_motion(out)
+    return (RigidTransform(RotationMatrix(R), p), spatial_velocity_of(twist),
+            SpatialAcceleration(alpha=acceleration[3:], a=acceleration[:3]))
+
+
 @PROPERTY
 @given(poses(), spatial_velocities(), spatial_accelerations(), poses())
 def test_end_effector_motion_matches_rigid_body_closed_forms(X_WO, V_WO, A_WO, X_OE):
@@ -185,6 +233,7 @@ def test_end_effector_motion_matches_rigid_body_closed_forms(X_WO, V_WO, A_WO, X
 @PROPERTY
 @given(poses(), spatial_velocities(), spatial_accelerations(), poses())
 def test_object_motion_inverts_end_effector_motion(X_WO, V_WO, A_WO, X_OE):
+    """Drake's shift back from E to O (the oracle) undoes the package's kinematics."""
     X_WO_back, V_WO_back, A_WO_back = object_motion(
         *end_effector_motion(X_WO, V_WO, A_WO, X_OE), X_OE
     )

@@ -8,6 +8,7 @@ followers' semi-implicit Euler step (:mod:`drake_coop.systems.hybrid_force_posit
 
 import numpy as np
 import pytest
+from oracles import selection_matrices
 from pydrake.math import RotationMatrix
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -33,7 +34,6 @@ from drake_coop.systems.hybrid_force_position import (
     integral_step,
     normal_contact_force,
     offset_acceleration,
-    selection_matrices,
 )
 
 PERIOD = 1e-3
@@ -55,6 +55,8 @@ def _commanded_motion():
 # --- 1. The law in plain functions -------------------------------------------------------------
 
 def test_selection_splits_the_normal_from_the_tangent_plane():
+    """Σ = n nᵀ and I − Σ (the oracle the law is checked against below) are complementary
+    projections onto the normal and the tangent plane."""
     selection, complement = selection_matrices(TILTED)
     np.testing.assert_allclose(selection + complement, np.eye(3), atol=1e-15)
     np.testing.assert_allclose(selection @ selection, selection, atol=1e-15)  # projections

@@ -2,33 +2,32 @@
 
 Heck et al. (2013) impose the same second-order error dynamics three times: the motion controller
 (7), (10), the internal impedance (12)–(15) and the external impedance (16)–(21). These tests check
-the hand-optimised solver of that law against a literal implementation from :mod:`drake_coop.so3`,
-check that its [e; ė] really are the error and its rate, that following its acceleration makes the
-error obey the linear ODE, and that the tuning rule (22)–(24) gives the promised modes.
+the hand-optimised solver of that law against a literal implementation with the L and L̇ of
+eq. (9) as printed (``tests/oracles.py``), check that its [e; ė] really are the error and its
+rate, that following its acceleration makes the error obey the linear ODE, that the follower's
+step is the semi-implicit Euler step on SE(3) it claims, and that the tuning rule (22)–(24) gives
+the promised modes.
 """
 
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from oracles import angle_axis_L, angle_axis_L_dot, orientation_error_oracle, pose_error
 
 from drake_coop.impedance import (
     follower_acceleration,
     integrate_motion,
-    pose_error,
     rotation_from_rotation_vector,
     solve_L,
     tuned_impedance,
 )
-from drake_coop.so3 import angle_axis_L, angle_axis_L_dot, orientation_error
 from tests.conftest import damped_response
 from tests.strategies import drake_rotation, rotations, vectors
 
 PROPERTY = settings(max_examples=200, deadline=None)
 #: The law's cases draw ~90 floats each; 100 examples keep each test near a second.
 LAW_PROPERTY = settings(max_examples=100, deadline=None)
-
-
 
 
 @st.composite
@@ -75,7 +74,7 @@ def law_cases(draw):
 
 
 def reference_acceleration(leader, follower, inertia, damping, stiffness, wrench):
-    """The law solved literally with the so3 matrices: ([a_f; α_f], [e; ė]).
+    """The law solved literally with L, L̇ and ξ as printed (the oracles): ([a_f; α_f], [e; ė]).
 
     ë = [a_l − a_f; L̇ᵀω_l + Lᵀα_l − L̇ω_f − Lα_f] must equal D⁻¹(w − B ė − S e).
     """
@@ -84,7 +83,7 @@ def reference_acceleration(leader, follower, inertia, damping, stiffness, wrench
     w_l, w_f = twist_l[3:], twist_f[3:]
     L = angle_axis_L(R_f, R_l)
     L_dot = angle_axis_L_dot(R_f, R_l, w_f, w_l)
-    e = np.concatenate((p_l - p_f, orientation_error(R_f, R_l)))
+    e = np.concatenate((p_l - p_f, orientation_error_oracle(R_f, R_l)))
     e_dot = np.concatenate((twist_l[:3] - twist_f[:3], L.T @ w_l - L @ w_f))
     e_ddot = np.linalg.solve(inertia, wrench - damping @ e_dot - stiffness @ e)
     a_f = acceleration_l[:3] - e_ddot[:3]
@@ -112,6 +111,19 @@ def test_follower_acceleration_matches_the_literal_law(case):
     homogeneous, _ = follower_acceleration(
         leader, follower, np.linalg.inv(inertia), damping, stiffness)
     _assert_close(homogeneous, reference_acceleration(*case[:5], np.zeros(6))[0], 1e-9)
+
+
+@PROPERTY
+@given(vectors(1.0), rotations(), vectors(2.0, 6), vectors(5.0, 6), st.floats(1e-4, 1e-2))
+def test_integrate_motion_is_a_semi_implicit_euler_step_on_se3(p, R, twist, acceleration, dt):
+    """twist⁺ = twist + dt acc, then p⁺ = p + dt v⁺ and R⁺ = exp(Λ(dt ω⁺)) R (world frame), with
+    Drake's AngleAxis for the exponential."""
+    new_p, new_R, new_twist = integrate_motion(p, R, twist, acceleration, dt)
+    expected_twist = twist + dt * acceleration
+    np.testing.assert_allclose(new_twist, expected_twist, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(new_p, p + dt * expected_twist[:3], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(new_R, drake_rotation(dt * expected_twist[3:]) @ R, rtol=0,
+                               atol=1e-14)
 
 
 def _advance(leader, follower, follower_acc, dt):

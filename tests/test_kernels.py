@@ -13,14 +13,12 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from oracles import end_effector_motion, net_object_wrench, twist_of
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialAcceleration
 
 from drake_coop.arm_model import ArmModel
-from drake_coop.cooperative_kinematics import (
-    end_effector_motion,
-    net_object_wrench,
-    split_wrenches,
-)
+from drake_coop.cooperative_kinematics import split_wrenches
 from drake_coop.impedance import follower_acceleration
 from drake_coop.signals import pack_motion, unpack_motion
 from drake_coop.systems.commanded_task import CommandedTask
@@ -41,9 +39,7 @@ PROPERTY = settings(max_examples=100, deadline=None)
 
 def _motion_of(X, V, A):
     """The motion 24-vector of a Drake pose, SpatialVelocity and SpatialAcceleration."""
-    return pack_motion(X.translation(), X.rotation().matrix(),
-                       np.concatenate((V.translational(), V.rotational())),
-                       np.concatenate((A.translational(), A.rotational())))
+    return pack_motion(X.translation(), X.rotation().matrix(), twist_of(V), twist_of(A))
 
 
 def _fixed_output(system, port, **inputs):
@@ -187,6 +183,20 @@ def test_motion_controller_torque_is_eq_6(dq, v, dp, dphi, twist_r, acceleration
     assume(np.all(np.abs(expected) <= model.torque_limits))  # clipping is tested elsewhere
     np.testing.assert_allclose(_controller_torque(q, v, reference, wrench), expected,
                                rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+
+
+@PROPERTY
+@given(vectors(0.2, 6), vectors(0.5, 6))
+def test_arm_model_jacobian_and_bias_are_in_paper_order(dq, v):
+    """J_i q̇_i is [v; ω] of Drake's tool-frame spatial velocity and J̇_i q̇_i is [a; α] of its bias
+    acceleration, each read through Drake's own accessors (the per-tick kernel converts the same
+    Drake-order arrays with the same kernels, :mod:`drake_coop.spatial`)."""
+    model = _MODEL
+    model.set_state(Q0 + dq, v)
+    V_WE = model.tool_frame.CalcSpatialVelocityInWorld(model.context)
+    np.testing.assert_allclose(model.jacobian() @ v, twist_of(V_WE), rtol=0, atol=1e-12)
+    bias = SpatialAcceleration(model.spatial_bias_acceleration())
+    np.testing.assert_array_equal(model.bias_acceleration(), twist_of(bias))
 
 
 def test_motion_controller_refuses_a_singular_jacobian():

@@ -1,8 +1,8 @@
 """Object impedance control (Schneider & Cannon 1992; Caccavale et al. 2008), the baseline.
 
 * the law's plain functions against independent computations: the impedance (c) with Drake's
-  quaternion and :func:`~drake_coop.so3.orientation_error`, Newton–Euler (d), and the
-  distribution (e) against numpy's pseudo-inverse of J_oᵀ and :func:`split_wrenches`;
+  quaternion and the literal ξ of eq. (8) (``tests/oracles.py``), Newton–Euler (d), and the
+  distribution (e) against numpy's pseudo-inverse of the literal J_oᵀ and :func:`split_wrenches`;
 * the real cell: a hold at rest; a step of the command in free space, which the ball follows as
   the object-level impedance M_d ë + D_d ė + K_d e = 0; a command into the surface, where the
   ball presses with the spring K_d in series with the surface; and the paper's task, where the
@@ -11,6 +11,7 @@
 
 import numpy as np
 import pytest
+from oracles import grasp_sticks, orientation_error_oracle, stacked_object_jacobian
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
@@ -20,7 +21,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 import drake_coop.systems.object_impedance as object_impedance_module
 from drake_coop.analysis import initial_spectral_radius
 from drake_coop.config import PlantConfig, world_pose
-from drake_coop.cooperative_kinematics import grasp_sticks, split_wrenches, stacked_object_jacobian
+from drake_coop.cooperative_kinematics import split_wrenches
 from drake_coop.diagrams.cell import add_cell
 from drake_coop.diagrams.controllers import Commands, ObjectImpedance, validate_controller
 from drake_coop.diagrams.controllers.object_impedance import add_object_impedance
@@ -30,7 +31,6 @@ from drake_coop.integration import grasp_simulator_config
 from drake_coop.run import run_scenario
 from drake_coop.scenario import Scenario
 from drake_coop.signals import pack_motion
-from drake_coop.so3 import orientation_error
 from drake_coop.systems.object_impedance import (
     distribute_object_wrench,
     object_impedance_acceleration,
@@ -81,7 +81,7 @@ def test_acceleration_is_the_impedance_solved_for_the_object():
 
     R_o = X_WO.rotation().matrix()
     delta_x = np.concatenate((X_WC.translation() - X_WO.translation(),
-                              orientation_error(R_o, X_WC.rotation().matrix())))
+                              orientation_error_oracle(R_o, X_WC.rotation().matrix())))
     delta_v = commanded[12:18] - np.concatenate((v, omega))
     h_e = -np.concatenate((contact[3:], contact[:3]))
     expected = commanded[18:24] + np.linalg.solve(
@@ -277,7 +277,7 @@ def test_a_commanded_step_is_followed_as_the_object_impedance():
     times, data = ball.sample_times(), ball.data()
     position_error = X_WC.translation()[:, None] - data[4:7]
     rotations = [RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix() for q in data[:4].T]
-    rotation_error = np.array([orientation_error(R, X_WC.rotation().matrix())
+    rotation_error = np.array([orientation_error_oracle(R, X_WC.rotation().matrix())
                                for R in rotations]).T
     errors = np.vstack((position_error, rotation_error))
     response = damped_response(times, M_D, D_D, K_D, 1.0)
@@ -393,6 +393,7 @@ def test_a_stiffer_surface_is_refused_before_the_run_naming_the_surface():
     scenario.plant.environment.stiffness = 2e4
     with pytest.raises(ConfigError, match=r"ObjectImpedance is unstable at the end of the "
                                           r"commanded motion \(t = 0\.5 s, the ball on the "
-                                          r"surface\): one-tick spectral radius 1\.0\d+, must be < 1; plant"
+                                          r"surface\): one-tick spectral radius 1\.0\d+, "
+                                          r"must be < 1; plant"
                                           r".*plant\.environment\.stiffness = 20000 N/m"):
         run_scenario(scenario)

@@ -211,8 +211,8 @@ def test_a_loop_unstable_at_the_end_of_the_motion_is_refused_before_the_run():
     tuned there, held at the turned end pose ρ = 1.13 (re-tuned there it would be 0.991)."""
     with pytest.raises(ConfigError, match=r"HeckCascade is unstable at the end of the commanded "
                                           r"motion \(t = 0\.5 s, the ball on the surface\): "
-                                          r"one-tick spectral radius 1\.1\d+, must be < 1; the internal "
-                                          r"impedance, tuned at the start"):
+                                          r"one-tick spectral radius 1\.1\d+, must be < 1; "
+                                          r"the internal impedance, tuned at the start"):
         run_scenario(_three_arms_on_stiff_sensors())
     turned_less = _three_arms_on_stiff_sensors()
     turned_less.task.rotation_deg = 0.0

@@ -2,20 +2,27 @@
 
 import numpy as np
 import pytest
+from oracles import net_object_wrench, twist_of
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.config import PlantConfig
-from drake_coop.cooperative_kinematics import (
-    end_effector_motion,
-    net_object_wrench,
-    object_jacobian,
-    split_wrenches,
-)
+from drake_coop.cooperative_kinematics import object_jacobian, split_wrenches
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.integration import grasp_simulator_config
+from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
+from drake_coop.spatial import (
+    BALL_ANGULAR_VELOCITY,
+    BALL_POSITION,
+    BALL_QUATERNION,
+    BALL_STATE_SIZE,
+    BALL_VELOCITY,
+    DRAKE_ANGULAR,
+    DRAKE_LINEAR,
+)
+from drake_coop.systems.object_kinematics import ObjectToEndEffectors
 from tests.conftest import build_plant, holding_torques
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -101,7 +108,8 @@ def test_measured_wrench_is_the_net_wrench_on_the_ball(paper_plant):
 
 
 def test_grasp_kinematics_match_drake_frame_kinematics(paper_plant):
-    """Object pose/twist/acceleration -> grasp frame, against Drake's own frame kinematics."""
+    """Object pose/twist/acceleration -> grasp frame (ObjectToEndEffectors, the package's rigid-
+    grasp kinematics), against Drake's own frame kinematics of the plant."""
     diagram, cell = paper_plant
     plant = cell.plant
     context = diagram.CreateDefaultContext()
@@ -116,18 +124,24 @@ def test_grasp_kinematics_match_drake_frame_kinematics(paper_plant):
     A_WO = plant.get_body_spatial_accelerations_output_port().Eval(plant_context)[ball.index()]
     ball_velocities = slice(ball.floating_velocities_start_in_v(),
                             ball.floating_velocities_start_in_v() + 6)
-    for arm in cell.arms:
-        X_WG, V_WG, A_WG = end_effector_motion(X_WO, V_WO, A_WO, arm.X_OG)
+    kinematics = ObjectToEndEffectors({arm.name: arm.X_OG for arm in cell.arms})
+    kinematics_context = kinematics.CreateDefaultContext()
+    kinematics.GetInputPort("object_motion").FixValue(kinematics_context, pack_motion(
+        X_WO.translation(), X_WO.rotation().matrix(), twist_of(V_WO), twist_of(A_WO)))
+    motions = kinematics.GetOutputPort("desired_motions").Eval(kinematics_context)
+    for i, arm in enumerate(cell.arms):
+        p, R, twist, acceleration = unpack_motion(motions[MOTION_SIZE * i:MOTION_SIZE * (i + 1)])
+        X_WG = RigidTransform(p)  # only the translation is needed for the stick below
         X_WG_drake = plant.CalcRelativeTransform(plant_context, plant.world_frame(),
                                                  arm.grasp_frame)
-        np.testing.assert_allclose(X_WG.GetAsMatrix4(), X_WG_drake.GetAsMatrix4(), atol=1e-12)
+        np.testing.assert_allclose(p, X_WG_drake.translation(), atol=1e-12)
+        np.testing.assert_allclose(R, X_WG_drake.rotation().matrix(), atol=1e-12)
         np.testing.assert_allclose(
-            V_WG.get_coeffs(),
-            arm.grasp_frame.CalcSpatialVelocityInWorld(plant_context).get_coeffs(), atol=1e-12)
+            twist, twist_of(arm.grasp_frame.CalcSpatialVelocityInWorld(plant_context)),
+            atol=1e-12)
         np.testing.assert_allclose(
-            A_WG.get_coeffs(),
-            arm.grasp_frame.CalcSpatialAccelerationInWorld(plant_context).get_coeffs(),
-            atol=1e-9)
+            acceleration,
+            twist_of(arm.grasp_frame.CalcSpatialAccelerationInWorld(plant_context)), atol=1e-9)
         # Eq. (2): the grasp frame's Jacobian w.r.t. the ball's twist is J_oi (paper order).
         J = plant.CalcJacobianSpatialVelocity(
             plant_context, JacobianWrtVariable.kV, arm.grasp_frame, np.zeros(3),
@@ -154,6 +168,41 @@ def test_gravity_compensation_holds_the_ball_still():
         assert log.sample_times()[-1] == pytest.approx(0.5)
         np.testing.assert_allclose(log.data()[2], weight / 2, rtol=1e-6)
         assert np.abs(log.data()[[0, 1, 3, 4, 5]]).max() < 1e-6
+
+
+def test_ball_signals_have_the_layouts_the_package_names(paper_plant):
+    """The ball's state port is [quaternion wxyz; p; ω; v] and its contact wrench port [τ; f]
+    (Drake's order), as :mod:`drake_coop.spatial` names them, against Drake's accessors."""
+    diagram, cell = paper_plant
+    plant, ball = cell.plant, cell.ball
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    height, radius = cell.config.environment.height, cell.config.ball.radius
+    X_WO = RigidTransform(RollPitchYaw([0.1, -0.2, 0.3]), [0.35, 0.02, height + radius - 5e-4])
+    plant.SetFreeBodyPose(plant_context, ball, X_WO)
+    plant.SetFreeBodySpatialVelocity(plant_context, ball,
+                                     SpatialVelocity([0.3, -0.1, 0.2], [0.01, 0.02, -0.03]))
+    state = cell.ball_state_output_port().Eval(plant_context)
+    assert state.shape == (BALL_STATE_SIZE,)
+    V_WO = ball.EvalSpatialVelocityInWorld(plant_context)
+    np.testing.assert_allclose(state[BALL_QUATERNION], X_WO.rotation().ToQuaternion().wxyz(),
+                               atol=1e-15)
+    np.testing.assert_array_equal(state[BALL_POSITION], X_WO.translation())
+    np.testing.assert_array_equal(state[BALL_ANGULAR_VELOCITY], V_WO.rotational())
+    np.testing.assert_array_equal(state[BALL_VELOCITY], V_WO.translational())
+    for i in range(len(cell.arms)):
+        diagram.get_input_port(i).FixValue(context, np.zeros(6))
+    contact = cell.ball_contact_wrench_output_port().Eval(plant_context)
+    results = plant.get_contact_results_output_port().Eval(plant_context)
+    assert results.num_point_pair_contacts() == 1
+    force = results.point_pair_contact_info(0).contact_force()  # on body B, −it on A
+    on_ball = force if force[2] > 0 else -force  # the surface pushes the ball up
+    np.testing.assert_allclose(contact[DRAKE_LINEAR], on_ball, rtol=1e-9, atol=1e-12)
+    assert contact[DRAKE_LINEAR][2] > 4.0  # 0.5 mm into 1e4 N/m, and damping
+    # the moment about the centre: the contact point lies below it on the normal, r × f
+    contact_point = results.point_pair_contact_info(0).contact_point()
+    np.testing.assert_allclose(contact[DRAKE_ANGULAR],
+                               np.cross(contact_point - X_WO.translation(), on_ball), atol=1e-9)
 
 
 def _contact_force(diagram, cell, penetration, rate):

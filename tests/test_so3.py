@@ -1,15 +1,32 @@
-"""Property tests for drake_coop.so3 (Heck et al. eqs. (8), (9), Appendix lemmas)."""
+"""Property tests for drake_coop.so3 (Heck et al. eqs. (8), (9), Appendix lemmas).
+
+The package computes ξ in closed form (:func:`~drake_coop.so3.orientation_error` for the logs,
+the stages' kernels per tick) and L, dL/dt only inside :func:`drake_coop.impedance.follower_law`,
+in the closed forms of :mod:`drake_coop.so3`. These tests check the closed forms against the
+literal eqs. (8), (9) of ``tests/oracles.py``, and the facts about L that the law relies on
+(regular exactly below 90°, ξ̇ = Lᵀω_ref − Lω, dL/dt) on those literal forms;
+``tests/test_impedance.py`` checks the kernel against them.
+"""
 
 import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from pydrake.math import RotationMatrix
-
-from drake_coop.so3 import (
+from oracles import (
     angle_axis_L,
     angle_axis_L_dot,
     angle_axis_L_is_regular,
+    cross_matrix,
+    orientation_error_oracle,
+)
+from pydrake.math import RotationMatrix
+
+from drake_coop.signals import pack_motion
+from drake_coop.so3 import (
+    cross3,
     orientation_error,
+    rotate,
+    rotate_by_motion,
+    rotate_transposed,
     skew,
 )
 from tests.strategies import drake_rotation, rotations, vectors
@@ -17,21 +34,9 @@ from tests.strategies import drake_rotation, rotations, vectors
 PROPERTY = settings(max_examples=200, deadline=None)
 
 
-
-
 def relative_angle(R, R_ref):
     """θ ∈ [0, π] of R_ref Rᵀ = Rot(k, θ), from Drake."""
     return RotationMatrix(R_ref @ R.T).ToAngleAxis().angle()
-
-
-def paper_orientation_error(R, R_ref):
-    """ξ of eq. (8), literally: ½ (n × n_r + s × s_r + a × a_r)."""
-    return 0.5 * sum(np.cross(R[:, k], R_ref[:, k]) for k in range(3))
-
-
-def paper_L(R, R_ref):
-    """L of eq. (9), literally: −½ Σ Λ(column of R_ref) Λ(column of R)."""
-    return -0.5 * sum(skew(R_ref[:, k]) @ skew(R[:, k]) for k in range(3))
 
 
 @PROPERTY
@@ -39,15 +44,30 @@ def paper_L(R, R_ref):
 def test_skew_is_the_cross_product_matrix(a, b):
     np.testing.assert_allclose(skew(a) @ b, np.cross(a, b), atol=1e-12)
     np.testing.assert_array_equal(skew(a).T, -skew(a))
+    np.testing.assert_array_equal(skew(a), cross_matrix(a))
+
+
+@PROPERTY
+@given(vectors(10.0), vectors(10.0), rotations())
+def test_the_compiled_3_vector_algebra_is_numpys(a, b, R):
+    np.testing.assert_allclose(cross3(a, b), np.cross(a, b), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rotate(R, a), R @ a, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rotate_transposed(R, a), R.T @ a, rtol=0, atol=1e-12)
+    motion = pack_motion(b, R, np.zeros(6), np.zeros(6))
+    np.testing.assert_allclose(rotate_by_motion(motion, a), R @ a, rtol=0, atol=1e-12)
 
 
 @PROPERTY
 @given(rotations(), rotations())
 def test_closed_forms_match_paper_equations_8_and_9(R, R_ref):
+    """ξ = ½ vee(Q − Qᵀ) (the package's) and L = ½ (tr Q I − Qᵀ) (the kernel's closed form),
+    Q = R_ref Rᵀ, against the literal sums of eqs. (8) and (9)."""
     np.testing.assert_allclose(
-        orientation_error(R, R_ref), paper_orientation_error(R, R_ref), atol=1e-14
+        orientation_error(R, R_ref), orientation_error_oracle(R, R_ref), atol=1e-14
     )
-    np.testing.assert_allclose(angle_axis_L(R, R_ref), paper_L(R, R_ref), atol=1e-14)
+    Q = R_ref @ R.T
+    np.testing.assert_allclose(0.5 * (np.trace(Q) * np.eye(3) - Q.T), angle_axis_L(R, R_ref),
+                               atol=1e-14)
 
 
 @PROPERTY
@@ -190,3 +210,13 @@ def test_L_dot_matches_finite_differences(R, R_ref, omega, omega_ref):
         angle_axis_L_dot(R, R_ref, omega, omega_ref),
         atol=1e-7,
     )
+
+
+@PROPERTY
+@given(rotations(), rotations(), vectors(5.0), vectors(5.0))
+def test_L_dot_closed_form_matches_the_literal_derivative(R, R_ref, omega, omega_ref):
+    """dL/dt = ½ (tr(Q̇) I − Q̇ᵀ), Q̇ = Λ(ω_ref) Q − Q Λ(ω): the form the law's kernel uses."""
+    Q = R_ref @ R.T
+    Q_dot = cross_matrix(omega_ref) @ Q - Q @ cross_matrix(omega)
+    np.testing.assert_allclose(0.5 * (np.trace(Q_dot) * np.eye(3) - Q_dot.T),
+                               angle_axis_L_dot(R, R_ref, omega, omega_ref), atol=1e-12)

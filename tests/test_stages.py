@@ -14,6 +14,7 @@ order ω·period, which each test bounds.
 
 import numpy as np
 import pytest
+from oracles import penetration, pose_error
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
@@ -22,7 +23,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_coop import models
 from drake_coop.arm_model import ArmModel
-from drake_coop.impedance import pose_error, rotation_from_rotation_vector, tuned_impedance
+from drake_coop.impedance import rotation_from_rotation_vector, tuned_impedance
 from drake_coop.signals import MOTION_SIZE, pack_motion, rotation_matrices
 from drake_coop.systems.external_impedance import EnvironmentModel, ExternalImpedance
 from drake_coop.systems.internal_impedance import InternalImpedance
@@ -316,7 +317,7 @@ def test_external_impedance_in_contact_obeys_eq_21_in_every_direction():
     np.testing.assert_allclose(force_commanded.data()[:3].T, np.tile(shifted, (501, 1)),
                                atol=1e-15)
     data = desired.data()
-    assert all(environment.penetration(p) > 1e-4 for p in data[:3].T)  # in contact throughout
+    assert all(penetration(environment, p) > 1e-4 for p in data[:3].T)  # in contact throughout
     times = desired.sample_times()
     errors = logged_errors(desired, shifted, np.eye(3))
     e0 = errors[0]
@@ -328,7 +329,7 @@ def test_external_impedance_in_contact_obeys_eq_21_in_every_direction():
     assert np.all(np.abs(errors - continuous).max(axis=0) < 0.02 * scale)
     force = environment.wrench(data[:3, -1], data[12:15, -1])
     np.testing.assert_allclose(force, [0, 0, -CONTACT_FORCE, 0, 0, 0], atol=1e-3)
-    assert environment.penetration(data[:3, -1]) == pytest.approx(5e-4, abs=1e-7)
+    assert penetration(environment, data[:3, -1]) == pytest.approx(5e-4, abs=1e-7)
 
 
 def test_external_impedance_out_of_contact_tracks_a_moving_command_exactly():

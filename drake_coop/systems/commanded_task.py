@@ -22,8 +22,17 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_coop.cooperative_kinematics import split_wrenches_into
 from drake_coop.impedance import turn_rotation
 from drake_coop.jit import kernel
-from drake_coop.signals import MOTION_SIZE
+from drake_coop.signals import (
+    MOTION_A,
+    MOTION_ALPHA,
+    MOTION_P,
+    MOTION_SIZE,
+    MOTION_V,
+    MOTION_W,
+    ROTATION,
+)
 from drake_coop.so3 import rotate_by_motion
+from drake_coop.spatial import ANG, LIN, LINEAR, SPATIAL_SIZE
 
 
 class CommandedTask(LeafSystem):
@@ -65,7 +74,7 @@ class CommandedTask(LeafSystem):
         self._p_OE = np.array([X_OE.translation() for X_OE in grasps.values()])
         self._sticks = np.empty((len(grasps), 3))
         # the squeeze, its motion-inducing part, h_o: split_wrenches_into's work space
-        self._squeeze_buffer = np.empty(12 * len(grasps) + 6)
+        self._squeeze_buffer = np.empty(2 * SPATIAL_SIZE * len(grasps) + SPATIAL_SIZE)
         self._last_time = np.nan
         self._last_motion = np.empty(MOTION_SIZE)
         count = len(grasps)
@@ -73,10 +82,10 @@ class CommandedTask(LeafSystem):
             "commanded_motion", BasicVector(MOTION_SIZE), self._calc_motion,
             prerequisites_of_calc={self.time_ticket()})
         self._internal = self.DeclareVectorOutputPort(
-            "desired_internal_wrenches", BasicVector(6 * count), self._calc_internal,
+            "desired_internal_wrenches", BasicVector(SPATIAL_SIZE * count), self._calc_internal,
             prerequisites_of_calc={self.time_ticket()})
         self.DeclareVectorOutputPort(
-            "commanded_contact_wrench", BasicVector(6), self._calc_contact,
+            "commanded_contact_wrench", BasicVector(SPATIAL_SIZE), self._calc_contact,
             prerequisites_of_calc={self.time_ticket()})
 
     def object_motion(self, t: float) -> np.ndarray:
@@ -100,7 +109,7 @@ class CommandedTask(LeafSystem):
     def _calc_contact(self, context, output):
         wrench = output.get_mutable_value()
         wrench[:] = 0.0
-        wrench[:3] = (-self._contact_force * self._contact.value(context.get_time())[0, 0]
+        wrench[LINEAR] = (-self._contact_force * self._contact.value(context.get_time())[0, 0]
                       * self._normal)
 
 
@@ -108,13 +117,13 @@ class CommandedTask(LeafSystem):
 def _commanded_motion(p0, R0, displacement, rotation, s, s_dot, s_ddot, out):
     """x_oc = (p_0 + s Δp, exp(s θ Λ(k)) R_0, ṡ [Δp; θk], s̈ [Δp; θk]) into ``out`` (24);
     R_0 as 9 entries, row-major."""
-    turn_rotation(s * rotation[0], s * rotation[1], s * rotation[2], R0, out[3:12])
+    turn_rotation(s * rotation[0], s * rotation[1], s * rotation[2], R0, out[ROTATION])
     for i in range(3):
-        out[i] = p0[i] + s * displacement[i]
-        out[12 + i] = s_dot * displacement[i]
-        out[15 + i] = s_dot * rotation[i]
-        out[18 + i] = s_ddot * displacement[i]
-        out[21 + i] = s_ddot * rotation[i]
+        out[MOTION_P + i] = p0[i] + s * displacement[i]
+        out[MOTION_V + i] = s_dot * displacement[i]
+        out[MOTION_W + i] = s_dot * rotation[i]
+        out[MOTION_A + i] = s_ddot * displacement[i]
+        out[MOTION_ALPHA + i] = s_ddot * rotation[i]
 
 
 @kernel
@@ -122,6 +131,7 @@ def _squeeze_wrenches(p_OE, motion, magnitude, sticks, buffer, out):
     """h_Iid of every hand into ``out`` (6n): ``magnitude`` N along each virtual stick
     p_i = −R_oc p_OE_i (towards the object's centre), projected onto null(J_oᵀ)."""
     count = p_OE.shape[0]
+    size = SPATIAL_SIZE * count  # of the stacked wrenches
     for e in range(count):
         sticks[e] = -rotate_by_motion(motion, p_OE[e])
         norm = 0.0
@@ -129,8 +139,7 @@ def _squeeze_wrenches(p_OE, motion, magnitude, sticks, buffer, out):
             norm += sticks[e, i] ** 2
         norm = np.sqrt(norm)
         for i in range(3):
-            buffer[6 * e + i] = magnitude * sticks[e, i] / norm
-            buffer[6 * e + 3 + i] = 0.0
+            buffer[SPATIAL_SIZE * e + LIN + i] = magnitude * sticks[e, i] / norm
+            buffer[SPATIAL_SIZE * e + ANG + i] = 0.0
     # For symmetric grasps (the paper's) the squeeze is internal already; else keep that part.
-    split_wrenches_into(buffer[:6 * count], sticks, buffer[6 * count:12 * count], out,
-                        buffer[12 * count:])
+    split_wrenches_into(buffer[:size], sticks, buffer[size:2 * size], out, buffer[2 * size:])

@@ -32,12 +32,13 @@ import numpy as np
 from pydrake.systems.framework import BasicVector
 
 from drake_coop.jit import kernel
-from drake_coop.signals import MOTION_SIZE, POSITION
+from drake_coop.signals import MOTION_SIZE, POSITION, VELOCITY
+from drake_coop.spatial import LIN, LINEAR, SPATIAL_SIZE
 from drake_coop.systems.impedance_stage import ImpedanceStage
 
 
 class EnvironmentModel:
-    """The controller's model (19) of a flat environment: h_ext(x, ẋ) and its contact test.
+    """The controller's model (19) of a flat environment: h_ext(x, ẋ), zero out of contact.
 
     ``normal`` n (unit, out of the surface), ``touch_position``: the object origin's position at
     first touch (for a ball on a plane: a point at height z_env + r), ``stiffness`` S_env (N/m),
@@ -49,16 +50,12 @@ class EnvironmentModel:
         self.touch_position = np.asarray(touch_position, dtype=float)
         self.stiffness = float(stiffness)
         self.damping = float(damping)
-        self.selection = np.zeros((6, 6))  # Σ, on the translational coordinates
-        self.selection[:3, :3] = np.outer(self.normal, self.normal)
-
-    def penetration(self, position) -> float:
-        """How far (m) the object origin is past first touch, into the environment."""
-        return float(self.normal @ (self.touch_position - position))
+        self.selection = np.zeros((SPATIAL_SIZE, SPATIAL_SIZE))  # Σ, on the translational part
+        self.selection[LINEAR, LINEAR] = np.outer(self.normal, self.normal)
 
     def wrench(self, position, velocity) -> np.ndarray:
         """h_ext, eq. (19): the force the object exerts on the environment ([f; μ], world)."""
-        wrench = np.zeros(6)
+        wrench = np.zeros(SPATIAL_SIZE)
         _add_model_wrench(self.normal, self.touch_position, self.stiffness, self.damping,
                           np.asarray(position, dtype=float), np.asarray(velocity, dtype=float),
                           1.0, wrench)
@@ -105,8 +102,8 @@ class ExternalImpedance(ImpedanceStage):
         self.set_name(name)
         self.environment = environment
         self._commanded = self.DeclareVectorInputPort("commanded_motion", MOTION_SIZE)
-        self._contact = self.DeclareVectorInputPort("commanded_contact_wrench", 6)
-        self._wrench = np.empty(6)
+        self._contact = self.DeclareVectorInputPort("commanded_contact_wrench", SPATIAL_SIZE)
+        self._wrench = np.empty(SPATIAL_SIZE)
         self._force_commanded = self.DeclareVectorOutputPort(
             "force_commanded_motion", BasicVector(MOTION_SIZE), self._calc_force_commanded,
             prerequisites_of_calc={self.all_input_ports_ticket()},
@@ -117,7 +114,7 @@ class ExternalImpedance(ImpedanceStage):
         motion = output.get_mutable_value()
         motion[:] = self._commanded.Eval(context)
         model = self.environment
-        force = -float(model.normal @ self._contact.Eval(context)[:3])
+        force = -float(model.normal @ self._contact.Eval(context)[LINEAR])
         motion[POSITION] = model.shifted_for_force(motion[POSITION], force)
 
     def leader_vector(self, context) -> np.ndarray:
@@ -138,17 +135,18 @@ def _model_wrench_difference(normal, touch_position, stiffness, damping, leader,
     """wrench = h_ext(leader) − h_ext(follower) of the model (19), from the positions and
     velocities of a leader motion (24) and a follower state (18)."""
     wrench[:] = 0.0
-    _add_model_wrench(normal, touch_position, stiffness, damping, leader[0:3], leader[12:15],
-                      1.0, wrench)
-    _add_model_wrench(normal, touch_position, stiffness, damping, follower[0:3],
-                      follower[12:15], -1.0, wrench)
+    _add_model_wrench(normal, touch_position, stiffness, damping, leader[POSITION],
+                      leader[VELOCITY], 1.0, wrench)
+    _add_model_wrench(normal, touch_position, stiffness, damping, follower[POSITION],
+                      follower[VELOCITY], -1.0, wrench)
 
 
 @kernel
 def _add_model_wrench(normal, touch_position, stiffness, damping, position, velocity, sign,
                       wrench):
     """wrench += sign · h_ext(position, velocity) of the model (19): a one-sided spring–damper
-    along the normal, zero out of contact and never pulling."""
+    along the normal, zero out of contact and never pulling (a force: the wrench's translational
+    half)."""
     depth = 0.0
     rate = 0.0
     for i in range(3):
@@ -157,4 +155,4 @@ def _add_model_wrench(normal, touch_position, stiffness, damping, position, velo
     if depth > 0.0:
         force = max(0.0, stiffness * depth + damping * rate)
         for i in range(3):
-            wrench[i] -= sign * force * normal[i]
+            wrench[LIN + i] -= sign * force * normal[i]

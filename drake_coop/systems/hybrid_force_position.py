@@ -56,33 +56,23 @@ algebraic loop). The law is in the plain numpy functions below, testable without
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.signals import ACCELERATION, MOTION_SIZE, POSITION
+from drake_coop.signals import LINEAR_ACCELERATION, MOTION_SIZE, POSITION, VELOCITY
+from drake_coop.spatial import DRAKE_LINEAR, LINEAR, SPATIAL_SIZE
 
 #: The stage's state, the offset along −n: [δ (m); δ̇ (m/s); the rate for the next tick (m/s)].
 STATE_SIZE = 3
-#: The velocity v and the acceleration a of a motion 24-vector (:mod:`drake_coop.signals`).
-VELOCITY = slice(12, 15)
-LINEAR_ACCELERATION = slice(ACCELERATION.start, ACCELERATION.start + 3)
-
-
-def selection_matrices(normal) -> tuple[np.ndarray, np.ndarray]:
-    """(Σ, I − Σ) of the unit ``normal`` n (3): Σ = n nᵀ selects the force-controlled direction,
-    I − Σ the position-controlled ones (Raibert & Craig 1981)."""
-    n = np.asarray(normal, dtype=float)
-    selection = np.outer(n, n)
-    return selection, np.eye(3) - selection
 
 
 def normal_contact_force(normal, contact_wrench) -> float:
     """f = n · f_ball (N): how hard the ball presses on the surface, from the measured contact
     wrench on the ball ([τ; f], Drake's order, the cell's ``ball_contact_wrench_output_port``)."""
-    return float(np.dot(normal, np.asarray(contact_wrench)[3:6]))
+    return float(np.dot(normal, np.asarray(contact_wrench)[DRAKE_LINEAR]))
 
 
 def commanded_normal_force(normal, commanded_contact_wrench) -> float:
     """f_c = −n · f_ext,c (N), from h_ext,c = [f; μ] the object shall exert on the environment
     (it points into the surface)."""
-    return -float(np.dot(normal, np.asarray(commanded_contact_wrench)[:3]))
+    return -float(np.dot(normal, np.asarray(commanded_contact_wrench)[LINEAR]))
 
 
 def integral_step(depth: float, commanded_force: float, measured_force: float, gain: float,
@@ -167,8 +157,9 @@ class HybridForcePosition(LeafSystem):
         self.max_depth = float(max_depth)
         self.period = float(period)
         self._commanded = self.DeclareVectorInputPort("commanded_motion", MOTION_SIZE)
-        self._commanded_wrench = self.DeclareVectorInputPort("commanded_contact_wrench", 6)
-        self._contact_wrench = self.DeclareVectorInputPort("contact_wrench", 6)
+        self._commanded_wrench = self.DeclareVectorInputPort("commanded_contact_wrench",
+                                                             SPATIAL_SIZE)
+        self._contact_wrench = self.DeclareVectorInputPort("contact_wrench", SPATIAL_SIZE)
         self._state_index = self.DeclareDiscreteState(np.zeros(STATE_SIZE))
         self.DeclareVectorOutputPort(
             "desired_motion", BasicVector(MOTION_SIZE), self._calc_desired,

@@ -21,12 +21,27 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from drake_coop.impedance import LAW_OK, follower_law, integrate_follower, law_failure
+from drake_coop.impedance import (
+    ERRORS_SIZE,
+    LAW_OK,
+    follower_law,
+    integrate_follower,
+    law_failure,
+)
 from drake_coop.jit import kernel
-from drake_coop.signals import ACCELERATION, MOTION_SIZE, ROTATION, unpack_motion
+from drake_coop.signals import (
+    ACCELERATION,
+    FOLLOWER_STATE_SIZE,
+    MOTION_R,
+    MOTION_SIZE,
+    POSITION,
+    ROTATION,
+    TWIST,
+    unpack_motion,
+)
 
 #: The follower state: [p (3); R (9, row-major); twist (6)], the first 18 entries of a motion.
-STATE_SIZE = 18
+STATE_SIZE = FOLLOWER_STATE_SIZE
 
 
 class ImpedanceStage(LeafSystem):
@@ -41,19 +56,12 @@ class ImpedanceStage(LeafSystem):
     def __init__(self, *, inertia, damping, stiffness, initial_motion: np.ndarray,
                  period: float, output_name: str):
         super().__init__()
-        self._matrices = self.DeclareNumericParameter(BasicVector(_pack(inertia, damping,
-                                                                          stiffness)))
-        self._law = self.DeclareCacheEntry(
-            description="D⁻¹, B, S of the law",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make((np.eye(6), np.eye(6), np.eye(6))),
-                calc=self._calc_law),
-            prerequisites_of_calc={
-                self.numeric_parameter_ticket(NumericParameterIndex(self._matrices))})
+        self._impedance = ImpedanceParameter(self, inertia=inertia, damping=damping,
+                                             stiffness=stiffness)
         self._period = period
         self._state_index = self.DeclareDiscreteState(
             np.array(initial_motion, dtype=float)[:STATE_SIZE])
-        self._errors = np.empty(12)
+        self._errors = np.empty(ERRORS_SIZE)
         self._follower_output = self.DeclareVectorOutputPort(
             output_name, BasicVector(MOTION_SIZE), self._calc_follower,
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket(),
@@ -63,18 +71,11 @@ class ImpedanceStage(LeafSystem):
 
     def impedance(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(D, B, S) of the law in ``context`` (6 x 6 each)."""
-        values = context.get_numeric_parameter(self._matrices).get_value()
-        return tuple(values[36 * k:36 * k + 36].reshape(6, 6).copy() for k in range(3))
+        return self._impedance.get(context)
 
     def set_impedance(self, context, *, inertia, damping, stiffness) -> None:
         """Set D, B, S of the law (6 x 6 each) in this stage's ``context``."""
-        np.linalg.inv(inertia)  # LinAlgError now rather than at the next tick
-        context.get_mutable_numeric_parameter(self._matrices).SetFromVector(
-            _pack(inertia, damping, stiffness))
-
-    def _calc_law(self, context, value) -> None:
-        inertia, damping, stiffness = self.impedance(context)
-        value.set_value((np.linalg.inv(inertia), damping, stiffness))
+        self._impedance.set(context, inertia=inertia, damping=damping, stiffness=stiffness)
 
     def follower_state(self, context):
         """The follower's (p, R, twist) at ``context``."""
@@ -87,7 +88,7 @@ class ImpedanceStage(LeafSystem):
     def _calc_follower(self, context, output):
         state = self._state(context)
         leader = self.leader_vector(context)
-        inverse_inertia, damping, stiffness = self._law.Eval(context)
+        inverse_inertia, damping, stiffness = self._impedance.law(context)
         status = follower_motion(leader, state, inverse_inertia, damping,
                                  stiffness, self.wrench(context, leader, state),
                                  output.get_mutable_value(), self._errors)
@@ -100,6 +101,47 @@ class ImpedanceStage(LeafSystem):
         acceleration = self._follower_output.Eval(context)[ACCELERATION]
         integrate_follower(self._state(context), acceleration, self._period,
                            discrete_state.get_mutable_vector(self._state_index).get_mutable_value())
+
+
+class ImpedanceParameter:
+    """D, B, S of an impedance law as one numeric parameter of a system's context (108 entries,
+    row-major), and (D⁻¹, B, S) as a cache entry computed from it: the one place the impedance
+    stages and the object impedance keep their matrices."""
+
+    def __init__(self, system: LeafSystem, *, inertia, damping, stiffness):
+        np.linalg.inv(inertia)  # LinAlgError when built rather than at the first tick
+        self.index = system.DeclareNumericParameter(BasicVector(_pack(inertia, damping,
+                                                                       stiffness)))
+        self._law = system.DeclareCacheEntry(
+            description="D⁻¹, B, S of the impedance law",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make((np.eye(6), np.eye(6), np.eye(6))),
+                calc=self._calc_law),
+            prerequisites_of_calc={
+                system.numeric_parameter_ticket(NumericParameterIndex(self.index))})
+
+    def ticket(self):
+        """The dependency ticket of (D⁻¹, B, S)."""
+        return self._law.ticket()
+
+    def get(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(D, B, S) in ``context`` (6 x 6 each, copies)."""
+        values = context.get_numeric_parameter(self.index).get_value()
+        return tuple(values[36 * k:36 * k + 36].reshape(6, 6).copy() for k in range(3))
+
+    def set(self, context, *, inertia, damping, stiffness) -> None:
+        """Set D, B, S (6 x 6 each) in ``context``."""
+        np.linalg.inv(inertia)  # LinAlgError now rather than at the next tick
+        context.get_mutable_numeric_parameter(self.index).SetFromVector(
+            _pack(inertia, damping, stiffness))
+
+    def law(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(D⁻¹, B, S) in ``context`` (the cache entry; do not modify)."""
+        return self._law.Eval(context)
+
+    def _calc_law(self, context, value) -> None:
+        inertia, damping, stiffness = self.get(context)
+        value.set_value((np.linalg.inv(inertia), damping, stiffness))
 
 
 def _pack(inertia, damping, stiffness) -> np.ndarray:
@@ -117,7 +159,7 @@ def follower_motion(leader, state, inverse_inertia, damping, stiffness, wrench, 
     rotation = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
-            rotation[i, j] = state[3 + 3 * i + j]
+            rotation[i, j] = state[MOTION_R + 3 * i + j]
     out[:STATE_SIZE] = state
-    return follower_law(leader, state[0:3], rotation, state[12:18], inverse_inertia, damping,
-                        stiffness, wrench, out[18:24], errors)
+    return follower_law(leader, state[POSITION], rotation, state[TWIST], inverse_inertia,
+                        damping, stiffness, wrench, out[ACCELERATION], errors)

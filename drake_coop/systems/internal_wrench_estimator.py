@@ -16,6 +16,7 @@ from drake_coop.arm_model import ArmModel
 from drake_coop.cooperative_kinematics import split_wrenches_into
 from drake_coop.jit import kernel
 from drake_coop.so3 import rotate
+from drake_coop.spatial import SPATIAL_SIZE
 
 
 class InternalWrenchEstimator(LeafSystem):
@@ -49,16 +50,17 @@ class InternalWrenchEstimator(LeafSystem):
         self._arm_contexts, self._wrenches = [], []
         for arm, (model, _) in arms.items():
             state = self.DeclareVectorInputPort(f"{arm}_state", 2 * model.num_joints)
-            self._wrenches.append(self.DeclareVectorInputPort(f"{arm}_measured_wrench", 6))
+            self._wrenches.append(self.DeclareVectorInputPort(f"{arm}_measured_wrench",
+                                                              SPATIAL_SIZE))
             self._arm_contexts.append(model.declare_arm_context(self, state, positions_only=True))
         count = len(arms)
         self._count = count
         self._rotations = np.empty((count, 3, 3))
         self._sticks = np.empty((count, 3))
-        self._h = np.empty(6 * count)
-        self._motion_inducing = np.empty(6 * count)
+        self._h = np.empty(SPATIAL_SIZE * count)
+        self._motion_inducing = np.empty(SPATIAL_SIZE * count)
         self.DeclareVectorOutputPort(
-            "wrench_split", BasicVector(6 * count + 6), self._calc_split,
+            "wrench_split", BasicVector(SPATIAL_SIZE * (count + 1)), self._calc_split,
             prerequisites_of_calc={self.all_input_ports_ticket()},
         )
 
@@ -66,7 +68,7 @@ class InternalWrenchEstimator(LeafSystem):
         for i, (model, arm_context, wrench) in enumerate(
                 zip(self._models, self._arm_contexts, self._wrenches, strict=True)):
             self._rotations[i] = model.tool_rotation(arm_context.Eval(context))
-            self._h[6 * i:6 * i + 6] = wrench.Eval(context)
+            self._h[SPATIAL_SIZE * i:SPATIAL_SIZE * (i + 1)] = wrench.Eval(context)
         _estimate(self._h, self._rotations, self._sticks_E, self._sticks, self._motion_inducing,
                   output.get_mutable_value())
 
@@ -84,15 +86,16 @@ def internal_wrenches_of(arms: dict[str, tuple[ArmModel, RigidTransform]],
     sticks_E = np.array([X_OE.inverse().translation() for _, X_OE in arms.values()])
     count, samples = len(models), len(states[0])
     rotations, sticks = np.empty((count, 3, 3)), np.empty((count, 3))
-    h, motion_inducing, split = np.empty(6 * count), np.empty(6 * count), np.empty(6 * count + 6)
-    internal = np.empty((samples, 6 * count))
+    size = SPATIAL_SIZE * count
+    h, motion_inducing, split = np.empty(size), np.empty(size), np.empty(size + SPATIAL_SIZE)
+    internal = np.empty((samples, size))
     for k in range(samples):
         for i, model in enumerate(models):
             model.set_state(states[i][k, :model.num_joints])
             rotations[i] = model.tool_rotation()
-            h[6 * i:6 * i + 6] = wrenches[i][k]
+            h[SPATIAL_SIZE * i:SPATIAL_SIZE * (i + 1)] = wrenches[i][k]
         _estimate(h, rotations, sticks_E, sticks, motion_inducing, split)
-        internal[k] = split[:6 * count]
+        internal[k] = split[:size]
     return internal
 
 
@@ -103,5 +106,5 @@ def _estimate(wrenches, rotations, sticks_E, sticks, motion_inducing, split):
     count = sticks.shape[0]
     for i in range(count):
         sticks[i] = rotate(rotations[i], sticks_E[i])
-    split_wrenches_into(wrenches, sticks, motion_inducing, split[:6 * count],
-                        split[6 * count:])
+    size = SPATIAL_SIZE * count
+    split_wrenches_into(wrenches, sticks, motion_inducing, split[:size], split[size:])

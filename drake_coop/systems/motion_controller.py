@@ -28,9 +28,18 @@ from pydrake.systems.framework import (
 
 from drake_coop.arm_model import ArmModel
 from drake_coop.errors import NonFiniteSignalError, TorqueLimitError
-from drake_coop.impedance import LAW_OK, follower_law, law_failure
+from drake_coop.impedance import ERRORS_SIZE, LAW_OK, follower_law, law_failure
 from drake_coop.jit import kernel
 from drake_coop.signals import MOTION_SIZE, ROTATION
+from drake_coop.spatial import (
+    ANG,
+    DRAKE_ANG,
+    DRAKE_LIN,
+    LIN,
+    SPATIAL_SIZE,
+    jacobian_paper_from_drake,
+    paper_from_drake,
+)
 
 
 class MotionController(LeafSystem):
@@ -64,7 +73,7 @@ class MotionController(LeafSystem):
         self._limits = arm.torque_limits
         self._max_saturation_time = max_saturation_time
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
-        self._wrench = self.DeclareVectorInputPort("measured_wrench", 6)
+        self._wrench = self.DeclareVectorInputPort("measured_wrench", SPATIAL_SIZE)
         self._reference = self.DeclareVectorInputPort("reference_motion", MOTION_SIZE)
         self._kp = self.DeclareNumericParameter(BasicVector(np.asarray(kp, dtype=float)))
         self._kv = self.DeclareNumericParameter(BasicVector(np.asarray(kv, dtype=float)))
@@ -83,8 +92,8 @@ class MotionController(LeafSystem):
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         # Scratch for the per-tick kernels (written and read within one update; no state).
-        self._u = np.empty(6)
-        self._errors = np.empty(12)
+        self._u = np.empty(SPATIAL_SIZE)
+        self._errors = np.empty(ERRORS_SIZE)
         self._joint_acceleration = np.empty(n)
         self._torque = np.empty(n)
 
@@ -173,24 +182,25 @@ def task_space_acceleration(reference, X, J, qdot, bias, kv, kp, u, errors, join
     q̈ = J_i⁻¹(u_i − J̇_i q̇_i) into ``joint_acceleration``; returns a status.
 
     ``reference`` x_ir (motion 24-vector), ``X`` the tool pose [R | p] (3 x 4), ``J`` and
-    ``bias`` (J̇q̇) in Drake's order [ω; v], ``qdot`` q̇_i, ``kv``, ``kp`` 6 x 6. The follower of
-    the law is the end-effector, with D = I, B = K_v, S = K_p, w = 0.
+    ``bias`` (J̇q̇) in Drake's order [ω; v] (converted here by :mod:`drake_coop.spatial`),
+    ``qdot`` q̇_i, ``kv``, ``kp`` 6 x 6. The follower of the law is the end-effector, with D = I,
+    B = K_v, S = K_p, w = 0.
     """
     n = qdot.shape[0]
-    jacobian = np.empty((6, n))  # the paper's order [v; ω]
-    jacobian[0:3] = J[3:6]
-    jacobian[3:6] = J[0:3]
-    twist = np.zeros(6)
-    for r in range(6):
+    jacobian = np.empty((SPATIAL_SIZE, n))  # the paper's order [v; ω]
+    jacobian_paper_from_drake(J, jacobian)
+    twist = np.zeros(SPATIAL_SIZE)
+    for r in range(SPATIAL_SIZE):
         for c in range(n):
             twist[r] += jacobian[r, c] * qdot[c]
-    status = follower_law(reference, X[:, 3], X[:, 0:3], twist, np.eye(6), kv, kp, np.zeros(6),
-                          u, errors)
+    status = follower_law(reference, X[:, 3], X[:, 0:3], twist, np.eye(SPATIAL_SIZE), kv, kp,
+                          np.zeros(SPATIAL_SIZE), u, errors)
     if status != LAW_OK:
         return status
-    rhs = np.empty(6)
-    rhs[0:3] = u[0:3] - bias[3:6]
-    rhs[3:6] = u[3:6] - bias[0:3]
+    rhs = np.empty(SPATIAL_SIZE)  # u − J̇q̇, with J̇q̇ in the paper's order
+    paper_from_drake(bias, rhs)
+    for r in range(SPATIAL_SIZE):
+        rhs[r] = u[r] - rhs[r]
     if not _solve_in_place(jacobian, rhs):
         return JACOBIAN_SINGULAR
     joint_acceleration[:] = rhs
@@ -242,8 +252,8 @@ def finish_torque(inertial, gravity_forces, J, wrench, limits, torque) -> bool:
     within = True
     for j in range(torque.shape[0]):
         value = inertial[j] - gravity_forces[j]
-        for r in range(3):
-            value += J[3 + r, j] * wrench[r] + J[r, j] * wrench[3 + r]
+        for r in range(3):  # J_iᵀ h_i, the rows of J matched to the halves of h
+            value += J[DRAKE_LIN + r, j] * wrench[LIN + r] + J[DRAKE_ANG + r, j] * wrench[ANG + r]
         torque[j] = value
         if not abs(value) <= limits[j]:  # NaN fails every comparison
             within = False

@@ -89,17 +89,14 @@ its signals).
 import math
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import (
-    BasicVector,
-    LeafSystem,
-    NumericParameterIndex,
-    ValueProducer,
-)
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_coop.cooperative_kinematics import split_wrenches_into
 from drake_coop.impedance import (
+    ERROR,
+    ERROR_RATE,
+    ERRORS_SIZE,
     LAW_NOT_FINITE,
     LAW_OK,
     LAW_ORIENTATION_TOO_LARGE,
@@ -107,11 +104,35 @@ from drake_coop.impedance import (
     law_failure,
 )
 from drake_coop.jit import kernel
-from drake_coop.signals import MOTION_SIZE, ROTATION
+from drake_coop.signals import (
+    ANGULAR_ACCELERATION,
+    ANGULAR_VELOCITY,
+    MOTION_A,
+    MOTION_P,
+    MOTION_R,
+    MOTION_SIZE,
+    MOTION_V,
+    MOTION_W,
+    ROTATION,
+)
 from drake_coop.so3 import cross3, rotate, rotate_by_motion
+from drake_coop.spatial import (
+    ANG,
+    BALL_P,
+    BALL_QUATERNION,
+    BALL_STATE_SIZE,
+    BALL_V,
+    BALL_W,
+    LIN,
+    LINEAR,
+    SPATIAL_SIZE,
+    paper_from_drake,
+)
+from drake_coop.systems.impedance_stage import ImpedanceParameter
 
-#: The ball's free-body state in Drake's order: [quaternion wxyz (4); p (3); ω (3); v (3)].
-OBJECT_STATE_SIZE = 13
+#: The ball's free-body state in Drake's order: [quaternion wxyz (4); p (3); ω (3); v (3)]
+#: (:mod:`drake_coop.spatial`).
+OBJECT_STATE_SIZE = BALL_STATE_SIZE
 #: tr(R_c R_oᵀ) = 1 + 2 cos θ at the largest orientation error accepted (as the other stages).
 _MIN_TRACE = 1.0 + 2.0 * math.cos(math.radians(MAX_ORIENTATION_ERROR_DEG))
 
@@ -158,52 +179,38 @@ class ObjectImpedanceController(LeafSystem):
         self._mass = float(mass)
         self._inertia = np.ascontiguousarray(inertia, dtype=float).reshape(3, 3)
         self._gravity = np.ascontiguousarray(gravity, dtype=float).reshape(3)
-        np.linalg.inv(impedance_inertia)  # LinAlgError here rather than at the first tick
-        self._matrices = self.DeclareNumericParameter(BasicVector(_pack(
-            impedance_inertia, damping, stiffness)))
-        self._law = self.DeclareCacheEntry(
-            description="M_d⁻¹, D_d, K_d of the object impedance",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make((np.eye(6), np.eye(6), np.eye(6))),
-                calc=self._calc_law),
-            prerequisites_of_calc={
-                self.numeric_parameter_ticket(NumericParameterIndex(self._matrices))})
+        self._impedance = ImpedanceParameter(self, inertia=impedance_inertia, damping=damping,
+                                             stiffness=stiffness)
         self._commanded = self.DeclareVectorInputPort("commanded_motion", MOTION_SIZE)
         self._object = self.DeclareVectorInputPort("object_state", OBJECT_STATE_SIZE)
-        self._contact = self.DeclareVectorInputPort("contact_wrench", 6)
-        self._internal = self.DeclareVectorInputPort("desired_internal_wrenches", 6 * count)
+        self._contact = self.DeclareVectorInputPort("contact_wrench", SPATIAL_SIZE)
+        self._internal = self.DeclareVectorInputPort("desired_internal_wrenches",
+                                                     SPATIAL_SIZE * count)
         self._motion = self.DeclareVectorOutputPort(
             "object_motion", BasicVector(MOTION_SIZE), self._calc_motion,
             prerequisites_of_calc={self._commanded.ticket(), self._object.ticket(),
-                                   self._contact.ticket(), self._law.ticket()})
+                                   self._contact.ticket(), self._impedance.ticket()})
         self.DeclareVectorOutputPort(
-            "desired_wrenches", BasicVector(6 * count), self._calc_wrenches,
+            "desired_wrenches", BasicVector(SPATIAL_SIZE * count), self._calc_wrenches,
             prerequisites_of_calc={self._motion.cache_entry().ticket(), self._contact.ticket(),
                                    self._internal.ticket()})
         self._count = count
 
     def impedance(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M_d, D_d, K_d) in ``context`` (6 x 6 each)."""
-        values = context.get_numeric_parameter(self._matrices).get_value()
-        return tuple(values[36 * k:36 * k + 36].reshape(6, 6).copy() for k in range(3))
+        return self._impedance.get(context)
 
     def set_impedance(self, context, *, inertia, damping, stiffness) -> None:
         """Set M_d, D_d, K_d (6 x 6 each) in this stage's ``context``."""
-        np.linalg.inv(inertia)  # LinAlgError now rather than at the next tick
-        context.get_mutable_numeric_parameter(self._matrices).SetFromVector(
-            _pack(inertia, damping, stiffness))
-
-    def _calc_law(self, context, value) -> None:
-        inertia, damping, stiffness = self.impedance(context)
-        value.set_value((np.linalg.inv(inertia), damping, stiffness))
+        self._impedance.set(context, inertia=inertia, damping=damping, stiffness=stiffness)
 
     def _calc_motion(self, context, output):
         commanded = self._commanded.Eval(context)
         state = self._object.Eval(context)
-        inverse_inertia, damping, stiffness = self._law.Eval(context)
+        inverse_inertia, damping, stiffness = self._impedance.law(context)
         status = object_impedance_acceleration_into(
             commanded, state, self._contact.Eval(context), inverse_inertia, damping, stiffness,
-            output.get_mutable_value(), np.empty(12))
+            output.get_mutable_value(), np.empty(ERRORS_SIZE))
         if status != LAW_OK:
             error = law_failure(status, commanded[ROTATION], _rotation_or_nan(state))
             raise type(error)(
@@ -211,25 +218,18 @@ class ObjectImpedanceController(LeafSystem):
 
     def _calc_wrenches(self, context, output):
         motion = self._motion.Eval(context)
-        wrench = np.empty(6)  # h_o*; no buffers kept in the system: contexts may be many
+        wrench = np.empty(SPATIAL_SIZE)  # h_o*; no buffers kept: contexts may be many
         object_wrench_into(motion, self._contact.Eval(context), self._mass, self._inertia,
                            self._gravity, wrench)
         distribute_object_wrench_into(motion, wrench, self._internal.Eval(context), self._p_OE,
-                                      output.get_mutable_value(), np.empty((3, 6 * self._count)))
-
-
-def _pack(inertia, damping, stiffness) -> np.ndarray:
-    matrices = [np.asarray(m, dtype=float) for m in (inertia, damping, stiffness)]
-    for matrix in matrices:
-        if matrix.shape != (6, 6):
-            raise ValueError(f"an impedance matrix must be 6 x 6; got shape {matrix.shape}")
-    return np.concatenate([matrix.reshape(36) for matrix in matrices])
+                                      output.get_mutable_value(),
+                                      np.empty((3, SPATIAL_SIZE * self._count)))
 
 
 def _rotation_or_nan(state) -> np.ndarray:
     """R_o of a ball state (for error messages); NaN if its quaternion is not usable."""
     rotation = np.full((3, 3), np.nan)
-    quaternion = np.asarray(state[:4], dtype=float)
+    quaternion = np.asarray(state[BALL_QUATERNION], dtype=float)
     norm = np.linalg.norm(quaternion)
     if np.isfinite(norm) and norm > 0:
         quaternion_rotation_into(quaternion / norm, rotation)
@@ -248,7 +248,7 @@ def object_impedance_acceleration(commanded, object_state, contact_wrench, imped
     (:func:`drake_coop.impedance.law_failure`) beyond the orientation limit or on NaN.
     """
     commanded, state = _vector(commanded), _vector(object_state)
-    motion, errors = np.empty(MOTION_SIZE), np.empty(12)
+    motion, errors = np.empty(MOTION_SIZE), np.empty(ERRORS_SIZE)
     status = object_impedance_acceleration_into(
         commanded, state, _vector(contact_wrench),
         np.linalg.inv(np.asarray(impedance_inertia, dtype=float)), _matrix(damping),
@@ -261,7 +261,7 @@ def object_impedance_acceleration(commanded, object_state, contact_wrench, imped
 def object_wrench(object_motion, contact_wrench, mass: float, inertia, gravity) -> np.ndarray:
     """h_o* of (d) (6, [f; μ], world, about the object's centre) for an object motion (24) whose
     acceleration is a_o*; ``inertia`` I_B (3 x 3, object frame), ``gravity`` (3, world)."""
-    out = np.empty(6)
+    out = np.empty(SPATIAL_SIZE)
     object_wrench_into(_vector(object_motion), _vector(contact_wrench), float(mass),
                        _matrix(inertia), _vector(gravity), out)
     return out
@@ -273,10 +273,10 @@ def distribute_object_wrench(object_motion, object_wrench, internal_wrenches,
     ``internal_wrenches`` h_Id (6n), J_o with the sticks −R_o p_OE_i of the object motion's
     rotation and the (n, 3) ``grasp_points`` p_OE_i."""
     points = _matrix(grasp_points).reshape(-1, 3)
-    out = np.empty(6 * len(points))
+    out = np.empty(SPATIAL_SIZE * len(points))
     distribute_object_wrench_into(_vector(object_motion), _vector(object_wrench),
                                   _vector(internal_wrenches), points, out,
-                                  np.empty((3, 6 * len(points))))
+                                  np.empty((3, SPATIAL_SIZE * len(points))))
     return out
 
 
@@ -314,43 +314,49 @@ def object_impedance_acceleration_into(commanded, state, contact, inverse_inerti
     ``contact`` the contact wrench on the ball [τ; f], so h_e = −[f; τ]; ``inverse_inertia``
     M_d⁻¹, ``damping`` D_d, ``stiffness`` K_d (6 x 6).
     """
-    norm = math.sqrt(state[0] ** 2 + state[1] ** 2 + state[2] ** 2 + state[3] ** 2)
+    quaternion = state[BALL_QUATERNION]
+    norm = math.sqrt(quaternion[0] ** 2 + quaternion[1] ** 2 + quaternion[2] ** 2
+                     + quaternion[3] ** 2)
     if not (norm > 0.0 and math.isfinite(norm)):
         return LAW_NOT_FINITE
     R = np.empty((3, 3))
-    quaternion_rotation_into(state[0:4] / norm, R)
-    Q = np.empty((3, 3))  # R_c R_oᵀ, R_c the command's entries 3..11, row-major
+    quaternion_rotation_into(quaternion / norm, R)
+    Q = np.empty((3, 3))  # R_c R_oᵀ, R_c the command's rotation entries, row-major
     for i in range(3):
+        row = MOTION_R + 3 * i
         for j in range(3):
-            Q[i, j] = (commanded[3 + 3 * i] * R[j, 0] + commanded[4 + 3 * i] * R[j, 1]
-                       + commanded[5 + 3 * i] * R[j, 2])
+            Q[i, j] = (commanded[row] * R[j, 0] + commanded[row + 1] * R[j, 1]
+                       + commanded[row + 2] * R[j, 2])
     trace = Q[0, 0] + Q[1, 1] + Q[2, 2]
     if trace < _MIN_TRACE:  # a NaN passes here and is caught below
         return LAW_ORIENTATION_TOO_LARGE
-    errors[3] = 0.5 * (Q[2, 1] - Q[1, 2])  # ξ(R_o, R_c) = ½ vee(Q − Qᵀ)
-    errors[4] = 0.5 * (Q[0, 2] - Q[2, 0])
-    errors[5] = 0.5 * (Q[1, 0] - Q[0, 1])
+    xi = ERROR + ANG  # ξ(R_o, R_c) = ½ vee(Q − Qᵀ)
+    errors[xi] = 0.5 * (Q[2, 1] - Q[1, 2])
+    errors[xi + 1] = 0.5 * (Q[0, 2] - Q[2, 0])
+    errors[xi + 2] = 0.5 * (Q[1, 0] - Q[0, 1])
     for i in range(3):
-        errors[i] = commanded[i] - state[4 + i]              # p_c − p_o
-        errors[6 + i] = commanded[12 + i] - state[10 + i]    # v_c − v_o
-        errors[9 + i] = commanded[15 + i] - state[7 + i]     # ω_c − ω_o ≈ ξ̇
-    target = np.empty(6)  # D_d Δv + K_d Δx − h_e, h_e = −[f; τ]
-    for r in range(6):
-        total = contact[3 + r] if r < 3 else contact[r - 3]
-        for c in range(6):
-            total += damping[r, c] * errors[6 + c] + stiffness[r, c] * errors[c]
+        errors[ERROR + LIN + i] = commanded[MOTION_P + i] - state[BALL_P + i]       # p_c − p_o
+        errors[ERROR_RATE + LIN + i] = commanded[MOTION_V + i] - state[BALL_V + i]  # v_c − v_o
+        errors[ERROR_RATE + ANG + i] = commanded[MOTION_W + i] - state[BALL_W + i]  # ω_c − ω_o
+    minus_h_e = np.empty(SPATIAL_SIZE)  # [f; τ] of the contact wrench on the ball
+    paper_from_drake(contact, minus_h_e)
+    target = np.empty(SPATIAL_SIZE)  # D_d Δv + K_d Δx − h_e
+    for r in range(SPATIAL_SIZE):
+        total = minus_h_e[r]
+        for c in range(SPATIAL_SIZE):
+            total += damping[r, c] * errors[ERROR_RATE + c] + stiffness[r, c] * errors[ERROR + c]
         target[r] = total
     for i in range(3):
-        motion[i] = state[4 + i]
-        motion[12 + i] = state[10 + i]
-        motion[15 + i] = state[7 + i]
+        motion[MOTION_P + i] = state[BALL_P + i]
+        motion[MOTION_V + i] = state[BALL_V + i]
+        motion[MOTION_W + i] = state[BALL_W + i]
         for j in range(3):
-            motion[3 + 3 * i + j] = R[i, j]
-    for r in range(6):
-        total = commanded[18 + r]
-        for c in range(6):
+            motion[MOTION_R + 3 * i + j] = R[i, j]
+    for r in range(SPATIAL_SIZE):
+        total = commanded[MOTION_A + r]
+        for c in range(SPATIAL_SIZE):
             total += inverse_inertia[r, c] * target[c]
-        motion[18 + r] = total
+        motion[MOTION_A + r] = total
     for value in motion:
         if not math.isfinite(value):
             return LAW_NOT_FINITE
@@ -364,20 +370,22 @@ def object_impedance_acceleration_into(commanded, state, contact, inverse_inerti
 def object_wrench_into(motion, contact, mass, inertia, gravity, out):
     """(d): h_o* = [m (a* − g); I_o α* + ω × I_o ω] + h_e into ``out`` (6), I_o = R_o I_B R_oᵀ,
     h_e = −[f; τ] of the ``contact`` wrench on the ball (Drake's [τ; f])."""
-    inertia_W = np.zeros((3, 3))  # R_o I_B R_oᵀ, R_o the motion's entries 3..11, row-major
+    inertia_W = np.zeros((3, 3))  # R_o I_B R_oᵀ, R_o the motion's rotation entries, row-major
     for i in range(3):
         for j in range(3):
             for k in range(3):
                 for m in range(3):
-                    inertia_W[i, j] += (motion[3 + 3 * i + k] * inertia[k, m]
-                                        * motion[3 + 3 * j + m])
-    omega = motion[15:18]
-    alpha = motion[21:24]
+                    inertia_W[i, j] += (motion[MOTION_R + 3 * i + k] * inertia[k, m]
+                                        * motion[MOTION_R + 3 * j + m])
+    omega = motion[ANGULAR_VELOCITY]
+    alpha = motion[ANGULAR_ACCELERATION]
     gyroscopic = cross3(omega, rotate(inertia_W, omega))
     angular = rotate(inertia_W, alpha)
+    minus_h_e = np.empty(SPATIAL_SIZE)  # [f; τ] of the contact wrench on the ball
+    paper_from_drake(contact, minus_h_e)
     for i in range(3):
-        out[i] = mass * (motion[18 + i] - gravity[i]) - contact[3 + i]
-        out[3 + i] = angular[i] + gyroscopic[i] - contact[i]
+        out[LIN + i] = mass * (motion[MOTION_A + i] - gravity[i]) - minus_h_e[LIN + i]
+        out[ANG + i] = angular[i] + gyroscopic[i] - minus_h_e[ANG + i]
 
 
 @kernel
@@ -398,14 +406,14 @@ def distribute_object_wrench_into(motion, object_wrench, internal, grasp_points,
             sticks[i, k] = -point[k]
     carrier = scratch[0]
     carrier[:] = 0.0
-    moment = cross3(sticks[0], object_wrench[0:3])
+    moment = cross3(sticks[0], object_wrench[LINEAR])
     for k in range(3):
-        carrier[k] = object_wrench[k]
-        carrier[3 + k] = object_wrench[3 + k] + moment[k]
-    net = np.empty(6)
+        carrier[LIN + k] = object_wrench[LIN + k]
+        carrier[ANG + k] = object_wrench[ANG + k] + moment[k]
+    net = np.empty(SPATIAL_SIZE)
     motion_inducing = scratch[1]
     internal_part = scratch[2]
     split_wrenches_into(carrier, sticks, motion_inducing, out, net)  # out: scratch here
     split_wrenches_into(internal, sticks, out, internal_part, net)
-    for j in range(6 * count):
+    for j in range(SPATIAL_SIZE * count):
         out[j] = motion_inducing[j] + internal_part[j]

@@ -3,7 +3,9 @@
 Through the rigid grasp (section II-A, eq. (2)) every end-effector frame E_i is fixed to the
 object at X_OE_i, so its desired pose, twist and acceleration follow from the object's:
 X_WE = X_WO X_OE, v_E = v_O + ω × r, a_E = a_O + α × r + ω × (ω × r) with r = p_WE − p_WO
-(:func:`drake_coop.cooperative_kinematics.end_effector_motion`).
+(the kernel :func:`_end_effector_motions`; ``tests/test_kernels.py`` and
+``tests/test_cooperative_kinematics.py`` check it against Drake's rigid-body kinematics and finite
+differences).
 
 Compensation of the known grasp compliance (a deviation from the paper, which assumes a rigid
 grasp). The hands hold the object through F/T sensors of known stiffness, so under the net wrench
@@ -23,8 +25,18 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_coop.impedance import turn_rotation
 from drake_coop.jit import kernel
-from drake_coop.signals import MOTION_SIZE
+from drake_coop.signals import (
+    ANGULAR_ACCELERATION,
+    ANGULAR_VELOCITY,
+    MOTION_A,
+    MOTION_P,
+    MOTION_R,
+    MOTION_SIZE,
+    MOTION_V,
+    ROTATION,
+)
 from drake_coop.so3 import cross3, rotate, rotate_by_motion, rotate_transposed
+from drake_coop.spatial import ANGULAR, LINEAR, SPATIAL_SIZE
 
 
 class ObjectToEndEffectors(LeafSystem):
@@ -56,7 +68,7 @@ class ObjectToEndEffectors(LeafSystem):
         prerequisites = {self._object.ticket()}
         if grasp_compliance is not None:
             self._compliance = np.array(grasp_compliance, dtype=float)
-            self._wrench = self.DeclareVectorInputPort("object_wrench", 6)
+            self._wrench = self.DeclareVectorInputPort("object_wrench", SPATIAL_SIZE)
             prerequisites.add(self._wrench.ticket())
             self._compensated = self.DeclareVectorOutputPort(
                 "compensated_object_motion", BasicVector(MOTION_SIZE), self._calc_compensated,
@@ -84,39 +96,42 @@ def _compensate(motion, h_o, compliance, out):
     """out = the object motion with its pose moved by K_o⁻¹ h_o (K_o⁻¹ = ``compliance``, object
     frame): K_o⁻¹ in world is T C_O Tᵀ with T = diag(R, R), so h_o is rotated in and the offset
     out; the rotation offset turns the pose from the left."""
-    R = motion[3:12].reshape((3, 3))
-    h_O = np.concatenate((rotate_transposed(R, h_o[0:3]), rotate_transposed(R, h_o[3:6])))
-    offset_O = np.zeros(6)
-    for r in range(6):
-        for c in range(6):
+    R = motion[ROTATION].reshape((3, 3))
+    h_O = np.empty(SPATIAL_SIZE)  # h_o in the object frame
+    h_O[LINEAR] = rotate_transposed(R, h_o[LINEAR])
+    h_O[ANGULAR] = rotate_transposed(R, h_o[ANGULAR])
+    offset_O = np.zeros(SPATIAL_SIZE)
+    for r in range(SPATIAL_SIZE):
+        for c in range(SPATIAL_SIZE):
             offset_O[r] += compliance[r, c] * h_O[c]
-    position_offset = rotate(R, offset_O[0:3])  # in world
-    rotation_offset = rotate(R, offset_O[3:6])
+    position_offset = rotate(R, offset_O[LINEAR])  # in world
+    rotation_offset = rotate(R, offset_O[ANGULAR])
     out[:] = motion
     for i in range(3):
-        out[i] = motion[i] + position_offset[i]
-    turn_rotation(rotation_offset[0], rotation_offset[1], rotation_offset[2], motion[3:12],
-                  out[3:12])
+        out[MOTION_P + i] = motion[MOTION_P + i] + position_offset[i]
+    turn_rotation(rotation_offset[0], rotation_offset[1], rotation_offset[2], motion[ROTATION],
+                  out[ROTATION])
 
 
 @kernel
 def _end_effector_motions(motion, p_OE, R_OE, out):
     """Every end-effector's motion (24 each, stacked into ``out``) from the object's (24): with
     r = R_WO p_OE, X_WE = X_WO X_OE, v_E = v_O + ω × r, a_E = a_O + α × r + ω × (ω × r)."""
-    w = motion[15:18]
-    alpha = motion[21:24]
+    w = motion[ANGULAR_VELOCITY]
+    alpha = motion[ANGULAR_ACCELERATION]
     for e in range(p_OE.shape[0]):
-        base = 24 * e
+        base = MOTION_SIZE * e
         r = rotate_by_motion(motion, p_OE[e])
         w_x_r = cross3(w, r)
         w_x_w_x_r = cross3(w, w_x_r)
         alpha_x_r = cross3(alpha, r)
-        out[base:base + 24] = motion
+        out[base:base + MOTION_SIZE] = motion
         for i in range(3):
-            out[base + i] = motion[i] + r[i]
-            out[base + 12 + i] = motion[12 + i] + w_x_r[i]
-            out[base + 18 + i] = motion[18 + i] + alpha_x_r[i] + w_x_w_x_r[i]
+            out[base + MOTION_P + i] = motion[MOTION_P + i] + r[i]
+            out[base + MOTION_V + i] = motion[MOTION_V + i] + w_x_r[i]
+            out[base + MOTION_A + i] = motion[MOTION_A + i] + alpha_x_r[i] + w_x_w_x_r[i]
+            row = MOTION_R + 3 * i  # R_WE = R_WO R_OE, both row-major
             for j in range(3):
-                out[base + 3 + 3 * i + j] = (motion[3 + 3 * i] * R_OE[e, 0, j]
-                                             + motion[4 + 3 * i] * R_OE[e, 1, j]
-                                             + motion[5 + 3 * i] * R_OE[e, 2, j])
+                out[base + row + j] = (motion[row] * R_OE[e, 0, j]
+                                       + motion[row + 1] * R_OE[e, 1, j]
+                                       + motion[row + 2] * R_OE[e, 2, j])

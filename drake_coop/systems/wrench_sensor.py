@@ -22,6 +22,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_coop.errors import NonFiniteSignalError
 from drake_coop.jit import kernel
+from drake_coop.spatial import ANG, DRAKE_ANG, DRAKE_LIN, LIN, SPATIAL_SIZE
 
 
 class ForceTorqueSensors(LeafSystem):
@@ -58,7 +59,7 @@ class ForceTorqueSensors(LeafSystem):
             prerequisites_of_calc={self._state.ticket()})
         for arm, bushing in bushings.items():
             self.DeclareVectorOutputPort(
-                f"{arm}_measured_wrench", 6,
+                f"{arm}_measured_wrench", SPATIAL_SIZE,
                 lambda context, output, bushing=bushing: self._calc_wrench(bushing, context,
                                                                            output),
                 prerequisites_of_calc={self._plant_context.ticket()})
@@ -80,7 +81,11 @@ class ForceTorqueSensors(LeafSystem):
 
 @kernel
 def _measured_wrench(R_WA, F_A_A, wrench):
-    """h_i = −[R_WA f; R_WA τ] from the bushing's spatial force [τ; f] on the hand, in A."""
+    """h_i = −[R_WA f; R_WA τ] (paper order) from the bushing's spatial force [τ; f] on the hand
+    (Drake's order), in A: each half rotated into world and negated, the halves swapped."""
+    f, tau = DRAKE_LIN, DRAKE_ANG
     for i in range(3):
-        wrench[i] = -(R_WA[i, 0] * F_A_A[3] + R_WA[i, 1] * F_A_A[4] + R_WA[i, 2] * F_A_A[5])
-        wrench[3 + i] = -(R_WA[i, 0] * F_A_A[0] + R_WA[i, 1] * F_A_A[1] + R_WA[i, 2] * F_A_A[2])
+        wrench[LIN + i] = -(R_WA[i, 0] * F_A_A[f] + R_WA[i, 1] * F_A_A[f + 1]
+                            + R_WA[i, 2] * F_A_A[f + 2])
+        wrench[ANG + i] = -(R_WA[i, 0] * F_A_A[tau] + R_WA[i, 1] * F_A_A[tau + 1]
+                            + R_WA[i, 2] * F_A_A[tau + 2])
