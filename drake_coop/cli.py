@@ -93,10 +93,8 @@ def compare(args) -> int:
 
     scenario = _load_scenario(args.scenario)
     names = None
-    if args.controllers:
+    if args.controllers is not None:
         names = [name.strip() for name in args.controllers.split(",") if name.strip()]
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers = {args.workers}: must be >= 1")
     summaries = compare_controllers(scenario, Path(args.out), names, workers=args.workers,
                                     overwrite=args.overwrite)
     print(comparison_table(summaries))

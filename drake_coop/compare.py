@@ -19,13 +19,12 @@ The scenario's own controller config is used for its type (so a tuned cascade is
 tuned); every other controller runs with its defaults.
 """
 
-import concurrent.futures
 import copy
 import json
 import multiprocessing
 import os
 import shutil
-import tempfile
+import time
 import traceback
 from pathlib import Path
 
@@ -34,7 +33,7 @@ import numpy as np
 from drake_coop.diagrams.controllers import controller_name, controller_names, default_config
 from drake_coop.errors import ConfigError
 from drake_coop.figures import comparison
-from drake_coop.outputs import swap_into_place
+from drake_coop.outputs import make_staging, swap_into_place
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
 
 #: The logged signals the comparison figure reads back from each run folder.
@@ -51,24 +50,31 @@ def scenario_for(scenario: Scenario, name: str) -> Scenario:
     return variant
 
 
-def _run_one(scenario_text: str, folder: str) -> dict:
-    """Run one scenario (given as YAML, so that it crosses process boundaries as text) and write
-    its folder; returns its summary. Runs in a worker process."""
-    from drake_coop.outputs import write_results
-    from drake_coop.run import run_scenario
-
-    scenario = load_scenario(scenario_text)
+def _run_one(scenario_text: str, folder: str, results) -> None:
+    """Run one scenario (given as YAML, so that it crosses process boundaries as text), write its
+    folder, and put its summary (or the failure's traceback) on ``results``. Runs in a worker
+    process of its own."""
     try:
-        result = run_scenario(scenario)
-    except ConfigError as error:
-        summary = {"controller": controller_name(scenario.controller), "status": "refused",
-                   "error": str(error), "commands_met": False}
-        Path(folder).mkdir(parents=True)
-        (Path(folder) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        (Path(folder) / "scenario.yaml").write_text(scenario_text)
-        return summary
-    write_results(result, Path(folder))
-    return result.summary
+        from drake_coop.outputs import write_results
+        from drake_coop.run import run_scenario
+
+        scenario = load_scenario(scenario_text)
+        try:
+            result = run_scenario(scenario)
+        except ConfigError as error:
+            summary = {"controller": controller_name(scenario.controller), "status": "refused",
+                       "error": str(error), "commands_met": False}
+            Path(folder).mkdir(parents=True)
+            (Path(folder) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+            (Path(folder) / "scenario.yaml").write_text(scenario_text)
+            results.put(summary)
+            return
+        write_results(result, Path(folder))
+        results.put(result.summary)
+    except Exception as error:  # a crash in the run itself: the row says where
+        results.put({"status": "failed", "commands_met": False,
+                     "error": f"{type(error).__name__}: {error}".strip(),
+                     "traceback": traceback.format_exception(error)[-6:]})
 
 
 def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | None = None,
@@ -76,10 +82,15 @@ def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | No
     """Run ``scenario`` under each controller in ``names`` (default: all registered), write the
     comparison into ``out_dir`` (see the module docstring) and return name -> summary."""
     names = controller_names() if names is None else list(names)
+    if not names:
+        raise ConfigError("--controllers: no controller named; name one or more of "
+                          f"{', '.join(controller_names())}, or leave the option out for all")
     for name in names:
-        default_config(name)  # ConfigError naming the choices, before anything runs
+        _require_importable(default_config(name))  # ConfigError naming the choices
     if len(set(names)) != len(names):
         raise ConfigError(f"--controllers {','.join(names)}: a controller is named twice")
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers = {workers}: must be >= 1")
     out_dir = Path(out_dir)
     if out_dir.exists() and not overwrite and (not out_dir.is_dir() or any(out_dir.iterdir())):
         raise ConfigError(f"--out {out_dir}: exists and is not empty (pass --overwrite to "
@@ -89,7 +100,7 @@ def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | No
         load_scenario(text)  # every variant is valid before any process starts
     workers = workers or min(len(names), os.cpu_count() or 1)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    staging = make_staging(out_dir)
     try:
         summaries = _run_all(texts, staging, workers)
         (staging / "comparison.json").write_text(json.dumps(summaries, indent=2) + "\n")
@@ -103,25 +114,52 @@ def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | No
     return summaries
 
 
-def _run_all(texts: dict[str, str], staging: Path, workers: int) -> dict[str, dict]:
-    """Every run, in ``workers`` spawned processes; a run that raises or whose process dies is a
-    row with ``"status": "failed"`` and the diagnosis."""
-    summaries = {}
+def _run_all(texts: dict[str, str], staging: Path, workers: int,
+             target=_run_one) -> dict[str, dict]:
+    """Every run in a spawned process of its own, at most ``workers`` at a time. A run that
+    raises is a row with ``"status": "failed"`` and its traceback; a process that dies (a crash
+    in compiled code, the OOM killer) costs only its own row."""
     context = multiprocessing.get_context("spawn")  # no fork of a process that holds Drake
-    with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
-                                                mp_context=context) as pool:
-        futures = {pool.submit(_run_one, text, str(staging / name)): name
-                   for name, text in texts.items()}
-        for future in concurrent.futures.as_completed(futures):
-            name = futures[future]
-            try:
-                summaries[name] = future.result()
-            except Exception as error:  # a crash in the run itself, or a dead worker
+    pending = list(texts.items())
+    running: dict[str, tuple] = {}
+    summaries: dict[str, dict] = {}
+    while pending or running:
+        while pending and len(running) < workers:
+            name, text = pending.pop(0)
+            queue = context.SimpleQueue()
+            process = context.Process(target=target, args=(text, str(staging / name), queue),
+                                      name=f"drake-coop compare {name}", daemon=True)
+            process.start()
+            running[name] = (process, queue)
+        for name, (process, queue) in list(running.items()):
+            if not queue.empty():
+                summaries[name] = {"controller": name} | queue.get()
+                process.join()
+            elif not process.is_alive():
+                process.join()
                 summaries[name] = {
                     "controller": name, "status": "failed", "commands_met": False,
-                    "error": f"{type(error).__name__}: {error}".strip(),
-                    "traceback": traceback.format_exception(error)[-3:]}
+                    "error": f"the run's process died (exit code {process.exitcode}) before it "
+                             f"reported"}
+            else:
+                continue
+            del running[name]
+        time.sleep(0.05)
     return {name: summaries[name] for name in texts}
+
+
+def _require_importable(config) -> None:
+    """Each run is a fresh process, which knows the controllers registered where the package's
+    registry is imported: a controller registered elsewhere (in a notebook, a script's
+    ``__main__``) cannot be compared; refuse it before anything runs."""
+    module = type(config).__module__
+    if module == "__main__" or not module.startswith("drake_coop."):
+        name = type(config).__name__
+        raise ConfigError(
+            f"controller {name!r} is registered in {module!r}, outside the package: compare "
+            f"runs each controller in a fresh process, which knows only drake_coop's REGISTRY "
+            f"(drake_coop/diagrams/controllers/__init__.py); register it there, or run it "
+            f"with drake_coop.run.run_scenario")
 
 
 def _load_logs(folder: Path) -> dict[str, np.ndarray] | None:

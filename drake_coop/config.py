@@ -17,6 +17,7 @@ import dataclasses as dc
 import math
 
 import numpy as np
+import yaml
 from pydrake.common import schema
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RotationMatrix
@@ -143,9 +144,11 @@ class PlantConfig:
 
 def load_plant_config(text: str) -> PlantConfig:
     """Parse YAML text into a validated :class:`PlantConfig` (missing keys take the defaults)."""
+    if not text.strip():
+        raise ConfigError("the plant configuration file is empty")
     try:
         config = yaml_load_typed(schema=PlantConfig, data=text)
-    except (RuntimeError, ValueError, TypeError) as error:
+    except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as error:
         raise ConfigError(f"malformed plant configuration: {error}") from error
     validate_plant_config(config)
     return config

@@ -26,7 +26,7 @@ def write_results(result: RunResult, out_dir: Path, overwrite: bool = False) -> 
     if out_dir.exists() and not overwrite and any(out_dir.iterdir()):
         raise FileExistsError(f"{out_dir}: exists and is not empty (use --overwrite)")
     out_dir.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    staging = make_staging(out_dir)
     try:
         np.savez_compressed(staging / "log.npz", **{
             name.replace("/", "."): data for name, data in result.logs.items()})
@@ -39,6 +39,16 @@ def write_results(result: RunResult, out_dir: Path, overwrite: bool = False) -> 
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
+
+
+def make_staging(out_dir: Path) -> Path:
+    """A hidden staging folder beside ``out_dir``, with the permissions a folder made by the user
+    would have (``mkdtemp`` makes it private)."""
+    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(staging, 0o777 & ~umask)
+    return staging
 
 
 def swap_into_place(staging: Path, out_dir: Path) -> None:

@@ -40,9 +40,10 @@ class Acceptance:
     The paper's Section VI claims: motion errors converge, the internal force error converges,
     the contact force reaches its command. As numbers: the object within ``position_m`` and
     ``orientation_rad`` of its commanded pose in both phases; each arm's internal force within
-    ``internal_force_fraction`` of the commanded squeeze (at least ``internal_force_floor_N``);
-    in the contact phase the contact force within ``contact_force_fraction`` of its command (at
-    least ``contact_force_floor_N``) over the whole window.
+    ``internal_force_fraction`` of the commanded squeeze, the *total* internal force
+    ``task.squeeze_force`` (at least ``internal_force_floor_N``); in the contact phase the
+    contact force within ``contact_force_fraction`` of its command (at least
+    ``contact_force_floor_N``), sample by sample over the whole window.
     """
 
     position_m: float = 1e-3
@@ -139,7 +140,10 @@ def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
     commanded = commanded_normal_force(scenario, logs)
     for phase, end in phase_ends.items():
         window = (times >= end - SUMMARY_WINDOW - 1e-9) & (times <= end + 1e-9)
-        if times[-1] < end - 1e-9 or not window.any():
+        # A phase is reached when the last sample is within one log period of its end (a log
+        # period that does not divide the duration leaves the last sample short of it).
+        reached = times[-1] >= end - scenario.simulation.log_period - 1e-9
+        if not reached or not window.any():
             summary[phase] = None  # the run ended (failed) before this phase's end
             continue
         figures = {
@@ -156,6 +160,7 @@ def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
             "contact_force_N": float(actual[window].max()),
             "contact_force_min_N": float(actual[window].min()),
             "contact_force_commanded_N": float(commanded[window].max()),
+            "contact_force_error_N": float(np.abs(actual[window] - commanded[window]).max()),
         }
         figures["verdicts"] = phase_verdicts(figures, phase)
         summary[phase] = figures
@@ -177,12 +182,9 @@ def phase_verdicts(figures: dict, phase: str, acceptance: Acceptance = ACCEPTANC
         "internal_force": max(figures["internal_force_error_N"]) < squeeze_tolerance,
     }
     if phase == "contact":
-        command = figures["contact_force_commanded_N"]
-        tolerance = max(acceptance.contact_force_fraction * command,
+        tolerance = max(acceptance.contact_force_fraction * figures["contact_force_commanded_N"],
                         acceptance.contact_force_floor_N)
-        verdicts["contact_force"] = bool(
-            abs(figures["contact_force_N"] - command) < tolerance
-            and abs(figures["contact_force_min_N"] - command) < tolerance)
+        verdicts["contact_force"] = figures["contact_force_error_N"] < tolerance
     verdicts = {name: bool(value) for name, value in verdicts.items()}
     verdicts["met"] = all(verdicts.values())
     return verdicts

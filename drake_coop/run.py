@@ -151,6 +151,9 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     (:mod:`drake_coop.analysis`), about 0.5 s.
     """
     scenario = built.scenario
+    if built.task is None:
+        raise ValueError("check_end_of_motion_stable needs the scenario's CommandedTask to know "
+                         "x_oc(motion_end); a diagram built with export_commands has none")
     context = built.task.CreateDefaultContext()
     context.SetTime(scenario.task.motion_end)
     X_WO = motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))

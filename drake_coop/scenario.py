@@ -20,6 +20,7 @@ import math
 import typing
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
@@ -111,9 +112,11 @@ def scenario_yaml(scenario: Scenario) -> str:
 
 def load_scenario(text: str, source: str = "scenario") -> Scenario:
     """Parse YAML text strictly into a validated :class:`Scenario`."""
+    if not text.strip():
+        raise ConfigError(f"{source}: the scenario file is empty (drake-coop config prints one)")
     try:
         loaded = yaml_load_typed(schema=_schema(), data=text, allow_schema_with_no_yaml=False)
-    except (RuntimeError, ValueError, TypeError) as error:
+    except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as error:
         raise ConfigError(f"{source}: malformed scenario: {error}") from error
     scenario = Scenario(**{field.name: getattr(loaded, field.name)
                            for field in dc.fields(Scenario)})

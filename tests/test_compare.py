@@ -59,3 +59,57 @@ def test_an_unknown_controller_is_refused_before_anything_runs(tmp_path, capsys)
     out = tmp_path / "compare"
     assert main(["compare", "--out", str(out), "--controllers", "HeckCascade,Nope"]) == 2
     assert "Nope" in capsys.readouterr().err and not out.exists()
+
+
+def _dies_or_reports(text, folder, results):
+    """A stand-in for a run, in the worker process: one of them dies as a segfault would."""
+    import os
+
+    if folder.endswith("dies"):
+        os._exit(3)
+    results.put({"status": "ok", "commands_met": True})
+
+
+def test_a_worker_that_dies_costs_only_its_own_row(tmp_path):
+    from drake_coop.compare import _run_all
+
+    texts = {"first": "", "dies": "", "last": ""}
+    summaries = _run_all(texts, tmp_path, workers=2, target=_dies_or_reports)
+    assert list(summaries) == ["first", "dies", "last"]
+    assert summaries["first"]["status"] == summaries["last"]["status"] == "ok"
+    assert summaries["dies"]["status"] == "failed"
+    assert "exit code 3" in summaries["dies"]["error"]
+
+
+def test_an_empty_controller_list_and_no_workers_are_refused(tmp_path, capsys):
+    for option in (["--controllers", ","], ["--controllers", ""], ["--workers", "0"]):
+        assert main(["compare", "--out", str(tmp_path / "c"), *option]) == 2
+    assert "no controller named" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()
+
+
+def test_a_controller_registered_outside_the_package_is_refused_before_anything_runs(tmp_path):
+    import dataclasses as dc
+
+    import pytest
+
+    from drake_coop.compare import compare_controllers
+    from drake_coop.diagrams.controllers import REGISTRY, Controller
+    from drake_coop.diagrams.controllers.holds import (
+        add_gravity_compensation_hold,
+        validate_gravity_compensation_hold,
+    )
+    from drake_coop.errors import ConfigError
+
+    @dc.dataclass
+    class OutsideHold:
+        rate: float = 1000.0
+
+    REGISTRY[OutsideHold] = Controller(add_gravity_compensation_hold,
+                                       validate_gravity_compensation_hold, "a test's hold")
+    try:
+        with pytest.raises(ConfigError, match="OutsideHold.*outside the package"):
+            compare_controllers(Scenario(), tmp_path / "c", ["OutsideHold"])
+    finally:
+        del REGISTRY[OutsideHold]
+    assert not (tmp_path / "c").exists()

@@ -69,7 +69,8 @@ SUMMARY_KEYS = {"controller", "arms", "controller_rate_hz", "status", "error", "
                 "closed_loop_spectral_radius_final", "integrator"}
 PHASE_KEYS = {"window_s", "object_position_error_m", "object_orientation_error_rad",
               "internal_force_error_N", "internal_moment_error_Nm", "internal_force_commanded_N",
-              "contact_force_N", "contact_force_min_N", "contact_force_commanded_N", "verdicts"}
+              "contact_force_N", "contact_force_min_N", "contact_force_commanded_N",
+              "contact_force_error_N", "verdicts"}
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
@@ -121,9 +122,8 @@ def test_verdicts_are_true_to_the_logs(paper_runs, name):
             "internal_force": max(force_errors) < max(0.01 * squeeze, 0.01),
         }
         if phase == "contact":
-            command = force_command[window].max()
-            tolerance = max(0.02 * command, 0.05)
-            expected["contact_force"] = bool(np.all(np.abs(contact[window] - command)
+            tolerance = max(0.02 * force_command[window].max(), 0.05)
+            expected["contact_force"] = bool(np.all(np.abs(contact[window] - force_command[window])
                                                     < tolerance))
         for key, value in expected.items():
             assert verdicts[key] == bool(value), (phase, key)

@@ -228,3 +228,25 @@ def test_a_loop_that_becomes_unstable_on_the_way_is_diagnosed():
     assert result.status == "failed"
     assert re.search(r"the sampled closed loop was unstable at t = 0\.\d+ s "
                      r"\(one-tick spectral radius 1\.\d+\)", result.error), result.error
+
+
+def test_a_log_period_that_does_not_divide_the_duration_still_judges_both_phases():
+    scenario = Scenario()
+    scenario.simulation.duration = 0.6
+    scenario.simulation.log_period = 0.007  # the last sample at 0.595 s
+    result = run_scenario(scenario, analyze_final_hold=False, check_end_of_motion=False)
+    assert result.logs["time"][-1] < 0.6
+    assert result.summary["contact"] is not None
+    assert result.summary["free"]["verdicts"]["met"]
+
+
+def test_result_folders_get_the_users_permissions(paper_run, tmp_path):
+    import os
+    import stat
+
+    from drake_coop.outputs import write_results
+
+    write_results(paper_run, tmp_path / "out")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE((tmp_path / "out").stat().st_mode) == 0o777 & ~umask

@@ -83,3 +83,25 @@ def test_cli_refuses_bad_input_with_status_2_and_no_output(tmp_path, capsys):
     assert "controller.motion.kp" in capsys.readouterr().err
     assert not out.exists()
     assert list(tmp_path.iterdir()) == [bad]  # no staging folder left behind either
+
+
+@pytest.mark.parametrize("rate", [1.0, 1e9])
+def test_a_controller_rate_out_of_range_is_refused_by_field(rate):
+    scenario = Scenario()
+    scenario.controller.rate = rate
+    with pytest.raises(ConfigError,
+                       match=r"controller\.rate = .*: must be within \[10, 20000\] Hz"):
+        validate_scenario(scenario)
+
+
+@pytest.mark.parametrize("text, match", [
+    ("plant: [1", r"malformed scenario"),
+    ("", r"empty"),
+    ("  \n", r"empty"),
+])
+def test_yaml_syntax_errors_and_empty_files_are_one_message(tmp_path, capsys, text, match):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert re.search(match, capsys.readouterr().err)
+    assert not (tmp_path / "out").exists()

@@ -26,6 +26,7 @@ from drake_coop.arm_model import ArmModel
 from drake_coop.impedance import rotation_from_rotation_vector, tuned_impedance
 from drake_coop.signals import MOTION_SIZE, pack_motion, rotation_matrices
 from drake_coop.systems.external_impedance import EnvironmentModel, ExternalImpedance
+from drake_coop.systems.impedance_stage import ImpedanceStage
 from drake_coop.systems.internal_impedance import InternalImpedance
 from drake_coop.systems.motion_controller import MotionController
 from tests.conftest import damped_response
@@ -398,3 +399,22 @@ def test_an_impedance_is_retuned_on_its_context_not_rebuilt():
     np.testing.assert_allclose(stage.impedance(context)[0], 2 * np.eye(6))
     second = stage.GetOutputPort("reference_motion").Eval(context)[18:24]
     np.testing.assert_allclose(second, first / 2, atol=1e-15)
+
+
+def test_the_external_impedance_is_retuned_in_the_papers_terms():
+    """D_o, B_o − ΣB_env, S_o − ΣS_env in and out, as the constructor takes them: re-tuning with
+    the config's numbers keeps the environment model of (20)–(21)."""
+    environment = EnvironmentModel(**ENVIRONMENT)
+    start = pack_motion([0.0, 0.0, 0.6], np.eye(3), np.zeros(6), np.zeros(6))
+    stage = ExternalImpedance(inertia=0.1 * np.eye(6), damping=6.28 * np.eye(6),
+                              stiffness=98.7 * np.eye(6), environment=environment,
+                              initial_motion=start)
+    context = stage.CreateDefaultContext()
+    inertia, damping, stiffness = stage.impedance(context)
+    np.testing.assert_allclose(np.diag(stiffness), [98.7] * 6, rtol=1e-12)
+    np.testing.assert_allclose(np.diag(damping), [6.28] * 6, rtol=1e-12)
+    stage.set_impedance(context, inertia=0.2 * np.eye(6), damping=8.0 * np.eye(6),
+                        stiffness=80.0 * np.eye(6))
+    np.testing.assert_allclose(np.diag(stage.impedance(context)[2]), [80.0] * 6, rtol=1e-12)
+    law_stiffness = ImpedanceStage.impedance(stage, context)[2]
+    assert law_stiffness[2, 2] == pytest.approx(80.0 + ENVIRONMENT["stiffness"])

@@ -75,34 +75,34 @@ class CommandedTask(LeafSystem):
         self._sticks = np.empty((len(grasps), 3))
         # the squeeze, its motion-inducing part, h_o: split_wrenches_into's work space
         self._squeeze_buffer = np.empty(2 * SPATIAL_SIZE * len(grasps) + SPATIAL_SIZE)
-        self._last_time = np.nan
-        self._last_motion = np.empty(MOTION_SIZE)
         count = len(grasps)
         self._commanded = self.DeclareVectorOutputPort(
             "commanded_motion", BasicVector(MOTION_SIZE), self._calc_motion,
             prerequisites_of_calc={self.time_ticket()})
         self._internal = self.DeclareVectorOutputPort(
             "desired_internal_wrenches", BasicVector(SPATIAL_SIZE * count), self._calc_internal,
-            prerequisites_of_calc={self.time_ticket()})
+            prerequisites_of_calc={self.time_ticket(), self._commanded.cache_entry().ticket()})
         self.DeclareVectorOutputPort(
             "commanded_contact_wrench", BasicVector(SPATIAL_SIZE), self._calc_contact,
             prerequisites_of_calc={self.time_ticket()})
 
     def object_motion(self, t: float) -> np.ndarray:
-        """x_oc(t) as a motion 24-vector (a pure function of time, kept for the last t asked)."""
-        if t != self._last_time:
-            _commanded_motion(self._p0, self._R0, self._displacement, self._rotation,
-                              self._motion.value(t)[0, 0], self._motion_rate.value(t)[0, 0],
-                              self._motion_acceleration.value(t)[0, 0], self._last_motion)
-            self._last_time = t
-        return self._last_motion
+        """x_oc(t) as a motion 24-vector (a pure function of time)."""
+        motion = np.empty(MOTION_SIZE)
+        self._write_motion(t, motion)
+        return motion
+
+    def _write_motion(self, t: float, out: np.ndarray) -> None:
+        _commanded_motion(self._p0, self._R0, self._displacement, self._rotation,
+                          self._motion.value(t)[0, 0], self._motion_rate.value(t)[0, 0],
+                          self._motion_acceleration.value(t)[0, 0], out)
 
     def _calc_motion(self, context, output):
-        output.SetFromVector(self.object_motion(context.get_time()))
+        self._write_motion(context.get_time(), output.get_mutable_value())
 
     def _calc_internal(self, context, output):
         t = context.get_time()
-        _squeeze_wrenches(self._p_OE, self.object_motion(t),
+        _squeeze_wrenches(self._p_OE, self._commanded.Eval(context),
                           self._squeeze_force * self._squeeze.value(t)[0, 0], self._sticks,
                           self._squeeze_buffer, output.get_mutable_value())
 

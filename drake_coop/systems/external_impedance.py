@@ -109,6 +109,23 @@ class ExternalImpedance(ImpedanceStage):
             prerequisites_of_calc={self.all_input_ports_ticket()},
         )
 
+    def impedance(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(D_o, B_o − ΣB_env, S_o − ΣS_env) in ``context``: the paper's design matrices, as the
+        constructor takes them (the law itself uses B_o and S_o)."""
+        inertia, damping, stiffness = super().impedance(context)
+        model = self.environment
+        return (inertia, damping - model.damping * model.selection,
+                stiffness - model.stiffness * model.selection)
+
+    def set_impedance(self, context, *, inertia, damping, stiffness) -> None:
+        """Set D_o, B_o − ΣB_env, S_o − ΣS_env (6 x 6 each, the constructor's meaning) in this
+        stage's ``context``; ΣB_env and ΣS_env of the environment model are added here."""
+        model = self.environment
+        super().set_impedance(
+            context, inertia=inertia,
+            damping=np.asarray(damping, dtype=float) + model.damping * model.selection,
+            stiffness=np.asarray(stiffness, dtype=float) + model.stiffness * model.selection)
+
     def _calc_force_commanded(self, context, output):
         """x_oc moved to where the model gives the commanded contact force."""
         motion = output.get_mutable_value()

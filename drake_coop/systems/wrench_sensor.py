@@ -42,7 +42,10 @@ class ForceTorqueSensors(LeafSystem):
     (6), [f; μ] in world, about the tool frame origin, for each entry of ``bushings`` (arm name ->
     its sensor's bushing). The plant's context at the input state is a cache entry of this
     system's context (its prerequisite: the input), so the plant's kinematics are computed once
-    per state for all sensors, and nothing is kept outside Drake's ``Context``.
+    per state for all sensors, and nothing is kept outside Drake's ``Context``. The bushings are
+    evaluated with the plant's *default* parameters (the scenario's): a parameter changed in a
+    diagram context's plant (``SetForceStiffnessConstants``, a randomized mass) is not seen by
+    the sensors, which cannot read another system's context; change the plant config instead.
     """
 
     def __init__(self, plant: MultibodyPlant, bushings: dict[str, LinearBushingRollPitchYaw],

@@ -72,9 +72,20 @@ def require_positive_diagonal(field: str, value) -> np.ndarray:
     return vector
 
 
+#: The controller rates (Hz) a scenario may ask for: below, the stability check alone would take
+#: minutes (it simulates one period per state component) and no arm is run that slowly; above,
+#: a simulated second takes minutes of Python ticks. Real arms run their loops at 0.5–2 kHz.
+RATE_RANGE_HZ = (10.0, 20_000.0)
+
+
 def validate_rate(field: str, config) -> None:
-    """``config.rate`` (Hz) and ``config.max_saturation_time`` (s), where the config has them."""
+    """``config.rate`` (Hz, within RATE_RANGE_HZ) and ``config.max_saturation_time`` (s), where
+    the config has them."""
     _require_positive(f"{field}.rate", config.rate)
+    low, high = RATE_RANGE_HZ
+    if not low <= config.rate <= high:
+        raise ConfigError(f"{field}.rate = {float(config.rate):g}: must be within "
+                          f"[{low:g}, {high:g}] Hz (a control rate, in Hz)")
     if hasattr(config, "max_saturation_time"):
         _require_positive(f"{field}.max_saturation_time", config.max_saturation_time)
 
