@@ -85,9 +85,11 @@ def spectral_radius(multipliers: np.ndarray) -> float:
 
 
 def initial_spectral_radius(diagram: Diagram, period: float,
-                            simulator_config: SimulatorConfig) -> float:
-    """The spectral radius of the closed loop at the diagram's initial state (at rest, t = 0)."""
-    simulator = Simulator(diagram)
+                            simulator_config: SimulatorConfig,
+                            context: Context | None = None) -> float:
+    """The spectral radius of the closed loop at the diagram's initial state (at rest, t = 0), or
+    at ``context`` (a state at rest, before the initialization events, which this runs)."""
+    simulator = Simulator(diagram) if context is None else Simulator(diagram, context.Clone())
     ApplySimulatorConfig(simulator_config, simulator)
     simulator.Initialize()
     return spectral_radius(

@@ -125,16 +125,19 @@ def check_simulator_config(
 
 def resolve_simulator_config(diagram: Diagram, control_period: float,
                              requested: SimulatorConfig,
-                             field: str = "simulation.simulator") -> SimulatorConfig:
+                             field: str = "simulation.simulator",
+                             context: Context | None = None) -> SimulatorConfig:
     """The simulator configuration a run uses, from the scenario's ``requested`` one.
 
     ``max_step_size == 0`` means derived from the plant's modes (:func:`grasp_simulator_config`,
-    with ``requested.accuracy`` for error-controlled schemes); a nonzero step is used as given,
+    linearized at ``context`` (default: the diagram's default context), with
+    ``requested.accuracy`` for error-controlled schemes); a nonzero step is used as given,
     and a fixed explicit step that is unstable on the plant is refused (ConfigError naming
     ``field``).
     """
     if requested.max_step_size == 0.0:
-        config = grasp_simulator_config(diagram, control_period, requested.integration_scheme)
+        config = grasp_simulator_config(diagram, control_period, requested.integration_scheme,
+                                        context)
         if config.use_error_control:
             config.accuracy = requested.accuracy
     else:
@@ -143,7 +146,7 @@ def resolve_simulator_config(diagram: Diagram, control_period: float,
             max_step_size=requested.max_step_size, accuracy=requested.accuracy,
             use_error_control=requested.use_error_control)
         try:
-            check_simulator_config(config, diagram, field=field)
+            check_simulator_config(config, diagram, context, field=field)
         except ValueError as error:
             raise ConfigError(str(error)) from error
     config.target_realtime_rate = requested.target_realtime_rate

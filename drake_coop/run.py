@@ -146,9 +146,11 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     fixed in the world frame; after the object has turned, they no longer fit the arms, and a
     stiff grasp's sampled loop can turn unstable there although it is stable at the start. (Three
     arms on 1e6 N/m sensors after the paper's 20° turn: ρ = 1.131 with the tuning of the start,
-    0.991 re-tuned at that pose.) This builds the cell at rest at x_oc(motion_end), with the
-    run's own tuning (the controller's ``tuning``), and computes ρ there
-    (:mod:`drake_coop.analysis`), about 0.5 s.
+    0.991 re-tuned at that pose.) This puts a context of the run's own diagram at rest at
+    x_oc(motion_end) — the task a hold there (:meth:`CommandedTask.hold_at`), the cell re-posed
+    (:meth:`Cell.rest_at`), the controller's state re-posed by its ``rest_at``, its gains and
+    tuning as they are — and computes ρ there (:mod:`drake_coop.analysis`). A controller that
+    gives no ``rest_at`` is rebuilt at that pose instead, with its ``tuning``.
     """
     scenario = built.scenario
     if built.task is None:
@@ -157,20 +159,20 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     context = built.task.CreateDefaultContext()
     context.SetTime(scenario.task.motion_end)
     X_WO = motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))
-    held = copy.deepcopy(scenario)
-    held.plant.ball.initial_pose = Transform(X_WO)
-    held.task.final_position = list(X_WO.translation())
-    held.task.rotation_deg = 0.0
-    held.task.squeeze_force = 0.0
-    held.task.contact_force = 0.0
-    hold = build_diagram(held, tuning=built.controller.tuning)
-    radius = initial_spectral_radius(hold.diagram, period, resolve_simulator_config(
-        hold.diagram, period, held.simulation.simulator))
+    if built.controller.rest_at is not None:
+        held = built.diagram.CreateDefaultContext()
+        built.task.hold_at(built.task.GetMyMutableContextFromRoot(held), X_WO)
+        rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO)
+        built.controller.rest_at(held, X_WO, rest.arm_positions)
+        radius = initial_spectral_radius(built.diagram, period, resolve_simulator_config(
+            built.diagram, period, scenario.simulation.simulator, context=held), held)
+    else:
+        radius = _rebuilt_end_of_motion_radius(built, X_WO, period)
     if not _acceptable(radius, built):
         grasp, env = scenario.plant.grasp, scenario.plant.environment
         cause = ("the internal impedance, tuned at the start (eq. (22)), no longer fits the arms "
                  "there; " if built.controller.tuning is not None else "")
-        on_surface = held.task.final_position[2] - scenario.plant.ball.radius <= env.height + 1e-6
+        on_surface = X_WO.translation()[2] - scenario.plant.ball.radius <= env.height + 1e-6
         raise ConfigError(
             f"the sampled closed loop of {controller_name(scenario.controller)} is unstable at "
             f"the end of the commanded motion (t = {scenario.task.motion_end:g} s"
@@ -183,6 +185,20 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
             f"; a softer or better damped grasp, a faster controller, a smaller turn or other "
             f"gains are needed")
     return radius
+
+
+def _rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float) -> float:
+    """ρ of the scenario rebuilt at rest at X_WO with the controller's ``tuning`` (for a
+    controller that cannot re-pose a context)."""
+    held = copy.deepcopy(built.scenario)
+    held.plant.ball.initial_pose = Transform(X_WO)
+    held.task.final_position = list(X_WO.translation())
+    held.task.rotation_deg = 0.0
+    held.task.squeeze_force = 0.0
+    held.task.contact_force = 0.0
+    hold = build_diagram(held, tuning=built.controller.tuning)
+    return initial_spectral_radius(hold.diagram, period, resolve_simulator_config(
+        hold.diagram, period, held.simulation.simulator))
 
 
 #: Spectral radii this close to 1 are called marginal, neither stable nor unstable.

@@ -180,3 +180,24 @@ def test_the_registry_holds_the_paper_cascade_first_and_every_baseline():
     assert {"MotionControlOnly", "InternalImpedanceOnly", "GravityCompensationHold"} <= set(
         CONTROLLERS)
     assert all(math.isfinite(default_config(name).rate) for name in CONTROLLERS)
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_the_end_of_motion_check_re_poses_the_built_diagram_as_a_rebuild_would(name):
+    """Re-posing a context of the run's own diagram (the task a hold, the cell and the
+    controller's state at rest at x_oc(motion_end), the gains as they are) gives the spectral
+    radius of the diagram rebuilt at that pose with the same tuning."""
+    from drake_coop.diagrams.scenario_diagram import build_diagram
+    from drake_coop.run import _rebuilt_end_of_motion_radius, check_end_of_motion_stable
+    from drake_coop.signals import motion_pose
+
+    scenario = Scenario()
+    scenario.controller = default_config(name)
+    built = build_diagram(scenario)
+    assert built.controller.rest_at is not None  # every built-in controller re-poses
+    context = built.task.CreateDefaultContext()
+    context.SetTime(scenario.task.motion_end)
+    X_WO = motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))
+    rebuilt = _rebuilt_end_of_motion_radius(built, X_WO, built.controller.period)
+    assert check_end_of_motion_stable(built, built.controller.period) == pytest.approx(
+        rebuilt, abs=1e-9)

@@ -34,6 +34,12 @@ from drake_coop.signals import (
 from drake_coop.so3 import rotate_by_motion
 from drake_coop.spatial import ANG, LIN, LINEAR, SPATIAL_SIZE
 
+#: The task's numeric parameter: p_0 (3), R_0 (9, row-major), Δp (3), θk (3), the squeeze per
+#: hand (N), the contact force (N).
+TASK_P0, TASK_R0, TASK_DISPLACEMENT, TASK_ROTATION = (slice(0, 3), slice(3, 12), slice(12, 15),
+                                                      slice(15, 18))
+TASK_SQUEEZE, TASK_CONTACT, TASK_SIZE = 18, 19, 20
+
 
 class CommandedTask(LeafSystem):
     """Time -> x_oc, h_Iid for every arm, and h_ext,c.
@@ -58,18 +64,20 @@ class CommandedTask(LeafSystem):
                  contact_profile: PiecewisePolynomial, name: str = "commanded_task"):
         super().__init__()
         self.set_name(name)
-        self._p0 = X_WO_start.translation().copy()
-        self._R0 = X_WO_start.rotation().matrix().reshape(9)  # row-major
-        self._displacement = np.asarray(final_position, dtype=float) - self._p0
+        p0 = X_WO_start.translation()
         axis = np.asarray(rotation_axis, dtype=float)
-        self._rotation = rotation_angle * axis / np.linalg.norm(axis)
+        # The task's numbers are a numeric parameter of the context (TASK_SIZE entries, laid out
+        # as the TASK_* slices): :meth:`hold_at` turns a built task into a hold at another pose.
+        self._task = self.DeclareNumericParameter(BasicVector(np.concatenate((
+            p0, X_WO_start.rotation().matrix().reshape(9),  # R_0 row-major
+            np.asarray(final_position, dtype=float) - p0,
+            rotation_angle * axis / np.linalg.norm(axis),
+            [squeeze_force / len(grasps), contact_force]))))
         self._motion = motion_profile
         self._motion_rate = motion_profile.MakeDerivative(1)
         self._motion_acceleration = motion_profile.MakeDerivative(2)
         self._squeeze = squeeze_profile
         self._contact = contact_profile
-        self._squeeze_force = squeeze_force / len(grasps)
-        self._contact_force = contact_force
         self._normal = np.asarray(contact_normal, dtype=float)
         self._p_OE = np.array([X_OE.translation() for X_OE in grasps.values()])
         self._sticks = np.empty((len(grasps), 3))
@@ -78,39 +86,56 @@ class CommandedTask(LeafSystem):
         count = len(grasps)
         self._commanded = self.DeclareVectorOutputPort(
             "commanded_motion", BasicVector(MOTION_SIZE), self._calc_motion,
-            prerequisites_of_calc={self.time_ticket()})
+            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()})
         self._internal = self.DeclareVectorOutputPort(
             "desired_internal_wrenches", BasicVector(SPATIAL_SIZE * count), self._calc_internal,
-            prerequisites_of_calc={self.time_ticket(), self._commanded.cache_entry().ticket()})
+            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket(),
+                                   self._commanded.cache_entry().ticket()})
         self.DeclareVectorOutputPort(
             "commanded_contact_wrench", BasicVector(SPATIAL_SIZE), self._calc_contact,
-            prerequisites_of_calc={self.time_ticket()})
+            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()})
 
-    def object_motion(self, t: float) -> np.ndarray:
-        """x_oc(t) as a motion 24-vector (a pure function of time)."""
+    def hold_at(self, context, X_WO: RigidTransform) -> None:
+        """Make this task, in ``context``, a hold at X_WO: no motion, no squeeze, no contact
+        force (for :func:`drake_coop.run.check_end_of_motion_stable`)."""
+        task = np.zeros(TASK_SIZE)
+        task[TASK_P0] = X_WO.translation()
+        task[TASK_R0] = X_WO.rotation().matrix().reshape(9)
+        context.get_mutable_numeric_parameter(self._task).SetFromVector(task)
+
+    def object_motion(self, t: float, context=None) -> np.ndarray:
+        """x_oc(t) as a motion 24-vector: a pure function of time and the task's parameters (of
+        ``context``, default the task as built)."""
+        context = self.CreateDefaultContext() if context is None else context
         motion = np.empty(MOTION_SIZE)
-        self._write_motion(t, motion)
+        self._write_motion(self._task_vector(context), t, motion)
         return motion
 
-    def _write_motion(self, t: float, out: np.ndarray) -> None:
-        _commanded_motion(self._p0, self._R0, self._displacement, self._rotation,
-                          self._motion.value(t)[0, 0], self._motion_rate.value(t)[0, 0],
+    def _task_vector(self, context) -> np.ndarray:
+        return context.get_numeric_parameter(self._task).get_value()
+
+    def _write_motion(self, task, t: float, out: np.ndarray) -> None:
+        _commanded_motion(task[TASK_P0], task[TASK_R0], task[TASK_DISPLACEMENT],
+                          task[TASK_ROTATION], self._motion.value(t)[0, 0],
+                          self._motion_rate.value(t)[0, 0],
                           self._motion_acceleration.value(t)[0, 0], out)
 
     def _calc_motion(self, context, output):
-        self._write_motion(context.get_time(), output.get_mutable_value())
+        self._write_motion(self._task_vector(context), context.get_time(),
+                           output.get_mutable_value())
 
     def _calc_internal(self, context, output):
         t = context.get_time()
         _squeeze_wrenches(self._p_OE, self._commanded.Eval(context),
-                          self._squeeze_force * self._squeeze.value(t)[0, 0], self._sticks,
+                          self._task_vector(context)[TASK_SQUEEZE] * self._squeeze.value(t)[0, 0],
+                          self._sticks,
                           self._squeeze_buffer, output.get_mutable_value())
 
     def _calc_contact(self, context, output):
         wrench = output.get_mutable_value()
         wrench[:] = 0.0
-        wrench[LINEAR] = (-self._contact_force * self._contact.value(context.get_time())[0, 0]
-                      * self._normal)
+        wrench[LINEAR] = (-self._task_vector(context)[TASK_CONTACT]
+                          * self._contact.value(context.get_time())[0, 0] * self._normal)
 
 
 @kernel

@@ -77,6 +77,11 @@ class ImpedanceStage(LeafSystem):
         """Set D, B, S of the law (6 x 6 each) in this stage's ``context``."""
         self._impedance.set(context, inertia=inertia, damping=damping, stiffness=stiffness)
 
+    def set_follower(self, context, motion: np.ndarray) -> None:
+        """Set the follower's pose and twist in ``context`` to those of ``motion`` (24)."""
+        context.get_mutable_discrete_state(self._state_index).SetFromVector(
+            np.asarray(motion, dtype=float)[:STATE_SIZE])
+
     def follower_state(self, context):
         """The follower's (p, R, twist) at ``context``."""
         p, R, twist, _ = unpack_motion(self._state(context))

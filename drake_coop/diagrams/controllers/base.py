@@ -52,6 +52,12 @@ class ControllerParts:
     #: hold): its sampled loop is marginal by design, and the run's stability checks then
     #: refuse only a loop that grows (spectral radius beyond 1 + ``drake_coop.run.MARGINAL``).
     asymptotically_stable: bool = True
+    #: ``rest_at(context, X_WO, arm_positions)``: put the controller's state, in a context of
+    #: the whole diagram, at rest holding the ball at X_WO (the arms at ``arm_positions``), with
+    #: the gains it has. The end-of-motion stability check re-poses the built diagram with it;
+    #: None (the default, for a controller that does not say) makes the check rebuild the
+    #: diagram at that pose instead, passing ``tuning``.
+    rest_at: object = None
 
 
 @dc.dataclass

@@ -242,4 +242,18 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
         stages[f"{arm.name}/motion_controller"] = controller
         signals[f"{arm.name}/desired_motion"] = desired_motions.get_output_port(i)
         signals[f"{arm.name}/reference_motion"] = impedance.GetOutputPort("reference_motion")
-    return ControllerParts(period=period, signals=signals, stages=stages, tuning=tunings)
+    def rest_at(context, X_WO_rest, arm_positions):
+        """The impedances' followers at rest at the held pose (the motion controllers' torques
+        are set by their initialization events)."""
+        if external:
+            stage = stages["external_impedance"]
+            stage.set_follower(stage.GetMyMutableContextFromRoot(context), pack_motion(
+                X_WO_rest.translation(), X_WO_rest.rotation().matrix(), at_rest, at_rest))
+        for arm in cell.arms:
+            stage = stages[f"{arm.name}/internal_impedance"]
+            X_WE = X_WO_rest @ arm.X_OG
+            stage.set_follower(stage.GetMyMutableContextFromRoot(context), pack_motion(
+                X_WE.translation(), X_WE.rotation().matrix(), at_rest, at_rest))
+
+    return ControllerParts(period=period, signals=signals, stages=stages, tuning=tunings,
+                           rest_at=rest_at)

@@ -52,7 +52,8 @@ def add_gravity_compensation_hold(builder: DiagramBuilder, cell: Cell, commands:
         builder.Connect(system.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
         stages[f"{arm.name}/gravity_compensation"] = system
     return ControllerParts(period=period, signals={}, stages=stages,
-                           asymptotically_stable=False)
+                           asymptotically_stable=False,
+                           rest_at=lambda context, X_WO, arm_positions: None)
 
 
 @dc.dataclass
@@ -88,4 +89,14 @@ def add_joint_inverse_dynamics_hold(builder: DiagramBuilder, cell: Cell, command
         builder.Connect(desired.get_output_port(), system.get_input_port_desired_state())
         builder.Connect(system.get_output_port_control(), cell.actuation_input_port(i))
         stages[f"{arm.name}/inverse_dynamics"] = system
-    return ControllerParts(period=1.0 / config.rate, signals={}, stages=stages)
+        stages[f"{arm.name}/held_state"] = desired
+
+    def rest_at(context, X_WO, arm_positions):
+        """Hold the joints where the re-posed arms are."""
+        for arm, q in zip(cell.arms, arm_positions, strict=True):
+            source = stages[f"{arm.name}/held_state"]
+            source.get_mutable_source_value(source.GetMyMutableContextFromRoot(context)
+                                            ).SetFromVector(np.concatenate((q, np.zeros(len(q)))))
+
+    return ControllerParts(period=1.0 / config.rate, signals={}, stages=stages,
+                           rest_at=rest_at)

@@ -65,4 +65,6 @@ def add_motion_control_only(builder: DiagramBuilder, cell: Cell, commands: Comma
         builder.Connect(controller.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
         stages[f"{arm.name}/motion_controller"] = controller
         signals[f"{arm.name}/reference_motion"] = references.get_output_port(i)
-    return ControllerParts(period=period, signals=signals, stages=stages)
+    # No state depends on the pose: nothing to re-pose.
+    return ControllerParts(period=period, signals=signals, stages=stages,
+                           rest_at=lambda context, X_WO, arm_positions: None)

@@ -123,4 +123,6 @@ def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands
         builder.Connect(controller.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
         stages[f"{arm.name}/motion_controller"] = controller
         signals[f"{arm.name}/reference_motion"] = references.get_output_port(i)
-    return ControllerParts(period=period, signals=signals, stages=stages)
+    # No state depends on the pose: nothing to re-pose.
+    return ControllerParts(period=period, signals=signals, stages=stages,
+                           rest_at=lambda context, X_WO, arm_positions: None)
