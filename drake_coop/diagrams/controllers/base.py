@@ -60,12 +60,17 @@ class ControllerParts:
     rest_at: object = None
 
 
+def diagonal_field(value: float):
+    """A config field holding the 6 entries of a diagonal gain, each ``value`` by default."""
+    return dc.field(default_factory=lambda: [value] * 6)
+
+
 @dc.dataclass
 class MotionControlConfig:
     """Gains of the motion controller (7): diagonals of K_p = diag(K_p,t, K_p,α) and K_v."""
 
-    kp: list[float] = dc.field(default_factory=lambda: [700.0] * 6)
-    kv: list[float] = dc.field(default_factory=lambda: [30.0] * 6)
+    kp: list[float] = diagonal_field(700.0)
+    kv: list[float] = diagonal_field(30.0)
 
 
 def require_positive_diagonal(field: str, value) -> np.ndarray:

@@ -31,6 +31,7 @@ from drake_coop.diagrams.controllers.base import (
     Commands,
     ControllerParts,
     MotionControlConfig,
+    diagonal_field,
     require_positive_diagonal,
     validate_motion_gains,
     validate_rate,
@@ -45,16 +46,12 @@ from drake_coop.systems.motion_controller import MotionController
 from drake_coop.systems.object_kinematics import ObjectToEndEffectors
 
 
-def _six(value: float):
-    return dc.field(default_factory=lambda: [value] * 6)
-
-
 @dc.dataclass
 class InternalImpedanceConfig:
     """Tuning (22)–(24) of the internal impedance: diagonals of S_i0 (1/s²) and B_i0 (ratio)."""
 
-    stiffness: list[float] = _six(100.0)
-    damping: list[float] = _six(1.0)
+    stiffness: list[float] = diagonal_field(100.0)
+    damping: list[float] = diagonal_field(1.0)
 
 
 @dc.dataclass
@@ -62,9 +59,9 @@ class ExternalImpedanceConfig:
     """The external impedance (16) as the paper gives it: diagonals of D_o, B_o − ΣB_env and
     S_o − ΣS_env (Proposition 2 needs all three positive definite)."""
 
-    inertia: list[float] = _six(0.1)
-    damping: list[float] = _six(6.28)
-    stiffness: list[float] = _six(98.70)
+    inertia: list[float] = diagonal_field(0.1)
+    damping: list[float] = diagonal_field(6.28)
+    stiffness: list[float] = diagonal_field(98.70)
 
 
 @dc.dataclass

@@ -45,11 +45,12 @@ from drake_coop.diagrams.controllers.base import (
     Commands,
     ControllerParts,
     MotionControlConfig,
-    require_positive_diagonal,
-    validate_motion_gains,
-    validate_rate,
 )
-from drake_coop.diagrams.controllers.heck_cascade import InternalImpedanceConfig, _add_cascade
+from drake_coop.diagrams.controllers.heck_cascade import (
+    InternalImpedanceConfig,
+    _add_cascade,
+    validate_internal_impedance_only,
+)
 from drake_coop.systems.hybrid_force_position import HybridForcePosition as HybridStage
 
 
@@ -84,12 +85,7 @@ class HybridForcePosition:
 def validate_hybrid_force_position(config: HybridForcePosition, field: str) -> None:
     """K_p, K_v, S_i0, B_i0 positive definite; the model stiffness, the force bandwidth and the
     depth clamp positive."""
-    validate_rate(field, config)
-    validate_motion_gains(f"{field}.motion", config.motion)
-    require_positive_diagonal(f"{field}.internal_impedance.stiffness",
-                              config.internal_impedance.stiffness)
-    require_positive_diagonal(f"{field}.internal_impedance.damping",
-                              config.internal_impedance.damping)
+    validate_internal_impedance_only(config, field)
     for name in ("environment_stiffness", "force_bandwidth", "max_depth"):
         _require_positive(f"{field}.{name}", getattr(config, name))
 

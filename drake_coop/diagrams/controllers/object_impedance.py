@@ -49,6 +49,7 @@ from drake_coop.diagrams.cell import Cell
 from drake_coop.diagrams.controllers.base import (
     Commands,
     ControllerParts,
+    diagonal_field,
     require_positive_diagonal,
     validate_rate,
 )
@@ -58,10 +59,6 @@ from drake_coop.systems.object_impedance import ObjectImpedanceController
 from drake_coop.systems.object_kinematics import ObjectToEndEffectors
 
 
-def _six(value: float):
-    return dc.field(default_factory=lambda: [value] * 6)
-
-
 @dc.dataclass
 class ObjectImpedance:
     """Object impedance control (YAML tag ``!ObjectImpedance``): rate (Hz), the diagonals of the
@@ -69,9 +66,9 @@ class ObjectImpedance:
     translation then rotation, and the torque-limit watchdog (s)."""
 
     rate: float = 1000.0
-    inertia: list[float] = _six(0.1)
-    damping: list[float] = _six(6.28)
-    stiffness: list[float] = _six(98.70)
+    inertia: list[float] = diagonal_field(0.1)
+    damping: list[float] = diagonal_field(6.28)
+    stiffness: list[float] = diagonal_field(98.70)
     max_saturation_time: float = 0.01
 
 
