@@ -77,8 +77,8 @@ def follower_acceleration(
 
 #: The largest angle/axis error (deg) the stages accept: L's smallest singular value is cos θ.
 MAX_ORIENTATION_ERROR_DEG = 60.0
-#: tr Q = 1 + 2 cos θ at that angle.
-_MIN_TRACE = 1.0 + 2.0 * math.cos(math.radians(MAX_ORIENTATION_ERROR_DEG))
+#: tr Q = 1 + 2 cos θ at that angle (the stages' limit on tr(R_leader R_followerᵀ)).
+MIN_TRACE = 1.0 + 2.0 * math.cos(math.radians(MAX_ORIENTATION_ERROR_DEG))
 #: :func:`follower_law`'s status codes.
 LAW_OK, LAW_ORIENTATION_TOO_LARGE, LAW_L_SINGULAR, LAW_NOT_FINITE = 0, 1, 2, 3
 
@@ -135,7 +135,7 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
             Q[i, j] = (leader[row] * R_f[j, 0] + leader[row + 1] * R_f[j, 1]
                        + leader[row + 2] * R_f[j, 2])
     trace = Q[0, 0] + Q[1, 1] + Q[2, 2]
-    if trace < _MIN_TRACE:  # cos θ = (tr Q − 1) / 2
+    if trace < MIN_TRACE:  # cos θ = (tr Q − 1) / 2
         return LAW_ORIENTATION_TOO_LARGE
     w_l = leader[ANGULAR_VELOCITY]
     w_f = twist_f[ANGULAR]
@@ -178,13 +178,17 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
         acceleration[LIN + i] = leader[MOTION_A + i] + minus_y[LIN + i]
     if not solve_L(Q, trace, rhs, acceleration[ANGULAR]):
         return LAW_L_SINGULAR
-    for value in acceleration:  # a NaN trace passes the angle test above and lands here
+    # a NaN trace passes the angle test above and lands here
+    return LAW_OK if all_finite(acceleration) and all_finite(errors) else LAW_NOT_FINITE
+
+
+@kernel
+def all_finite(values) -> bool:
+    """True if no entry of the 1-D array ``values`` is NaN or infinite (compiled)."""
+    for value in values:
         if not math.isfinite(value):
-            return LAW_NOT_FINITE
-    for value in errors:
-        if not math.isfinite(value):
-            return LAW_NOT_FINITE
-    return LAW_OK
+            return False
+    return True
 
 
 @kernel

@@ -100,7 +100,8 @@ from drake_coop.impedance import (
     LAW_NOT_FINITE,
     LAW_OK,
     LAW_ORIENTATION_TOO_LARGE,
-    MAX_ORIENTATION_ERROR_DEG,
+    MIN_TRACE,
+    all_finite,
     law_failure,
 )
 from drake_coop.jit import kernel
@@ -133,8 +134,6 @@ from drake_coop.systems.impedance_stage import ImpedanceParameter
 #: The ball's free-body state in Drake's order: [quaternion wxyz (4); p (3); ω (3); v (3)]
 #: (:mod:`drake_coop.spatial`).
 OBJECT_STATE_SIZE = BALL_STATE_SIZE
-#: tr(R_c R_oᵀ) = 1 + 2 cos θ at the largest orientation error accepted (as the other stages).
-_MIN_TRACE = 1.0 + 2.0 * math.cos(math.radians(MAX_ORIENTATION_ERROR_DEG))
 
 
 class ObjectImpedanceController(LeafSystem):
@@ -328,7 +327,7 @@ def object_impedance_acceleration_into(commanded, state, contact, inverse_inerti
             Q[i, j] = (commanded[row] * R[j, 0] + commanded[row + 1] * R[j, 1]
                        + commanded[row + 2] * R[j, 2])
     trace = Q[0, 0] + Q[1, 1] + Q[2, 2]
-    if trace < _MIN_TRACE:  # a NaN passes here and is caught below
+    if trace < MIN_TRACE:  # a NaN passes here and is caught below
         return LAW_ORIENTATION_TOO_LARGE
     xi = ERROR + ANG  # ξ(R_o, R_c) = ½ vee(Q − Qᵀ)
     errors[xi] = 0.5 * (Q[2, 1] - Q[1, 2])
@@ -357,13 +356,7 @@ def object_impedance_acceleration_into(commanded, state, contact, inverse_inerti
         for c in range(SPATIAL_SIZE):
             total += inverse_inertia[r, c] * target[c]
         motion[MOTION_A + r] = total
-    for value in motion:
-        if not math.isfinite(value):
-            return LAW_NOT_FINITE
-    for value in errors:
-        if not math.isfinite(value):
-            return LAW_NOT_FINITE
-    return LAW_OK
+    return LAW_OK if all_finite(motion) and all_finite(errors) else LAW_NOT_FINITE
 
 
 @kernel
