@@ -23,9 +23,9 @@ from drake_coop.analysis import initial_spectral_radius
 from drake_coop.config import PlantConfig, world_pose
 from drake_coop.cooperative_kinematics import split_wrenches
 from drake_coop.diagrams.cell import add_cell
-from drake_coop.diagrams.controllers import Commands, ObjectImpedance, validate_controller
+from drake_coop.diagrams.controllers import ObjectImpedance, validate_controller
 from drake_coop.diagrams.controllers.object_impedance import add_object_impedance
-from drake_coop.diagrams.hold import build_hold_diagram
+from drake_coop.diagrams.hold import add_hold_commands, build_hold_diagram
 from drake_coop.errors import ConfigError, NonFiniteSignalError, OrientationErrorTooLarge
 from drake_coop.integration import grasp_simulator_config
 from drake_coop.run import run_scenario
@@ -241,15 +241,8 @@ def _closed_loop(config: PlantConfig, X_WC: RigidTransform, duration: float):
     returns the logs of the ball's state and of its contact wrench (1 ms)."""
     builder = DiagramBuilder()
     cell = add_cell(builder, config)
-    values = {
-        "commanded_motion": pack_motion(X_WC.translation(), X_WC.rotation().matrix(), AT_REST,
-                                        AT_REST),
-        "commanded_contact_wrench": np.zeros(6),
-        "desired_internal_wrenches": np.zeros(6 * len(cell.arms)),
-    }
-    commands = Commands(**{name: builder.AddSystem(ConstantVectorSource(value)).get_output_port()
-                           for name, value in values.items()})
-    parts = add_object_impedance(builder, cell, commands, ObjectImpedance())
+    parts = add_object_impedance(builder, cell, add_hold_commands(builder, cell, X_WC),
+                                 ObjectImpedance())
     ball = LogVectorOutput(cell.ball_state_output_port(), builder, 1e-3)
     contact = LogVectorOutput(cell.ball_contact_wrench_output_port(), builder, 1e-3)
     diagram = builder.Build()
@@ -343,14 +336,7 @@ def _touching_cell_radius(surface_stiffness: float, measured_contact: bool = Tru
     X0 = config.ball.initial_pose.GetDeterministicValue()
     builder = DiagramBuilder()
     cell = add_cell(builder, config)
-    values = {
-        "commanded_motion": pack_motion(X0.translation(), X0.rotation().matrix(), AT_REST,
-                                        AT_REST),
-        "commanded_contact_wrench": np.zeros(6),
-        "desired_internal_wrenches": np.zeros(6 * len(cell.arms)),
-    }
-    commands = Commands(**{name: builder.AddSystem(ConstantVectorSource(value)).get_output_port()
-                           for name, value in values.items()})
+    commands = add_hold_commands(builder, cell, X0)
     if not measured_contact:
         no_contact = builder.AddSystem(ConstantVectorSource(np.zeros(6))).get_output_port()
         cell.ball_contact_wrench_output_port = lambda: no_contact

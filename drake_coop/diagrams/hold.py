@@ -12,6 +12,7 @@ The measured wrench of each arm and the ball's state are logged with Drake's ``V
 import dataclasses as dc
 
 import numpy as np
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
@@ -39,6 +40,21 @@ class HoldDiagram:
     signal_loggers: dict[str, VectorLogSink]  #: the controller's own signals, by name
 
 
+def add_hold_commands(builder: DiagramBuilder, cell: Cell, X_WO: RigidTransform) -> Commands:
+    """Constant commands (C++ sources) holding the ball at X_WO at rest: no squeeze, no contact
+    force."""
+    at_rest = np.zeros(6)
+    sources = {
+        "commanded_motion": pack_motion(X_WO.translation(), X_WO.rotation().matrix(), at_rest,
+                                        at_rest),
+        "commanded_contact_wrench": np.zeros(6),
+        "desired_internal_wrenches": np.zeros(6 * len(cell.arms)),
+    }
+    return Commands(**{
+        name: builder.AddNamedSystem(f"held_{name}", ConstantVectorSource(value)).get_output_port()
+        for name, value in sources.items()})
+
+
 def build_hold_diagram(config: PlantConfig, controller=None,
                        log_period: float = 1e-3) -> HoldDiagram:
     """The cell of ``config`` held at its initial pose by ``controller`` (a registered config;
@@ -47,17 +63,7 @@ def build_hold_diagram(config: PlantConfig, controller=None,
     validate_controller(controller)
     builder = DiagramBuilder()
     cell = add_cell(builder, config)
-    X_WO = config.ball.initial_pose.GetDeterministicValue()
-    at_rest = np.zeros(6)
-    sources = {
-        "commanded_motion": pack_motion(X_WO.translation(), X_WO.rotation().matrix(), at_rest,
-                                        at_rest),
-        "commanded_contact_wrench": np.zeros(6),
-        "desired_internal_wrenches": np.zeros(6 * len(cell.arms)),
-    }
-    commands = Commands(**{
-        name: builder.AddNamedSystem(f"held_{name}", ConstantVectorSource(value)).get_output_port()
-        for name, value in sources.items()})
+    commands = add_hold_commands(builder, cell, config.ball.initial_pose.GetDeterministicValue())
     parts = lookup(controller).add(builder, cell, commands, controller)
     wrench_loggers = [
         LogVectorOutput(cell.measured_wrench_output_port(i), builder, log_period)
