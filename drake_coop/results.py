@@ -15,6 +15,7 @@ import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 
+from drake_coop import spatial
 from drake_coop.diagrams.cell import surface_normal
 from drake_coop.diagrams.controllers import controller_name
 from drake_coop.scenario import Scenario
@@ -24,7 +25,6 @@ from drake_coop.spatial import (
     ANGULAR,
     BALL_POSITION,
     BALL_QUATERNION,
-    DRAKE_LINEAR,
     LINEAR,
     SPATIAL_SIZE,
 )
@@ -104,12 +104,14 @@ def contact_normal_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.
     """The actual normal contact force (N) per sample: the plant's contact force on the ball
     along the surface normal, i.e. how hard the ball presses into the surface (the force half of
     the logged [τ; f], Drake's order)."""
-    return logs["ball_contact_wrench"][:, DRAKE_LINEAR] @ surface_normal(scenario.plant)
+    return spatial.normal_contact_force(surface_normal(scenario.plant),
+                                        logs["ball_contact_wrench"])
 
 
 def commanded_normal_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.ndarray:
     """The commanded normal contact force (N) per sample (h_ext,c points into the surface)."""
-    return -(logs["commanded_contact_wrench"][:, LINEAR] @ surface_normal(scenario.plant))
+    return spatial.commanded_normal_force(surface_normal(scenario.plant),
+                                          logs["commanded_contact_wrench"])
 
 
 def internal_wrench_errors(logs: dict[str, np.ndarray]) -> np.ndarray:

@@ -103,3 +103,15 @@ def jacobian_to_paper(J) -> np.ndarray:
     out = np.empty_like(J)
     jacobian_paper_from_drake(J, out)
     return out
+
+
+def normal_contact_force(normal, contact_wrench) -> np.ndarray:
+    """f = n · f_ball (N): how hard the ball presses on the surface of normal n, from the contact
+    wrench on the ball ([τ; f], Drake's order; one (6,) or a log (N, 6))."""
+    return np.asarray(contact_wrench)[..., DRAKE_LINEAR] @ np.asarray(normal)
+
+
+def commanded_normal_force(normal, commanded_contact_wrench) -> np.ndarray:
+    """f_c = −n · f_ext,c (N), from h_ext,c = [f; μ] the object shall exert on the environment
+    (it points into the surface; one (6,) or a log (N, 6))."""
+    return -(np.asarray(commanded_contact_wrench)[..., LINEAR] @ np.asarray(normal))

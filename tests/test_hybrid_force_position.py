@@ -24,15 +24,14 @@ from drake_coop.results import contact_normal_force, object_errors
 from drake_coop.run import run_scenario
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml, validate_scenario
 from drake_coop.signals import MOTION_SIZE, POSITION, ROTATION, pack_motion
+from drake_coop.spatial import commanded_normal_force, normal_contact_force
 from drake_coop.systems.hybrid_force_position import (
     HybridForcePosition as HybridStage,
 )
 from drake_coop.systems.hybrid_force_position import (
     advance_offset,
-    commanded_normal_force,
     hybrid_motion,
     integral_step,
-    normal_contact_force,
     offset_acceleration,
 )
 

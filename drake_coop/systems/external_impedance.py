@@ -33,7 +33,7 @@ from pydrake.systems.framework import BasicVector
 
 from drake_coop.jit import kernel
 from drake_coop.signals import MOTION_SIZE, POSITION, VELOCITY
-from drake_coop.spatial import LIN, LINEAR, SPATIAL_SIZE
+from drake_coop.spatial import LIN, LINEAR, SPATIAL_SIZE, commanded_normal_force
 from drake_coop.systems.impedance_stage import ImpedanceStage
 
 
@@ -131,7 +131,7 @@ class ExternalImpedance(ImpedanceStage):
         motion = output.get_mutable_value()
         motion[:] = self._commanded.Eval(context)
         model = self.environment
-        force = -float(model.normal @ self._contact.Eval(context)[LINEAR])
+        force = float(commanded_normal_force(model.normal, self._contact.Eval(context)))
         motion[POSITION] = model.shifted_for_force(motion[POSITION], force)
 
     def leader_vector(self, context) -> np.ndarray:

@@ -57,22 +57,10 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_coop.signals import LINEAR_ACCELERATION, MOTION_SIZE, POSITION, VELOCITY
-from drake_coop.spatial import DRAKE_LINEAR, LINEAR, SPATIAL_SIZE
+from drake_coop.spatial import SPATIAL_SIZE, commanded_normal_force, normal_contact_force
 
 #: The stage's state, the offset along −n: [δ (m); δ̇ (m/s); the rate for the next tick (m/s)].
 STATE_SIZE = 3
-
-
-def normal_contact_force(normal, contact_wrench) -> float:
-    """f = n · f_ball (N): how hard the ball presses on the surface, from the measured contact
-    wrench on the ball ([τ; f], Drake's order, the cell's ``ball_contact_wrench_output_port``)."""
-    return float(np.dot(normal, np.asarray(contact_wrench)[DRAKE_LINEAR]))
-
-
-def commanded_normal_force(normal, commanded_contact_wrench) -> float:
-    """f_c = −n · f_ext,c (N), from h_ext,c = [f; μ] the object shall exert on the environment
-    (it points into the surface)."""
-    return -float(np.dot(normal, np.asarray(commanded_contact_wrench)[LINEAR]))
 
 
 def integral_step(depth: float, commanded_force: float, measured_force: float, gain: float,
@@ -179,8 +167,9 @@ class HybridForcePosition(LeafSystem):
                       self.period, output.get_mutable_value())
 
     def _update(self, context, discrete_state):
-        commanded = commanded_normal_force(self.normal, self._commanded_wrench.Eval(context))
-        measured = normal_contact_force(self.normal, self._contact_wrench.Eval(context))
+        commanded = float(commanded_normal_force(self.normal,
+                                                 self._commanded_wrench.Eval(context)))
+        measured = float(normal_contact_force(self.normal, self._contact_wrench.Eval(context)))
         discrete_state.get_mutable_vector(self._state_index).set_value(advance_offset(
             self._state(context), commanded, measured, self.integral_gain, self.period,
             self.max_depth))
