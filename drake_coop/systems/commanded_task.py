@@ -103,14 +103,6 @@ class CommandedTask(LeafSystem):
         task[TASK_R0] = X_WO.rotation().matrix().reshape(9)
         context.get_mutable_numeric_parameter(self._task).SetFromVector(task)
 
-    def object_motion(self, t: float, context=None) -> np.ndarray:
-        """x_oc(t) as a motion 24-vector: a pure function of time and the task's parameters (of
-        ``context``, default the task as built)."""
-        context = self.CreateDefaultContext() if context is None else context
-        motion = np.empty(MOTION_SIZE)
-        self._write_motion(self._task_vector(context), t, motion)
-        return motion
-
     def _task_vector(self, context) -> np.ndarray:
         return context.get_numeric_parameter(self._task).get_value()
 
