@@ -40,7 +40,7 @@ def main() -> None:
             continue
         summary = result.summary
         contact = summary.get("contact")
-        if result.status != "ok" or contact is None:
+        if result.status == "failed" or contact is None:
             print(head + f"| failed: {result.error} |||||||")
             continue
         print(head + f"| {contact['object_position_error_m']:.1e} "

@@ -43,7 +43,7 @@ def hold_real_time_factor(controller, scheme: str, duration: float) -> tuple[flo
 
 def scenario_real_time_factor() -> tuple[float, int]:
     result = run_scenario(Scenario())
-    assert result.status == "ok", result.error
+    assert result.status == "met", result.error
     step = result.summary["integrator"]["step_s"]
     return result.summary["real_time_factor"], round(result.simulated_time / step)
 

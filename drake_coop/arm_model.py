@@ -34,14 +34,18 @@ from drake_coop.spatial import jacobian_to_paper, to_paper
 
 
 class ArmModel:
-    """The model of one arm welded at ``X_WB``; every query takes a context of :attr:`plant`.
+    """The model of one arm welded at ``X_WB`` under ``gravity`` (m/s², along −z_w); every query
+    takes a context of :attr:`plant`.
 
     In a LeafSystem, :meth:`declare_arm_context` gives the context; offline, :meth:`set_state`
     sets the model's own, which a query uses when given ``context=None``.
     """
 
-    def __init__(self, X_WB: RigidTransform):
+    def __init__(self, X_WB: RigidTransform, gravity: float = 9.81):
         self.plant = MultibodyPlant(time_step=0.0)
+        # The cell's gravity, not Drake's default: g_i(q_i) of a model under 9.81 m/s² left the
+        # arms 17 mm low under 20 m/s².
+        self.plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -gravity])
         (instance,) = models.make_parser(self.plant).AddModels(url=models.ARM_URL)
         self.plant.WeldFrames(
             self.plant.world_frame(), self.plant.GetFrameByName(models.BASE_LINK, instance), X_WB

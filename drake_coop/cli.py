@@ -8,14 +8,18 @@
         Runs the scenario's cell and task under every registered controller (or the named
         ones) in parallel, writes DIR/<controller>/ (run folders), DIR/comparison.json and
         DIR/comparison.png, and prints a table.
-    drake-coop config [--controller NAME]
-        Prints the full default scenario as YAML (with that controller), to copy and edit.
+    drake-coop config [--controller NAME | --plant]
+        Prints the full default scenario as YAML (with that controller), to copy and edit;
+        --plant prints the plant alone, the file ``demo`` reads.
     drake-coop demo [PLANT.yaml] [--duration 1.0] [--controller GravityCompensationHold]
         The plant alone holding the ball: prints the wrenches the sensors measure.
 
-Bad input (a malformed file, a value out of range, a grasp no arm can reach) prints one message
-naming the field and exits with status 2 before anything is simulated or written. A run that fails
-(non-finite signal, torque limit) writes what it logged, marked failed, and exits with status 1.
+Exit status: 0 when the run met every command (the summary's verdicts), 3 when it finished but
+missed some (the missed ones are printed and in summary.json's "missed"), 1 when it failed (a
+non-finite signal, a torque limit: it writes what it logged, marked failed), 2 on bad input. Bad
+input (a malformed file, a value out of range, a grasp no arm can reach, a design whose sampled
+loop is unstable) prints one line naming the field by its dotted path and what is allowed, and
+exits before anything is simulated or written.
 """
 
 import argparse
@@ -24,45 +28,47 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
+from drake_coop.analysis import initial_spectral_radius
 from drake_coop.config import PlantConfig, load_plant_config
+from drake_coop.config_file import read_config_text
 from drake_coop.diagrams.controllers import controller_names, default_config
 from drake_coop.diagrams.hold import build_hold_diagram
-from drake_coop.errors import ConfigError
+from drake_coop.errors import ConfigError, OutputError
 from drake_coop.integration import grasp_simulator_config
-from drake_coop.outputs import write_results
-from drake_coop.run import run_scenario
+from drake_coop.outputs import cleanup_on_signals, prepare_output
+from drake_coop.run import acceptable_radius, run_scenario
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
 
-
-def _read(path: str) -> str:
-    """The text of the file at ``path``; ConfigError if there is none."""
-    file = Path(path)
-    if not file.is_file():
-        raise ConfigError(f"{path}: no such file")
-    return file.read_text()
+#: The longest ``drake-coop demo`` (simulated s).
+MAX_DEMO_DURATION = 600.0
+#: Exit statuses of ``drake-coop``.
+EXIT_MET, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_MISSED = 0, 1, 2, 3
 
 
 def _load_scenario(path: str | None) -> Scenario:
-    return Scenario() if path is None else load_scenario(_read(path), source=path)
+    if path is None:
+        return Scenario()
+    return load_scenario(read_config_text(path), source=path)
 
 
 def run(args) -> int:
     """``drake-coop run``: simulate, write the results, print the summary."""
     scenario = _load_scenario(args.scenario)
-    out = Path(args.out)
-    if out.exists() and not args.overwrite and (not out.is_dir() or any(out.iterdir())):
-        raise ConfigError(f"--out {out}: exists and is not empty (pass --overwrite to replace)")
-    meshcat = None
-    if args.meshcat:
-        from pydrake.geometry import StartMeshcat
+    # The target is checked, locked and probed before anything is simulated; a signal still
+    # cleans up what the run left beside it (drake_coop.outputs).
+    with cleanup_on_signals(), prepare_output(args.out, args.overwrite) as target:
+        meshcat = None
+        if args.meshcat:
+            from pydrake.geometry import StartMeshcat
 
-        meshcat = StartMeshcat()
-        print(f"Meshcat: {meshcat.web_url()} (open it in a browser to watch)")
-    result = run_scenario(scenario, progress=not args.no_progress, meshcat=meshcat,
-                          record=args.replay or args.meshcat)
-    write_results(result, out, overwrite=True)
+            meshcat = StartMeshcat()
+            print(f"Meshcat: {meshcat.web_url()} (open it in a browser to watch)")
+        result = run_scenario(scenario, progress=not args.no_progress, meshcat=meshcat,
+                              record=args.replay or args.meshcat)
+        out = target.write(result)
     summary = result.summary
     print(f"{result.status}: {result.simulated_time:.3f} s simulated in {result.wall_time:.2f} s "
           f"(real-time factor {summary['real_time_factor']:.2f}); results in {out}/")
@@ -76,15 +82,14 @@ def run(args) -> int:
               f"contact force {figures['contact_force_min_N']:.4f}–"
               f"{figures['contact_force_N']:.4f} N (commanded "
               f"{round(figures['contact_force_commanded_N'], 3) + 0.0:.3f} N)")
-    missed = [f"{phase}.{name}" for phase in ("free", "contact") if summary.get(phase)
-              for name, met in summary[phase]["verdicts"].items() if name != "met" and not met]
-    if result.status == "ok":
-        print("  commands met" if summary["commands_met"] else
-              f"  commands missed: {', '.join(missed) or 'a phase was not reached'}")
-    if result.status != "ok":
-        print(f"drake-coop: run failed: {result.error}", file=sys.stderr)
-        return 1
-    return 0
+    if result.status == "met":
+        print("  commands met")
+        return EXIT_MET
+    if result.status == "missed":
+        print(f"  commands missed: {', '.join(summary['missed'])}")
+        return EXIT_MISSED
+    print(f"drake-coop: run failed: {result.error}", file=sys.stderr)
+    return EXIT_FAILED
 
 
 def compare(args) -> int:
@@ -95,8 +100,9 @@ def compare(args) -> int:
     names = None
     if args.controllers is not None:
         names = [name.strip() for name in args.controllers.split(",") if name.strip()]
-    summaries = compare_controllers(scenario, Path(args.out), names, workers=args.workers,
-                                    overwrite=args.overwrite)
+    with cleanup_on_signals():
+        summaries = compare_controllers(scenario, Path(args.out), names, workers=args.workers,
+                                        overwrite=args.overwrite)
     print(comparison_table(summaries))
     print(f"\nresults in {args.out}/ (comparison.json, comparison.png, one folder per "
           f"controller)")
@@ -104,13 +110,20 @@ def compare(args) -> int:
 
 
 def _load_plant(path: str | None) -> PlantConfig:
-    return PlantConfig() if path is None else load_plant_config(_read(path))
+    if path is None:
+        return PlantConfig()
+    return load_plant_config(read_config_text(path, "plant configuration"), source=path)
 
 
 def demo(config: PlantConfig, duration: float, controller: str) -> None:
     """Hold the ball for ``duration`` s and print what the force/torque sensors measure."""
     hold = build_hold_diagram(config, default_config(controller))
     simulator_config = grasp_simulator_config(hold.diagram, hold.controller.period)
+    radius = initial_spectral_radius(hold.diagram, hold.controller.period, simulator_config)
+    if not acceptable_radius(radius, hold.controller):
+        raise ConfigError(f"the sampled closed loop of {controller} holding the ball is unstable: "
+                          f"one-tick spectral radius {radius:.4f}, must be below 1; a softer or "
+                          f"better damped grasp, or a lighter ball, is needed")
     simulator = Simulator(hold.diagram)
     ApplySimulatorConfig(simulator_config, simulator)
     grasp = config.grasp
@@ -178,11 +191,16 @@ def main(argv: list[str] | None = None) -> int:
                              default="GravityCompensationHold",
                              help="any registered controller, holding the initial pose")
     config_parser = commands.add_parser("config", help="print the full default scenario as YAML")
-    config_parser.add_argument("--controller", choices=controller_names(),
+    config_choice = config_parser.add_mutually_exclusive_group()
+    config_choice.add_argument("--controller", choices=controller_names(),
                                help="with this controller's default config")
+    config_choice.add_argument("--plant", action="store_true",
+                               help="only the plant (the file drake-coop demo reads)")
     args = parser.parse_args(argv)
     try:
-        if args.command == "config":
+        if args.command == "config" and args.plant:
+            print(yaml_dump_typed(PlantConfig()), end="")
+        elif args.command == "config":
             scenario = Scenario()
             if args.controller:
                 scenario.controller = default_config(args.controller)
@@ -192,13 +210,17 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "run":
             return run(args)
         else:
-            if not (args.duration > 0 and np.isfinite(args.duration)):
-                raise ConfigError(f"--duration = {args.duration}: must be a finite number > 0")
+            if not 0 < args.duration <= MAX_DEMO_DURATION:
+                raise ConfigError(f"--duration = {args.duration:g}: must be within (0, "
+                                  f"{MAX_DEMO_DURATION:g}] s")
             demo(_load_plant(args.config), args.duration, args.controller)
     except ConfigError as error:
         print(f"drake-coop: error: {error}", file=sys.stderr)
-        return 2
-    return 0
+        return EXIT_BAD_INPUT
+    except OutputError as error:  # the results could not be written; the message says where
+        print(f"drake-coop: error: {error}", file=sys.stderr)  # they were rescued to
+        return EXIT_FAILED
+    return EXIT_MET
 
 
 if __name__ == "__main__":

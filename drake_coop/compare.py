@@ -12,8 +12,11 @@ this machine's cores, and writes into one output folder:
   force against its command, every controller overlaid (:func:`drake_coop.figures.comparison`).
 
 A controller whose run fails or is refused is a row with its diagnosis, never a crashed
-comparison. The whole folder is staged and swapped into place like a run folder
-(:mod:`drake_coop.outputs`).
+comparison. The output folder is checked and locked before any run starts, then staged and
+swapped into place like a run folder (:mod:`drake_coop.outputs`): its ``manifest.json``, of kind
+``"comparison"``, lists every file, those of the run folders (each with its own manifest)
+included. If the comparison cannot be written, the run folders and ``comparison.json`` are saved
+in a rescue folder, which the error names.
 
 The scenario's own controller config is used for its type (so a tuned cascade is compared as
 tuned); every other controller runs with its defaults.
@@ -33,7 +36,7 @@ import numpy as np
 from drake_coop.diagrams.controllers import controller_name, controller_names, default_config
 from drake_coop.errors import ConfigError
 from drake_coop.figures import comparison
-from drake_coop.outputs import make_staging, swap_into_place
+from drake_coop.outputs import prepare_output
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
 
 #: The logged signals the comparison figure reads back from each run folder.
@@ -64,9 +67,13 @@ def _run_one(scenario_text: str, folder: str, results) -> None:
         except ConfigError as error:
             summary = {"controller": controller_name(scenario.controller), "status": "refused",
                        "error": str(error), "commands_met": False}
-            Path(folder).mkdir(parents=True)
-            (Path(folder) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-            (Path(folder) / "scenario.yaml").write_text(scenario_text)
+
+            def write_refusal(run_folder: Path) -> None:
+                (run_folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+                (run_folder / "scenario.yaml").write_text(scenario_text)
+
+            with prepare_output(folder) as target:
+                target.write_with(write_refusal, rescue=write_refusal)
             results.put(summary)
             return
         write_results(result, Path(folder))
@@ -91,26 +98,25 @@ def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | No
         raise ConfigError(f"--controllers {','.join(names)}: a controller is named twice")
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers = {workers}: must be >= 1")
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not overwrite and (not out_dir.is_dir() or any(out_dir.iterdir())):
-        raise ConfigError(f"--out {out_dir}: exists and is not empty (pass --overwrite to "
-                          f"replace)")
     texts = {name: scenario_yaml(scenario_for(scenario, name)) for name in names}
     for text in texts.values():
         load_scenario(text)  # every variant is valid before any process starts
     workers = workers or min(len(names), os.cpu_count() or 1)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    staging = make_staging(out_dir)
-    try:
-        summaries = _run_all(texts, staging, workers)
-        (staging / "comparison.json").write_text(json.dumps(summaries, indent=2) + "\n")
-        runs = {name: _load_logs(staging / name) for name in names}
-        comparison(scenario, {name: logs for name, logs in runs.items() if logs is not None}
-                   ).savefig(staging / "comparison.png", dpi=110)
-        swap_into_place(staging, out_dir)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
+    with prepare_output(out_dir, overwrite, kind="comparison") as target:
+        summaries = _run_all(texts, target.staging, workers)
+
+        def write_comparison(folder: Path) -> None:
+            (folder / "comparison.json").write_text(json.dumps(summaries, indent=2) + "\n")
+            runs = {name: _load_logs(folder / name) for name in names}
+            comparison(scenario, {name: logs for name, logs in runs.items() if logs is not None}
+                       ).savefig(folder / "comparison.png", dpi=110)
+
+        def rescue(folder: Path) -> None:  # the run folders, and the table
+            shutil.copytree(target.staging, folder, dirs_exist_ok=True,
+                            ignore=shutil.ignore_patterns(".*"))
+            (folder / "comparison.json").write_text(json.dumps(summaries, indent=2) + "\n")
+
+        target.write_with(write_comparison, rescue)
     return summaries
 
 
@@ -118,33 +124,40 @@ def _run_all(texts: dict[str, str], staging: Path, workers: int,
              target=_run_one) -> dict[str, dict]:
     """Every run in a spawned process of its own, at most ``workers`` at a time. A run that
     raises is a row with ``"status": "failed"`` and its traceback; a process that dies (a crash
-    in compiled code, the OOM killer) costs only its own row."""
+    in compiled code, the OOM killer) costs only its own row. An exception here (a signal, under
+    :func:`drake_coop.outputs.cleanup_on_signals`) stops the runs still going before it
+    propagates, so that they write nothing into a staging folder being removed."""
     context = multiprocessing.get_context("spawn")  # no fork of a process that holds Drake
     pending = list(texts.items())
     running: dict[str, tuple] = {}
     summaries: dict[str, dict] = {}
-    while pending or running:
-        while pending and len(running) < workers:
-            name, text = pending.pop(0)
-            queue = context.SimpleQueue()
-            process = context.Process(target=target, args=(text, str(staging / name), queue),
-                                      name=f"drake-coop compare {name}", daemon=True)
-            process.start()
-            running[name] = (process, queue)
-        for name, (process, queue) in list(running.items()):
-            if not queue.empty():
-                summaries[name] = {"controller": name} | queue.get()
-                process.join()
-            elif not process.is_alive():
-                process.join()
-                summaries[name] = {
-                    "controller": name, "status": "failed", "commands_met": False,
-                    "error": f"the run's process died (exit code {process.exitcode}) before it "
-                             f"reported"}
-            else:
-                continue
-            del running[name]
-        time.sleep(0.05)
+    try:
+        while pending or running:
+            while pending and len(running) < workers:
+                name, text = pending.pop(0)
+                queue = context.SimpleQueue()
+                process = context.Process(target=target, args=(text, str(staging / name), queue),
+                                          name=f"drake-coop compare {name}", daemon=True)
+                process.start()
+                running[name] = (process, queue)
+            for name, (process, queue) in list(running.items()):
+                if not queue.empty():
+                    summaries[name] = {"controller": name} | queue.get()
+                    process.join()
+                elif not process.is_alive():
+                    process.join()
+                    summaries[name] = {
+                        "controller": name, "status": "failed", "commands_met": False,
+                        "error": f"the run's process died (exit code {process.exitcode}) before "
+                                 f"it reported"}
+                else:
+                    continue
+                del running[name]
+            time.sleep(0.05)
+    finally:
+        for process, _ in running.values():
+            process.terminate()
+            process.join()
     return {name: summaries[name] for name in texts}
 
 

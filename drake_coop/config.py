@@ -17,11 +17,10 @@ import dataclasses as dc
 import math
 
 import numpy as np
-import yaml
 from pydrake.common import schema
-from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RotationMatrix
 
+from drake_coop.config_file import load_typed, show
 from drake_coop.errors import ConfigError
 
 
@@ -142,15 +141,15 @@ class PlantConfig:
     gravity: float = 9.81
 
 
-def load_plant_config(text: str) -> PlantConfig:
-    """Parse YAML text into a validated :class:`PlantConfig` (missing keys take the defaults)."""
+def load_plant_config(text: str, source: str = "plant configuration") -> PlantConfig:
+    """Parse YAML text into a validated :class:`PlantConfig`; a key left out takes its default
+    (every other problem is refused as in a scenario, :func:`drake_coop.config_file.load_typed`).
+    """
     if not text.strip():
-        raise ConfigError("the plant configuration file is empty")
-    try:
-        config = yaml_load_typed(schema=PlantConfig, data=text)
-    except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as error:
-        raise ConfigError(f"malformed plant configuration: {error}") from error
-    validate_plant_config(config)
+        raise ConfigError(f"{source}: the plant configuration file is empty (drake-coop config "
+                          f"--plant prints one)")
+    config = load_typed(text, PlantConfig, source, allow_missing=True)
+    validate_plant_config(config, prefix="")
     return config
 
 
@@ -159,31 +158,53 @@ def load_plant_config(text: str) -> PlantConfig:
 
 #: How far (m) a grasp point may lie off the ball's surface.
 GRASP_SURFACE_TOLERANCE = 1e-6
+#: The closest two hands may grasp (m, between grasp points) and two bases stand (m).
+MIN_GRASP_SEPARATION = 0.02
+MIN_BASE_SEPARATION = 0.1
+#: How far (m) the ball may start below the surface: round-off only (a pose computed on the
+#: surface, 0.5 − 0.1 m, can come out 1e-16 m below it).
+SURFACE_TOLERANCE = 1e-9
 
 
 def _require_positive(field: str, value) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ConfigError(f"{field} = {value!r}: must be a finite number > 0")
+    if not _is_number(value) or not math.isfinite(value) or value <= 0:
+        raise ConfigError(f"{field} = {show(value)}: must be a finite number > 0")
 
 
 def _require_nonnegative(field: str, value) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-        raise ConfigError(f"{field} = {value!r}: must be a finite number >= 0")
+    if not _is_number(value) or not math.isfinite(value) or value < 0:
+        raise ConfigError(f"{field} = {show(value)}: must be a finite number >= 0")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
 
 
 def _require_vector(field: str, value, size: int) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if array.shape != (size,) or not np.all(np.isfinite(array)):
-        raise ConfigError(f"{field} = {value!r}: must be {size} finite numbers")
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.shape != (size,) or not np.all(np.isfinite(array)):
+        raise ConfigError(f"{field} = {show(value)}: must be {size} finite numbers")
     return array
 
 
 def _require_world_pose(field: str, pose: schema.Transform) -> RigidTransform:
     if pose.base_frame not in (None, "", "world"):
-        raise ConfigError(f"{field}.base_frame = {pose.base_frame!r}: only 'world' is supported")
+        raise ConfigError(f"{field}.base_frame = {show(pose.base_frame)}: only 'world' is supported")
     try:
         if not pose.IsDeterministic():
             raise ConfigError(f"{field}: must be a fixed pose, not a random distribution")
+        _require_vector(f"{field}.translation", pose.translation, 3)
+        rotation = pose.rotation.value
+        for name, size in (("deg", 3), ("angle_deg", None), ("axis", 3)):
+            if hasattr(rotation, name):  # Rpy: deg; AngleAxis: angle_deg, axis
+                value = getattr(rotation, name)
+                if size is None:
+                    _require_vector(f"{field}.rotation.{name}", [value], 1)
+                else:
+                    _require_vector(f"{field}.rotation.{name}", value, size)
         X = pose.GetDeterministicValue()
     except RuntimeError as error:
         raise ConfigError(f"{field}: {error}") from error
@@ -192,57 +213,88 @@ def _require_world_pose(field: str, pose: schema.Transform) -> RigidTransform:
     return X
 
 
-def validate_plant_config(config: PlantConfig) -> None:
-    """Raise :class:`ConfigError`, naming the field and its range, if ``config`` is unusable.
+def _require_apart(config: PlantConfig, field: str, minimum: float, where, what: str,
+                   p: str) -> None:
+    """Every two arms' ``where(arm)`` at least ``minimum`` m apart (two hands cannot hold the
+    ball at one point, two arms cannot stand in one place)."""
+    points = [where(arm) for arm in config.arms]
+    for i in range(len(points)):
+        for j in range(i):
+            distance = float(np.linalg.norm(points[i] - points[j]))
+            if distance < minimum:
+                raise ConfigError(
+                    f"{p}arms[{i}].{field}: {distance:.3g} m from {p}arms[{j}].{field}; "
+                    f"two {what} at least {minimum:g} m apart")
 
-    Checks ranges and shapes only; whether each arm can reach its grasp is checked when the
-    initial configuration is solved (:func:`drake_coop.initial_conditions.solve_initial_state`).
+
+#: The longest arm name (characters): names become model instances, frames and log keys.
+MAX_NAME_LENGTH = 32
+
+
+def validate_plant_config(config: PlantConfig, prefix: str = "plant.") -> None:
+    """Raise :class:`ConfigError`, naming the field (``prefix`` + its path) and its allowed range,
+    if ``config`` is unusable (``prefix=""`` for a plant-only file).
+
+    Checks ranges, shapes and the grasp's geometry; whether each arm can reach its grasp is
+    checked when the initial configuration is solved
+    (:func:`drake_coop.initial_conditions.solve_initial_state`).
     """
+    p = prefix
     if len(config.arms) < 2:
         raise ConfigError(
-            f"arms: {len(config.arms)} arm(s) given; cooperative manipulation needs at least 2"
+            f"{p}arms: {len(config.arms)} arm(s) given; cooperative manipulation needs at least 2"
         )
     names = [arm.name for arm in config.arms]
     for i, arm in enumerate(config.arms):
-        if not arm.name or not arm.name.isidentifier():
-            raise ConfigError(f"arms[{i}].name = {arm.name!r}: must be a non-empty identifier")
+        if not (isinstance(arm.name, str) and arm.name.isidentifier()
+                and len(arm.name) <= MAX_NAME_LENGTH):
+            raise ConfigError(f"{p}arms[{i}].name = {show(arm.name)}: must be an identifier "
+                              f"(letters, digits, _) of 1 to {MAX_NAME_LENGTH} characters")
         if arm.name in names[:i]:
-            raise ConfigError(f"arms[{i}].name = {arm.name!r}: arm names must be unique")
+            raise ConfigError(f"{p}arms[{i}].name = {arm.name!r}: arm names must be unique")
     ball = config.ball
-    _require_positive("ball.radius", ball.radius)
-    _require_positive("ball.mass", ball.mass)
-    _require_world_pose("ball.initial_pose", ball.initial_pose)
+    _require_positive(f"{p}ball.radius", ball.radius)
+    _require_positive(f"{p}ball.mass", ball.mass)
+    _require_world_pose(f"{p}ball.initial_pose", ball.initial_pose)
     for i, arm in enumerate(config.arms):
-        _require_world_pose(f"arms[{i}].base_pose", arm.base_pose)
-        point = _require_vector(f"arms[{i}].grasp_point", arm.grasp_point, 3)
+        _require_world_pose(f"{p}arms[{i}].base_pose", arm.base_pose)
+        point = _require_vector(f"{p}arms[{i}].grasp_point", arm.grasp_point, 3)
         distance = float(np.linalg.norm(point))
         if abs(distance - ball.radius) > GRASP_SURFACE_TOLERANCE:
             raise ConfigError(
-                f"arms[{i}].grasp_point = {list(point)}: must lie on the ball's surface, "
-                f"|grasp_point| = ball.radius = {ball.radius} m (within "
-                f"{GRASP_SURFACE_TOLERANCE} m); it is {distance:.6g} m from the centre"
+                f"{p}arms[{i}].grasp_point = {show(point)}: must lie on the ball's surface, "
+                f"|grasp_point| = {p}ball.radius = {ball.radius:g} m (within "
+                f"{GRASP_SURFACE_TOLERANCE:g} m); it is {distance:.6g} m from the centre"
             )
-        if not math.isfinite(arm.grasp_roll_deg):
-            raise ConfigError(f"arms[{i}].grasp_roll_deg = {arm.grasp_roll_deg!r}: must be finite")
-        _require_vector(f"arms[{i}].initial_guess_deg", arm.initial_guess_deg, 6)
+        if not (isinstance(arm.grasp_roll_deg, (int, float))
+                and math.isfinite(arm.grasp_roll_deg)):
+            raise ConfigError(f"{p}arms[{i}].grasp_roll_deg = {show(arm.grasp_roll_deg)}: "
+                              f"must be a finite angle (deg)")
+        _require_vector(f"{p}arms[{i}].initial_guess_deg", arm.initial_guess_deg, 6)
+    _require_apart(config, "grasp_point", MIN_GRASP_SEPARATION,
+                   lambda arm: np.asarray(arm.grasp_point, dtype=float), "hands must grasp", p)
+    _require_apart(config, "base_pose", MIN_BASE_SEPARATION,
+                   lambda arm: arm.base_pose.GetDeterministicValue().translation(),
+                   "bases must stand", p)
     grasp = config.grasp
-    _require_positive("grasp.translational_stiffness", grasp.translational_stiffness)
-    _require_positive("grasp.rotational_stiffness", grasp.rotational_stiffness)
-    _require_nonnegative("grasp.damping_ratio", grasp.damping_ratio)
+    _require_positive(f"{p}grasp.translational_stiffness", grasp.translational_stiffness)
+    _require_positive(f"{p}grasp.rotational_stiffness", grasp.rotational_stiffness)
+    _require_nonnegative(f"{p}grasp.damping_ratio", grasp.damping_ratio)
     env = config.environment
     if not isinstance(env.height, (int, float)) or not math.isfinite(env.height):
-        raise ConfigError(f"environment.height = {env.height!r}: must be a finite number (m)")
-    _require_positive("environment.stiffness", env.stiffness)
-    _require_nonnegative("environment.damping", env.damping)
-    _require_positive("environment.damping_reference_force", env.damping_reference_force)
-    _require_nonnegative("environment.friction", env.friction)
-    _require_nonnegative("gravity", config.gravity)
+        raise ConfigError(f"{p}environment.height = {show(env.height)}: must be a finite "
+                          f"number (m)")
+    _require_positive(f"{p}environment.stiffness", env.stiffness)
+    _require_nonnegative(f"{p}environment.damping", env.damping)
+    _require_positive(f"{p}environment.damping_reference_force", env.damping_reference_force)
+    _require_nonnegative(f"{p}environment.friction", env.friction)
+    _require_nonnegative(f"{p}gravity", config.gravity)
     X_WO = config.ball.initial_pose.GetDeterministicValue()
     bottom = X_WO.translation()[2] - ball.radius
-    if bottom < env.height:
+    if bottom < env.height - SURFACE_TOLERANCE:
         raise ConfigError(
-            f"ball.initial_pose: the ball's lowest point (z = {bottom:.4g} m) must not be below "
-            f"environment.height = {env.height} m"
+            f"{p}ball.initial_pose: the ball's lowest point (z = {bottom:.4g} m) must not be "
+            f"below {p}environment.height = {env.height:g} m"
         )
 
 

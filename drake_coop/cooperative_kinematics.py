@@ -88,6 +88,20 @@ def split_wrenches(wrenches, sticks):
     return motion_inducing, internal
 
 
+def squeeze_shares(sticks) -> np.ndarray:
+    """How much of a squeeze each hand can exert (n,): the norm of the internal part h_Ii of a
+    unit push along each virtual stick (towards the object's centre, all hands at once).
+
+    1 for opposed grasps (the paper's two hands, three at 120°); it falls as hands come
+    together, 0 for two hands at one point (their pushes are all motion-inducing).
+    """
+    sticks = np.asarray(_as_sticks(sticks), dtype=float)
+    pushes = np.zeros((len(sticks), SPATIAL_SIZE))
+    pushes[:, LINEAR] = sticks / np.linalg.norm(sticks, axis=1, keepdims=True)
+    _, internal = split_wrenches(pushes.reshape(-1), sticks)
+    return np.linalg.norm(internal.reshape(-1, SPATIAL_SIZE)[:, LINEAR], axis=1)
+
+
 @kernel
 def split_wrenches_into(wrenches, sticks, motion_inducing, internal, net):
     """:func:`split_wrenches`' kernel: h_M, h_I (6n each) and h_o = J_oᵀ h (6) into the arrays.

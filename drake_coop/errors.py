@@ -20,3 +20,8 @@ class OrientationErrorTooLarge(LinAlgError):
 
     A ``numpy.linalg.LinAlgError``: the message names the stage, the time and the angle.
     """
+
+
+class OutputError(OSError):
+    """A run's results could not be written where asked (a full disk, a failing figure...); the
+    message names the rescue folder they were saved in instead, and the original error."""

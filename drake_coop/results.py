@@ -18,7 +18,7 @@ from pydrake.math import RotationMatrix
 from drake_coop import spatial
 from drake_coop.diagrams.cell import surface_normal
 from drake_coop.diagrams.controllers import controller_name
-from drake_coop.scenario import Scenario
+from drake_coop.scenario import SUMMARY_WINDOW, Scenario
 from drake_coop.signals import POSITION, rotation_matrices
 from drake_coop.so3 import orientation_error
 from drake_coop.spatial import (
@@ -28,9 +28,6 @@ from drake_coop.spatial import (
     LINEAR,
     SPATIAL_SIZE,
 )
-
-#: Figures are the largest over this window at the end of each phase (s).
-SUMMARY_WINDOW = 0.05
 
 
 @dc.dataclass(frozen=True)
@@ -62,7 +59,7 @@ class RunResult:
     """A finished (or failed) run: its logs, its figures of merit, and how it went."""
 
     scenario: Scenario
-    status: str                      #: "ok" or "failed"
+    status: str                      #: "met", "missed" or "failed" (:func:`run_scenario`)
     error: str | None                #: the diagnosis of a failed run
     simulated_time: float            #: s reached
     wall_time: float                 #: s of wall time in the simulator
@@ -140,11 +137,13 @@ def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
     internal_error = internal_wrench_errors(logs)
     actual = contact_normal_force(scenario, logs)
     commanded = commanded_normal_force(scenario, logs)
+    desired_force = desired_internal_forces(logs)
+    half_sample = 0.5 * scenario.simulation.log_period  # no sample lost to round-off
     for phase, end in phase_ends.items():
-        window = (times >= end - SUMMARY_WINDOW - 1e-9) & (times <= end + 1e-9)
+        window = (times >= end - SUMMARY_WINDOW - half_sample) & (times <= end + half_sample)
         # A phase is reached when the last sample is within one log period of its end (a log
         # period that does not divide the duration leaves the last sample short of it).
-        reached = times[-1] >= end - scenario.simulation.log_period - 1e-9
+        reached = times[-1] >= end - scenario.simulation.log_period - half_sample
         if not reached or not window.any():
             summary[phase] = None  # the run ended (failed) before this phase's end
             continue
@@ -158,22 +157,38 @@ def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
             "internal_moment_error_Nm": [
                 _largest_norm(_arm_part(internal_error[window], i)[:, ANGULAR])
                 for i in range(len(arms))],
-            "internal_force_commanded_N": scenario.task.squeeze_force,
+            "internal_force_commanded_N": float(desired_force[window].min()),
             "contact_force_N": float(actual[window].max()),
             "contact_force_min_N": float(actual[window].min()),
             "contact_force_commanded_N": float(commanded[window].max()),
             "contact_force_error_N": float(np.abs(actual[window] - commanded[window]).max()),
         }
-        figures["verdicts"] = phase_verdicts(figures, phase)
+        unreached = unreached_commands(scenario, phase, end - SUMMARY_WINDOW)
+        figures["unreached_commands"] = unreached
+        figures["verdicts"] = phase_verdicts(figures, phase, unreached=unreached)
         summary[phase] = figures
     return summary
 
 
-def phase_verdicts(figures: dict, phase: str, acceptance: Acceptance = ACCEPTANCE) -> dict:
+def unreached_commands(scenario: Scenario, phase: str, window_start: float) -> list[str]:
+    """The commands of ``phase`` still ramping when its judged window starts at
+    ``window_start`` (a run too short for its task, a squeeze ramped up until the end of the
+    motion): their final values were never commanded there, so they cannot have been met."""
+    task = scenario.task
+    ramps = {"internal_force": (task.squeeze_force, task.squeeze_end)}
+    if phase == "contact":
+        ramps["contact_force"] = (task.contact_force, task.contact_end)
+    return [name for name, (value, end) in ramps.items()
+            if value > 0 and end > window_start + 1e-9]
+
+
+def phase_verdicts(figures: dict, phase: str, acceptance: Acceptance = ACCEPTANCE,
+                   unreached: list[str] = ()) -> dict:
     """Whether one phase's figures meet ``acceptance``: a bool per command, and ``met``.
 
     The contact force is judged in the contact phase only (in the free phase the ball lands at
-    its end, where no force is commanded).
+    its end, where no force is commanded). A command in ``unreached`` (still ramping over the
+    window, :func:`unreached_commands`) is not met, whatever its error.
     """
     squeeze_tolerance = max(acceptance.internal_force_fraction
                             * figures["internal_force_commanded_N"],
@@ -187,15 +202,37 @@ def phase_verdicts(figures: dict, phase: str, acceptance: Acceptance = ACCEPTANC
         tolerance = max(acceptance.contact_force_fraction * figures["contact_force_commanded_N"],
                         acceptance.contact_force_floor_N)
         verdicts["contact_force"] = figures["contact_force_error_N"] < tolerance
-    verdicts = {name: bool(value) for name, value in verdicts.items()}
+    verdicts = {name: bool(value) and name not in unreached for name, value in verdicts.items()}
     verdicts["met"] = all(verdicts.values())
     return verdicts
 
 
 def commands_met(summary: dict) -> bool:
     """True when the run reached the end of both phases and every verdict in both is met."""
-    return all(summary.get(phase) is not None and summary[phase]["verdicts"]["met"]
-               for phase in ("free", "contact"))
+    return not missed_commands(summary)
+
+
+def missed_commands(summary: dict) -> list[str]:
+    """What was not met, as ``phase.command`` (``phase`` alone: the run did not reach its end)."""
+    missed = []
+    for phase in ("free", "contact"):
+        figures = summary.get(phase)
+        if figures is None:
+            missed.append(f"{phase} (not reached)")
+            continue
+        unreached = figures.get("unreached_commands", [])
+        missed += [f"{phase}.{name}" + (" (not reached: still ramping in the judged window)"
+                                        if name in unreached else "")
+                   for name, met in figures["verdicts"].items() if name != "met" and not met]
+    return missed
+
+
+def desired_internal_forces(logs: dict[str, np.ndarray]) -> np.ndarray:
+    """The total commanded squeeze (N) per sample: Σ_i ‖f_Iid‖ of the logged desired internal
+    wrenches (the squeeze the controllers were given, whatever ``task.squeeze_force`` says)."""
+    desired = logs["desired_internal_wrenches"]
+    arms = desired.shape[1] // SPATIAL_SIZE
+    return sum(np.linalg.norm(_arm_part(desired, i)[:, LINEAR], axis=1) for i in range(arms))
 
 
 def _arm_part(stacked: np.ndarray, arm: int) -> np.ndarray:

@@ -13,20 +13,23 @@ the result files.
 
 import collections
 import copy
+import dataclasses as dc
 import math
 import time
 
 import numpy as np
 from pydrake.common.schema import Transform
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.common.yaml import yaml_dump, yaml_load_data
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
 from drake_coop.analysis import closed_loop_multipliers, initial_spectral_radius, spectral_radius
-from drake_coop.diagrams.controllers import controller_name
+from drake_coop.config_file import show
+from drake_coop.diagrams.controllers import controller_name, default_config
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram, derived_signals
 from drake_coop.errors import ConfigError
 from drake_coop.integration import resolve_simulator_config
-from drake_coop.results import RunResult, commands_met, summarize
-from drake_coop.scenario import Scenario
+from drake_coop.results import RunResult, commands_met, missed_commands, summarize
+from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.signals import motion_pose
 
 #: Simulated time per Simulator.AdvanceTo call (s), the progress granularity.
@@ -36,34 +39,71 @@ PROGRESS_CHUNK = 0.01
 SNAPSHOT_PERIOD = 0.05
 
 
+@dc.dataclass
+class PreparedRun:
+    """A scenario built and checked, ready to simulate (:func:`prepare_run`)."""
+
+    built: ScenarioDiagram
+    simulator_config: SimulatorConfig
+    radius: float                 #: one-tick spectral radius at the initial hold
+    end_radius: float | None      #: the same held at the end of the commanded motion
+
+
+def prepare_run(scenario: Scenario, meshcat=None,
+                check_end_of_motion: bool = True) -> PreparedRun:
+    """Everything before the simulation: validate, build, check the sampled loop's stability.
+
+    Raises :class:`~drake_coop.errors.ConfigError` on bad input. A loop that is unstable at the
+    initial hold or (with ``check_end_of_motion``) held at the end of the commanded motion is
+    refused with its cause: each field where ``scenario`` differs from the paper's scenario is
+    put back to the paper's value, one at a time, and the message names those that make the loop
+    stable again (:func:`stability_causes`).
+    """
+    built = build_diagram(scenario, meshcat=meshcat)
+    period = built.controller.period
+    simulator_config = resolve_simulator_config(built.diagram, period,
+                                                scenario.simulation.simulator)
+    try:
+        radius = check_closed_loop_stable(built, period, simulator_config)
+        end_radius = check_end_of_motion_stable(built, period) if check_end_of_motion else None
+    except UnstableLoop as unstable:
+        raise ConfigError(f"{unstable}; {stability_causes(built, unstable)}") from unstable
+    return PreparedRun(built, simulator_config, radius, end_radius)
+
+
 def run_scenario(scenario: Scenario, progress: bool = False,
                  analyze_final_hold: bool = True, meshcat=None,
-                 record: bool = False, check_end_of_motion: bool = True) -> RunResult:
-    """Build and simulate ``scenario``; ``progress`` shows a progress bar on stderr.
+                 record: bool = False, check_end_of_motion: bool = True,
+                 prepared: PreparedRun | None = None) -> RunResult:
+    """Build, check and simulate ``scenario``; ``progress`` shows a progress bar on stderr.
 
     Raises :class:`~drake_coop.errors.ConfigError` (before simulating) on bad input, including a
     sampled closed loop that is unstable at the start or, with ``check_end_of_motion``, held
-    at the end of the commanded motion (:func:`check_end_of_motion_stable`). With
-    ``analyze_final_hold`` the summary also holds the loop's spectral radius at the end of the
-    run (in contact, commands constant).
+    at the end of the commanded motion (:func:`prepare_run`; pass its result as ``prepared`` to
+    skip that work). With ``analyze_final_hold`` the summary also holds the loop's spectral
+    radius at the end of the run (in contact, commands constant).
     With a ``meshcat`` the run is drawn there live; with ``record`` (a Meshcat of its own if none
     is given) it is also recorded, and ``replay_html`` holds the self-contained replay.
+
+    The result's ``status`` is ``met`` (every command met, :func:`drake_coop.results.commands_met`),
+    ``missed`` (the run finished, some command was not met: the summary's verdicts say which) or
+    ``failed`` (the run stopped early; ``error`` holds the diagnosis).
     """
     if record and meshcat is None:
         from pydrake.geometry import Meshcat
 
         meshcat = Meshcat()
-    built = build_diagram(scenario, meshcat=meshcat)
+    if prepared is None:
+        prepared = prepare_run(scenario, meshcat=meshcat,
+                               check_end_of_motion=check_end_of_motion)
+    built, simulator_config = prepared.built, prepared.simulator_config
+    radius, end_radius = prepared.radius, prepared.end_radius
     period = built.controller.period
-    simulator_config = resolve_simulator_config(built.diagram, period,
-                                                scenario.simulation.simulator)
-    radius = check_closed_loop_stable(built, period, simulator_config)
-    end_radius = check_end_of_motion_stable(built, period) if check_end_of_motion else None
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(simulator_config, simulator)
     duration = scenario.simulation.duration
     bar = _progress_bar(duration) if progress else None
-    status, error = "ok", None
+    status, error = "running", None
     if record:
         built.visualizer.StartRecording(False)
     start = time.perf_counter()
@@ -81,6 +121,7 @@ def run_scenario(scenario: Scenario, progress: bool = False,
             simulator.AdvanceTo(t)
             if bar is not None:
                 bar.update(round(simulator.get_context().get_time() * 1000) - bar.n)
+        status = "finished"
     except (RuntimeError, ValueError, ArithmeticError) as failure:
         status = "failed"
         error = f"{type(failure).__name__}: {failure}"
@@ -98,14 +139,17 @@ def run_scenario(scenario: Scenario, progress: bool = False,
         replay = meshcat.StaticHtml()
     # The loop at the end of the task (commands constant, in contact): a fixed point again.
     final_radius = None
-    if status == "ok" and analyze_final_hold:
+    if status == "finished" and analyze_final_hold:
         final_radius = spectral_radius(
             closed_loop_multipliers(built.diagram, context, period, simulator_config))
     logs = collect_logs(built, context)
     summary = summarize(scenario, logs)
     reached = float(context.get_time())
+    if status == "finished":
+        status = "met" if commands_met(summary) else "missed"
     summary.update(
-        status=status, error=error, commands_met=status == "ok" and commands_met(summary),
+        status=status, error=error, commands_met=status == "met",
+        missed=missed_commands(summary) if status == "missed" else [],
         simulated_time_s=reached, wall_time_s=wall,
         real_time_factor=reached / wall if wall > 0 else math.nan,
         closed_loop_spectral_radius=radius,
@@ -118,9 +162,19 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     return RunResult(scenario, status, error, reached, wall, logs, summary, replay)
 
 
+class UnstableLoop(ConfigError):
+    """The sampled closed loop is unstable where :func:`prepare_run` checks it (a ConfigError:
+    the design cannot run). ``instant`` is "initial hold" or "end of motion"."""
+
+    def __init__(self, message: str, instant: str, radius: float):
+        super().__init__(message)
+        self.instant = instant
+        self.radius = radius
+
+
 def check_closed_loop_stable(built: ScenarioDiagram, period: float,
                              simulator_config) -> float:
-    """The closed loop's spectral radius at the start; ConfigError if it is not below 1.
+    """The closed loop's spectral radius at the start; :class:`UnstableLoop` if it is not below 1.
 
     :mod:`drake_coop.analysis`: the multipliers of one control period at the initial hold. A
     lightly damped stiff grasp makes the sampled wrench feed-forward of eq. (6) unstable
@@ -128,19 +182,16 @@ def check_closed_loop_stable(built: ScenarioDiagram, period: float,
     """
     radius = initial_spectral_radius(built.diagram, period, simulator_config)
     if not _acceptable(radius, built):
-        grasp = built.scenario.plant.grasp
-        raise ConfigError(
-            f"the sampled closed loop is unstable at the initial hold: one-tick spectral radius "
-            f"{radius:.4f}, must be < 1 (plant.grasp.translational_stiffness = "
-            f"{grasp.translational_stiffness:g} N/m, plant.grasp.damping_ratio = "
-            f"{grasp.damping_ratio:g}, controller.rate = {1.0 / period:g} Hz);"
-            f" a better damped or softer grasp, or a faster controller, is needed")
+        raise UnstableLoop(
+            f"the sampled closed loop of {controller_name(built.scenario.controller)} is "
+            f"unstable at the initial hold: one-tick spectral radius {radius:.4f}, must be "
+            f"{_bound(built)}", "initial hold", radius)
     return radius
 
 
 def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
-    """The closed loop's spectral radius held at the end of the commanded motion; ConfigError
-    if it is not below 1.
+    """The closed loop's spectral radius held at the end of the commanded motion;
+    :class:`UnstableLoop` if it is not below 1.
 
     The internal impedance is tuned once, at the start (eq. (22)), and its D_i, S_i, B_i are
     fixed in the world frame; after the object has turned, they no longer fit the arms, and a
@@ -152,51 +203,151 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     tuning as they are — and computes ρ there (:mod:`drake_coop.analysis`). A controller that
     gives no ``rest_at`` is rebuilt at that pose instead, with its ``tuning``.
     """
-    scenario = built.scenario
-    if built.task is None:
-        raise ValueError("check_end_of_motion_stable needs the scenario's CommandedTask to know "
-                         "x_oc(motion_end); a diagram built with export_commands has none")
-    context = built.task.CreateDefaultContext()
-    context.SetTime(scenario.task.motion_end)
-    X_WO = motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))
+    X_WO = end_of_motion_pose(built)
     if built.controller.rest_at is not None:
         held = built.diagram.CreateDefaultContext()
         built.task.hold_at(built.task.GetMyMutableContextFromRoot(held), X_WO)
         rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO)
         built.controller.rest_at(held, X_WO, rest.arm_positions)
         radius = initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-            built.diagram, period, scenario.simulation.simulator, context=held), held)
+            built.diagram, period, built.scenario.simulation.simulator, context=held), held)
     else:
         radius = _rebuilt_end_of_motion_radius(built, X_WO, period)
     if not _acceptable(radius, built):
-        grasp, env = scenario.plant.grasp, scenario.plant.environment
-        cause = ("the internal impedance, tuned at the start (eq. (22)), no longer fits the arms "
-                 "there; " if built.controller.tuning is not None else "")
+        scenario = built.scenario
+        env = scenario.plant.environment
         on_surface = X_WO.translation()[2] - scenario.plant.ball.radius <= env.height + 1e-6
-        raise ConfigError(
+        raise UnstableLoop(
             f"the sampled closed loop of {controller_name(scenario.controller)} is unstable at "
             f"the end of the commanded motion (t = {scenario.task.motion_end:g} s"
             f"{', the ball on the surface' if on_surface else ''}): one-tick spectral radius "
-            f"{radius:.4f}, must be < 1; {cause}plant.grasp.translational_stiffness = "
-            f"{grasp.translational_stiffness:g} N/m, plant.grasp.damping_ratio = "
-            f"{grasp.damping_ratio:g}, controller.rate = {1.0 / period:g} Hz, "
-            f"task.rotation_deg = {scenario.task.rotation_deg:g}"
-            f"{f', plant.environment.stiffness = {env.stiffness:g} N/m' if on_surface else ''}"
-            f"; a softer or better damped grasp, a faster controller, a smaller turn or other "
-            f"gains are needed")
+            f"{radius:.4f}, must be {_bound(built)}", "end of motion", radius)
     return radius
 
 
-def _rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float) -> float:
+def end_of_motion_pose(built: ScenarioDiagram):
+    """X_WO of the commanded motion at ``task.motion_end``."""
+    if built.task is None:
+        raise ValueError("the end of the commanded motion needs the scenario's CommandedTask to "
+                         "know x_oc(motion_end); a diagram built with export_commands has none")
+    context = built.task.CreateDefaultContext()
+    context.SetTime(built.scenario.task.motion_end)
+    return motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))
+
+
+#: How many fields :func:`stability_causes` tries, at most (each costs a build and a check).
+MAX_CAUSE_CANDIDATES = 12
+
+
+def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
+    """Why the loop of ``built`` is unstable where ``unstable`` says, in words.
+
+    Each field in which the scenario differs from the paper's (with the same controller's
+    defaults) is put back to the paper's value on its own, and the loop checked again at the same
+    instant; the fields whose paper value makes it stable are the cause. For a controller tuned
+    at the start (the cascade's eq. (22)) the end of the motion is also checked with the
+    impedance re-tuned there. Costs a build and a check per field tried (only on refusal).
+    """
+    scenario = built.scenario
+    paper = Scenario()
+    paper.controller = default_config(controller_name(scenario.controller))
+    ours, theirs = (yaml_load_data(scenario_yaml(s)) for s in (scenario, paper))
+    tried = []
+    for path in _differences(ours, theirs)[:MAX_CAUSE_CANDIDATES]:
+        variant = copy.deepcopy(ours)
+        _put(variant, path, _get(theirs, path))
+        try:
+            radius = _radius_at(load_scenario(yaml_dump(variant)), unstable.instant)
+        except ConfigError:
+            continue  # that field alone cannot go back (e.g. the grasp would be out of reach)
+        tried.append((radius, _dotted(path), _get(ours, path), _get(theirs, path)))
+    tried.sort(key=lambda entry: entry[0])
+    causes = [entry for entry in tried if entry[0] < 1.0]
+    retuned = None
+    if unstable.instant == "end of motion" and built.controller.tuning is not None:
+        retuned = _rebuilt_end_of_motion_radius(built, end_of_motion_pose(built),
+                                                built.controller.period, retune=True)
+    if causes:
+        named = "; ".join(f"{path} = {_show(value)} (with the paper's {_show(default)}: "
+                          f"rho = {radius:.4f})" for radius, path, value, default in causes)
+        text = f"cause: {named}"
+    elif tried:
+        text = ("no single field put back to the paper's value makes it stable: " + "; ".join(
+            f"{path} = {_show(value)} -> {_show(default)} gives rho = {radius:.4f}"
+            for radius, path, value, default in tried[:4]))
+    else:
+        text = ("the paper's scenario with this controller is itself unstable here; a softer or "
+                "better damped grasp, a faster controller or other gains are needed")
+    if retuned is not None and retuned < 1.0:
+        text += (f"; the internal impedance tuned at the start (eq. (22)) no longer fits the "
+                 f"arms there: re-tuned at that pose, rho = {retuned:.4f}")
+    return text
+
+
+def _radius_at(scenario: Scenario, instant: str) -> float:
+    built = build_diagram(scenario)
+    period = built.controller.period
+    if instant == "initial hold":
+        return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
+            built.diagram, period, scenario.simulation.simulator))
+    try:
+        return check_end_of_motion_stable(built, period)
+    except UnstableLoop as unstable:
+        return unstable.radius
+
+
+def _differences(ours, theirs, path=()) -> list[tuple]:
+    """The paths of the leaves where two loaded YAML trees differ (a list of numbers is a leaf;
+    lists of mappings of the same length are compared item by item)."""
+    if isinstance(ours, dict) and isinstance(theirs, dict) and \
+            ours.get("_tag") == theirs.get("_tag"):
+        return [found for key in ours if key in theirs and key != "_tag"
+                for found in _differences(ours[key], theirs[key], path + (key,))]
+    if isinstance(ours, list) and any(isinstance(item, dict) for item in ours):
+        if not isinstance(theirs, list) or len(ours) != len(theirs):
+            return []  # another number of arms: not one field to put back
+        return [found for i, (a, b) in enumerate(zip(ours, theirs, strict=True))
+                for found in _differences(a, b, path + (i,))]
+    return [] if ours == theirs else [path]
+
+
+def _get(tree, path):
+    for key in path:
+        tree = tree[key]
+    return tree
+
+
+def _put(tree, path, value) -> None:
+    _get(tree, path[:-1])[path[-1]] = copy.deepcopy(value)
+
+
+def _dotted(path) -> str:
+    return "".join(f"[{key}]" if isinstance(key, int) else f".{key}" for key in path).lstrip(".")
+
+
+def _show(value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, list) and all(isinstance(item, (int, float)) for item in value):
+        return "[" + ", ".join(f"{item:g}" for item in value) + "]"
+    return show(value)
+
+
+def _bound(built: ScenarioDiagram) -> str:
+    return "< 1" if built.controller.asymptotically_stable else f"<= 1 + {MARGINAL:g}"
+
+
+def _rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float,
+                                  retune: bool = False) -> float:
     """ρ of the scenario rebuilt at rest at X_WO with the controller's ``tuning`` (for a
-    controller that cannot re-pose a context)."""
+    controller that cannot re-pose a context), or tuned there afresh with ``retune``."""
     held = copy.deepcopy(built.scenario)
     held.plant.ball.initial_pose = Transform(X_WO)
     held.task.final_position = list(X_WO.translation())
     held.task.rotation_deg = 0.0
     held.task.squeeze_force = 0.0
     held.task.contact_force = 0.0
-    hold = build_diagram(held, tuning=built.controller.tuning)
+    hold = build_diagram(held, tuning=None if retune else built.controller.tuning)
     return initial_spectral_radius(hold.diagram, period, resolve_simulator_config(
         hold.diagram, period, held.simulation.simulator))
 
@@ -206,9 +357,13 @@ MARGINAL = 1e-3
 
 
 def _acceptable(radius: float, built: ScenarioDiagram) -> bool:
-    """ρ < 1; or, for a controller that leaves motions without feedback by design (a hold),
-    ρ <= 1 + MARGINAL."""
-    if built.controller.asymptotically_stable:
+    return acceptable_radius(radius, built.controller)
+
+
+def acceptable_radius(radius: float, parts) -> bool:
+    """ρ < 1; or, for a controller that leaves motions without feedback by design (a hold:
+    ``parts.asymptotically_stable`` false), ρ <= 1 + MARGINAL."""
+    if parts.asymptotically_stable:
         return radius < 1.0
     return radius <= 1.0 + MARGINAL
 

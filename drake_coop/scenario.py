@@ -20,8 +20,7 @@ import math
 import typing
 
 import numpy as np
-import yaml
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import SimulatorConfig
 
 from drake_coop.config import (
@@ -31,6 +30,8 @@ from drake_coop.config import (
     _require_vector,
     validate_plant_config,
 )
+from drake_coop.config_file import load_typed, show
+from drake_coop.cooperative_kinematics import squeeze_shares
 from drake_coop.diagrams.controllers import (
     REGISTRY,
     ControllerConfig,
@@ -111,13 +112,12 @@ def scenario_yaml(scenario: Scenario) -> str:
 
 
 def load_scenario(text: str, source: str = "scenario") -> Scenario:
-    """Parse YAML text strictly into a validated :class:`Scenario`."""
+    """Parse YAML text strictly into a validated :class:`Scenario`: every key present, no
+    unknown or repeated key, every value of its type and finite
+    (:func:`drake_coop.config_file.load_typed`), then :func:`validate_scenario`."""
     if not text.strip():
         raise ConfigError(f"{source}: the scenario file is empty (drake-coop config prints one)")
-    try:
-        loaded = yaml_load_typed(schema=_schema(), data=text, allow_schema_with_no_yaml=False)
-    except (RuntimeError, ValueError, TypeError, yaml.YAMLError) as error:
-        raise ConfigError(f"{source}: malformed scenario: {error}") from error
+    loaded = load_typed(text, _schema(), source)
     scenario = Scenario(**{field.name: getattr(loaded, field.name)
                            for field in dc.fields(Scenario)})
     validate_scenario(scenario)
@@ -138,6 +138,17 @@ def _schema() -> type:
     return dc.make_dataclass("Scenario", fields)
 
 
+#: A run is judged over this window at the end of each phase (s): the free motion's
+#: [motion_end − SUMMARY_WINDOW, motion_end] and the contact phase's [duration −
+#: SUMMARY_WINDOW, duration] (:func:`drake_coop.results.summarize`).
+SUMMARY_WINDOW = 0.05
+#: The least share of its push towards the centre that each hand must be able to exert as
+#: internal force when a squeeze is commanded (:func:`~drake_coop.cooperative_kinematics.
+#: squeeze_shares`: 1 for opposed hands, 0 for two hands at one point).
+MIN_SQUEEZE_SHARE = 0.5
+#: Each judged window holds at least this many logged samples.
+MIN_WINDOW_SAMPLES = 5
+
 SCHEMES = ("semi_explicit_euler", "runge_kutta3", "implicit_euler", "radau3",
            "velocity_implicit_euler")
 
@@ -155,16 +166,24 @@ def validate_scenario(scenario: Scenario) -> None:
     task, simulation = scenario.task, scenario.simulation
     _require_positive("simulation.duration", simulation.duration)
     _require_positive("simulation.log_period", simulation.log_period)
+    period, longest = 1.0 / scenario.controller.rate, SUMMARY_WINDOW / MIN_WINDOW_SAMPLES
+    if not period - 1e-12 <= simulation.log_period <= longest + 1e-12:
+        # Finer than a control tick logs the discrete signals twice; coarser leaves the judged
+        # windows without samples.
+        raise ConfigError(f"simulation.log_period = {simulation.log_period:g}: must be within "
+                          f"[{period:g}, {longest:g}] s (from one control period, 1 / "
+                          f"controller.rate, to {MIN_WINDOW_SAMPLES} samples per judged "
+                          f"{SUMMARY_WINDOW:g} s window)")
     simulator = simulation.simulator
     if simulator.integration_scheme not in SCHEMES:
         raise ConfigError(f"simulation.simulator.integration_scheme = "
-                          f"{simulator.integration_scheme!r}: must be one of {SCHEMES}")
+                          f"{show(simulator.integration_scheme)}: must be one of {SCHEMES}")
     _require_nonnegative("simulation.simulator.max_step_size", simulator.max_step_size)
     _require_positive("simulation.simulator.accuracy", simulator.accuracy)
     _require_nonnegative("simulation.simulator.target_realtime_rate",
                          simulator.target_realtime_rate)
     if simulator.start_time != 0.0:
-        raise ConfigError(f"simulation.simulator.start_time = {simulator.start_time!r}: must be "
+        raise ConfigError(f"simulation.simulator.start_time = {show(simulator.start_time)}: must be "
                           f"0 (the task's times count from the start of the run)")
     _require_vector("task.final_position", task.final_position, 3)
     axis = _require_vector("task.rotation_axis", task.rotation_axis, 3)
@@ -173,12 +192,12 @@ def validate_scenario(scenario: Scenario) -> None:
     if not math.isfinite(task.rotation_deg) or abs(task.rotation_deg) >= 90.0:
         # The angle/axis error ξ and L of (8)–(9) hold only for |θ| < 90°; see the feasibility
         # check for the margin kept along the whole task.
-        raise ConfigError(f"task.rotation_deg = {task.rotation_deg!r}: must be within "
+        raise ConfigError(f"task.rotation_deg = {show(task.rotation_deg)}: must be within "
                           f"(-90, 90) deg (the angle/axis error needs |θ| < 90°)")
     for name in ("squeeze_force", "contact_force"):
         value = getattr(task, name)
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-            raise ConfigError(f"task.{name} = {value!r}: must be a finite force >= 0 N")
+            raise ConfigError(f"task.{name} = {show(value)}: must be a finite force >= 0 N")
     for phase in ("motion", "squeeze", "contact"):
         start = getattr(task, f"{phase}_start")
         end = getattr(task, f"{phase}_end")
@@ -187,13 +206,24 @@ def validate_scenario(scenario: Scenario) -> None:
         if not end > start:
             raise ConfigError(f"task.{phase}_end = {end}: must be later than "
                               f"task.{phase}_start = {start}")
+    if task.squeeze_force > 0:
+        shares = squeeze_shares([-np.asarray(arm.grasp_point, dtype=float)
+                                 for arm in scenario.plant.arms])
+        weakest = int(np.argmin(shares))
+        if shares[weakest] < MIN_SQUEEZE_SHARE:
+            raise ConfigError(
+                f"plant.arms[{weakest}].grasp_point = "
+                f"{show(scenario.plant.arms[weakest].grasp_point)}: this hand can exert only "
+                f"{shares[weakest]:.0%} of its push as internal force (the rest moves the ball), "
+                f"at least {MIN_SQUEEZE_SHARE:.0%} is needed for task.squeeze_force = "
+                f"{task.squeeze_force:g} N; place the grasps so they oppose each other")
     if task.contact_start < task.motion_end:
         raise ConfigError(f"task.contact_start = {task.contact_start}: the contact force can "
                           f"only be commanded once the motion has ended (task.motion_end = "
                           f"{task.motion_end})")
     if simulation.duration <= task.motion_end:
-        raise ConfigError(f"simulation.duration = {simulation.duration}: must be longer than "
-                          f"task.motion_end = {task.motion_end} (the free-motion phase)")
+        raise ConfigError(f"simulation.duration = {simulation.duration:g}: must be longer than "
+                          f"task.motion_end = {task.motion_end:g} (the free-motion phase)")
     bottom = task.final_position[2] - scenario.plant.ball.radius
     height = scenario.plant.environment.height
     if bottom < height - 1e-9:

@@ -51,7 +51,7 @@ def test_a_controller_that_fails_is_a_row_with_its_diagnosis(tmp_path, capsys):
     comparison = json.loads((out / "comparison.json").read_text())
     assert comparison["HeckCascade"]["status"] == "failed"
     assert "TorqueLimitError" in comparison["HeckCascade"]["error"]
-    assert comparison["GravityCompensationHold"]["status"] == "ok"
+    assert comparison["GravityCompensationHold"]["status"] == "missed"
     assert "TorqueLimitError" in capsys.readouterr().out
 
 
@@ -67,7 +67,7 @@ def _dies_or_reports(text, folder, results):
 
     if folder.endswith("dies"):
         os._exit(3)
-    results.put({"status": "ok", "commands_met": True})
+    results.put({"status": "met", "commands_met": True})
 
 
 def test_a_worker_that_dies_costs_only_its_own_row(tmp_path):
@@ -76,7 +76,7 @@ def test_a_worker_that_dies_costs_only_its_own_row(tmp_path):
     texts = {"first": "", "dies": "", "last": ""}
     summaries = _run_all(texts, tmp_path, workers=2, target=_dies_or_reports)
     assert list(summaries) == ["first", "dies", "last"]
-    assert summaries["first"]["status"] == summaries["last"]["status"] == "ok"
+    assert summaries["first"]["status"] == summaries["last"]["status"] == "met"
     assert summaries["dies"]["status"] == "failed"
     assert "exit code 3" in summaries["dies"]["error"]
 

@@ -46,7 +46,7 @@ def test_default_config_is_the_paper_cell_and_round_trips_through_yaml():
      r"grasp\.translational_stiffness = 0\.0: must be a finite number > 0"),
     (lambda c: setattr(c.environment, "damping", -1.0), r"environment\.damping = -1\.0"),
     (lambda c: setattr(c.ball.initial_pose, "translation", np.array([0.35, 0.0, 0.45])),
-     r"ball\.initial_pose: the ball's lowest point .* environment\.height"),
+     r"ball\.initial_pose: the ball's lowest point .* plant\.environment\.height"),
 ])
 def test_out_of_range_values_are_refused(edit, match):
     config = PlantConfig()
@@ -82,8 +82,8 @@ def test_joint_limits_are_enforced():
 
 @pytest.mark.parametrize("text, match", [
     ("ball: {mass: 1, colour: red}", r"colour"),
-    ("ball: {mass: heavy}", r"malformed plant configuration"),
-    ("arms: 3", r"malformed plant configuration"),
+    ("ball: {mass: heavy}", r"line 1: ball\.mass = heavy: must be a number"),
+    ("arms: 3", r"line 1: arms = 3: must be a list"),
 ])
 def test_malformed_yaml_is_refused(text, match):
     with pytest.raises(ConfigError, match=match):

@@ -66,17 +66,17 @@ def paper_runs():
 SUMMARY_KEYS = {"controller", "arms", "controller_rate_hz", "status", "error", "commands_met",
                 "free", "contact", "simulated_time_s", "wall_time_s", "real_time_factor",
                 "closed_loop_spectral_radius", "closed_loop_spectral_radius_end_of_motion",
-                "closed_loop_spectral_radius_final", "integrator"}
+                "closed_loop_spectral_radius_final", "integrator", "missed"}
 PHASE_KEYS = {"window_s", "object_position_error_m", "object_orientation_error_rad",
               "internal_force_error_N", "internal_moment_error_Nm", "internal_force_commanded_N",
               "contact_force_N", "contact_force_min_N", "contact_force_commanded_N",
-              "contact_force_error_N", "verdicts"}
+              "contact_force_error_N", "verdicts", "unreached_commands"}
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_every_controller_runs_the_paper_task(paper_runs, name):
     result = paper_runs[name]
-    assert result.status == "ok", result.error
+    assert result.status == ("met" if result.summary["commands_met"] else "missed"), result.error
     assert result.summary["controller"] == name
     assert SUMMARY_KEYS <= set(result.summary), SUMMARY_KEYS - set(result.summary)
     for signal, data in result.logs.items():
@@ -87,7 +87,8 @@ def test_every_controller_runs_the_paper_task(paper_runs, name):
 
 
 def _window(times, end):
-    return (times >= end - SUMMARY_WINDOW - 1e-9) & (times <= end + 1e-9)
+    half_sample = 0.5 * (times[1] - times[0])
+    return (times >= end - SUMMARY_WINDOW - half_sample) & (times <= end + half_sample)
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)

@@ -258,7 +258,7 @@ def test_paper_task_reaches_the_commanded_contact_force(paper_run):
     5.06 N), every acceptance figure met, the loop stable at the start, at the end of the motion
     and in contact at the end."""
     result = paper_run
-    assert result.status == "ok", result.error
+    assert result.status == "met", result.error
     summary = result.summary
     contact = summary["contact"]
     assert contact["contact_force_commanded_N"] == pytest.approx(5.0)
@@ -307,7 +307,7 @@ def test_a_stiffer_surface_than_modelled_still_gets_the_commanded_force():
     scenario = Scenario(controller=HybridForcePosition())
     scenario.plant.environment.stiffness = 3e4
     result = run_scenario(scenario, analyze_final_hold=False, check_end_of_motion=False)
-    assert result.status == "ok", result.error
+    assert result.status == "met", result.error
     contact = result.summary["contact"]
     assert abs(contact["contact_force_min_N"] - 5.0) < 0.025
     assert abs(contact["contact_force_N"] - 5.0) < 0.025

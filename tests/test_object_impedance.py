@@ -312,7 +312,7 @@ def test_the_paper_task_tracks_the_motion_but_not_the_contact_force(paper_run):
     to K_d · 0 = 0 N, not the commanded 5 N: x_oc ends on the surface (at first touch) and the
     commanded contact force has no way into the law. The sampled loop is stable."""
     summary = paper_run.summary
-    assert paper_run.status == "ok", paper_run.error
+    assert paper_run.status == "missed", paper_run.error
     free, contact = summary["free"], summary["contact"]
     assert free["object_position_error_m"] < 1e-4
     assert free["object_orientation_error_rad"] < 1e-4
@@ -380,6 +380,6 @@ def test_a_stiffer_surface_is_refused_before_the_run_naming_the_surface():
     with pytest.raises(ConfigError, match=r"ObjectImpedance is unstable at the end of the "
                                           r"commanded motion \(t = 0\.5 s, the ball on the "
                                           r"surface\): one-tick spectral radius 1\.0\d+, "
-                                          r"must be < 1; plant"
-                                          r".*plant\.environment\.stiffness = 20000 N/m"):
+                                          r"must be < 1; cause: plant\.environment\.stiffness "
+                                          r"= 20000 \(with the paper's 10000: rho = 0\.98"):
         run_scenario(scenario)

@@ -20,7 +20,7 @@ from drake_coop.scenario import Scenario, load_scenario, scenario_yaml, three_ar
 
 
 def _assert_meets_acceptance(result, contact_force: float, squeeze: float):
-    assert result.status == "ok", result.error
+    assert result.status == "met", result.error
     summary = result.summary
     for phase in ("free", "contact"):
         figures = summary[phase]
@@ -80,7 +80,8 @@ def test_an_unstable_grasp_design_is_refused_before_the_run():
     """A lightly damped stiff grasp makes the sampled loop unstable; the multipliers say so."""
     scenario = Scenario()
     scenario.plant.grasp.damping_ratio = 0.05
-    with pytest.raises(ConfigError, match=r"closed loop is unstable .* spectral radius 1\.0"):
+    with pytest.raises(ConfigError, match=r"closed loop .* is unstable .* spectral radius 1\.0\d+, "
+                                          r"must be < 1; cause: plant\.grasp\.damping_ratio = 0\.05"):
         run_scenario(scenario)
 
 
@@ -110,10 +111,11 @@ def test_cli_run_writes_every_result_and_the_scenario(tmp_path):
     scenario.simulation.duration = 0.6
     path = tmp_path / "short.yaml"
     path.write_text(scenario_yaml(scenario))
-    assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 0
+    # 0.6 s ends while the contact force still ramps (0.5–0.7 s): missed, exit status 3
+    assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 3
     files = sorted(p.name for p in out.iterdir())
-    assert files == ["fig3_object_motion.png", "fig4_forces.png", "log.npz", "scenario.yaml",
-                     "summary.json"]
+    assert files == ["fig3_object_motion.png", "fig4_forces.png", "log.npz", "manifest.json",
+                     "scenario.yaml", "summary.json"]
     for figure in ("fig3_object_motion.png", "fig4_forces.png"):
         assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert (out / figure).stat().st_size > 20_000
@@ -212,7 +214,9 @@ def test_a_loop_unstable_at_the_end_of_the_motion_is_refused_before_the_run():
     with pytest.raises(ConfigError, match=r"HeckCascade is unstable at the end of the commanded "
                                           r"motion \(t = 0\.5 s, the ball on the surface\): "
                                           r"one-tick spectral radius 1\.1\d+, must be < 1; "
-                                          r"the internal impedance, tuned at the start"):
+                                          r"cause: plant\.grasp\..*the internal impedance tuned "
+                                          r"at the start \(eq\. \(22\)\) no longer fits the arms "
+                                          r"there: re-tuned at that pose, rho = 0\.99"):
         run_scenario(_three_arms_on_stiff_sensors())
     turned_less = _three_arms_on_stiff_sensors()
     turned_less.task.rotation_deg = 0.0

@@ -22,7 +22,7 @@ def replay_folder(tmp_path_factory):
     scenario = Scenario()
     scenario.simulation.duration = 0.6
     result = run_scenario(scenario, record=True, analyze_final_hold=False)
-    assert result.status == "ok", result.error
+    assert result.status != "failed", result.error
     folder = tmp_path_factory.mktemp("run") / "out"
     write_results(result, folder)
     return folder

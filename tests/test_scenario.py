@@ -35,7 +35,7 @@ def test_default_scenario_is_the_papers():
 @pytest.mark.parametrize("pattern, replacement, match", [
     (r"^  rate: 1000\.0\n", "", r"rate"),                                   # missing key
     (r"^  rate: 1000\.0$", "  rate: 1000.0\n  speed: 3", r"speed"),        # unknown key
-    (r"^  rate: 1000\.0$", "  rate: fast", r"malformed scenario"),          # wrong type
+    (r"^  rate: 1000\.0$", "  rate: fast", r"controller\.rate = fast: must be a number"),
 ])
 def test_malformed_files_are_refused(pattern, replacement, match):
     with pytest.raises(ConfigError, match=match):
@@ -95,7 +95,7 @@ def test_a_controller_rate_out_of_range_is_refused_by_field(rate):
 
 
 @pytest.mark.parametrize("text, match", [
-    ("plant: [1", r"malformed scenario"),
+    ("plant: [1", r"invalid YAML"),
     ("", r"empty"),
     ("  \n", r"empty"),
 ])

@@ -171,7 +171,8 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig) -> Cell:
     configuration is invalid or an arm cannot hold its grasp.
     """
     validate_plant_config(config)
-    arm_models = [ArmModel(arm.base_pose.GetDeterministicValue()) for arm in config.arms]
+    arm_models = [ArmModel(arm.base_pose.GetDeterministicValue(), config.gravity)
+                  for arm in config.arms]
     initial_state = solve_initial_state(config, arm_models)
 
     plant, scene_graph = AddMultibodyPlant(
