@@ -192,7 +192,8 @@ def _require_vector(field: str, value, size: int) -> np.ndarray:
 
 def _require_world_pose(field: str, pose: schema.Transform) -> RigidTransform:
     if pose.base_frame not in (None, "", "world"):
-        raise ConfigError(f"{field}.base_frame = {show(pose.base_frame)}: only 'world' is supported")
+        raise ConfigError(f"{field}.base_frame = {show(pose.base_frame)}: only 'world' is "
+                          f"supported")
     try:
         if not pose.IsDeterministic():
             raise ConfigError(f"{field}: must be a fixed pose, not a random distribution")

@@ -183,8 +183,8 @@ def validate_scenario(scenario: Scenario) -> None:
     _require_nonnegative("simulation.simulator.target_realtime_rate",
                          simulator.target_realtime_rate)
     if simulator.start_time != 0.0:
-        raise ConfigError(f"simulation.simulator.start_time = {show(simulator.start_time)}: must be "
-                          f"0 (the task's times count from the start of the run)")
+        raise ConfigError(f"simulation.simulator.start_time = {show(simulator.start_time)}: "
+                          f"must be 0 (the task's times count from the start of the run)")
     _require_vector("task.final_position", task.final_position, 3)
     axis = _require_vector("task.rotation_axis", task.rotation_axis, 3)
     if np.linalg.norm(axis) < 1e-9:

@@ -80,8 +80,9 @@ def test_an_unstable_grasp_design_is_refused_before_the_run():
     """A lightly damped stiff grasp makes the sampled loop unstable; the multipliers say so."""
     scenario = Scenario()
     scenario.plant.grasp.damping_ratio = 0.05
-    with pytest.raises(ConfigError, match=r"closed loop .* is unstable .* spectral radius 1\.0\d+, "
-                                          r"must be < 1; cause: plant\.grasp\.damping_ratio = 0\.05"):
+    with pytest.raises(ConfigError, match=r"closed loop .* is unstable .* spectral radius "
+                                          r"1\.0\d+, must be < 1; cause: "
+                                          r"plant\.grasp\.damping_ratio = 0\.05"):
         run_scenario(scenario)
 
 
