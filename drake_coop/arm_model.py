@@ -25,7 +25,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces, SpatialInertia
 from pydrake.systems.framework import CacheEntry, InputPort, LeafSystem, ValueProducer
 
 from drake_coop import models
@@ -41,7 +41,11 @@ class ArmModel:
     sets the model's own, which a query uses when given ``context=None``.
     """
 
-    def __init__(self, X_WB: RigidTransform, gravity: float = 9.81):
+    def __init__(self, X_WB: RigidTransform, gravity: float = 9.81, torque_limits=None,
+                 link_mass_scale: float = 1.0):
+        """``torque_limits`` (6, N m) replace the model file's; ``link_mass_scale`` multiplies
+        every link's mass and inertia (a model that is wrong about the arm, for
+        :mod:`drake_coop.faults`)."""
         self.plant = MultibodyPlant(time_step=0.0)
         # The cell's gravity, not Drake's default: g_i(q_i) of a model under 9.81 m/s² left the
         # arms 17 mm low under 20 m/s².
@@ -53,12 +57,22 @@ class ArmModel:
         self.plant.Finalize()
         self.X_WB = RigidTransform(X_WB)
         self.tool_frame = self.plant.GetFrameByName(models.TOOL_FRAME, instance)
+        #: A context with the model's parameters that nothing changes: what every context of
+        #: this model starts as (the link masses are parameters of a context, not defaults).
+        self._pristine = self.plant.CreateDefaultContext()
+        if link_mass_scale != 1.0:
+            for index in self.plant.GetBodyIndices(instance):
+                body = self.plant.get_body(index)
+                M = body.default_spatial_inertia()
+                body.SetSpatialInertiaInBodyFrame(self._pristine, SpatialInertia(
+                    M.get_mass() * link_mass_scale, M.get_com(), M.get_unit_inertia()))
         #: The offline context (:meth:`set_state`); stages never use it.
-        self.context = self.plant.CreateDefaultContext()
+        self.context = self._pristine.Clone()
         self.num_joints = self.plant.num_positions()
         self.position_lower_limits = self.plant.GetPositionLowerLimits()
         self.position_upper_limits = self.plant.GetPositionUpperLimits()
-        self.torque_limits = self.plant.GetEffortUpperLimits()
+        self.torque_limits = (self.plant.GetEffortUpperLimits() if torque_limits is None
+                              else np.asarray(torque_limits, dtype=float).copy())
         self.joint_names = [
             self.plant.get_joint(index).name() for index in self.plant.GetJointIndices(instance)
             if self.plant.get_joint(index).num_positions() == 1
@@ -110,7 +124,7 @@ class ArmModel:
         return system.DeclareCacheEntry(
             description=f"arm plant context at {state.get_name()}",
             value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()), calc=calc),
+                allocate=lambda: AbstractValue.Make(self._pristine.Clone()), calc=calc),
             prerequisites_of_calc={state.ticket()})
 
     def _at(self, context):

@@ -33,6 +33,10 @@ def world_pose(translation, rpy_deg=(0.0, 0.0, 0.0)) -> schema.Transform:
     return pose
 
 
+#: The arm's drive limits (N m), joint by joint: the efforts of ``models/arm.sdf``.
+TORQUE_LIMITS_NM = (80.0, 80.0, 60.0, 15.0, 15.0, 15.0)
+
+
 @dc.dataclass
 class ArmConfig:
     """One arm: its base pose in world and where its hand holds the ball.
@@ -42,7 +46,9 @@ class ArmConfig:
     ball) and turned by ``grasp_roll_deg`` about that axis; at zero roll its z axis is as close to
     the ball frame's z axis as possible (its y axis when the grasp is at a pole).
     ``initial_guess_deg`` seeds the inverse kinematics of the initial configuration and thereby
-    picks the arm's posture (elbow down, wrist unflipped).
+    picks the arm's posture (elbow down, wrist unflipped). ``torque_limits_Nm`` are the drives'
+    limits, joint by joint from the base (the defaults: a human-sized arm's 80/80/60 N m at
+    shoulder and elbow, 15 N m at the wrist); every controller's torque is saturated there.
     """
 
     name: str = "arm"
@@ -52,6 +58,7 @@ class ArmConfig:
     initial_guess_deg: list[float] = dc.field(
         default_factory=lambda: [10.0, 60.0, -90.0, 0.0, 30.0, 60.0]
     )
+    torque_limits_Nm: list[float] = dc.field(default_factory=lambda: list(TORQUE_LIMITS_NM))
 
 
 def _paper_arms() -> list[ArmConfig]:
@@ -272,6 +279,10 @@ def validate_plant_config(config: PlantConfig, prefix: str = "plant.") -> None:
             raise ConfigError(f"{p}arms[{i}].grasp_roll_deg = {show(arm.grasp_roll_deg)}: "
                               f"must be a finite angle (deg)")
         _require_vector(f"{p}arms[{i}].initial_guess_deg", arm.initial_guess_deg, 6)
+        limits = _require_vector(f"{p}arms[{i}].torque_limits_Nm", arm.torque_limits_Nm, 6)
+        if not (limits > 0).all():
+            raise ConfigError(f"{p}arms[{i}].torque_limits_Nm = {show(limits)}: every limit must "
+                              f"be > 0 N m")
     _require_apart(config, "grasp_point", MIN_GRASP_SEPARATION,
                    lambda arm: np.asarray(arm.grasp_point, dtype=float), "hands must grasp", p)
     _require_apart(config, "base_pose", MIN_BASE_SEPARATION,

@@ -131,4 +131,29 @@ def solve_initial_state(
             arm, X_WE, np.radians(arm_config.initial_guess_deg),
             label=f"arms[{i}] ({arm_config.name!r})",
         ))
-    return InitialState(positions, preloaded_ball_pose(config, X_WO))
+    state = InitialState(positions, preloaded_ball_pose(config, X_WO))
+    _require_holding_torques(config, arm_models, positions, X_WO)
+    return state
+
+
+def _require_holding_torques(config: PlantConfig, arm_models: list[ArmModel], positions,
+                             X_WO: RigidTransform) -> None:
+    """Each arm's torque to hold itself and its share of the ball at rest, τ = g_i + J_iᵀ h_i
+    with h_i the weight m g / n lifted at the ball's centre, within its ``torque_limits_Nm``;
+    :class:`UnreachableGraspError` naming the arm and the joint otherwise (a drive that cannot
+    hold the start cannot run the task)."""
+    share = config.ball.mass * config.gravity / len(arm_models)
+    for i, (arm_config, arm, q) in enumerate(zip(config.arms, arm_models, positions,
+                                                 strict=True)):
+        arm.set_state(q, np.zeros(arm.num_joints))
+        lever = X_WO.translation() - arm.tool_pose().translation()  # tool origin -> centre
+        force = np.array([0.0, 0.0, share])
+        wrench = np.concatenate((force, np.cross(lever, force)))
+        torque = arm.gravity_torques() + arm.jacobian().T @ wrench
+        limits = np.asarray(arm_config.torque_limits_Nm, dtype=float)
+        joint = int(np.argmax(np.abs(torque) / limits))
+        if abs(torque[joint]) > limits[joint]:
+            raise UnreachableGraspError(
+                f"plant.arms[{i}].torque_limits_Nm[{joint}] = {limits[joint]:g}: holding the "
+                f"ball at the start needs {abs(torque[joint]):.3g} N m at joint {joint + 1} of "
+                f"{arm_config.name!r}")

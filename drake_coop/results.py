@@ -130,6 +130,10 @@ def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
         "controller_rate_hz": scenario.controller.rate,
         "grasp_stiffness_N_per_m": scenario.plant.grasp.translational_stiffness,
         "summary_window_s": SUMMARY_WINDOW,
+        # which faults acted, and the seed that re-creates the random ones
+        "faults": {"sensors": scenario.faults.sensors.active(),
+                   "actuation": scenario.faults.actuation.active(),
+                   "model": scenario.faults.model.active(), "seed": scenario.faults.seed},
     }
     if len(times) == 0:
         return summary | {"free": None, "contact": None}

@@ -58,17 +58,48 @@ def prepare_run(scenario: Scenario, meshcat=None,
     refused with its cause: each field where ``scenario`` differs from the paper's scenario is
     put back to the paper's value, one at a time, and the message names those that make the loop
     stable again (:func:`stability_causes`).
+
+    The loop is checked without the sensors' noise, quantization and drop-outs
+    (:func:`deterministic`): they are disturbances and non-smooth maps that a linearization
+    cannot see (quantization has no slope), and what they do is what the run measures. Bias,
+    drift, the drives' faults and the model errors are in the checked loop.
     """
     built = build_diagram(scenario, meshcat=meshcat)
     period = built.controller.period
     simulator_config = resolve_simulator_config(built.diagram, period,
                                                 scenario.simulation.simulator)
+    checked = deterministic(scenario)
+    checked_built = built if checked is scenario else build_diagram(checked)
     try:
-        radius = check_closed_loop_stable(built, period, simulator_config)
-        end_radius = check_end_of_motion_stable(built, period) if check_end_of_motion else None
+        radius = check_closed_loop_stable(checked_built, period, simulator_config)
+        end_radius = (check_end_of_motion_stable(checked_built, period) if check_end_of_motion
+                      else None)
     except UnstableLoop as unstable:
-        raise ConfigError(f"{unstable}; {stability_causes(built, unstable)}") from unstable
+        raise ConfigError(f"{unstable}; {stability_causes(checked_built, unstable)}") \
+            from unstable
     return PreparedRun(built, simulator_config, radius, end_radius)
+
+
+def active_faults(scenario: Scenario) -> list[str]:
+    """Every fault field of ``scenario`` that differs from none, as ``faults.x.y = value``."""
+    ours = yaml_load_data(scenario_yaml(scenario))["faults"]
+    none = yaml_load_data(scenario_yaml(Scenario()))["faults"]
+    return [f"faults.{_dotted(path)} = {_show(_get(ours, path))}"
+            for path in _differences(ours, none) if path != ("seed",)]
+
+
+def deterministic(scenario: Scenario) -> Scenario:
+    """``scenario`` without its sensors' noise, quantization and drop-outs (itself if it has
+    none): the loop whose stability :func:`prepare_run` checks."""
+    sensors = scenario.faults.sensors
+    if not (sensors.noise_force_N or sensors.noise_moment_Nm or sensors.quantization_force_N
+            or sensors.quantization_moment_Nm or sensors.dropout_rate_hz):
+        return scenario
+    checked = copy.deepcopy(scenario)
+    checked.faults.sensors = dc.replace(
+        sensors, noise_force_N=0.0, noise_moment_Nm=0.0, quantization_force_N=0.0,
+        quantization_moment_Nm=0.0, dropout_rate_hz=0.0, dropout_ticks=0)
+    return checked
 
 
 def run_scenario(scenario: Scenario, progress: bool = False,
@@ -131,6 +162,8 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     wall = time.perf_counter() - start
     if status == "failed" and snapshots:
         error += " — " + _diagnose_loop(built, snapshots[0], period, simulator_config)
+    if status == "failed" and active_faults(scenario):
+        error += " — with the faults " + ", ".join(active_faults(scenario))
     context = simulator.get_context()
     replay = None
     if record:

@@ -40,6 +40,7 @@ from drake_coop.diagrams.controllers import (
     validate_controller,
 )
 from drake_coop.errors import ConfigError
+from drake_coop.faults import FaultsConfig, validate_faults
 
 
 @dc.dataclass
@@ -96,6 +97,7 @@ class Scenario:
     controller: ControllerConfig = dc.field(default_factory=HeckCascade)
     task: TaskConfig = dc.field(default_factory=TaskConfig)
     simulation: SimulationConfig = dc.field(default_factory=SimulationConfig)
+    faults: FaultsConfig = dc.field(default_factory=FaultsConfig)
 
 
 def scenario_yaml(scenario: Scenario) -> str:
@@ -162,6 +164,7 @@ def validate_scenario(scenario: Scenario) -> None:
     """
     validate_plant_config(scenario.plant)
     validate_controller(scenario.controller, "controller")
+    validate_faults(scenario.faults)
 
     task, simulation = scenario.task, scenario.simulation
     _require_positive("simulation.duration", simulation.duration)

@@ -86,7 +86,7 @@ def test_messages_name_the_line_the_dotted_path_and_the_value_as_written():
     ("# only a comment\n\n", r"^s\.yaml: no YAML content"),
     ("---\n", r"^s\.yaml: no YAML content"),
     ("- plant\n- task\n", r"^s\.yaml line 1: the root = \(a list\): must be a mapping with keys "
-                          r"plant, controller, task, simulation$"),
+                          r"plant, controller, task, simulation, faults$"),
     ("just text\n", r"the root = just text: must be a mapping"),
     ("!Scenario\n" + DEFAULT, r"the root = \(a mapping\): must be a mapping .*\(and no tag\)$"),
     ("[" * 50_000, r"^s\.yaml: nested too deeply$"),

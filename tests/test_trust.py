@@ -20,15 +20,14 @@ from drake_coop.scenario import Scenario, validate_scenario
 
 @pytest.mark.parametrize("edit, cause", [
     (lambda s: setattr(s.plant.ball, "mass", 10.0), "plant.ball.mass = 10"),
-    (lambda s: setattr(s.plant, "gravity", 1000.0), "plant.gravity = 1000"),
     (lambda s: setattr(s.plant.environment, "stiffness", 1e9),
      "plant.environment.stiffness = 1e+09"),
     (lambda s: setattr(s.plant.environment, "friction", 0.1), "plant.environment.friction = 0.1"),
 ])
 def test_an_unstable_design_is_refused_naming_its_cause(edit, cause):
-    """Measured: a 10 kg ball ρ = 1.0025 and gravity 1000 ρ = 1.024 at the initial hold; a 1e9
-    N/m surface ρ = 38.3 and a friction of 0.1 ρ = 1.33 at the end of the motion. Each is named,
-    not blamed on the grasp and the rate as before, with ρ at the paper's value of that field."""
+    """Measured: a 10 kg ball ρ = 1.0025 at the initial hold; a 1e9 N/m surface ρ = 38.3 and a
+    friction of 0.1 ρ = 1.33 at the end of the motion. Each is named, not blamed on the grasp and
+    the rate as before, with ρ at the paper's value of that field."""
     scenario = Scenario()
     edit(scenario)
     with pytest.raises(ConfigError) as refusal:
@@ -38,6 +37,16 @@ def test_an_unstable_design_is_refused_naming_its_cause(edit, cause):
     assert f"cause: {cause} (with the paper's" in message, message
     assert "\n" not in message
     assert "grasp.translational_stiffness" not in message  # the grasp is not blamed
+
+
+def test_gravity_the_drives_cannot_hold_is_refused_naming_the_limit():
+    """Gravity 1000 m/s² was refused as "the grasp and rate" (its loop: ρ = 1.024); the arms
+    cannot even hold themselves there (557 N m at the shoulder, 80 N m allowed)."""
+    scenario = Scenario()
+    scenario.plant.gravity = 1000.0
+    with pytest.raises(ConfigError, match=r"plant\.arms\[0\]\.torque_limits_Nm\[1\] = 80: "
+                                          r"holding the ball at the start needs 557 N m"):
+        prepare_run(scenario)
 
 
 def test_the_arm_model_takes_the_cells_gravity():

@@ -29,6 +29,7 @@ inverse kinematics solved before anything is added to the builder.
 """
 
 import dataclasses as dc
+import math
 
 import numpy as np
 from pydrake.geometry import AddContactMaterial, ProximityProperties, RoleAssign, SceneGraph
@@ -42,16 +43,29 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import (
     FixedOffsetFrame,
     Frame,
+    JointActuatorIndex,
     LinearBushingRollPitchYaw,
     ModelInstanceIndex,
     RigidBody,
 )
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
+from pydrake.systems.primitives import Saturation
 
 from drake_coop import models
 from drake_coop.arm_model import ArmModel
 from drake_coop.config import PlantConfig, grasp_damping, grasp_frame_pose, validate_plant_config
+from drake_coop.faults import (
+    ActuationFaults,
+    FaultsConfig,
+    ModelErrors,
+    believed_plant,
+    dropout_table,
+    noise_table,
+    validate_faults,
+)
 from drake_coop.initial_conditions import InitialState, solve_initial_state
+from drake_coop.systems.drive_faults import TorqueDelay, TorqueRateLimiter
+from drake_coop.systems.sensor_faults import SensorFaultInjector
 from drake_coop.systems.wrench_sensor import ForceTorqueSensors
 
 
@@ -70,13 +84,37 @@ class ArmHandles:
 
 
 @dc.dataclass
+class ArmBelief:
+    """One arm as the controller's model has it (:attr:`Cell.model`)."""
+
+    name: str
+    model: ArmModel          #: the controller's model of this arm, welded at its base
+    X_OG: RigidTransform     #: where the controller believes the hand grasps the ball
+    initial_positions: np.ndarray  #: the joints at the start (measured: the truth)
+
+
+@dc.dataclass
+class CellModel:
+    """The cell as a controller models it: the truth, unless the scenario's model errors
+    (:class:`~drake_coop.faults.ModelErrors`) say otherwise. Controllers take every model
+    quantity from here and every signal from the cell's ports."""
+
+    config: PlantConfig      #: the plant as believed (ball mass, grasp points, surface height)
+    arms: list[ArmBelief]
+    ball_inertia: np.ndarray  #: the ball's rotational inertia as believed (3 x 3, ball frame)
+
+
+@dc.dataclass
 class Cell:
     """What :func:`add_cell` added, with the ports a controller connects to.
 
     The ports are the cell's whole interface to a controller: per arm its state, its measured
     wrench and its actuation input; the ball's state; the contact wrench on the ball (measured,
-    e.g. by a force plate under the surface). ``arms[i].model`` is the controller's own model of
-    arm i (a separate plant; :class:`~drake_coop.arm_model.ArmModel`), ``arms[i].X_OG`` its grasp.
+    e.g. by a force plate under the surface). ``arms[i]`` is the truth (what the judges of a run
+    use); :attr:`model` is what the controllers believe (:class:`CellModel`). With sensor faults
+    the measured wrench is what the faulty sensor reports and :meth:`true_wrench_output_port`
+    the wrench itself; with actuation faults the actuation input goes through the faulty drives.
+    Every arm's torque is saturated at its ``torque_limits_Nm``, for every controller.
     """
 
     config: PlantConfig
@@ -86,10 +124,15 @@ class Cell:
     ball: RigidBody
     initial_state: InitialState
     sensors: ForceTorqueSensors  #: every hand's F/T sensor, one system
+    model: CellModel
+    faults: FaultsConfig
+    _measured: list[OutputPort]
+    _actuation: list[InputPort]
 
     def actuation_input_port(self, i: int) -> InputPort:
-        """Joint torques τ_i of arm i (6)."""
-        return self.plant.get_actuation_input_port(self.arms[i].model_instance)
+        """Joint torques τ_i of arm i (6), as commanded: through the drives' faults, if any, and
+        saturated at the arm's torque limits."""
+        return self._actuation[i]
 
     def applied_torque_output_port(self, i: int) -> OutputPort:
         """The joint torques the plant applies to arm i (6): its actuation input, as applied."""
@@ -100,7 +143,12 @@ class Cell:
         return self.plant.get_state_output_port(self.arms[i].model_instance)
 
     def measured_wrench_output_port(self, i: int) -> OutputPort:
-        """h_i of arm i (6): [f; μ] the hand exerts on the ball, world, about the tool origin."""
+        """h_i of arm i (6) as its sensor reports it: [f; μ] the hand exerts on the ball, world,
+        about the tool origin (with the scenario's sensor faults, if any)."""
+        return self._measured[i]
+
+    def true_wrench_output_port(self, i: int) -> OutputPort:
+        """h_i of arm i (6) as it is: what a fault-free sensor reports (for judging a run)."""
         return self.sensors.GetOutputPort(f"{self.arms[i].name}_measured_wrench")
 
     def ball_state_output_port(self) -> OutputPort:
@@ -164,15 +212,25 @@ def _assign_contact_properties(plant, scene_graph, body, properties) -> None:
         scene_graph.AssignRole(plant.get_source_id(), geometry_id, properties, RoleAssign.kReplace)
 
 
-def add_cell(builder: DiagramBuilder, config: PlantConfig) -> Cell:
+def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig | None = None,
+             period: float | None = None, duration: float | None = None) -> Cell:
     """Add the cell of ``config`` to ``builder``; see the module docstring.
 
+    ``faults`` (:mod:`drake_coop.faults`; none by default) are applied in the sensors, the
+    drives and the controllers' model; sensor and drive faults tick every ``period`` (the
+    control period, s) and random ones are drawn for ``duration`` s.
     Raises :class:`~drake_coop.config.ConfigError` (before touching ``builder``) if the
     configuration is invalid or an arm cannot hold its grasp.
     """
     validate_plant_config(config)
-    arm_models = [ArmModel(arm.base_pose.GetDeterministicValue(), config.gravity)
-                  for arm in config.arms]
+    faults = FaultsConfig() if faults is None else faults
+    validate_faults(faults)
+    timed = faults.sensors.active() or faults.actuation.active()
+    if timed and (period is None or duration is None):
+        raise ValueError("add_cell: sensor and drive faults need the control period and the "
+                         "duration")
+    arm_models = [ArmModel(arm.base_pose.GetDeterministicValue(), config.gravity,
+                           arm.torque_limits_Nm) for arm in config.arms]
     initial_state = solve_initial_state(config, arm_models)
 
     plant, scene_graph = AddMultibodyPlant(
@@ -186,6 +244,11 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig) -> Cell:
         plant.WeldFrames(
             plant.world_frame(), plant.GetFrameByName(models.BASE_LINK, instance), model.X_WB
         )
+        actuators = [plant.get_mutable_joint_actuator(JointActuatorIndex(k))
+                     for k in range(plant.num_actuators())]
+        for actuator, limit in zip([a for a in actuators if a.model_instance() == instance],
+                                   arm.torque_limits_Nm, strict=True):
+            actuator.set_effort_limit(limit)
         instances.append(instance)
 
     (ball_instance,) = models.make_parser(plant).AddModelsFromString(
@@ -233,4 +296,69 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig) -> Cell:
             grasp_frame=grasp_frames[i], X_OG=X_OGs[i], bushing=bushings[i],
             model=arm_models[i], initial_positions=initial_state.arm_positions[i],
         ))
-    return Cell(config, plant, scene_graph, arms, ball, initial_state, sensors)
+    names = [arm.name for arm in config.arms]
+    measured = _add_sensor_faults(builder, sensors, names, faults, period, duration)
+    actuation = [_add_drive(builder, plant, arm, faults.actuation, period) for arm in arms]
+    return Cell(config, plant, scene_graph, arms, ball, initial_state, sensors,
+                _cell_model(config, faults.model, arms), faults, measured, actuation)
+
+
+def _cell_model(config: PlantConfig, errors: ModelErrors, arms: list[ArmHandles]) -> CellModel:
+    """What the controllers believe: the truth, or the truth with ``errors``."""
+    believed = believed_plant(config, errors)
+    inertia = 0.4 * believed.ball.mass * believed.ball.radius**2 * errors.ball_inertia_scale
+    beliefs = []
+    for arm, arm_config, true in zip(believed.arms, config.arms, arms, strict=True):
+        model = true.model
+        if errors.link_mass_scale != 1.0:
+            model = ArmModel(true.model.X_WB, config.gravity, arm_config.torque_limits_Nm,
+                             link_mass_scale=errors.link_mass_scale)
+        beliefs.append(ArmBelief(arm.name, model, grasp_frame_pose(arm),
+                                 true.initial_positions))
+    return CellModel(believed, beliefs, inertia * np.eye(3))
+
+
+def _add_sensor_faults(builder, sensors, names, faults: FaultsConfig, period, duration):
+    """The measured-wrench ports the controllers read: the sensors' own, or through a
+    :class:`SensorFaultInjector`."""
+    if not faults.sensors.active():
+        return [sensors.GetOutputPort(f"{name}_measured_wrench") for name in names]
+    sensor = faults.sensors
+    ticks = int(math.ceil(duration / period)) + 2
+    sigma = [sensor.noise_force_N] * 3 + [sensor.noise_moment_Nm] * 3
+    injector = builder.AddSystem(SensorFaultInjector(
+        names, period,
+        offset=list(sensor.bias_force_N) + list(sensor.bias_moment_Nm),
+        drift=list(sensor.drift_force_N_per_s) + list(sensor.drift_moment_Nm_per_s),
+        quantization=[sensor.quantization_force_N] * 3 + [sensor.quantization_moment_Nm] * 3,
+        noise=noise_table(sigma, ticks, len(names), faults.seed),
+        dropped=dropout_table(sensor.dropout_rate_hz, sensor.dropout_ticks, ticks, len(names),
+                              period, faults.seed)))
+    for name in names:
+        builder.Connect(sensors.GetOutputPort(f"{name}_measured_wrench"),
+                        injector.GetInputPort(f"{name}_true_wrench"))
+        builder.Connect(sensors.GetOutputPort(f"{name}_sensor_rotation"),
+                        injector.GetInputPort(f"{name}_sensor_rotation"))
+    return [injector.GetOutputPort(f"{name}_measured_wrench") for name in names]
+
+
+def _add_drive(builder, plant, arm: ArmHandles, actuation: ActuationFaults, period) -> InputPort:
+    """Arm ``arm``'s drive: [delay →] [rate limit →] saturation → the plant; its input."""
+    limits = arm.model.torque_limits
+    saturation = builder.AddNamedSystem(f"{arm.name}_drive_saturation",
+                                        Saturation(-limits, limits))
+    builder.Connect(saturation.get_output_port(),
+                    plant.get_actuation_input_port(arm.model_instance))
+    head = saturation.get_input_port()
+    size = len(limits)
+    if actuation.torque_rate_limit_Nm_per_s > 0:
+        limiter = builder.AddSystem(TorqueRateLimiter(
+            size, actuation.torque_rate_limit_Nm_per_s, period, f"{arm.name}_torque_rate_limit"))
+        builder.Connect(limiter.get_output_port(), head)
+        head = limiter.get_input_port()
+    if actuation.delay_ticks > 0:
+        delay = builder.AddSystem(TorqueDelay(size, actuation.delay_ticks, period,
+                                              f"{arm.name}_torque_delay"))
+        builder.Connect(delay.get_output_port(), head)
+        head = delay.get_input_port()
+    return head

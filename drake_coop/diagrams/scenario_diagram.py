@@ -118,7 +118,8 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
     """
     validate_scenario(scenario)
     builder = DiagramBuilder()
-    cell = add_cell(builder, scenario.plant)
+    cell = add_cell(builder, scenario.plant, scenario.faults, period=1.0 / scenario.controller.rate,
+                    duration=scenario.simulation.duration)
     # The commands pass through C++ PassThrough systems: from the task, or from exported inputs.
     passes = {name: builder.AddNamedSystem(f"{name}_command", PassThrough(size))
               for name, size in command_sizes(len(cell.arms)).items()}
@@ -128,7 +129,7 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
             builder.ExportInput(system.get_input_port(), name)
     else:
         task = builder.AddSystem(make_commanded_task(
-            scenario, {arm.name: arm.X_OG for arm in cell.arms}, cell.surface_normal))
+            scenario, {arm.name: arm.X_OG for arm in cell.model.arms}, cell.surface_normal))
         check_task_feasible(scenario, cell, task)
         for name, system in passes.items():
             builder.Connect(task.GetOutputPort(name), system.get_input_port())
@@ -141,6 +142,8 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
                   ball_contact_wrench=cell.ball_contact_wrench_output_port())
     for i, arm in enumerate(cell.arms):
         logged[f"{arm.name}/measured_wrench"] = cell.measured_wrench_output_port(i)
+        if scenario.faults.sensors.active():  # what the sensor reported is not the wrench
+            logged[f"{arm.name}/true_wrench"] = cell.true_wrench_output_port(i)
         logged[f"{arm.name}/state"] = cell.arm_state_output_port(i)
         logged[f"{arm.name}/joint_torque"] = cell.applied_torque_output_port(i)
     for name, port in parts.signals.items():
@@ -168,7 +171,8 @@ DERIVED_SIGNALS = ("internal_wrenches",)
 def derived_signals(built: ScenarioDiagram, logs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The signals computed from a run's logged cell signals (see the module docstring)."""
     arms = built.cell.arms
+    true = "true_wrench" if built.scenario.faults.sensors.active() else "measured_wrench"
     return {"internal_wrenches": internal_wrenches_of(
         {arm.name: (arm.model, arm.X_OG) for arm in arms},
         [logs[f"{arm.name}/state"] for arm in arms],
-        [logs[f"{arm.name}/measured_wrench"] for arm in arms])}
+        [logs[f"{arm.name}/{true}"] for arm in arms])}

@@ -35,17 +35,21 @@ class ForceTorqueSensors(LeafSystem):
         - plant_state
         output_ports:
         - arm1_measured_wrench
+        - arm1_sensor_rotation
         - ...
         - armN_measured_wrench
+        - armN_sensor_rotation
 
     ``plant_state`` is the full state of the cooperative plant; ``<arm>_measured_wrench`` is h_i
     (6), [f; μ] in world, about the tool frame origin, for each entry of ``bushings`` (arm name ->
-    its sensor's bushing). The plant's context at the input state is a cache entry of this
-    system's context (its prerequisite: the input), so the plant's kinematics are computed once
-    per state for all sensors, and nothing is kept outside Drake's ``Context``. The bushings are
-    evaluated with the plant's *default* parameters (the scenario's): a parameter changed in a
-    diagram context's plant (``SetForceStiffnessConstants``, a randomized mass) is not seen by
-    the sensors, which cannot read another system's context; change the plant config instead.
+    its sensor's bushing); ``<arm>_sensor_rotation`` is R_WA of the sensor's frame (the hand's
+    tool frame; 9, row-major), for faults that act in the sensor's frame. The plant's context at
+    the input state is a cache entry of this system's context (its prerequisite: the input), so
+    the plant's kinematics are computed once per state for all sensors, and nothing is kept
+    outside Drake's ``Context``. The bushings are evaluated with the plant's *default* parameters
+    (the scenario's): a parameter changed in a diagram context's plant
+    (``SetForceStiffnessConstants``, a randomized mass) is not seen by the sensors, which cannot
+    read another system's context; change the plant config instead.
     """
 
     def __init__(self, plant: MultibodyPlant, bushings: dict[str, LinearBushingRollPitchYaw],
@@ -65,6 +69,12 @@ class ForceTorqueSensors(LeafSystem):
                 f"{arm}_measured_wrench", SPATIAL_SIZE,
                 lambda context, output, bushing=bushing: self._calc_wrench(bushing, context,
                                                                            output),
+                prerequisites_of_calc={self._plant_context.ticket()})
+            self.DeclareVectorOutputPort(
+                f"{arm}_sensor_rotation", 9,
+                lambda context, output, bushing=bushing: output.SetFromVector(
+                    bushing.frameA().CalcRotationMatrixInWorld(
+                        self._plant_context.Eval(context)).matrix().reshape(-1)),
                 prerequisites_of_calc={self._plant_context.ticket()})
 
     def _calc_plant_context(self, context, value) -> None:

@@ -149,10 +149,10 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
     """The cascade; without the external stage its desired object motion is
     ``desired_object_motion`` (an OutputPort, 24) if given, else the commands' x_oc."""
     period = 1.0 / config.rate
-    plant_config = cell.config
+    plant_config = cell.model.config
     X_WO = plant_config.ball.initial_pose.GetDeterministicValue()
     at_rest = np.zeros(6)
-    grasps = {arm.name: arm.X_OG for arm in cell.arms}
+    grasps = {arm.name: arm.X_OG for arm in cell.model.arms}
     stages, signals = {}, {}
     if external:
         environment = EnvironmentModel(
@@ -180,13 +180,13 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
 
     compliance = None
     if config.compensate_grasp_compliance:
-        sticks_O = np.array([-arm.X_OG.translation() for arm in cell.arms])
+        sticks_O = np.array([-arm.X_OG.translation() for arm in cell.model.arms])
         compliance = np.linalg.inv(grasp_stiffness_on_object(plant_config, sticks_O))
     kinematics = builder.AddSystem(ObjectToEndEffectors(grasps, compliance))
     estimator = builder.AddSystem(InternalWrenchEstimator(
-        {arm.name: (arm.model, arm.X_OG) for arm in cell.arms}))
+        {arm.name: (arm.model, arm.X_OG) for arm in cell.model.arms}))
     stages.update(object_to_end_effectors=kinematics, estimator=estimator)
-    count = len(cell.arms)
+    count = len(cell.model.arms)
     # C++ demultiplexers hand each arm its part of the stacked signals (no Python per arm).
     split = builder.AddNamedSystem("wrench_split", Demultiplexer([6] * count + [6]))
     builder.Connect(estimator.GetOutputPort("wrench_split"), split.get_input_port())
@@ -203,7 +203,7 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
 
     gains = config.internal_impedance
     tunings = []
-    for i, arm in enumerate(cell.arms):
+    for i, arm in enumerate(cell.model.arms):
         builder.Connect(cell.arm_state_output_port(i),
                         estimator.GetInputPort(f"{arm.name}_state"))
         builder.Connect(cell.measured_wrench_output_port(i),
@@ -246,7 +246,7 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
             stage = stages["external_impedance"]
             stage.set_follower(stage.GetMyMutableContextFromRoot(context), pack_motion(
                 X_WO_rest.translation(), X_WO_rest.rotation().matrix(), at_rest, at_rest))
-        for arm in cell.arms:
+        for arm in cell.model.arms:
             stage = stages[f"{arm.name}/internal_impedance"]
             X_WE = X_WO_rest @ arm.X_OG
             stage.set_follower(stage.GetMyMutableContextFromRoot(context), pack_motion(

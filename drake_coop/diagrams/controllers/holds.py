@@ -43,7 +43,7 @@ def add_gravity_compensation_hold(builder: DiagramBuilder, cell: Cell, commands:
     """One GravityCompensation per arm; the commands are left unconnected to anything."""
     period = 1.0 / config.rate
     stages = {}
-    for i, arm in enumerate(cell.arms):
+    for i, arm in enumerate(cell.model.arms):
         system = builder.AddNamedSystem(f"{arm.name}_gravity_compensation",
                                         GravityCompensation(arm.model, period))
         builder.Connect(cell.arm_state_output_port(i), system.GetInputPort("arm_state"))
@@ -77,7 +77,7 @@ def add_joint_inverse_dynamics_hold(builder: DiagramBuilder, cell: Cell, command
                                     tuning=None) -> ControllerParts:
     """One C++ InverseDynamicsController per arm, its desired state the initial one."""
     stages = {}
-    for i, arm in enumerate(cell.arms):
+    for i, arm in enumerate(cell.model.arms):
         gains = np.full(arm.model.num_joints, config.kp)
         system = builder.AddNamedSystem(
             f"{arm.name}_inverse_dynamics",
@@ -93,7 +93,7 @@ def add_joint_inverse_dynamics_hold(builder: DiagramBuilder, cell: Cell, command
 
     def rest_at(context, X_WO, arm_positions):
         """Hold the joints where the re-posed arms are."""
-        for arm, q in zip(cell.arms, arm_positions, strict=True):
+        for arm, q in zip(cell.model.arms, arm_positions, strict=True):
             source = stages[f"{arm.name}/held_state"]
             source.get_mutable_source_value(source.GetMyMutableContextFromRoot(context)
                                             ).SetFromVector(np.concatenate((q, np.zeros(len(q)))))

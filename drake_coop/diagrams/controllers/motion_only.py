@@ -48,13 +48,14 @@ def add_motion_control_only(builder: DiagramBuilder, cell: Cell, commands: Comma
                             config: MotionControlOnly, tuning=None) -> ControllerParts:
     """x_oc -> x_id (rigid grasp) -> MotionController_i -> τ_i, for every arm."""
     period = 1.0 / config.rate
-    kinematics = builder.AddSystem(ObjectToEndEffectors({arm.name: arm.X_OG for arm in cell.arms}))
+    kinematics = builder.AddSystem(ObjectToEndEffectors(
+        {arm.name: arm.X_OG for arm in cell.model.arms}))
     builder.Connect(commands.commanded_motion, kinematics.GetInputPort("object_motion"))
     references = builder.AddNamedSystem(
-        "hand_references", Demultiplexer([MOTION_SIZE] * len(cell.arms)))
+        "hand_references", Demultiplexer([MOTION_SIZE] * len(cell.model.arms)))
     builder.Connect(kinematics.GetOutputPort("desired_motions"), references.get_input_port())
     stages, signals = {"object_to_end_effectors": kinematics}, {}
-    for i, arm in enumerate(cell.arms):
+    for i, arm in enumerate(cell.model.arms):
         controller = builder.AddSystem(MotionController(
             arm.model, config.motion.kp, config.motion.kv, period, config.max_saturation_time,
             name=f"{arm.name}_motion_controller"))

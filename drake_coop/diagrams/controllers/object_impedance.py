@@ -84,12 +84,12 @@ def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands
     """The object impedance around ``cell`` (see the module docstring); ``tuning`` is unused
     (the gains do not depend on the pose)."""
     period = 1.0 / config.rate
-    plant_config = cell.config
+    plant_config = cell.model.config
     ball = plant_config.ball
-    grasps = {arm.name: arm.X_OG for arm in cell.arms}
-    count = len(cell.arms)
+    grasps = {arm.name: arm.X_OG for arm in cell.model.arms}
+    count = len(cell.model.arms)
     impedance = builder.AddSystem(ObjectImpedanceController(
-        grasps=grasps, mass=ball.mass, inertia=0.4 * ball.mass * ball.radius**2 * np.eye(3),
+        grasps=grasps, mass=ball.mass, inertia=cell.model.ball_inertia,
         gravity=[0.0, 0.0, -plant_config.gravity], impedance_inertia=np.diag(config.inertia),
         damping=np.diag(config.damping), stiffness=np.diag(config.stiffness)))
     builder.Connect(commands.commanded_motion, impedance.GetInputPort("commanded_motion"))
@@ -110,7 +110,7 @@ def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands
     signals = {"object_motion": impedance.GetOutputPort("object_motion"),
                "desired_wrenches": impedance.GetOutputPort("desired_wrenches")}
     no_feedback = np.zeros(6)
-    for i, arm in enumerate(cell.arms):
+    for i, arm in enumerate(cell.model.arms):
         controller = builder.AddSystem(MotionController(
             arm.model, no_feedback, no_feedback, period, config.max_saturation_time,
             name=f"{arm.name}_motion_controller"))
