@@ -4,7 +4,8 @@
 
 turns the commanded object motion x_oc and the commanded contact force into the desired object
 motion x_od that the arms then realise. The contact wrenches come from the known environment
-model (19), never from a measurement (Remark 1):
+model (19), never from a measurement (Remark 1; the optional :class:`ContactForceCorrection`
+measures only the surface's stiffness, to place the set point):
 
     h_ext(x) = S_env Σ (x − x_env) + B_env Σ ẋ     while the object is in contact, else 0,
 
@@ -28,12 +29,21 @@ The state x_od (pose and twist) advances once per period
 (:mod:`drake_coop.systems.impedance_stage`).
 """
 
+import dataclasses as dc
+
 import numpy as np
 from pydrake.systems.framework import BasicVector
 
 from drake_coop.jit import kernel
-from drake_coop.signals import MOTION_SIZE, POSITION, VELOCITY
-from drake_coop.spatial import LIN, LINEAR, SPATIAL_SIZE, commanded_normal_force
+from drake_coop.signals import ACCELERATION, MOTION_SIZE, POSITION, VELOCITY
+from drake_coop.spatial import (
+    BALL_POSITION,
+    BALL_STATE_SIZE,
+    LIN,
+    LINEAR,
+    SPATIAL_SIZE,
+    commanded_normal_force,
+)
 from drake_coop.systems.impedance_stage import ImpedanceStage
 
 
@@ -69,6 +79,47 @@ class EnvironmentModel:
         return position - (force / self.stiffness) * self.normal
 
 
+@dc.dataclass(frozen=True)
+class ContactForceCorrection:
+    """The ``adaptive`` contact-force correction (beyond the paper; Remark 1 has none).
+
+    The paper's stage reaches f_c only if the model's S_env is the surface's: it commands the
+    pose f_c / S_env inside the surface, where the *real* surface gives S_true f_c / S_env. This
+    correction estimates the surface's stiffness Ŝ from the contact force and the penetration,
+    and commands f_c / Ŝ instead. The contact force is estimated from the F/T sensors and the
+    object model, never read from the plant: the ball's Newton equation
+    m a = Σ f_i + f_s + m g gives the surface's push f_s = m a_oc − Σ f_i − m g (Σ f_i the net
+    force of the hands, measured; a_oc the commanded acceleration), f̂ = n · f_s. The penetration
+    is δ = n · (x_touch − x_o) of the object's measured position (its desired pose x_od would do
+    on a soft surface, but on a stiff one the object's lag behind it, µm, is several % of δ,
+    and biased Ŝ low by as much while it moved). While
+    δ > ``min_depth`` and f̂ > ``min_force`` (in contact), once per period
+
+        Ŝ ← Ŝ + ``bandwidth`` T (f̂ / δ − Ŝ),   f̂ / δ clipped to ``bounds`` × S_env,
+
+    a first-order filter of the measured secant stiffness, from Ŝ = S_env at the start.
+
+    Why it is stable. (16) itself is unchanged: its Δh_ext,cd still uses the model's S_env and
+    B_env at both poses, so (21) still holds with the paper's D_o, B_o − ΣB_env, S_o − ΣS_env,
+    whatever the surface, and the loop's modes are the paper's (Remark 2 is not needed for the
+    correction). Ŝ only moves (21)'s set point x_oc. At rest f̂ = S_true δ for every δ > 0: the
+    secant stiffness does not depend on where the set point is, so the estimate has no static
+    loop gain and converges to S_true at the filter's rate; only the damper B_env δ̇ of a moving
+    contact and the sensors' dynamics feed back, through the filter. The one-tick spectral
+    radius checks it: held in contact at the end of the paper's task it is 0.9944 from 0.3× to
+    3× the modelled stiffness, the paper's own slowest mode, as without the correction
+    (tests/test_contact_force_correction.py). The filter's 40 rad/s is what settles the force
+    within 2 % by the end of the paper's task on a 3× surface (15 rad/s left 5.13–5.23 N).
+    """
+
+    mass: float                  #: the object's mass in the model (kg)
+    gravity: tuple               #: the gravity vector (3, m/s², world)
+    bandwidth: float = 40.0      #: the filter's rate (rad/s)
+    min_depth: float = 1e-5      #: the least penetration (m) the estimate learns from
+    min_force: float = 0.05      #: the least contact force (N) it learns from
+    bounds: tuple = (0.1, 10.0)  #: Ŝ / S_env stays within these
+
+
 class ExternalImpedance(ImpedanceStage):
     """x_od from x_oc and the commanded contact wrench, by the impedance law (16).
 
@@ -88,10 +139,16 @@ class ExternalImpedance(ImpedanceStage):
     and the one the object's motion errors are measured from.
     ``inertia``, ``damping``, ``stiffness`` are the paper's D_o, B_o − ΣB_env, S_o − ΣS_env
     (6 x 6); the stage adds ΣB_env and ΣS_env of ``environment`` itself.
+
+    With a ``correction`` (:class:`ContactForceCorrection`) the stage also has the inputs
+    ``object_wrench`` (6, the net wrench the hands exert on the object, from the sensors) and
+    ``object_state`` (13, the object's measured state, Drake's [q; p; ω; v]) and the output
+    ``stiffness_estimate`` (1, Ŝ, N/m, a discrete state), and shifts x_oc by f_c / Ŝ.
     """
 
     def __init__(self, *, inertia, damping, stiffness, environment: EnvironmentModel,
                  initial_motion: np.ndarray, period: float = 1e-3,
+                 correction: ContactForceCorrection | None = None,
                  name: str = "external_impedance"):
         selection = environment.selection
         super().__init__(
@@ -104,9 +161,16 @@ class ExternalImpedance(ImpedanceStage):
         self._commanded = self.DeclareVectorInputPort("commanded_motion", MOTION_SIZE)
         self._contact = self.DeclareVectorInputPort("commanded_contact_wrench", SPATIAL_SIZE)
         self._wrench = np.empty(SPATIAL_SIZE)
+        self.correction = correction
+        if correction is not None:
+            self._object_wrench = self.DeclareVectorInputPort("object_wrench", SPATIAL_SIZE)
+            self._object_state = self.DeclareVectorInputPort("object_state", BALL_STATE_SIZE)
+            self._estimate = self.DeclareDiscreteState(np.array([environment.stiffness]))
+            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update_estimate)
+            self.DeclareStateOutputPort("stiffness_estimate", self._estimate)
         self._force_commanded = self.DeclareVectorOutputPort(
             "force_commanded_motion", BasicVector(MOTION_SIZE), self._calc_force_commanded,
-            prerequisites_of_calc={self.all_input_ports_ticket()},
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
         )
 
     def impedance(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -132,7 +196,25 @@ class ExternalImpedance(ImpedanceStage):
         motion[:] = self._commanded.Eval(context)
         model = self.environment
         force = float(commanded_normal_force(model.normal, self._contact.Eval(context)))
-        motion[POSITION] = model.shifted_for_force(motion[POSITION], force)
+        stiffness = (model.stiffness if self.correction is None
+                     else context.get_discrete_state(self._estimate).get_value()[0])
+        motion[POSITION] -= (force / stiffness) * model.normal
+
+    def _update_estimate(self, context, discrete_state) -> None:
+        """One step of Ŝ's filter (:class:`ContactForceCorrection`)."""
+        correction, model = self.correction, self.environment
+        commanded = self._commanded.Eval(context)
+        hands = self._object_wrench.Eval(context)[LINEAR]
+        pushed = correction.mass * (commanded[ACCELERATION][:3] - np.asarray(correction.gravity))
+        force = float(model.normal @ (pushed - hands))
+        position = self._object_state.Eval(context)[BALL_POSITION]
+        depth = float(model.normal @ (model.touch_position - position))
+        if depth > correction.min_depth and force > correction.min_force:
+            low, high = correction.bounds
+            secant = float(np.clip(force / depth, low * model.stiffness, high * model.stiffness))
+            estimate = discrete_state.get_mutable_vector(self._estimate)
+            value = estimate.GetAtIndex(0)
+            estimate.SetAtIndex(0, value + correction.bandwidth * self._period * (secant - value))
 
     def leader_vector(self, context) -> np.ndarray:
         """The force-shifted x_oc (24; computed once per state: its output port caches it)."""

@@ -26,6 +26,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer
 
 from drake_coop.config import _require_nonnegative, _require_positive
+from drake_coop.config_file import show
 from drake_coop.diagrams.cell import Cell
 from drake_coop.diagrams.controllers.base import (
     Commands,
@@ -36,10 +37,15 @@ from drake_coop.diagrams.controllers.base import (
     validate_motion_gains,
     validate_rate,
 )
+from drake_coop.errors import ConfigError
 from drake_coop.impedance import tuned_impedance
 from drake_coop.initial_conditions import grasp_stiffness_on_object
 from drake_coop.signals import MOTION_SIZE, pack_motion
-from drake_coop.systems.external_impedance import EnvironmentModel, ExternalImpedance
+from drake_coop.systems.external_impedance import (
+    ContactForceCorrection,
+    EnvironmentModel,
+    ExternalImpedance,
+)
 from drake_coop.systems.internal_impedance import InternalImpedance
 from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
 from drake_coop.systems.motion_controller import MotionController
@@ -80,8 +86,11 @@ class EnvironmentModelConfig:
 class HeckCascade:
     """The paper's cascade (YAML tag ``!HeckCascade``): rate (Hz), gains, the environment model,
     the grasp compliance compensation (:mod:`drake_coop.systems.object_kinematics`; uses the
-    sensors' stiffness from ``plant.grasp``), and the torque-limit watchdog (s beyond a limit
-    before the run stops)."""
+    sensors' stiffness from ``plant.grasp``), the torque-limit watchdog (s beyond a limit
+    before the run stops), and ``contact_force_correction``: ``none`` (the paper's: f_c is
+    reached only if ``environment_model`` is the surface) or ``adaptive`` (the surface's
+    stiffness estimated in contact from the F/T sensors,
+    :class:`~drake_coop.systems.external_impedance.ContactForceCorrection`)."""
 
     rate: float = 1000.0
     motion: MotionControlConfig = dc.field(default_factory=MotionControlConfig)
@@ -92,6 +101,11 @@ class HeckCascade:
     environment_model: EnvironmentModelConfig = dc.field(default_factory=EnvironmentModelConfig)
     compensate_grasp_compliance: bool = True
     max_saturation_time: float = 0.01
+    contact_force_correction: str = "none"
+
+
+#: The values of ``HeckCascade.contact_force_correction``.
+CONTACT_FORCE_CORRECTIONS = ("none", "adaptive")
 
 
 @dc.dataclass
@@ -125,6 +139,10 @@ def validate_heck_cascade(config: HeckCascade, field: str) -> None:
                                   getattr(config.external_impedance, name))
     _require_positive(f"{field}.environment_model.stiffness", config.environment_model.stiffness)
     _require_nonnegative(f"{field}.environment_model.damping", config.environment_model.damping)
+    if config.contact_force_correction not in CONTACT_FORCE_CORRECTIONS:
+        raise ConfigError(f"{field}.contact_force_correction = "
+                          f"{show(config.contact_force_correction)}: must be one of "
+                          f"{', '.join(CONTACT_FORCE_CORRECTIONS)}")
 
 
 def add_heck_cascade(builder: DiagramBuilder, cell: Cell, commands: Commands,
@@ -163,17 +181,24 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
             damping=config.environment_model.damping,
         )
         gains = config.external_impedance
+        correction = None
+        if config.contact_force_correction == "adaptive":
+            correction = ContactForceCorrection(
+                mass=plant_config.ball.mass, gravity=(0.0, 0.0, -plant_config.gravity))
         object_stage = builder.AddSystem(ExternalImpedance(
             inertia=np.diag(gains.inertia), damping=np.diag(gains.damping),
             stiffness=np.diag(gains.stiffness), environment=environment,
             initial_motion=pack_motion(X_WO.translation(), X_WO.rotation().matrix(), at_rest,
-                                       at_rest), period=period))
+                                       at_rest), period=period, correction=correction))
         builder.Connect(commands.commanded_motion, object_stage.GetInputPort("commanded_motion"))
         builder.Connect(commands.commanded_contact_wrench,
                         object_stage.GetInputPort("commanded_contact_wrench"))
         desired_object_motion = object_stage.GetOutputPort("desired_motion")
         stages["external_impedance"] = object_stage
         signals["force_commanded_motion"] = object_stage.GetOutputPort("force_commanded_motion")
+        if correction is not None:
+            signals["environment_stiffness_estimate"] = object_stage.GetOutputPort(
+                "stiffness_estimate")
     elif desired_object_motion is None:
         desired_object_motion = commands.commanded_motion
     signals["desired_object_motion"] = desired_object_motion
@@ -199,6 +224,11 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
     builder.Connect(commands.desired_internal_wrenches, desired_internal.get_input_port())
     if compliance is not None:
         builder.Connect(split.get_output_port(count), kinematics.GetInputPort("object_wrench"))
+    if external and config.contact_force_correction == "adaptive":
+        builder.Connect(split.get_output_port(count),
+                        stages["external_impedance"].GetInputPort("object_wrench"))
+        builder.Connect(cell.ball_state_output_port(),
+                        stages["external_impedance"].GetInputPort("object_state"))
     builder.Connect(desired_object_motion, kinematics.GetInputPort("object_motion"))
 
     gains = config.internal_impedance
