@@ -8,6 +8,13 @@
         Runs the scenario's cell and task under every registered controller (or the named
         ones) in parallel, writes DIR/<controller>/ (run folders), DIR/comparison.json and
         DIR/comparison.png, and prints a table.
+    drake-coop sweep SWEEP.yaml --out DIR [--scheduler ADDRESS] [--workers N] [--no-figures]
+        Runs every combination of a sweep file's axes (dotted scenario keys) on Dask (a local
+        cluster, one worker per core, or an existing one), appends each finished run to
+        DIR/runs.csv with its run folder in DIR/runs/; the same command resumes an interrupted
+        sweep (:mod:`drake_coop.sweep`).
+    drake-coop sweep --plot DIR [--metrics COLUMN,...] [--layout auto|lines|heatmap]
+        Draws DIR/sweep_<metric>.png: each metric against the sweep's axes.
     drake-coop config [--controller NAME | --plant]
         Prints the full default scenario as YAML (with that controller), to copy and edit;
         --plant prints the plant alone, the file ``demo`` reads.
@@ -109,6 +116,36 @@ def compare(args) -> int:
     return 0
 
 
+def sweep(args) -> int:
+    """``drake-coop sweep``: many runs of a scenario with keys varied, on Dask; or ``--plot``."""
+    from drake_coop import sweep as sweeps
+
+    if args.plot is not None:
+        if args.sweep is not None or args.out is not None:
+            raise ConfigError("--plot DIR: draws the figures of a sweep folder; give neither a "
+                              "sweep file nor --out with it")
+        metrics = None if args.metrics is None else [
+            metric.strip() for metric in args.metrics.split(",") if metric.strip()]
+        for path in sweeps.plot_sweep(args.plot, metrics, args.layout):
+            print(path)
+        return EXIT_MET
+    if args.sweep is None or args.out is None:
+        raise ConfigError("drake-coop sweep: give a sweep file and --out DIR (or --plot DIR)")
+    loaded = sweeps.read_sweep(args.sweep)
+    try:
+        with cleanup_on_signals():
+            outcome = sweeps.run_sweep(loaded, args.out, scheduler=args.scheduler,
+                                       workers=args.workers, overwrite=args.overwrite,
+                                       progress=not args.no_progress,
+                                       figures=not args.no_figures)
+    except KeyboardInterrupt:
+        print(f"drake-coop: sweep interrupted; the runs finished so far are in {args.out}/"
+              f"runs.csv, and the same command resumes it", file=sys.stderr)
+        return 130
+    print(sweeps.describe(outcome))
+    return EXIT_MET
+
+
 def _load_plant(path: str | None) -> PlantConfig:
     if path is None:
         return PlantConfig()
@@ -184,6 +221,27 @@ def main(argv: list[str] | None = None) -> int:
                                 help="parallel processes (default: one per core)")
     compare_parser.add_argument("--overwrite", action="store_true",
                                 help="replace an existing output folder")
+    sweep_parser = commands.add_parser(
+        "sweep", help="run a sweep file's runs on Dask into DIR/runs.csv, or --plot DIR")
+    sweep_parser.add_argument("sweep", nargs="?", help="sweep YAML (drake_coop.sweep, sweeps/)")
+    sweep_parser.add_argument("--out", help="the sweep folder (the same again resumes it)")
+    sweep_parser.add_argument("--scheduler",
+                              help="a Dask scheduler, tcp://HOST:PORT or its scheduler file "
+                                   "(default: a local cluster)")
+    sweep_parser.add_argument("--workers", type=int,
+                              help="worker processes of the local cluster (default: one per "
+                                   "core)")
+    sweep_parser.add_argument("--overwrite", action="store_true",
+                              help="replace an existing sweep or result folder")
+    sweep_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep_parser.add_argument("--no-figures", action="store_true",
+                              help="run folders without fig3/fig4 (about 1 s less a run)")
+    sweep_parser.add_argument("--plot", metavar="DIR",
+                              help="draw DIR/sweep_<metric>.png of a sweep folder instead")
+    sweep_parser.add_argument("--metrics", help="with --plot: comma-separated runs.csv columns")
+    sweep_parser.add_argument("--layout", choices=("auto", "lines", "heatmap"), default="auto",
+                              help="with --plot: lines against the first axis, or a heat map "
+                                   "over the first two")
     demo_parser = commands.add_parser("demo", help="hold the ball and print the measured wrenches")
     demo_parser.add_argument("config", nargs="?", help="plant configuration YAML (default: paper)")
     demo_parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds")
@@ -207,6 +265,8 @@ def main(argv: list[str] | None = None) -> int:
             print(scenario_yaml(scenario), end="")
         elif args.command == "compare":
             return compare(args)
+        elif args.command == "sweep":
+            return sweep(args)
         elif args.command == "run":
             return run(args)
         else:

@@ -80,7 +80,7 @@ from drake_coop.results import RunResult
 from drake_coop.scenario import scenario_yaml
 
 MANIFEST = "manifest.json"
-KINDS = ("run", "comparison")
+KINDS = ("run", "comparison", "sweep")
 #: The signals :func:`cleanup_on_signals` turns into ``SystemExit(128 + signal)``.
 CLEANUP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 #: The signals held between the two renames of a swap.
