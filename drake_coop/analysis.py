@@ -14,6 +14,8 @@ everything in the diagram: the Python stages, the sensors, the integrator. Redun
 exactly 1 that carry no dynamics; :func:`spectral_radius` leaves those out.
 """
 
+import dataclasses as dc
+
 import numpy as np
 from pydrake.systems.analysis import (
     ApplySimulatorConfig,
@@ -94,3 +96,70 @@ def initial_spectral_radius(diagram: Diagram, period: float,
     simulator.Initialize()
     return spectral_radius(
         closed_loop_multipliers(diagram, simulator.get_context(), period, simulator_config))
+
+
+# ---------------------------------------------------------------------------------------------
+# The closed-loop modes against the designed ones
+
+
+@dc.dataclass(frozen=True)
+class DesignedMode:
+    """A mode the gains design: natural frequency ω (rad/s) and damping ratio ζ."""
+
+    name: str
+    frequency: float
+    damping_ratio: float
+
+
+@dc.dataclass(frozen=True)
+class MeasuredMode:
+    """The closed loop's mode nearest a designed one: ω and ζ, and the poles they come from."""
+
+    designed: DesignedMode
+    frequency: float
+    damping_ratio: float
+    poles: tuple  #: s (rad/s, complex) of the pole pair
+
+    def relative_errors(self) -> tuple[float, float]:
+        return (abs(self.frequency / self.designed.frequency - 1.0),
+                abs(self.damping_ratio / self.designed.damping_ratio - 1.0))
+
+
+def continuous_poles(multipliers: np.ndarray, period: float) -> np.ndarray:
+    """s = ln μ / T of the multipliers that carry dynamics (see :func:`spectral_radius`): the
+    sampled loop's modes as continuous-time poles (rad/s). Multipliers of 0 (states a tick
+    overwrites, e.g. a held torque: no continuous-time counterpart) are left out."""
+    dynamic = multipliers[(np.abs(multipliers - 1.0) > REDUNDANT_TOLERANCE)
+                          & (np.abs(multipliers) > 1e-12)]
+    return np.log(dynamic.astype(complex)) / period
+
+
+def pole_pairs(poles: np.ndarray) -> list[tuple[float, float, tuple]]:
+    """Every second-order mode the poles can form, as (ω, ζ, (s₁, s₂)): each complex pole of
+    positive imaginary part with its conjugate (ω = |s|, ζ = −Re s / |s|), and every two real
+    poles (ω = √(s₁ s₂), ζ = −(s₁ + s₂) / (2ω)): a critically damped design's double pole is
+    split in two real ones by the sampling (the paper's external impedance: 26.8 and 38.1 rad/s
+    for 31.4 rad/s at 1 kHz)."""
+    pairs = []
+    complex_poles = [s for s in poles if s.imag > 1e-6]
+    for s in complex_poles:
+        frequency = abs(s)
+        pairs.append((frequency, -s.real / frequency, (s, s.conjugate())))
+    real = sorted(float(s.real) for s in poles if abs(s.imag) <= 1e-6 and s.real < 0)
+    for i, a in enumerate(real):
+        for b in real[i + 1:]:
+            frequency = float(np.sqrt(a * b))
+            pairs.append((frequency, -(a + b) / (2.0 * frequency), (complex(a), complex(b))))
+    return pairs
+
+
+def find_mode(poles: np.ndarray, designed: DesignedMode) -> MeasuredMode:
+    """The pole pair (:func:`pole_pairs`) nearest ``designed``, by the larger of its relative
+    errors in ω and ζ."""
+    def distance(pair):
+        frequency, damping, _ = pair
+        return max(abs(frequency / designed.frequency - 1.0),
+                   abs(damping / designed.damping_ratio - 1.0))
+
+    frequency, damping, pair = min(pole_pairs(poles), key=distance)
+    return MeasuredMode(designed, frequency, damping, pair)

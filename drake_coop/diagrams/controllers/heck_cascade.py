@@ -20,11 +20,13 @@ commanded contact force therefore has no way into the loop.
 """
 
 import dataclasses as dc
+import math
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer
 
+from drake_coop.analysis import DesignedMode
 from drake_coop.config import _require_nonnegative, _require_positive
 from drake_coop.config_file import show
 from drake_coop.diagrams.cell import Cell
@@ -143,6 +145,23 @@ def validate_heck_cascade(config: HeckCascade, field: str) -> None:
         raise ConfigError(f"{field}.contact_force_correction = "
                           f"{show(config.contact_force_correction)}: must be one of "
                           f"{', '.join(CONTACT_FORCE_CORRECTIONS)}")
+
+
+def designed_modes(config: HeckCascade) -> list[DesignedMode]:
+    """The modes the cascade's gains design, one per distinct gain (rad/s, damping ratio):
+    the motion error dynamics (10), ω = √K_p, ζ = K_v / (2√K_p); the internal impedance
+    (23)–(24) in D_i's coordinates, ω = √S_i0, ζ = B_i0; the external impedance (21),
+    ω = √((S_o − ΣS_env) / D_o), ζ = (B_o − ΣB_env) / (2√((S_o − ΣS_env) D_o))."""
+    modes = set()
+    for kp, kv in zip(config.motion.kp, config.motion.kv, strict=True):
+        modes.add(("motion error (10)", math.sqrt(kp), kv / (2.0 * math.sqrt(kp))))
+    internal = config.internal_impedance
+    for s0, b0 in zip(internal.stiffness, internal.damping, strict=True):
+        modes.add(("internal impedance (23)-(24)", math.sqrt(s0), b0))
+    external = config.external_impedance
+    for d, b, s in zip(external.inertia, external.damping, external.stiffness, strict=True):
+        modes.add(("external impedance (21)", math.sqrt(s / d), b / (2.0 * math.sqrt(s * d))))
+    return [DesignedMode(*mode) for mode in sorted(modes)]
 
 
 def add_heck_cascade(builder: DiagramBuilder, cell: Cell, commands: Commands,

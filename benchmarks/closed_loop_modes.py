@@ -1,0 +1,84 @@
+"""The closed loop's modes against the designed ones (prints a markdown table, draws a figure).
+
+    .venv/bin/python benchmarks/closed_loop_modes.py [--figure docs/figures/closed_loop_modes.png]
+
+The one-period map of the paper's diagram is linearized (:mod:`drake_coop.analysis`) at the
+initial hold (free motion, at rest) and at the end of the paper's task (in contact, 10 N squeeze,
+5 N contact force); its multipliers μ become continuous-time poles s = ln μ / T. For each mode
+the gains design (:func:`drake_coop.diagrams.controllers.heck_cascade.designed_modes`) the
+nearest pole pair is reported, and the slowest poles at each instant.
+"""
+
+import argparse
+
+import numpy as np
+from matplotlib.figure import Figure
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from drake_coop.analysis import closed_loop_multipliers, continuous_poles, find_mode
+from drake_coop.diagrams.controllers.heck_cascade import designed_modes
+from drake_coop.diagrams.scenario_diagram import build_diagram
+from drake_coop.integration import resolve_simulator_config
+from drake_coop.scenario import Scenario
+
+
+def poles_at(time: float) -> np.ndarray:
+    scenario = Scenario()
+    built = build_diagram(scenario)
+    period = built.controller.period
+    config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator)
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(config, simulator)
+    simulator.Initialize()
+    if time > 0:
+        simulator.AdvanceTo(time)
+    multipliers = closed_loop_multipliers(built.diagram, simulator.get_context(), period, config)
+    return continuous_poles(multipliers, period)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--figure", help="save the s-plane figure here")
+    args = parser.parse_args()
+    instants = {"initial hold (t = 0)": poles_at(0.0), "in contact (t = 1 s)": poles_at(1.0)}
+    print("| mode | designed ω (rad/s), ζ | " + " | ".join(
+        f"{name}: ω, ζ" for name in instants) + " |")
+    print("| --- | --- | " + " | ".join("---" for _ in instants) + " |")
+    for designed in designed_modes(Scenario().controller):
+        cells = []
+        for poles in instants.values():
+            mode = find_mode(poles, designed)
+            cells.append(f"{mode.frequency:.2f}, {mode.damping_ratio:.3f}")
+        print(f"| {designed.name} | {designed.frequency:.2f}, {designed.damping_ratio:.3f} | "
+              + " | ".join(cells) + " |")
+    for name, poles in instants.items():
+        slowest = sorted(poles, key=abs)[:4]
+        print(f"\nslowest poles, {name}: " + ", ".join(f"{s.real:.3f}{s.imag:+.3f}j"
+                                                      for s in slowest))
+    if args.figure:
+        figure = Figure(figsize=(8, 5))
+        axes = figure.add_subplot()
+        for (name, poles), marker, color in zip(instants.items(), ("o", "x"), ("C0", "C3"),
+                                                strict=True):
+            shown = poles[(np.abs(poles) < 60) & (poles.imag >= 0)]
+            if marker == "o":
+                axes.scatter(shown.real, shown.imag, marker=marker, s=70, label=name,
+                             facecolors="none", edgecolors=color)
+            else:
+                axes.scatter(shown.real, shown.imag, marker=marker, label=name, color=color)
+        for designed in designed_modes(Scenario().controller):
+            w, z = designed.frequency, designed.damping_ratio
+            s = -z * w + 1j * w * np.sqrt(max(0.0, 1.0 - z**2))
+            axes.scatter([s.real], [s.imag], marker="*", s=160, color="k")
+            axes.annotate(designed.name, (s.real, s.imag), textcoords="offset points",
+                          xytext=(6, 6), fontsize=8)
+        axes.set_xlabel("Re s (1/s)")
+        axes.set_ylabel("Im s (rad/s)")
+        axes.set_title("closed-loop poles ln μ / T (|s| < 60 rad/s) and the designed modes (★)")
+        axes.grid(alpha=0.3)
+        axes.legend(fontsize=8)
+        figure.savefig(args.figure, dpi=110, bbox_inches="tight")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,68 @@
+"""The closed loop's modes, measured from its one-period map, against the modes the gains design:
+the motion error dynamics (10), the internal impedance (23)–(24), the external impedance (21)."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from drake_coop.analysis import (
+    DesignedMode,
+    closed_loop_multipliers,
+    continuous_poles,
+    find_mode,
+    pole_pairs,
+)
+from drake_coop.diagrams.controllers.heck_cascade import designed_modes
+from drake_coop.diagrams.scenario_diagram import build_diagram
+from drake_coop.integration import resolve_simulator_config
+from drake_coop.scenario import Scenario
+
+
+def test_pole_pairs_recover_a_pair_and_a_split_double_pole():
+    omega, zeta = 26.458, 0.567
+    s = -zeta * omega + 1j * omega * np.sqrt(1 - zeta**2)
+    poles = np.array([s, s.conjugate(), -26.753, -38.105])
+    pairs = pole_pairs(poles)
+    assert any(abs(f - omega) < 1e-9 and abs(z - zeta) < 1e-9 for f, z, _ in pairs)
+    mode = find_mode(poles, DesignedMode("external", 31.42, 1.0))
+    assert mode.frequency == pytest.approx(np.sqrt(26.753 * 38.105))
+    assert mode.damping_ratio == pytest.approx((26.753 + 38.105) / (2 * mode.frequency))
+
+
+@pytest.fixture(scope="module")
+def initial_poles():
+    scenario = Scenario()
+    built = build_diagram(scenario)
+    period = built.controller.period
+    config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator)
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(config, simulator)
+    simulator.Initialize()
+    multipliers = closed_loop_multipliers(built.diagram, simulator.get_context(), period, config)
+    return continuous_poles(multipliers, period)
+
+
+def test_every_designed_mode_is_found_within_5_percent(initial_poles):
+    """At the paper's initial hold (measured): the motion error 26.66–26.98 rad/s, ζ 0.560–0.568
+    for √700 = 26.46, 0.567; the internal impedance two real poles 9.08 and 11.12 rad/s (ω 10.05,
+    ζ 1.005 for 10, 1); the external impedance 26.75 and 38.11 rad/s (ω 31.93, ζ 1.016 for
+    31.42, 1.00: the sampled semi-implicit step of (16) splits its double pole)."""
+    modes = designed_modes(Scenario().controller)
+    assert {mode.name for mode in modes} == {"motion error (10)",
+                                             "internal impedance (23)-(24)",
+                                             "external impedance (21)"}
+    for designed in modes:
+        measured = find_mode(initial_poles, designed)
+        frequency_error, damping_error = measured.relative_errors()
+        assert frequency_error < 0.05 and damping_error < 0.05, measured
+
+
+def test_the_grasp_and_the_free_normal_direction_are_modes_of_their_own(initial_poles):
+    """Above the designed ones: out of contact the normal direction of (16) runs with
+    S_o = 1e4 + 98.7 against D_o = 0.1 (the one-sided model: 318 rad/s designed, 325 measured,
+    ζ ≈ 0.11), and the grasp's sensors ring at 0.47–1.8 krad/s."""
+    pairs = pole_pairs(initial_poles)
+    free_normal = min(pairs, key=lambda pair: abs(pair[0] - np.sqrt(10098.7 / 0.1)))
+    assert free_normal[0] == pytest.approx(np.sqrt(10098.7 / 0.1), rel=0.05)
+    assert free_normal[1] < 0.2
+    assert max(abs(initial_poles)) > 400.0
