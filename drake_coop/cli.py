@@ -1,8 +1,10 @@
 """The ``drake-coop`` command line.
 
     drake-coop run [SCENARIO.yaml] --out DIR [--overwrite] [--no-progress] [--meshcat] [--replay]
+                   [--no-monitor]
         Runs a scenario (the paper's section VI when no file is given) and writes log.npz,
-        summary.json, scenario.yaml, fig3_object_motion.png and fig4_forces.png into DIR;
+        summary.json, scenario.yaml, fig3_object_motion.png and fig4_forces.png into DIR (and,
+        for the cascade, the paper's Lyapunov functions: log.npz's V1...V3, fig_lyapunov.png);
         --meshcat shows it live in the browser, --replay adds replay.html (a Meshcat replay).
     drake-coop compare [SCENARIO.yaml] --out DIR [--controllers NAME,...] [--workers N]
         Runs the scenario's cell and task under every registered controller (or the named
@@ -15,6 +17,10 @@
         sweep (:mod:`drake_coop.sweep`).
     drake-coop sweep --plot DIR [--metrics COLUMN,...] [--layout auto|lines|heatmap]
         Draws DIR/sweep_<metric>.png: each metric against the sweep's axes.
+    drake-coop check [SCENARIO.yaml] [--samples K]
+        Checks the paper's conditions (Propositions 1-2, Remark 2, Lemma 3) and the sampled
+        loop's stability at the start, at K poses along the commanded path and at the end of the
+        motion; prints a table, exits 0 when every condition holds, 1 otherwise.
     drake-coop config [--controller NAME | --plant]
         Prints the full default scenario as YAML (with that controller), to copy and edit;
         --plant prints the plant alone, the file ``demo`` reads.
@@ -74,7 +80,7 @@ def run(args) -> int:
             meshcat = StartMeshcat()
             print(f"Meshcat: {meshcat.web_url()} (open it in a browser to watch)")
         result = run_scenario(scenario, progress=not args.no_progress, meshcat=meshcat,
-                              record=args.replay or args.meshcat)
+                              record=args.replay or args.meshcat, monitor=not args.no_monitor)
         out = target.write(result)
     summary = result.summary
     print(f"{result.status}: {result.simulated_time:.3f} s simulated in {result.wall_time:.2f} s "
@@ -146,6 +152,19 @@ def sweep(args) -> int:
     return EXIT_MET
 
 
+def check(args) -> int:
+    """``drake-coop check``: the paper's stability conditions for a scenario, as a table; 0 when
+    every condition holds, 1 otherwise (:mod:`drake_coop.check`)."""
+    from drake_coop.check import all_passed, check_scenario, format_table
+
+    if args.samples < 0:
+        raise ConfigError(f"--samples = {args.samples}: must be >= 0 (poses along the path)")
+    scenario = _load_scenario(args.scenario)
+    conditions = check_scenario(scenario, samples=args.samples)
+    print(format_table(conditions))
+    return EXIT_MET if all_passed(conditions) else EXIT_FAILED
+
+
 def _load_plant(path: str | None) -> PlantConfig:
     if path is None:
         return PlantConfig()
@@ -207,6 +226,9 @@ def main(argv: list[str] | None = None) -> int:
     run_parser.add_argument("--overwrite", action="store_true",
                             help="replace an existing output folder")
     run_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run_parser.add_argument("--no-monitor", action="store_true",
+                            help="without the paper's Lyapunov functions (the cascade's V1-V3, "
+                                 "logged and drawn; they cost about 30 %% of the run)")
     run_parser.add_argument("--meshcat", action="store_true",
                             help="show the run live in Meshcat (prints the URL); implies --replay")
     run_parser.add_argument("--replay", action="store_true",
@@ -242,6 +264,12 @@ def main(argv: list[str] | None = None) -> int:
     sweep_parser.add_argument("--layout", choices=("auto", "lines", "heatmap"), default="auto",
                               help="with --plot: lines against the first axis, or a heat map "
                                    "over the first two")
+    check_parser = commands.add_parser(
+        "check", help="check the paper's stability conditions for a scenario (a table)")
+    check_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")
+    check_parser.add_argument("--samples", type=int, default=4,
+                              help="poses along the commanded path where the sampled loop is "
+                                   "checked (default 4, ~0.3 s each)")
     demo_parser = commands.add_parser("demo", help="hold the ball and print the measured wrenches")
     demo_parser.add_argument("config", nargs="?", help="plant configuration YAML (default: paper)")
     demo_parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds")
@@ -267,6 +295,8 @@ def main(argv: list[str] | None = None) -> int:
             return compare(args)
         elif args.command == "sweep":
             return sweep(args)
+        elif args.command == "check":
+            return check(args)
         elif args.command == "run":
             return run(args)
         else:

@@ -105,6 +105,43 @@ def save_figures(result: RunResult, folder: Path) -> list[Path]:
     return paths
 
 
+#: The file :func:`figure_lyapunov` is saved as (by :mod:`drake_coop.outputs`, when the logs
+#: hold the Lyapunov monitor's signals).
+LYAPUNOV_FIGURE = "fig_lyapunov.png"
+
+
+def has_lyapunov(logs) -> bool:
+    """True if ``logs`` hold the Lyapunov monitor's signals (a run with ``monitor``)."""
+    return all(name in logs for name in ("V1", "V2", "V3", "V1_dot", "V2_dot", "V3_dot",
+                                         "V2_dot_26"))
+
+
+def figure_lyapunov(result: RunResult):
+    """The paper's Lyapunov functions along the run (:mod:`drake_coop.systems.lyapunov_monitor`):
+    V₁ (11), V₂ (25) per arm and V₃ (Prop. 2), log scale (top), and their rates as the paper
+    writes them, V̇₂ by (31) and by (26) with the measured Δh_I, symlog scale (bottom)."""
+    logs = result.logs
+    t = logs["time"]
+    names = [arm.name for arm in result.scenario.plant.arms]
+    figure = Figure(figsize=(7, 7))
+    axes = figure.subplots(2, 1, sharex=True)
+    floor = 1e-18
+    for i, name in enumerate(names):
+        axes[0].semilogy(t, np.maximum(logs["V1"][:, i], floor), color=f"C{i}", linestyle=":",
+                         label=f"$V_1$ {name}")
+        axes[0].semilogy(t, np.maximum(logs["V2"][:, i], floor), color=f"C{i}",
+                         label=f"$V_2$ {name}")
+        axes[1].plot(t, logs["V2_dot"][:, i], color=f"C{i}", label=fr"$\dot V_2$ (31) {name}")
+        axes[1].plot(t, logs["V2_dot_26"][:, i], color=f"C{i}", linestyle="--",
+                     label=fr"$\dot V_2$ (26) {name}")
+    axes[0].semilogy(t, np.maximum(logs["V3"][:, 0], floor), color="k", label="$V_3$")
+    axes[1].plot(t, logs["V3_dot"][:, 0], color="k", label=r"$\dot V_3$")
+    axes[1].set_yscale("symlog", linthresh=1e-8)
+    axes[0].set_ylabel("V")
+    axes[1].set_ylabel("dV/dt as the paper\nwrites it")
+    return _finish(figure, axes, result, "The paper's Lyapunov functions along the run")
+
+
 def _vee(skew_matrix: np.ndarray) -> np.ndarray:
     return np.array([skew_matrix[2, 1], skew_matrix[0, 2], skew_matrix[1, 0]])
 

@@ -158,6 +158,9 @@ class OutputTarget:
         def write_run(folder: Path) -> None:
             write_run_data(result, folder)
             figures.save_figures(result, folder)
+            if figures.has_lyapunov(result.logs):  # a run with the Lyapunov monitor
+                figures.figure_lyapunov(result).savefig(folder / figures.LYAPUNOV_FIGURE,
+                                                        dpi=110)
 
         return self.write_with(write_run, rescue=lambda folder: write_run_data(result, folder))
 

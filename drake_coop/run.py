@@ -50,7 +50,7 @@ class PreparedRun:
 
 
 def prepare_run(scenario: Scenario, meshcat=None,
-                check_end_of_motion: bool = True) -> PreparedRun:
+                check_end_of_motion: bool = True, monitor: bool = False) -> PreparedRun:
     """Everything before the simulation: validate, build, check the sampled loop's stability.
 
     Raises :class:`~drake_coop.errors.ConfigError` on bad input. A loop that is unstable at the
@@ -64,7 +64,7 @@ def prepare_run(scenario: Scenario, meshcat=None,
     cannot see (quantization has no slope), and what they do is what the run measures. Bias,
     drift, the drives' faults and the model errors are in the checked loop.
     """
-    built = build_diagram(scenario, meshcat=meshcat)
+    built = build_diagram(scenario, meshcat=meshcat, monitor=monitor)
     period = built.controller.period
     simulator_config = resolve_simulator_config(built.diagram, period,
                                                 scenario.simulation.simulator)
@@ -105,7 +105,7 @@ def deterministic(scenario: Scenario) -> Scenario:
 def run_scenario(scenario: Scenario, progress: bool = False,
                  analyze_final_hold: bool = True, meshcat=None,
                  record: bool = False, check_end_of_motion: bool = True,
-                 prepared: PreparedRun | None = None) -> RunResult:
+                 prepared: PreparedRun | None = None, monitor: bool = False) -> RunResult:
     """Build, check and simulate ``scenario``; ``progress`` shows a progress bar on stderr.
 
     Raises :class:`~drake_coop.errors.ConfigError` (before simulating) on bad input, including a
@@ -119,6 +119,8 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     The result's ``status`` is ``met`` (every command met, :func:`drake_coop.results.commands_met`),
     ``missed`` (the run finished, some command was not met: the summary's verdicts say which) or
     ``failed`` (the run stopped early; ``error`` holds the diagnosis).
+    With ``monitor`` (HeckCascade only) the paper's Lyapunov functions are logged too
+    (:mod:`drake_coop.systems.lyapunov_monitor`; ``build_diagram(monitor=True)``).
     """
     if record and meshcat is None:
         from pydrake.geometry import Meshcat
@@ -126,7 +128,7 @@ def run_scenario(scenario: Scenario, progress: bool = False,
         meshcat = Meshcat()
     if prepared is None:
         prepared = prepare_run(scenario, meshcat=meshcat,
-                               check_end_of_motion=check_end_of_motion)
+                               check_end_of_motion=check_end_of_motion, monitor=monitor)
     built, simulator_config = prepared.built, prepared.simulator_config
     radius, end_radius = prepared.radius, prepared.end_radius
     period = built.controller.period
@@ -237,15 +239,7 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     gives no ``rest_at`` is rebuilt at that pose instead, with its ``tuning``.
     """
     X_WO = end_of_motion_pose(built)
-    if built.controller.rest_at is not None:
-        held = built.diagram.CreateDefaultContext()
-        built.task.hold_at(built.task.GetMyMutableContextFromRoot(held), X_WO)
-        rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO)
-        built.controller.rest_at(held, X_WO, rest.arm_positions)
-        radius = initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-            built.diagram, period, built.scenario.simulation.simulator, context=held), held)
-    else:
-        radius = _rebuilt_end_of_motion_radius(built, X_WO, period)
+    radius = held_radius(built, X_WO)
     if not _acceptable(radius, built):
         scenario = built.scenario
         env = scenario.plant.environment
@@ -256,6 +250,22 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
             f"{', the ball on the surface' if on_surface else ''}): one-tick spectral radius "
             f"{radius:.4f}, must be {_bound(built)}", "end of motion", radius)
     return radius
+
+
+def held_radius(built: ScenarioDiagram, X_WO) -> float:
+    """ρ of one tick of ``built`` at rest holding the ball at X_WO, its gains and tuning as they
+    are: a context of the run's own diagram re-posed there (the task a hold,
+    :meth:`CommandedTask.hold_at`; the cell, :meth:`Cell.rest_at`; the controller's state, its
+    ``rest_at``), or, for a controller that gives no ``rest_at``, the scenario rebuilt there."""
+    period = built.controller.period
+    if built.controller.rest_at is None:
+        return rebuilt_end_of_motion_radius(built, X_WO, period)
+    held = built.diagram.CreateDefaultContext()
+    built.task.hold_at(built.task.GetMyMutableContextFromRoot(held), X_WO)
+    rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO)
+    built.controller.rest_at(held, X_WO, rest.arm_positions)
+    return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
+        built.diagram, period, built.scenario.simulation.simulator, context=held), held)
 
 
 def end_of_motion_pose(built: ScenarioDiagram):
@@ -298,7 +308,7 @@ def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
     causes = [entry for entry in tried if entry[0] < 1.0]
     retuned = None
     if unstable.instant == "end of motion" and built.controller.tuning is not None:
-        retuned = _rebuilt_end_of_motion_radius(built, end_of_motion_pose(built),
+        retuned = rebuilt_end_of_motion_radius(built, end_of_motion_pose(built),
                                                 built.controller.period, retune=True)
     if causes:
         named = "; ".join(f"{path} = {_show(value)} (with the paper's {_show(default)}: "
@@ -370,7 +380,7 @@ def _bound(built: ScenarioDiagram) -> str:
     return "< 1" if built.controller.asymptotically_stable else f"<= 1 + {MARGINAL:g}"
 
 
-def _rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float,
+def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float,
                                   retune: bool = False) -> float:
     """ρ of the scenario rebuilt at rest at X_WO with the controller's ``tuning`` (for a
     controller that cannot re-pose a context), or tuned there afresh with ``retune``."""

@@ -189,7 +189,7 @@ def test_the_end_of_motion_check_re_poses_the_built_diagram_as_a_rebuild_would(n
     controller's state at rest at x_oc(motion_end), the gains as they are) gives the spectral
     radius of the diagram rebuilt at that pose with the same tuning."""
     from drake_coop.diagrams.scenario_diagram import build_diagram
-    from drake_coop.run import _rebuilt_end_of_motion_radius, check_end_of_motion_stable
+    from drake_coop.run import check_end_of_motion_stable, rebuilt_end_of_motion_radius
     from drake_coop.signals import motion_pose
 
     scenario = Scenario()
@@ -199,6 +199,6 @@ def test_the_end_of_motion_check_re_poses_the_built_diagram_as_a_rebuild_would(n
     context = built.task.CreateDefaultContext()
     context.SetTime(scenario.task.motion_end)
     X_WO = motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))
-    rebuilt = _rebuilt_end_of_motion_radius(built, X_WO, built.controller.period)
+    rebuilt = rebuilt_end_of_motion_radius(built, X_WO, built.controller.period)
     assert check_end_of_motion_stable(built, built.controller.period) == pytest.approx(
         rebuilt, abs=1e-9)

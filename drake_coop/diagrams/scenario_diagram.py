@@ -29,12 +29,14 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, PassThrough, VectorLogSink
 
 from drake_coop.diagrams.cell import Cell, add_cell
-from drake_coop.diagrams.controllers import Commands, ControllerParts, lookup
+from drake_coop.diagrams.controllers import Commands, ControllerParts, HeckCascade, lookup
 from drake_coop.initial_conditions import solve_arm_inverse_kinematics
 from drake_coop.scenario import Scenario, validate_scenario
 from drake_coop.signals import MOTION_SIZE, motion_pose
 from drake_coop.systems.commanded_task import CommandedTask
 from drake_coop.systems.internal_wrench_estimator import internal_wrenches_of
+from drake_coop.systems.lyapunov_monitor import OUTPUTS as LYAPUNOV_OUTPUTS
+from drake_coop.systems.lyapunov_monitor import add_lyapunov_monitor
 from drake_coop.trajectories import minimum_jerk
 
 #: Number of poses along the commanded path checked for reach before building.
@@ -52,6 +54,9 @@ class ScenarioDiagram:
     task: CommandedTask | None  #: None when the commands are exported input ports
     loggers: dict[str, VectorLogSink]
     visualizer: object = None  #: the MeshcatVisualizer, when built with a Meshcat
+    #: the :class:`~drake_coop.systems.lyapunov_monitor.LyapunovMonitor`, when built with
+    #: ``monitor`` under the HeckCascade (None otherwise)
+    monitor: object = None
 
 
 def make_commanded_task(scenario: Scenario, grasps: dict[str, RigidTransform],
@@ -104,7 +109,7 @@ def command_sizes(count: int) -> dict[str, int]:
 
 
 def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=None,
-                  tuning=None) -> ScenarioDiagram:
+                  tuning=None, monitor: bool = False) -> ScenarioDiagram:
     """Validate ``scenario``, check the task is feasible, and build the whole diagram.
 
     With ``export_commands`` the diagram has no CommandedTask: its input ports
@@ -115,6 +120,11 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
     With a ``meshcat`` (``pydrake.geometry.Meshcat``) the cell and its contact force are drawn
     there (:mod:`drake_coop.visualization`). ``tuning`` is handed to the controller's builder
     (the ``tuning`` of an earlier build's parts: the same gains at another pose).
+    With ``monitor`` and the HeckCascade controller a
+    :class:`~drake_coop.systems.lyapunov_monitor.LyapunovMonitor` is added and its outputs logged
+    as ``V1``, ``V1_dot``, ``V2``, ``V2_dot``, ``V2_dot_26`` (one entry per arm), ``V3``,
+    ``V3_dot``; under any other controller (the paper's functions are the cascade's) no monitor
+    is added and nothing more is logged (:attr:`ScenarioDiagram.monitor` is None).
     """
     validate_scenario(scenario)
     builder = DiagramBuilder()
@@ -150,6 +160,11 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
         if name in logged or name in DERIVED_SIGNALS:
             raise ValueError(f"controller signal {name!r} clashes with a cell or task signal")
         logged[name] = port
+    lyapunov = None
+    if monitor and isinstance(scenario.controller, HeckCascade):
+        lyapunov = add_lyapunov_monitor(builder, cell, parts, commands)
+        for name in LYAPUNOV_OUTPUTS:
+            logged[name] = lyapunov.GetOutputPort(name)
     loggers = {}
     for name, port in logged.items():
         logger = LogVectorOutput(port, builder, scenario.simulation.log_period)
@@ -160,7 +175,8 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
         from drake_coop.visualization import add_meshcat
 
         visualizer = add_meshcat(builder, cell, meshcat)
-    return ScenarioDiagram(scenario, builder.Build(), cell, parts, task, loggers, visualizer)
+    return ScenarioDiagram(scenario, builder.Build(), cell, parts, task, loggers, visualizer,
+                           lyapunov)
 
 
 

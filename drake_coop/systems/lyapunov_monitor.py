@@ -1,0 +1,288 @@
+"""The paper's Lyapunov functions V₁ (11), V₂ (25), V₃ (Proposition 2) along a run of the cascade.
+
+Per arm i, with the errors defined exactly as the stages define them (the law of
+:mod:`drake_coop.impedance`: e = [p_leader − p_follower; ξ(R_follower, R_leader)] of eqs. (8),
+(13), (17), and its rate ė = [v_l − v_f; Lᵀω_l − L ω_f], which really is de/dt):
+
+* Δx_i, Δẋ_i: leader x_ir (the internal impedance's ``reference_motion``, the motion
+  controller's input), follower the end-effector x_i (pose and twist J_i q̇_i from the arm state
+  through the arm's own model, as the motion controller computes them);
+* Δx̃_i, Δx̃̇_i: leader x_id (``desired_motion``), follower x_ir;
+* Δx_ocd, Δẋ_ocd: leader x_oc moved f_c / S_env into the surface (``force_commanded_motion``),
+  follower x_od (``desired_motion`` of the external impedance).
+
+    V₁,i = ½ Δẋ_iᵀ Δẋ_i + ½ Δx_iᵀ K_p Δx_i                                              (11)
+    V₂,i = V₁,i + ½ Δx̃̇_iᵀ D_i Δx̃̇_i + ½ Δx̃_iᵀ S_i Δx̃_i                                  (25)
+    V₃   = Σ_i V₂,i + ½ Δẋ_ocdᵀ D_o Δẋ_ocd + ½ Δx_ocdᵀ (S_o − ΣS_env) Δx_ocd            (Prop. 2)
+
+Which derivatives are output, and why. The monitor cannot differentiate (it has no state and a
+sampled loop has no derivative of its own); it outputs the derivatives *as the paper writes them*,
+evaluated at the measured errors:
+
+    V̇₁,i     = −Δẋ_iᵀ K_v Δẋ_i                                  (along (10))
+    V̇₂,i     = −Δẋ_iᵀ K_v Δẋ_i − Δx̃̇_iᵀ B_i Δx̃̇_i                 (31), after Lemma 3
+    V̇₂,i(26) = V̇₁,i + Δx̃̇_iᵀ [Δh_Ii − B_i Δx̃̇_i]                   (26), with the measured Δh_I
+    V̇₃       = Σ_i V̇₂,i − Δẋ_ocdᵀ (B_o − ΣB_env) Δẋ_ocd           (along (21))
+
+(31)'s first term is printed −Δx̃̇ᵀ K_v Δx̃̇ in the paper; V̇₁ of (10) is meant. These are the
+rates the continuous, rigid-grasp proof gives; the finite differences of the logged V are the
+rates the simulated loop has. Where they differ the proof's assumptions do not hold
+(``docs/conventions.md``, "The Lyapunov functions along a run"): the torque is held between
+ticks, the impedances advance by an Euler step, the grasp is compliant, and (31) drops the power
+Δx̃̇ᵀ Δh_I that (26) keeps (zero only if the x_ir of the arms move as one rigid body, (28)–(30)).
+(26) differs from (31) by exactly that term, so both are output.
+
+Δh_Ii = h_Ii − h_Iid, the internal impedance's default sign (``docs/conventions.md``,
+deviation 3). The parameters K_p, K_v, D_i, B_i, S_i, D_o, B_o − ΣB_env, S_o − ΣS_env are given at
+construction (:func:`add_lyapunov_monitor` reads them from the stages' default contexts); a
+context re-tuned after the build (``set_gains``, ``set_impedance``) is not followed.
+
+The functions below are plain numpy; the system only gathers its inputs and calls
+:func:`lyapunov_values`.
+"""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from drake_coop.signals import MOTION_SIZE, POSITION, ROTATION, TWIST
+from drake_coop.spatial import ANGULAR, LINEAR, SPATIAL_SIZE
+
+#: The monitor's outputs, by log name: per arm (n entries) or one scalar.
+PER_ARM_OUTPUTS = ("V1", "V1_dot", "V2", "V2_dot", "V2_dot_26")
+SCALAR_OUTPUTS = ("V3", "V3_dot")
+OUTPUTS = PER_ARM_OUTPUTS + SCALAR_OUTPUTS
+
+
+def pose_errors(leader: np.ndarray, p_f, R_f, twist_f) -> tuple[np.ndarray, np.ndarray]:
+    """(e, ė) of a follower (p_f, R_f (3 x 3), twist_f [v; ω]) behind a ``leader`` motion (24):
+    e = [p_l − p_f; ξ(R_f, R_l)], ė = [v_l − v_f; Lᵀω_l − L ω_f], L = ½(tr Q I − Qᵀ),
+    Q = R_l R_fᵀ: the errors the law :func:`drake_coop.impedance.follower_law` drives."""
+    leader = np.asarray(leader, dtype=float)
+    R_l = leader[ROTATION].reshape(3, 3)
+    Q = R_l @ np.asarray(R_f, dtype=float).T
+    L = 0.5 * (np.trace(Q) * np.eye(3) - Q.T)
+    twist_l = leader[TWIST]
+    twist_f = np.asarray(twist_f, dtype=float)
+    e = np.empty(SPATIAL_SIZE)
+    e_dot = np.empty(SPATIAL_SIZE)
+    e[LINEAR] = leader[POSITION] - np.asarray(p_f, dtype=float)
+    e[ANGULAR] = 0.5 * np.array([Q[2, 1] - Q[1, 2], Q[0, 2] - Q[2, 0], Q[1, 0] - Q[0, 1]])
+    e_dot[LINEAR] = twist_l[LINEAR] - twist_f[LINEAR]
+    e_dot[ANGULAR] = L.T @ twist_l[ANGULAR] - L @ twist_f[ANGULAR]
+    return e, e_dot
+
+
+def follower_of(motion: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(p, R, twist) of a motion 24-vector, as a follower for :func:`pose_errors`."""
+    motion = np.asarray(motion, dtype=float)
+    return motion[POSITION], motion[ROTATION].reshape(3, 3), motion[TWIST]
+
+
+def energy(e, e_dot, inertia, stiffness) -> float:
+    """½ ėᵀ D ė + ½ eᵀ S e (D = ``inertia``, S = ``stiffness``, 6 x 6)."""
+    return 0.5 * float(e_dot @ inertia @ e_dot) + 0.5 * float(e @ stiffness @ e)
+
+
+def dissipation(e_dot, damping) -> float:
+    """ėᵀ B ė, the power a damping ``B`` takes out of :func:`energy`."""
+    return float(e_dot @ damping @ e_dot)
+
+
+def motion_lyapunov(dx, dx_dot, kp) -> float:
+    """V₁ of one arm, eq. (11): ½ Δẋᵀ Δẋ + ½ Δxᵀ K_p Δx (``kp`` 6 x 6)."""
+    return energy(dx, dx_dot, np.eye(SPATIAL_SIZE), kp)
+
+
+def motion_lyapunov_rate(dx_dot, kv) -> float:
+    """V̇₁ of one arm along (10): −Δẋᵀ K_v Δẋ."""
+    return -dissipation(dx_dot, kv)
+
+
+def lyapunov_values(motion_errors, internal_errors, wrench_errors, external_errors, *, kp, kv,
+                    impedances, external_impedance) -> dict[str, np.ndarray]:
+    """Every output of the monitor from the errors, by name (:data:`OUTPUTS`).
+
+    ``motion_errors``: per arm (Δx_i, Δẋ_i); ``internal_errors``: per arm (Δx̃_i, Δx̃̇_i);
+    ``wrench_errors``: per arm Δh_Ii = h_Ii − h_Iid (6); ``external_errors``: (Δx_ocd, Δẋ_ocd);
+    ``kp``, ``kv``: per arm K_p, K_v (6 x 6); ``impedances``: per arm (D_i, B_i, S_i);
+    ``external_impedance``: (D_o, B_o − ΣB_env, S_o − ΣS_env). Per-arm outputs are arrays of
+    n entries, V3 and V3_dot arrays of one.
+    """
+    count = len(motion_errors)
+    out = {name: np.empty(count) for name in PER_ARM_OUTPUTS}
+    for i in range(count):
+        dx, dx_dot = motion_errors[i]
+        dxt, dxt_dot = internal_errors[i]
+        inertia, damping, stiffness = impedances[i]
+        v1 = motion_lyapunov(dx, dx_dot, kp[i])
+        v1_dot = motion_lyapunov_rate(dx_dot, kv[i])
+        out["V1"][i] = v1
+        out["V1_dot"][i] = v1_dot
+        out["V2"][i] = v1 + energy(dxt, dxt_dot, inertia, stiffness)
+        out["V2_dot"][i] = v1_dot - dissipation(dxt_dot, damping)
+        out["V2_dot_26"][i] = v1_dot + float(dxt_dot @ (np.asarray(wrench_errors[i])
+                                                        - damping @ dxt_dot))
+    do, do_dot = external_errors
+    inertia_o, damping_o, stiffness_o = external_impedance
+    out["V3"] = np.array([out["V2"].sum() + energy(do, do_dot, inertia_o, stiffness_o)])
+    out["V3_dot"] = np.array([out["V2_dot"].sum() - dissipation(do_dot, damping_o)])
+    return out
+
+
+def _matrix(gain) -> np.ndarray:
+    """A 6 x 6 matrix from a diagonal (6) or a matrix."""
+    gain = np.asarray(gain, dtype=float)
+    return np.diag(gain) if gain.ndim == 1 else gain.copy()
+
+
+class LyapunovMonitor(LeafSystem):
+    """V₁, V₂ of every arm and V₃ of the cascade, with their rates as the paper writes them.
+
+    .. pydrake_system::
+
+        name: LyapunovMonitor
+        input_ports:
+        - <arm>_state (one per arm)
+        - <arm>_reference_motion (one per arm)
+        - <arm>_desired_motion (one per arm)
+        - wrench_split
+        - desired_internal_wrenches
+        - force_commanded_motion
+        - desired_object_motion
+        output_ports:
+        - V1
+        - V1_dot
+        - V2
+        - V2_dot
+        - V2_dot_26
+        - V3
+        - V3_dot
+
+    ``<arm>_state`` [q_i; q̇_i] (12); ``<arm>_reference_motion`` x_ir and ``<arm>_desired_motion``
+    x_id (24 each); ``wrench_split`` the internal wrench estimator's [h_I1; …; h_In; h_o] (6n + 6);
+    ``desired_internal_wrenches`` h_Iid of every arm (6n); ``force_commanded_motion`` x_oc moved
+    into the surface and ``desired_object_motion`` x_od (24 each). V1, V1_dot, V2, V2_dot and
+    V2_dot_26 have one entry per arm, V3 and V3_dot one (the module docstring gives each).
+    Stateless: every output is computed from the inputs when evaluated (by the loggers).
+
+    ``arms``: (name, :class:`~drake_coop.arm_model.ArmModel`) per arm; ``kp``, ``kv``: per arm
+    K_p, K_v (diagonals or 6 x 6); ``impedances``: per arm (D_i, B_i, S_i);
+    ``external_impedance``: (D_o, B_o − ΣB_env, S_o − ΣS_env).
+    """
+
+    def __init__(self, arms, *, kp, kv, impedances, external_impedance,
+                 name: str = "lyapunov_monitor"):
+        super().__init__()
+        self.set_name(name)
+        count = len(arms)
+        self._count = count
+        self._models = [model for _, model in arms]
+        self._kp = [_matrix(k) for k in kp]
+        self._kv = [_matrix(k) for k in kv]
+        self._impedances = [tuple(_matrix(m) for m in stage) for stage in impedances]
+        self._external = tuple(_matrix(m) for m in external_impedance)
+        if not (len(self._kp) == len(self._kv) == len(self._impedances) == count):
+            raise ValueError(f"{name}: kp, kv and impedances need one entry per arm ({count})")
+        self._states, self._references, self._desired, self._arm_contexts = [], [], [], []
+        for arm_name, model in arms:
+            state = self.DeclareVectorInputPort(f"{arm_name}_state", 2 * model.num_joints)
+            self._states.append(state)
+            self._references.append(
+                self.DeclareVectorInputPort(f"{arm_name}_reference_motion", MOTION_SIZE))
+            self._desired.append(
+                self.DeclareVectorInputPort(f"{arm_name}_desired_motion", MOTION_SIZE))
+            self._arm_contexts.append(model.declare_arm_context(self, state))
+        self._wrench_split = self.DeclareVectorInputPort("wrench_split",
+                                                         SPATIAL_SIZE * (count + 1))
+        self._desired_internal = self.DeclareVectorInputPort("desired_internal_wrenches",
+                                                             SPATIAL_SIZE * count)
+        self._commanded = self.DeclareVectorInputPort("force_commanded_motion", MOTION_SIZE)
+        self._object = self.DeclareVectorInputPort("desired_object_motion", MOTION_SIZE)
+        self._values = self.DeclareCacheEntry(
+            description="V1, V2, V3 and their rates",
+            value_producer=ValueProducer(allocate=lambda: AbstractValue.Make({}),
+                                         calc=self._calc_values),
+            prerequisites_of_calc={self.all_input_ports_ticket()})
+        for output in OUTPUTS:
+            size = count if output in PER_ARM_OUTPUTS else 1
+            self.DeclareVectorOutputPort(
+                output, BasicVector(size), self._output_calc(output),
+                prerequisites_of_calc={self._values.ticket()})
+
+    def _output_calc(self, output: str):
+        def calc(context, vector):
+            vector.SetFromVector(self._values.Eval(context)[output])
+        return calc
+
+    def errors(self, context):
+        """(motion, internal, wrench, external) errors at ``context``, as
+        :func:`lyapunov_values` takes them."""
+        motion, internal, wrench = [], [], []
+        split = self._wrench_split.Eval(context)
+        desired_internal = self._desired_internal.Eval(context)
+        for i, model in enumerate(self._models):
+            arm_context = self._arm_contexts[i].Eval(context)
+            q_dot = self._states[i].Eval(context)[model.num_joints:]
+            X = model.tool_pose_matrix(arm_context)
+            twist = model.jacobian(arm_context) @ q_dot
+            reference = self._references[i].Eval(context)
+            motion.append(pose_errors(reference, X[:, 3], X[:, :3], twist))
+            internal.append(pose_errors(self._desired[i].Eval(context), *follower_of(reference)))
+            part = slice(SPATIAL_SIZE * i, SPATIAL_SIZE * (i + 1))
+            wrench.append(split[part] - desired_internal[part])
+        external = pose_errors(self._commanded.Eval(context),
+                               *follower_of(self._object.Eval(context)))
+        return motion, internal, wrench, external
+
+    def _calc_values(self, context, value) -> None:
+        value.set_value(lyapunov_values(
+            *self.errors(context), kp=self._kp, kv=self._kv, impedances=self._impedances,
+            external_impedance=self._external))
+
+
+def add_lyapunov_monitor(builder, cell, parts, commands, name: str = "lyapunov_monitor"):
+    """Add a :class:`LyapunovMonitor` to ``builder``, wired to the HeckCascade ``parts`` (a
+    :class:`~drake_coop.diagrams.controllers.ControllerParts`) on ``cell``; returns it.
+
+    The parameters come from the stages' default contexts: K_p, K_v of each
+    ``<arm>/motion_controller``, (D_i, B_i, S_i) of each ``<arm>/internal_impedance``,
+    (D_o, B_o − ΣB_env, S_o − ΣS_env) of ``external_impedance``. ValueError if ``parts`` lack
+    any of those stages (a controller other than the paper's cascade).
+    """
+    stages, signals = parts.stages, parts.signals
+    arms = cell.model.arms
+    needed = ["external_impedance", "estimator"] + [
+        f"{arm.name}/{role}" for arm in arms
+        for role in ("motion_controller", "internal_impedance")]
+    missing = [role for role in needed if role not in stages]
+    if missing:
+        raise ValueError(f"the Lyapunov monitor needs the paper's cascade; these stages are "
+                         f"missing: {missing}")
+    kp, kv, impedances = [], [], []
+    for arm in arms:
+        controller = stages[f"{arm.name}/motion_controller"]
+        gains = controller.gains(controller.CreateDefaultContext())
+        kp.append(gains[0])
+        kv.append(gains[1])
+        stage = stages[f"{arm.name}/internal_impedance"]
+        impedances.append(stage.impedance(stage.CreateDefaultContext()))
+    external = stages["external_impedance"]
+    monitor = builder.AddSystem(LyapunovMonitor(
+        [(arm.name, arm.model) for arm in arms], kp=kp, kv=kv, impedances=impedances,
+        external_impedance=external.impedance(external.CreateDefaultContext()), name=name))
+    for i, arm in enumerate(arms):
+        builder.Connect(cell.arm_state_output_port(i), monitor.GetInputPort(f"{arm.name}_state"))
+        builder.Connect(signals[f"{arm.name}/reference_motion"],
+                        monitor.GetInputPort(f"{arm.name}_reference_motion"))
+        builder.Connect(signals[f"{arm.name}/desired_motion"],
+                        monitor.GetInputPort(f"{arm.name}_desired_motion"))
+    builder.Connect(stages["estimator"].GetOutputPort("wrench_split"),
+                    monitor.GetInputPort("wrench_split"))
+    builder.Connect(commands.desired_internal_wrenches,
+                    monitor.GetInputPort("desired_internal_wrenches"))
+    builder.Connect(signals["force_commanded_motion"],
+                    monitor.GetInputPort("force_commanded_motion"))
+    builder.Connect(signals["desired_object_motion"],
+                    monitor.GetInputPort("desired_object_motion"))
+    return monitor
