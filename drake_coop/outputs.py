@@ -258,7 +258,7 @@ def write_run_data(result: RunResult, folder: Path) -> None:
 
 def write_manifest(folder: Path, kind: str) -> dict:
     """Write ``folder``'s ``manifest.json`` (the module docstring), listing every file in it."""
-    manifest = {"drake_coop": _version(), "kind": kind,
+    manifest = {"drake_coop": package_version(), "kind": kind,
                 "created": datetime.now(UTC).isoformat(timespec="seconds"),
                 "files": sorted(path.relative_to(folder).as_posix()
                                 for path in folder.rglob("*") if not path.is_dir()
@@ -555,7 +555,7 @@ def _remove_stale_lock(path: Path) -> None:
     try:
         fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
         pid = os.pread(descriptor, 32, 0).decode().strip()
-        if pid.isdigit() and not _alive(int(pid)) and _same_file(descriptor, path):
+        if pid.isdigit() and not _alive(int(pid)) and same_file(descriptor, path):
             path.unlink()
     except (BlockingIOError, UnicodeDecodeError):
         pass
@@ -563,7 +563,7 @@ def _remove_stale_lock(path: Path) -> None:
         os.close(descriptor)
 
 
-def _same_file(descriptor: int, path: Path) -> bool:
+def same_file(descriptor: int, path: Path) -> bool:
     """Whether ``path`` still names the file open as ``descriptor``."""
     try:
         named = os.stat(path, follow_symlinks=False)
@@ -604,7 +604,7 @@ class _Lock:
             except BaseException:
                 os.close(descriptor)
                 raise
-            if _same_file(descriptor, path):
+            if same_file(descriptor, path):
                 break
             os.close(descriptor)  # released and removed by its holder meanwhile: again
         os.ftruncate(descriptor, 0)
@@ -616,7 +616,7 @@ class _Lock:
             return
         descriptor, self._descriptor = self._descriptor, None
         try:
-            if _same_file(descriptor, self.path):
+            if same_file(descriptor, self.path):
                 self.path.unlink()
         except OSError:
             pass
@@ -704,7 +704,7 @@ def _fsync_folder(folder: Path) -> None:
             os.close(descriptor)
 
 
-def _version() -> str:
+def package_version() -> str:
     try:
         return importlib.metadata.version("drake_coop")
     except importlib.metadata.PackageNotFoundError:

@@ -84,7 +84,6 @@ import csv
 import dataclasses as dc
 import fcntl
 import hashlib
-import importlib.metadata
 import io
 import itertools
 import json
@@ -110,6 +109,13 @@ from pydrake.common.yaml import yaml_dump, yaml_load_data
 from drake_coop.config_file import read_config_text, show
 from drake_coop.diagrams.controllers import controller_name, controller_names, default_config
 from drake_coop.errors import ConfigError, OutputError
+from drake_coop.outputs import (
+    package_version,
+    prepare_output,
+    read_manifest,
+    same_file,
+    write_run_data,
+)
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
 
 RUNS_CSV = "runs.csv"
@@ -674,7 +680,6 @@ def run_task(scenario_text: str, figures: bool = True, die_marker: str | None = 
         os._exit(70)
     start = time.perf_counter()
     from drake_coop import figures as run_figures
-    from drake_coop.outputs import write_run_data
     from drake_coop.run import run_scenario
 
     def diagnosis(summary: dict) -> dict:
@@ -855,7 +860,7 @@ class SweepFolder:
 
     def write_manifest(self) -> None:
         """``manifest.json`` (drake_coop.outputs' format, kind "sweep"), listing every file."""
-        manifest = {"drake_coop": _version(), "kind": KIND, "created": self.created,
+        manifest = {"drake_coop": package_version(), "kind": KIND, "created": self.created,
                     "files": sorted(self.files), "sweep": self.record}
         _replace_text(self.path / MANIFEST, json.dumps(manifest, indent=2) + "\n")
 
@@ -867,7 +872,6 @@ class SweepFolder:
         """Record a finished run: its files listed in the manifest, its run folder written
         (drake_coop.outputs), then its row appended to runs.csv and synced. Returns what went
         wrong writing the run folder (then also in the row's error), else None."""
-        from drake_coop.outputs import prepare_output
 
         folder = f"{RUNS_FOLDER}/{run.run_id}"
         self.add_files([f"{folder}/{name}" for name in (*files, MANIFEST)])
@@ -910,7 +914,7 @@ class SweepFolder:
             return
         lock, self._lock = self._lock, None
         try:
-            if _same_file(lock, self._lock_path):
+            if same_file(lock, self._lock_path):
                 self._lock_path.unlink()
         except OSError:
             pass
@@ -960,13 +964,6 @@ def _replace_text(path: Path, text: str) -> None:
             temporary.unlink()
 
 
-def _version() -> str:
-    try:
-        return importlib.metadata.version("drake_coop")
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
-
-
 def _resolve_target(out_dir: Path | str, option: str) -> Path:
     """``out_dir`` absolute, its parent resolved; refuses the filesystem root, the working
     directory, the home directory, a folder containing either, and a path below a file."""
@@ -991,7 +988,6 @@ def _inspect(path: Path, option: str) -> tuple[str, dict | None]:
     """What ``path`` is: "new" (missing or empty), "sweep" (a sweep folder: its manifest) or
     "result" (a run or comparison folder of drake_coop.outputs: its manifest); refuses anything
     else, and a drake-coop folder holding what drake-coop did not write."""
-    from drake_coop.outputs import read_manifest
 
     if path.is_symlink():
         raise ConfigError(f"{option}: is a symbolic link; name the folder itself, or a new one")
@@ -1098,21 +1094,12 @@ def _acquire_lock(target: Path, option: str) -> tuple[int, Path]:
             os.close(descriptor)
             raise ConfigError(f"{option}: another drake-coop process (pid {pid}) is writing "
                               f"it") from None
-        if _same_file(descriptor, path):
+        if same_file(descriptor, path):
             break
         os.close(descriptor)  # released and removed by its holder meanwhile: again
     os.ftruncate(descriptor, 0)
     os.pwrite(descriptor, f"{os.getpid()}\n".encode(), 0)
     return descriptor, path
-
-
-def _same_file(descriptor: int, path: Path) -> bool:
-    try:
-        named = os.stat(path, follow_symlinks=False)
-    except FileNotFoundError:
-        return False
-    held = os.fstat(descriptor)
-    return (named.st_dev, named.st_ino) == (held.st_dev, held.st_ino)
 
 
 # ---------------------------------------------------------------------------------------------
