@@ -37,8 +37,11 @@ class Acceptance:
     The paper's Section VI claims: motion errors converge, the internal force error converges,
     the contact force reaches its command. As numbers: the object within ``position_m`` and
     ``orientation_rad`` of its commanded pose in both phases; each arm's internal force within
-    ``internal_force_fraction`` of the commanded squeeze, the *total* internal force
-    ``task.squeeze_force`` (at least ``internal_force_floor_N``); in the contact phase the
+    ``internal_force_fraction`` of *its own* commanded share of the squeeze (at least
+    ``internal_force_floor_N``; it used to be a fraction of the total squeeze, 2 % of each
+    arm's share with two arms, 3 % with three), and each arm's internal moment within the same
+    fraction of its share times the ball's radius, the moment the share makes at the grasp's
+    lever (at least ``internal_moment_floor_Nm``; it was not bounded); in the contact phase the
     contact force within ``contact_force_fraction`` of its command (at least
     ``contact_force_floor_N``), sample by sample over the whole window.
     """
@@ -47,6 +50,7 @@ class Acceptance:
     orientation_rad: float = 1e-3
     internal_force_fraction: float = 0.01
     internal_force_floor_N: float = 0.01
+    internal_moment_floor_Nm: float = 0.001
     contact_force_fraction: float = 0.02
     contact_force_floor_N: float = 0.05
 
@@ -162,6 +166,10 @@ def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
                 _largest_norm(_arm_part(internal_error[window], i)[:, ANGULAR])
                 for i in range(len(arms))],
             "internal_force_commanded_N": float(desired_force[window].min()),
+            "internal_force_commanded_per_arm_N": [
+                float(np.linalg.norm(_arm_part(logs["desired_internal_wrenches"][window], i)
+                                     [:, LINEAR], axis=1).min()) for i in range(len(arms))],
+            "internal_moment_lever_m": scenario.plant.ball.radius,
             "contact_force_N": float(actual[window].max()),
             "contact_force_min_N": float(actual[window].min()),
             "contact_force_commanded_N": float(commanded[window].max()),
@@ -179,7 +187,8 @@ def unreached_commands(scenario: Scenario, phase: str, window_start: float) -> l
     ``window_start`` (a run too short for its task, a squeeze ramped up until the end of the
     motion): their final values were never commanded there, so they cannot have been met."""
     task = scenario.task
-    ramps = {"internal_force": (task.squeeze_force, task.squeeze_end)}
+    ramps = {"internal_force": (task.squeeze_force, task.squeeze_end),
+             "internal_moment": (task.squeeze_force, task.squeeze_end)}
     if phase == "contact":
         ramps["contact_force"] = (task.contact_force, task.contact_end)
     return [name for name, (value, end) in ramps.items()
@@ -194,13 +203,19 @@ def phase_verdicts(figures: dict, phase: str, acceptance: Acceptance = ACCEPTANC
     its end, where no force is commanded). A command in ``unreached`` (still ramping over the
     window, :func:`unreached_commands`) is not met, whatever its error.
     """
-    squeeze_tolerance = max(acceptance.internal_force_fraction
-                            * figures["internal_force_commanded_N"],
-                            acceptance.internal_force_floor_N)
+    fraction = acceptance.internal_force_fraction
+    shares = figures["internal_force_commanded_per_arm_N"]
+    force_tolerances = [max(fraction * share, acceptance.internal_force_floor_N)
+                        for share in shares]
+    moment_tolerances = [max(fraction * share * figures["internal_moment_lever_m"],
+                             acceptance.internal_moment_floor_Nm) for share in shares]
     verdicts = {
         "object_position": figures["object_position_error_m"] < acceptance.position_m,
         "object_orientation": figures["object_orientation_error_rad"] < acceptance.orientation_rad,
-        "internal_force": max(figures["internal_force_error_N"]) < squeeze_tolerance,
+        "internal_force": all(error < tolerance for error, tolerance in zip(
+            figures["internal_force_error_N"], force_tolerances, strict=True)),
+        "internal_moment": all(error < tolerance for error, tolerance in zip(
+            figures["internal_moment_error_Nm"], moment_tolerances, strict=True)),
     }
     if phase == "contact":
         tolerance = max(acceptance.contact_force_fraction * figures["contact_force_commanded_N"],

@@ -70,7 +70,8 @@ SUMMARY_KEYS = {"controller", "arms", "controller_rate_hz", "status", "error", "
 PHASE_KEYS = {"window_s", "object_position_error_m", "object_orientation_error_rad",
               "internal_force_error_N", "internal_moment_error_Nm", "internal_force_commanded_N",
               "contact_force_N", "contact_force_min_N", "contact_force_commanded_N",
-              "contact_force_error_N", "verdicts", "unreached_commands"}
+              "contact_force_error_N", "verdicts", "unreached_commands",
+              "internal_force_commanded_per_arm_N", "internal_moment_lever_m"}
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
@@ -117,10 +118,15 @@ def test_verdicts_are_true_to_the_logs(paper_runs, name):
         arms = internal_error.shape[1] // 6
         force_errors = [np.linalg.norm(internal_error[window, 6 * i:6 * i + 3], axis=1).max()
                         for i in range(arms)]
+        moment_errors = [np.linalg.norm(internal_error[window, 6 * i + 3:6 * i + 6], axis=1).max()
+                         for i in range(arms)]
+        share = squeeze / arms  # each hand's share of the paper's symmetric squeeze
+        radius = scenario.plant.ball.radius
         expected = {
             "object_position": position_error[window].max() < ACCEPTANCE.position_m,
             "object_orientation": rotation_error[window].max() < ACCEPTANCE.orientation_rad,
-            "internal_force": max(force_errors) < max(0.01 * squeeze, 0.01),
+            "internal_force": max(force_errors) < max(0.01 * share, 0.01),
+            "internal_moment": max(moment_errors) < max(0.01 * share * radius, 0.001),
         }
         if phase == "contact":
             tolerance = max(0.02 * force_command[window].max(), 0.05)

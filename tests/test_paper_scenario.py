@@ -26,7 +26,10 @@ def _assert_meets_acceptance(result, contact_force: float, squeeze: float):
         figures = summary[phase]
         assert figures["object_position_error_m"] < 1e-3, phase
         assert figures["object_orientation_error_rad"] < 1e-3, phase
-        assert max(figures["internal_force_error_N"]) < 0.01 * squeeze, phase
+        share = squeeze / len(figures["internal_force_error_N"])  # each arm's own share
+        assert max(figures["internal_force_error_N"]) < 0.01 * share, phase
+        radius = result.scenario.plant.ball.radius
+        assert max(figures["internal_moment_error_Nm"]) < 0.01 * share * radius, phase
     contact = summary["contact"]
     assert contact["contact_force_commanded_N"] == pytest.approx(contact_force)
     assert abs(contact["contact_force_min_N"] - contact_force) < 0.02 * contact_force
