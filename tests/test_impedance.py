@@ -373,3 +373,22 @@ def test_orientation_errors_beyond_the_limit_are_refused_with_the_angle():
         else:
             with pytest.raises(OrientationErrorTooLarge, match=f"{angle:.1f}°"):
                 follower_acceleration(leader, follower, np.eye(6), np.eye(6), np.eye(6))
+
+
+
+def test_the_singular_L_path_on_its_own():
+    """The test above meets the 60° guard first (its message mentions 90° too), so the law's own
+    singular-L branch is tested here: the compiled solve of L x = b is exact just below 90°, and
+    the error for its status names L at the angle, not the guard."""
+    from drake_coop.impedance import LAW_L_SINGULAR, law_failure
+
+    rhs = np.array([0.3, -0.2, 0.1])
+    for angle in (89.0, 45.0):
+        Q = drake_rotation(np.radians(angle) * np.array([1.0, 0.0, 0.0]))
+        out = np.empty(3)
+        assert solve_L(Q, float(np.trace(Q)), rhs, out)
+        L = 0.5 * (np.trace(Q) * np.eye(3) - Q.T)
+        np.testing.assert_allclose(L @ out, rhs, atol=1e-12)
+    error = law_failure(LAW_L_SINGULAR, drake_rotation([0.5 * np.pi, 0.0, 0.0]), np.eye(3))
+    assert "the angle/axis matrix L is singular at an orientation error of 90.0°" in str(error)
+    assert "60" not in str(error)
