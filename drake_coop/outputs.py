@@ -43,10 +43,12 @@ Beside a target ``PARENT/NAME`` a run keeps, each recognizable by its name and i
 
 * ``.NAME.drake-coop.lock``: its lock (``fcntl.flock``), holding its pid; a second run on the
   target is refused while it is held;
-* ``.NAME.staging-PID-XXXXXXXX/``: the staging folder (the new ``NAME/`` and the marker
+* ``.NAME.staging-PID-RANDOM/``: the staging folder (the new ``NAME/`` and the marker
   ``.drake-coop-staging``);
-* ``.NAME.old-PID-XXXXXXXX/``: during the swap, the old folder (``NAME/`` and the marker
-  ``.drake-coop-old``).
+* ``.NAME.old-PID-RANDOM/``: during the swap, the old folder (``NAME/`` and the marker
+  ``.drake-coop-old``)
+
+(PID the owner's process id, RANDOM eight random characters, as ``tempfile.mkdtemp`` makes them).
 
 Closing the target (``with``, :meth:`OutputTarget.close`) removes them; :func:`cleanup_on_signals`
 turns SIGTERM and SIGHUP into ``SystemExit`` so that this cleanup runs. What a process killed
@@ -113,7 +115,7 @@ def prepare_output(out_dir: Path | str, overwrite: bool = False,
     created = _make_parents(path.parent, given)
     lock = None
     try:
-        lock = _Lock.acquire(path, given)
+        lock = FolderLock.acquire(path, f"--out {given}")
         _sweep(path.parent, own=path.name)
         _inspect(path, given, overwrite)  # again: another run may have written it meanwhile
         wrapper = _make_temporary(path, "staging", given)
@@ -132,7 +134,7 @@ class OutputTarget:
     :meth:`write_with` (any files) fills it and swaps it into place at :attr:`path`.
     """
 
-    def __init__(self, path: Path, given: str, kind: str, overwrite: bool, lock: "_Lock",
+    def __init__(self, path: Path, given: str, kind: str, overwrite: bool, lock: "FolderLock",
                  wrapper: Path, created: list[Path]):
         self.path = path            #: the target, its parent folder resolved
         self.kind = kind            #: "run" or "comparison", for the manifest
@@ -450,7 +452,7 @@ def _remove_created(created: list[Path]) -> None:
 
 
 def _make_temporary(path: Path, role: str, given: str) -> Path:
-    """``.NAME.<role>-PID-XXXXXXXX/`` beside ``path``, with its marker and (for the staging
+    """``.NAME.<role>-PID-RANDOM/`` beside ``path``, with its marker and (for the staging
     folder) the empty ``NAME/`` in it, created with the user's permissions, into which a probe
     file is written and synced: ConfigError naming the parent folder if that cannot be done."""
     parent = path.parent
@@ -555,7 +557,7 @@ def _remove_stale_lock(path: Path) -> None:
     try:
         fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
         pid = os.pread(descriptor, 32, 0).decode().strip()
-        if pid.isdigit() and not _alive(int(pid)) and same_file(descriptor, path):
+        if pid.isdigit() and not _alive(int(pid)) and _same_file(descriptor, path):
             path.unlink()
     except (BlockingIOError, UnicodeDecodeError):
         pass
@@ -563,7 +565,7 @@ def _remove_stale_lock(path: Path) -> None:
         os.close(descriptor)
 
 
-def same_file(descriptor: int, path: Path) -> bool:
+def _same_file(descriptor: int, path: Path) -> bool:
     """Whether ``path`` still names the file open as ``descriptor``."""
     try:
         named = os.stat(path, follow_symlinks=False)
@@ -573,8 +575,9 @@ def same_file(descriptor: int, path: Path) -> bool:
     return (named.st_dev, named.st_ino) == (held.st_dev, held.st_ino)
 
 
-class _Lock:
-    """An exclusive ``flock`` on ``PARENT/.NAME.drake-coop.lock``, which holds the pid.
+class FolderLock:
+    """An exclusive ``flock`` on ``PARENT/.NAME.drake-coop.lock``, which holds the pid: the
+    lock of a result folder (a run's, a comparison's, a sweep's, :mod:`drake_coop.sweep`).
 
     The file is removed on release, while still locked; so whoever acquires it checks that the
     path still names the file it locked, and starts over if not.
@@ -585,13 +588,15 @@ class _Lock:
         self._descriptor: int | None = descriptor
 
     @classmethod
-    def acquire(cls, target: Path, given: str) -> "_Lock":
+    def acquire(cls, target: Path, label: str) -> "FolderLock":
+        """Lock ``target``; ConfigError, starting with ``label`` (e.g. ``--out DIR``), if its
+        parent cannot be written or another process holds the lock."""
         path = target.parent / f".{target.name}.drake-coop.lock"
         while True:
             try:
                 descriptor = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
             except OSError as error:
-                raise ConfigError(f"--out {given}: cannot write in {target.parent} "
+                raise ConfigError(f"{label}: cannot write in {target.parent} "
                                   f"({error.strerror}); name a folder you can write to") \
                     from error
             try:
@@ -599,12 +604,12 @@ class _Lock:
             except BlockingIOError:
                 pid = os.pread(descriptor, 32, 0).decode(errors="replace").strip() or "unknown"
                 os.close(descriptor)
-                raise ConfigError(f"--out {given}: another drake-coop run (pid {pid}) is "
+                raise ConfigError(f"{label}: another drake-coop run (pid {pid}) is "
                                   f"writing it") from None
             except BaseException:
                 os.close(descriptor)
                 raise
-            if same_file(descriptor, path):
+            if _same_file(descriptor, path):
                 break
             os.close(descriptor)  # released and removed by its holder meanwhile: again
         os.ftruncate(descriptor, 0)
@@ -616,7 +621,7 @@ class _Lock:
             return
         descriptor, self._descriptor = self._descriptor, None
         try:
-            if same_file(descriptor, self.path):
+            if _same_file(descriptor, self.path):
                 self.path.unlink()
         except OSError:
             pass

@@ -82,7 +82,6 @@ import contextlib
 import copy
 import csv
 import dataclasses as dc
-import fcntl
 import hashlib
 import io
 import itertools
@@ -110,10 +109,10 @@ from drake_coop.config_file import read_config_text, show
 from drake_coop.diagrams.controllers import controller_name, controller_names, default_config
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.outputs import (
+    FolderLock,
     package_version,
     prepare_output,
     read_manifest,
-    same_file,
     write_run_data,
 )
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
@@ -760,11 +759,10 @@ class SweepFolder:
     """The sweep folder ``DIR``, checked and locked (see the module docstring): what is done
     (``runs.csv``), what it holds (the manifest's files), and how a finished run is recorded."""
 
-    def __init__(self, path: Path, given: str, lock: int, lock_path: Path):
+    def __init__(self, path: Path, given: str, lock: FolderLock):
         self.path = path
         self.given = given
         self._lock = lock
-        self._lock_path = lock_path
         self.files: set[str] = set()
         self.record: dict = {}
         self.created = datetime.now(UTC).isoformat(timespec="seconds")
@@ -803,8 +801,7 @@ class SweepFolder:
                 raise ConfigError(f"{option} {given}: cannot create the folder "
                                   f"{created[-1]} ({error.strerror}); name a folder you can "
                                   f"write to") from None
-        lock, lock_path = _acquire_lock(path, f"{option} {given}")
-        folder = cls(path, given, lock, lock_path)
+        folder = cls(path, given, FolderLock.acquire(path, f"{option} {given}"))
         try:
             state, manifest = _inspect(path, f"{option} {given}")  # again, under the lock
             if sweep is None:
@@ -913,13 +910,7 @@ class SweepFolder:
         if self._lock is None:
             return
         lock, self._lock = self._lock, None
-        try:
-            if same_file(lock, self._lock_path):
-                self._lock_path.unlink()
-        except OSError:
-            pass
-        finally:
-            os.close(lock)
+        lock.release()
         for created in sorted(self._created, key=lambda folder: len(folder.parts),
                               reverse=True):
             with contextlib.suppress(OSError):
@@ -1074,32 +1065,6 @@ def _remove_listed(folder: Path, files: list[str]) -> None:
     for parent in sorted(parents, key=lambda parent: len(parent.parts), reverse=True):
         with contextlib.suppress(OSError):
             (folder / parent).rmdir()
-
-
-def _acquire_lock(target: Path, option: str) -> tuple[int, Path]:
-    """The exclusive ``flock`` of ``PARENT/.NAME.drake-coop.lock`` that drake_coop.outputs
-    takes for a result folder (so neither a run nor another sweep writes here meanwhile),
-    holding this pid."""
-    path = target.parent / f".{target.name}.drake-coop.lock"
-    while True:
-        try:
-            descriptor = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
-        except OSError as error:
-            raise ConfigError(f"{option}: cannot write in {target.parent} ({error.strerror}); "
-                              f"name a folder you can write to") from None
-        try:
-            fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            pid = os.pread(descriptor, 32, 0).decode(errors="replace").strip() or "unknown"
-            os.close(descriptor)
-            raise ConfigError(f"{option}: another drake-coop process (pid {pid}) is writing "
-                              f"it") from None
-        if same_file(descriptor, path):
-            break
-        os.close(descriptor)  # released and removed by its holder meanwhile: again
-    os.ftruncate(descriptor, 0)
-    os.pwrite(descriptor, f"{os.getpid()}\n".encode(), 0)
-    return descriptor, path
 
 
 # ---------------------------------------------------------------------------------------------
