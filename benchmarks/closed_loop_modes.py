@@ -13,34 +13,19 @@ import argparse
 
 import numpy as np
 from matplotlib.figure import Figure
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from drake_coop.analysis import closed_loop_multipliers, continuous_poles, find_mode
+from drake_coop.analysis import find_mode
 from drake_coop.diagrams.controllers.heck_cascade import designed_modes
-from drake_coop.diagrams.scenario_diagram import build_diagram
-from drake_coop.integration import resolve_simulator_config
+from drake_coop.run import closed_loop_poles
 from drake_coop.scenario import Scenario
-
-
-def poles_at(time: float) -> np.ndarray:
-    scenario = Scenario()
-    built = build_diagram(scenario)
-    period = built.controller.period
-    config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator)
-    simulator = Simulator(built.diagram)
-    ApplySimulatorConfig(config, simulator)
-    simulator.Initialize()
-    if time > 0:
-        simulator.AdvanceTo(time)
-    multipliers = closed_loop_multipliers(built.diagram, simulator.get_context(), period, config)
-    return continuous_poles(multipliers, period)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--figure", help="save the s-plane figure here")
     args = parser.parse_args()
-    instants = {"initial hold (t = 0)": poles_at(0.0), "in contact (t = 1 s)": poles_at(1.0)}
+    instants = {"initial hold (t = 0)": closed_loop_poles(Scenario()),
+                "in contact (t = 1 s)": closed_loop_poles(Scenario(), 1.0)}
     print("| mode | designed ω (rad/s), ζ | " + " | ".join(
         f"{name}: ω, ζ" for name in instants) + " |")
     print("| --- | --- | " + " | ".join("---" for _ in instants) + " |")

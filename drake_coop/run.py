@@ -22,7 +22,12 @@ from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_dump, yaml_load_data
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
-from drake_coop.analysis import closed_loop_multipliers, initial_spectral_radius, spectral_radius
+from drake_coop.analysis import (
+    closed_loop_multipliers,
+    continuous_poles,
+    initial_spectral_radius,
+    spectral_radius,
+)
 from drake_coop.config_file import show
 from drake_coop.diagrams.controllers import controller_name, default_config
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram, derived_signals
@@ -250,6 +255,22 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
             f"{', the ball on the surface' if on_surface else ''}): one-tick spectral radius "
             f"{radius:.4f}, must be {_bound(built)}", "end of motion", radius)
     return radius
+
+
+def closed_loop_poles(scenario: Scenario, time: float = 0.0) -> np.ndarray:
+    """The sampled loop's modes as continuous-time poles s = ln μ / T (rad/s,
+    :func:`drake_coop.analysis.continuous_poles`), linearized along ``scenario``'s own run at
+    ``time`` (0: the initial hold)."""
+    built = build_diagram(scenario)
+    period = built.controller.period
+    config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator)
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(config, simulator)
+    simulator.Initialize()
+    if time > 0:
+        simulator.AdvanceTo(time)
+    return continuous_poles(closed_loop_multipliers(built.diagram, simulator.get_context(),
+                                                    period, config), period)
 
 
 def held_radius(built: ScenarioDiagram, X_WO) -> float:

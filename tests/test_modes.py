@@ -3,18 +3,10 @@ the motion error dynamics (10), the internal impedance (23)–(24), the external
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from drake_coop.analysis import (
-    DesignedMode,
-    closed_loop_multipliers,
-    continuous_poles,
-    find_mode,
-    pole_pairs,
-)
+from drake_coop.analysis import DesignedMode, find_mode, pole_pairs
 from drake_coop.diagrams.controllers.heck_cascade import designed_modes
-from drake_coop.diagrams.scenario_diagram import build_diagram
-from drake_coop.integration import resolve_simulator_config
+from drake_coop.run import closed_loop_poles
 from drake_coop.scenario import Scenario
 
 
@@ -31,15 +23,7 @@ def test_pole_pairs_recover_a_pair_and_a_split_double_pole():
 
 @pytest.fixture(scope="module")
 def initial_poles():
-    scenario = Scenario()
-    built = build_diagram(scenario)
-    period = built.controller.period
-    config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator)
-    simulator = Simulator(built.diagram)
-    ApplySimulatorConfig(config, simulator)
-    simulator.Initialize()
-    multipliers = closed_loop_multipliers(built.diagram, simulator.get_context(), period, config)
-    return continuous_poles(multipliers, period)
+    return closed_loop_poles(Scenario())
 
 
 def test_every_designed_mode_is_found_within_5_percent(initial_poles):
