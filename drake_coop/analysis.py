@@ -12,6 +12,16 @@ simulation over one period (one ``Simulator.AdvanceTo`` per state component), so
 everything in the diagram: the Python stages, the sensors, the integrator. Redundant coordinates
 (the ball's unit quaternion, the rotation matrices in the impedance states) add multipliers of
 exactly 1 that carry no dynamics; :func:`spectral_radius` leaves those out.
+
+How one period is taken. Under the fixed-step semi-explicit Euler every cell runs with, a period
+is the diagram's periodic discrete update at its start followed by m integration steps with the
+updated (held) discrete state, and :func:`closed_loop_multipliers` takes exactly those steps
+itself (:func:`_advance_one_period`: Drake's ``EvalUniquePeriodicDiscreteUpdate``, then m times
+v ← v + h v̇, q ← q + h N(q) v, as ``SemiExplicitEulerIntegrator`` does), with no ``Simulator``:
+a ``Simulator.Initialize`` per state component cost more than the period itself (1.2 ms against
+1 ms, measured). Any other integrator, or a diagram whose periodic updates differ in period or
+offset, goes through a ``Simulator`` as before; ``tests/test_modes.py`` checks that both give the
+same multipliers.
 """
 
 import dataclasses as dc
@@ -23,6 +33,7 @@ from pydrake.systems.analysis import (
     Simulator,
     SimulatorConfig,
 )
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, Diagram
 
 #: Multipliers this close to exactly 1 are taken for redundant coordinates.
@@ -48,6 +59,22 @@ def _set_state_vector(context: Context, x: np.ndarray) -> None:
         offset += size
 
 
+def _set_changed_state(context: Context, x: np.ndarray, reference: np.ndarray | None) -> None:
+    """Set the state of ``context`` to ``x``, only the blocks (the continuous state, each
+    discrete group) where ``x`` differs from ``reference`` (all of them when it is None)."""
+    n = context.num_continuous_states()
+    if reference is None or not np.array_equal(x[:n], reference[:n]):
+        context.SetContinuousState(x[:n])
+    discrete = context.get_mutable_discrete_state()
+    offset = n
+    for group in range(discrete.num_groups()):
+        size = discrete.get_vector(group).size()
+        block = x[offset:offset + size]
+        if reference is None or not np.array_equal(block, reference[offset:offset + size]):
+            discrete.get_mutable_vector(group).SetFromVector(block)
+        offset += size
+
+
 def closed_loop_multipliers(diagram: Diagram, context: Context, period: float,
                             simulator_config: SimulatorConfig,
                             relative_step: float = 1e-7) -> np.ndarray:
@@ -56,10 +83,50 @@ def closed_loop_multipliers(diagram: Diagram, context: Context, period: float,
     ``context`` must hold the state just before a tick's discrete update (as a Simulator leaves
     it after ``AdvanceTo`` a tick time). Costs one simulated period per state component.
     """
+    x0 = _state_vector(context)
+    advance = _period_map(diagram, context, period, simulator_config)
+    f0 = advance(x0)
+    jacobian = np.empty((x0.size, x0.size))
+    for j in range(x0.size):
+        x = x0.copy()
+        step = relative_step * max(1.0, abs(x0[j]))
+        x[j] += step
+        jacobian[:, j] = (advance(x) - f0) / step
+    return np.linalg.eigvals(jacobian)
+
+
+def _period_map(diagram: Diagram, context: Context, period: float,
+                simulator_config: SimulatorConfig, use_simulator: bool = False):
+    """x -> the diagram's state one ``period`` after ``context`` started at state x (the state
+    vector of :func:`_state_vector`): by :func:`_advance_one_period` where it applies (see the
+    module docstring), else (or with ``use_simulator``) by a ``Simulator``."""
+    start = context.get_time()
+    substeps = _fixed_substeps(period, simulator_config)
+    if substeps and not use_simulator:
+        work = context.Clone()
+        plants = _continuous_plants(diagram)
+        try:
+            if plants is None:
+                raise RuntimeError("continuous state outside a MultibodyPlant")
+            diagram.EvalUniquePeriodicDiscreteUpdate(work)
+        except RuntimeError:  # periodic updates of different periods or offsets
+            substeps = 0
+        else:
+            def advance(x: np.ndarray) -> np.ndarray:
+                # Only what differs from ``context`` is set: the stages' caches that depend on
+                # neither (their parameters, an arm's kinematics) stay valid between columns.
+                work.SetTime(start)
+                _set_changed_state(work, x, x_reference)
+                _advance_one_period(diagram, plants, work, period / substeps, substeps)
+                after = _state_vector(work)
+                _set_changed_state(work, x_reference, None)
+                return after
+
+            x_reference = _state_vector(context)
+
+            return advance
     simulator = Simulator(diagram, diagram.CreateDefaultContext())
     ApplySimulatorConfig(simulator_config, simulator)
-    start = context.get_time()
-    x0 = _state_vector(context)
     params = InitializeParams(suppress_initialization_events=True)
 
     def advance(x: np.ndarray) -> np.ndarray:
@@ -70,14 +137,54 @@ def closed_loop_multipliers(diagram: Diagram, context: Context, period: float,
         simulator.AdvanceTo(start + period)
         return _state_vector(simulator.get_context())
 
-    f0 = advance(x0)
-    jacobian = np.empty((x0.size, x0.size))
-    for j in range(x0.size):
-        x = x0.copy()
-        step = relative_step * max(1.0, abs(x0[j]))
-        x[j] += step
-        jacobian[:, j] = (advance(x) - f0) / step
-    return np.linalg.eigvals(jacobian)
+    return advance
+
+
+def _fixed_substeps(period: float, simulator_config: SimulatorConfig) -> int:
+    """m when ``simulator_config`` is fixed-step semi-explicit Euler with period = m steps,
+    else 0."""
+    if (simulator_config.integration_scheme != "semi_explicit_euler"
+            or simulator_config.use_error_control or simulator_config.max_step_size <= 0.0):
+        return 0
+    substeps = round(period / simulator_config.max_step_size)
+    if substeps < 1 or abs(substeps * simulator_config.max_step_size - period) > 1e-12 * period:
+        return 0
+    return substeps
+
+
+def _continuous_plants(diagram: Diagram) -> list | None:
+    """The MultibodyPlants that hold all of ``diagram``'s continuous state, or None if some
+    other system has continuous state too (then :func:`_advance_one_period` does not apply)."""
+    plants = []
+    for system in diagram.GetSystems():
+        if system.num_continuous_states() == 0:
+            continue
+        if not isinstance(system, MultibodyPlant):
+            return None
+        plants.append(system)
+    return plants
+
+
+def _advance_one_period(diagram: Diagram, plants: list, context: Context, step: float,
+                        substeps: int) -> None:
+    """One control period of ``context`` in place: the periodic discrete update at its time,
+    then ``substeps`` semi-explicit Euler steps of ``step`` of the ``plants`` (Drake's
+    ``SemiExplicitEulerIntegrator``: v ← v + h v̇, then q ← q + h N(q) v with the new v)."""
+    updated = diagram.EvalUniquePeriodicDiscreteUpdate(context)
+    discrete = context.get_mutable_discrete_state()
+    for group in range(updated.num_groups()):
+        discrete.get_mutable_vector(group).SetFromVector(updated.get_vector(group).value())
+    start = context.get_time()
+    contexts = [plant.GetMyMutableContextFromRoot(context) for plant in plants]
+    for k in range(substeps):
+        vdot = diagram.EvalTimeDerivatives(context).get_generalized_velocity().CopyToVector()
+        velocities = context.get_continuous_state().get_generalized_velocity().CopyToVector()
+        context.SetTime(start + (k + 1) * step)
+        context.get_mutable_continuous_state().get_mutable_generalized_velocity().SetFromVector(
+            velocities + step * vdot)
+        for plant, plant_context in zip(plants, contexts):
+            qdot = plant.MapVelocityToQDot(plant_context, plant.GetVelocities(plant_context))
+            plant.SetPositions(plant_context, plant.GetPositions(plant_context) + step * qdot)
 
 
 def spectral_radius(multipliers: np.ndarray) -> float:
