@@ -21,6 +21,8 @@ matter. Every query takes that context. Outside a simulation (inverse kinematics
 given none.
 """
 
+import threading
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
@@ -187,3 +189,27 @@ class ArmModel:
         """D_i = (J_i M_i⁻¹ J_iᵀ)⁻¹, the inertia felt at the end-effector, eq. (22)."""
         J = self.jacobian(context)
         return np.linalg.inv(J @ np.linalg.solve(self.mass_matrix(context), J.T))
+
+
+_built = threading.local()
+
+
+def shared_arm_model(X_WB: RigidTransform, gravity: float = 9.81, torque_limits=None,
+                     link_mass_scale: float = 1.0) -> ArmModel:
+    """The :class:`ArmModel` of these arguments, built once per thread and then shared.
+
+    Parsing the arm's model file costs about 50 ms, twice per cell (the truth and, with model
+    errors, the belief), and every run of a process (notebooks, compare, sweep workers) builds
+    the same arms again. A model is immutable but for its offline context, which every caller
+    sets (:meth:`ArmModel.set_state`) right before it queries it; stages keep their own
+    contexts. One cache per thread, so that no two threads share an offline context.
+    """
+    limits = None if torque_limits is None else tuple(float(x) for x in torque_limits)
+    key = (tuple(RigidTransform(X_WB).GetAsMatrix34().ravel()), float(gravity), limits,
+           float(link_mass_scale))
+    cache = getattr(_built, "models", None)
+    if cache is None:
+        cache = _built.models = {}
+    if key not in cache:
+        cache[key] = ArmModel(RigidTransform(X_WB), gravity, torque_limits, link_mass_scale)
+    return cache[key]

@@ -52,7 +52,7 @@ from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 from pydrake.systems.primitives import Saturation
 
 from drake_coop import models
-from drake_coop.arm_model import ArmModel
+from drake_coop.arm_model import ArmModel, shared_arm_model
 from drake_coop.config import PlantConfig, grasp_damping, grasp_frame_pose, validate_plant_config
 from drake_coop.faults import (
     ActuationFaults,
@@ -229,8 +229,8 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
     if timed and (period is None or duration is None):
         raise ValueError("add_cell: sensor and drive faults need the control period and the "
                          "duration")
-    arm_models = [ArmModel(arm.base_pose.GetDeterministicValue(), config.gravity,
-                           arm.torque_limits_Nm) for arm in config.arms]
+    arm_models = [shared_arm_model(arm.base_pose.GetDeterministicValue(), config.gravity,
+                                   arm.torque_limits_Nm) for arm in config.arms]
     initial_state = solve_initial_state(config, arm_models)
 
     plant, scene_graph = AddMultibodyPlant(
@@ -311,8 +311,9 @@ def _cell_model(config: PlantConfig, errors: ModelErrors, arms: list[ArmHandles]
     for arm, arm_config, true in zip(believed.arms, config.arms, arms, strict=True):
         model = true.model
         if errors.link_mass_scale != 1.0:
-            model = ArmModel(true.model.X_WB, config.gravity, arm_config.torque_limits_Nm,
-                             link_mass_scale=errors.link_mass_scale)
+            model = shared_arm_model(true.model.X_WB, config.gravity,
+                                     arm_config.torque_limits_Nm,
+                                     link_mass_scale=errors.link_mass_scale)
         beliefs.append(ArmBelief(arm.name, model, grasp_frame_pose(arm),
                                  true.initial_positions))
     return CellModel(believed, beliefs, inertia * np.eye(3))
