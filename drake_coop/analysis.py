@@ -27,13 +27,13 @@ same multipliers.
 import dataclasses as dc
 
 import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import (
     ApplySimulatorConfig,
     InitializeParams,
     Simulator,
     SimulatorConfig,
 )
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, Diagram
 
 #: Multipliers this close to exactly 1 are taken for redundant coordinates.
@@ -182,7 +182,7 @@ def _advance_one_period(diagram: Diagram, plants: list, context: Context, step: 
         context.SetTime(start + (k + 1) * step)
         context.get_mutable_continuous_state().get_mutable_generalized_velocity().SetFromVector(
             velocities + step * vdot)
-        for plant, plant_context in zip(plants, contexts):
+        for plant, plant_context in zip(plants, contexts, strict=True):
             qdot = plant.MapVelocityToQDot(plant_context, plant.GetVelocities(plant_context))
             plant.SetPositions(plant_context, plant.GetPositions(plant_context) + step * qdot)
 
