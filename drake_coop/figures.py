@@ -36,8 +36,17 @@ def _finish(figure, axes, result: RunResult, title: str):
         ax.axvline(result.scenario.task.motion_end, color="k", linewidth=1.0)
         ax.grid(True, alpha=0.3)
     figure.suptitle(title)
-    figure.tight_layout()
+    _fixed_margins(figure)
     return figure
+
+
+def _fixed_margins(figure) -> None:
+    """Margins in inches fitted once to these figures' labels (two-line y labels, a title):
+    ``tight_layout`` measured every text for each figure, a third of the time a run spends on
+    its figures."""
+    width, height = figure.get_size_inches()
+    figure.subplots_adjust(left=1.3 / width, right=1.0 - 0.2 / width, bottom=0.5 / height,
+                           top=1.0 - 0.45 / height, hspace=0.12)
 
 
 def figure_3(result: RunResult):
@@ -190,5 +199,5 @@ def comparison(scenario, runs: dict[str, dict[str, np.ndarray]]) -> Figure:
     axes[0].legend(loc="best", fontsize=8)
     axes[3].legend(loc="best", fontsize=8)
     figure.suptitle("One cell, one task, each controller")
-    figure.tight_layout()
+    _fixed_margins(figure)
     return figure

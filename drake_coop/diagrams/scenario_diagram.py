@@ -11,7 +11,10 @@ with Drake's ``VectorLogSink`` at ``simulation.log_period``:
   actuation);
 * the commands: ``commanded_motion``, ``commanded_contact_wrench``,
   ``desired_internal_wrenches``;
-* the controller's own signals (:attr:`ControllerParts.signals`).
+* the controller's own signals (:attr:`ControllerParts.signals`),
+
+all through one ``VectorLogSink`` (:func:`add_signal_loggers`; :attr:`ScenarioDiagram.loggers`
+gives each signal's part by name).
 
 :func:`derived_signals` adds what is computed from those logs after the run, the same for every
 controller: ``internal_wrenches``, h_I of every arm split from the measured wrenches (section
@@ -26,7 +29,7 @@ import math
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, PassThrough, VectorLogSink
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer, PassThrough, VectorLogSink
 
 from drake_coop.diagrams.cell import Cell, add_cell
 from drake_coop.diagrams.controllers import Commands, ControllerParts, HeckCascade, lookup
@@ -52,7 +55,7 @@ class ScenarioDiagram:
     cell: Cell
     controller: ControllerParts
     task: CommandedTask | None  #: None when the commands are exported input ports
-    loggers: dict[str, VectorLogSink]
+    loggers: dict[str, "SignalLogger"]  #: by signal name (one Drake logger for them all)
     visualizer: object = None  #: the MeshcatVisualizer, when built with a Meshcat
     #: the :class:`~drake_coop.systems.lyapunov_monitor.LyapunovMonitor`, when built with
     #: ``monitor`` under the HeckCascade (None otherwise)
@@ -165,11 +168,7 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
         lyapunov = add_lyapunov_monitor(builder, cell, parts, commands)
         for name in LYAPUNOV_OUTPUTS:
             logged[name] = lyapunov.GetOutputPort(name)
-    loggers = {}
-    for name, port in logged.items():
-        logger = LogVectorOutput(port, builder, scenario.simulation.log_period)
-        logger.set_name(f"log[{name}]")
-        loggers[name] = logger
+    loggers = add_signal_loggers(builder, logged, scenario.simulation.log_period)
     visualizer = None
     if meshcat is not None:
         from drake_coop.visualization import add_meshcat
@@ -178,6 +177,54 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
     return ScenarioDiagram(scenario, builder.Build(), cell, parts, task, loggers, visualizer,
                            lyapunov)
 
+
+
+class SignalLogger:
+    """One named signal's part of the diagram's one ``VectorLogSink``
+    (:func:`add_signal_loggers`); :meth:`FindLog` gives its log like the sink's own."""
+
+    def __init__(self, sink: VectorLogSink, rows: slice):
+        self.sink = sink
+        self.rows = rows
+
+    def FindLog(self, context) -> "SignalLog":  # noqa: N802 (the VectorLogSink method's name)
+        return SignalLog(self.sink.FindLog(context), self.rows)
+
+
+class SignalLog:
+    """A signal's rows of a ``VectorLog``: ``data()`` (size x N) and ``sample_times()`` (N)."""
+
+    def __init__(self, log, rows: slice):
+        self._log = log
+        self._rows = rows
+
+    def data(self) -> np.ndarray:
+        return self._log.data()[self._rows]
+
+    def sample_times(self) -> np.ndarray:
+        return self._log.sample_times()
+
+    def num_samples(self) -> int:
+        return self._log.num_samples()
+
+
+def add_signal_loggers(builder: DiagramBuilder, ports: dict, period: float
+                       ) -> dict[str, SignalLogger]:
+    """Log every port of ``ports`` (name -> OutputPort) every ``period`` s with one Drake
+    ``VectorLogSink`` behind a ``Multiplexer`` (both C++): a sink per signal cost the
+    simulation about 8 % more (each is a system whose events the simulator visits at every
+    integration step, six per tick). Returns the signals' loggers by name."""
+    sizes = [port.size() for port in ports.values()]
+    multiplexer = builder.AddNamedSystem("logged_signals", Multiplexer(sizes))
+    for i, port in enumerate(ports.values()):
+        builder.Connect(port, multiplexer.get_input_port(i))
+    sink = LogVectorOutput(multiplexer.get_output_port(), builder, period)
+    sink.set_name("log")
+    loggers, start = {}, 0
+    for name, size in zip(ports, sizes, strict=True):
+        loggers[name] = SignalLogger(sink, slice(start, start + size))
+        start += size
+    return loggers
 
 
 #: The signals :func:`derived_signals` computes from the logs after a run.
