@@ -8,9 +8,10 @@ S = K_p). Deviation from the paper as printed: (7) writes K_v,α ξ_i; the error
 need K_v,α ξ̇_i with ξ̇_i = L_iᵀ ω_ir − L_i ω_i (``tests/test_so3.py`` checks that identity;
 ``tests/test_stages.py`` fits (10) to a closed-loop step response).
 
-The controller uses its own model of its arm (:class:`~drake_coop.arm_model.ArmModel`), whose
-context is a cache entry of the controller's own context; K_p and K_v are numeric parameters of
-that context (:meth:`MotionController.set_gains` re-tunes a built diagram). It runs every
+The controller uses its own model of its arm (:class:`~drake_coop.arm_model.ArmModel`); each
+tick it takes the tool pose, J_i, J̇_i q̇_i and M_i q̈_i + C_i q̇_i + g_i from that model's chain
+(:class:`~drake_coop.arm_chain.ArmChain`, two compiled passes; Drake's plant queries cost 50 µs a
+tick). K_p and K_v are numeric parameters of its context (:meth:`MotionController.set_gains` re-tunes a built diagram). It runs every
 ``period`` seconds and holds its torque in between (discrete state). It clips the torque to the
 arm's torque limits, as the drives would; a demand beyond a limit for longer than
 ``max_saturation_time`` stops the run with :class:`TorqueLimitError` (which arm, which joint, when).
@@ -26,6 +27,7 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
+from drake_coop.arm_chain import ArmChain
 from drake_coop.arm_model import ArmModel
 from drake_coop.errors import NonFiniteSignalError, TorqueLimitError
 from drake_coop.impedance import ERRORS_SIZE, LAW_OK, follower_law, law_failure
@@ -84,7 +86,7 @@ class MotionController(LeafSystem):
                 calc=self._calc_gains),
             prerequisites_of_calc={self.numeric_parameter_ticket(NumericParameterIndex(i))
                                    for i in (self._kp, self._kv)})
-        self._arm_context = arm.declare_arm_context(self, self._state)
+        self._chain = ArmChain(arm)
         self._torque_group = self.DeclareDiscreteState(n)
         # The time the torque demand first exceeded a limit in the current stretch (-1: never).
         self._saturation_group = self.DeclareDiscreteState(np.array([-1.0]))
@@ -92,6 +94,10 @@ class MotionController(LeafSystem):
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         # Scratch for the per-tick kernels (written and read within one update; no state).
+        self._pose = np.empty((3, 4))
+        self._jacobian = np.empty((SPATIAL_SIZE, n))
+        self._bias = np.empty(SPATIAL_SIZE)
+        self._rigid_body_torque = np.empty(n)
         self._u = np.empty(SPATIAL_SIZE)
         self._errors = np.empty(ERRORS_SIZE)
         self._joint_acceleration = np.empty(n)
@@ -114,19 +120,22 @@ class MotionController(LeafSystem):
     def task_space_input(self, context) -> tuple[np.ndarray, np.ndarray]:
         """(u_i, [Δx_i; Δẋ_i]) at ``context``: eq. (7) and the errors of eq. (8)."""
         x = self._state.Eval(context)
-        self._solve(context, self._arm_context.Eval(context), x, self._reference.Eval(context))
+        self._solve(context, x, self._reference.Eval(context))
         return self._u.copy(), self._errors.copy()
 
-    def _solve(self, context, arm_context, x, reference) -> np.ndarray:
+    def _solve(self, context, x, reference) -> np.ndarray:
         """u_i, the errors and q̈_i = J_i⁻¹(u_i − J̇_i q̇_i) into the scratch buffers; returns J_i
         (Drake's order)."""
-        arm = self._arm
-        X = arm.tool_pose_matrix(arm_context)
-        J = arm.spatial_jacobian(arm_context)
+        if not np.isfinite(x).all():
+            raise NonFiniteSignalError(
+                f"{self.get_name()} at t = {context.get_time():.6g} s: non-finite arm state {x}")
+        n = self._n
+        X, J = self._pose, self._jacobian
+        self._chain.kinematics(x[:n], x[n:], X, J, self._bias)
         kp, kv = self._gains.Eval(context)
         status = task_space_acceleration(
-            reference, X, J, x[self._n:], arm.spatial_bias_acceleration(arm_context),
-            kv, kp, self._u, self._errors, self._joint_acceleration)
+            reference, X, J, x[n:], self._bias, kv, kp, self._u, self._errors,
+            self._joint_acceleration)
         if status == JACOBIAN_SINGULAR:
             raise np.linalg.LinAlgError(
                 f"{self.get_name()} at t = {context.get_time():.6g} s: the arm's Jacobian is "
@@ -143,13 +152,13 @@ class MotionController(LeafSystem):
         reference = self._reference.Eval(context)
         wrench = self._wrench.Eval(context)
         arm = self._arm
-        arm_context = self._arm_context.Eval(context)
-        J = self._solve(context, arm_context, x, reference)
+        n = self._n
+        J = self._solve(context, x, reference)
         torque = self._torque
-        # τ = (M J⁻¹(u − J̇q̇) + C q̇) + g + Jᵀh: the first term in one Newton–Euler pass.
-        within = finish_torque(arm.inertial_torques(self._joint_acceleration, arm_context),
-                               arm.generalized_gravity_forces(arm_context), J, wrench,
-                               self._limits, torque)
+        # τ = (M J⁻¹(u − J̇q̇) + C q̇ + g) + Jᵀh: the first term in one Newton–Euler pass.
+        self._chain.inverse_dynamics(x[:n], x[n:], self._joint_acceleration,
+                                     self._rigid_body_torque)
+        within = finish_torque(self._rigid_body_torque, J, wrench, self._limits, torque)
         saturated = not within
         if saturated and not np.isfinite(torque).all():
             raise NonFiniteSignalError(
@@ -243,15 +252,14 @@ def _solve_in_place(A, b) -> bool:
 
 
 @kernel
-def finish_torque(inertial, gravity_forces, J, wrench, limits, torque) -> bool:
-    """τ = (M q̈ + C q̇) − τ_g + J_iᵀ h_i into ``torque``; True if within ±``limits`` (and finite).
+def finish_torque(rigid_body_torque, J, wrench, limits, torque) -> bool:
+    """τ = (M q̈ + C q̇ + g) + J_iᵀ h_i into ``torque``; True if within ±``limits`` (and finite).
 
-    ``gravity_forces`` τ_g = −g_i is Drake's generalized gravity force, ``J`` in Drake's order
-    [ω; v], ``wrench`` h_i = [f; μ].
+    ``J`` in Drake's order [ω; v], ``wrench`` h_i = [f; μ].
     """
     within = True
     for j in range(torque.shape[0]):
-        value = inertial[j] - gravity_forces[j]
+        value = rigid_body_torque[j]
         for r in range(3):  # J_iᵀ h_i, the rows of J matched to the halves of h
             value += J[DRAKE_LIN + r, j] * wrench[LIN + r] + J[DRAKE_ANG + r, j] * wrench[ANG + r]
         torque[j] = value

@@ -1,0 +1,238 @@
+"""An arm's kinematics and dynamics for the control tick: compiled recursions over its chain.
+
+:class:`~drake_coop.arm_model.ArmModel` answers every question about an arm with Drake's
+``MultibodyPlant``. A control tick asks five of them per arm (the tool pose, J_i, J̇_i q̇_i,
+M_i q̈_i + C_i q̇_i and g_i), and each answer costs a call into Drake from Python and a refresh of
+the arm context's caches: about 50 µs per arm and tick, more than the laws themselves (measured
+on the motion controller, ``benchmarks/plant_benchmark.py``). :class:`ArmChain` holds the same
+arm as arrays read from that plant (each revolute joint's frames and axis, each link's mass, centre
+of mass and inertia, as the model's context has them, link-mass errors included), and two
+kernels answer the five questions in two passes over the chain:
+
+* :func:`chain_kinematics`: the tool pose X_WE, J_i in Drake's order [ω; v] and the bias
+  acceleration J̇_i q̇_i in Drake's order [α; a] (the tool origin's, measured and expressed in
+  world), by the forward recursion over the joint origins o_k (each fixed in both links of joint
+  k):  ω_k = ω_{k−1} + a_k q̇_k,  α_k = α_{k−1} + ω_{k−1} × a_k q̇_k + a_k q̈_k,
+  a_{o_{k+1}} = a_{o_k} + α_k × r_k + ω_k × (ω_k × r_k),  r_k = o_{k+1} − o_k;
+* :func:`chain_inverse_dynamics`: τ = M_i(q) q̈ + C_i(q, q̇) q̇ + g_i(q), the recursive
+  Newton–Euler algorithm in world coordinates with gravity as an upward acceleration of the base.
+
+They are Drake's numbers to round-off (``tests/test_arm_chain.py`` compares them with
+:class:`ArmModel` at random states to 1e-12), for a chain of revolute joints only, which is
+what :class:`ArmChain` accepts.
+"""
+
+import numpy as np
+from pydrake.multibody.tree import RevoluteJoint
+
+from drake_coop.jit import kernel
+from drake_coop.so3 import cross3, rotate, rotate_transposed
+
+
+class ArmChain:
+    """The arrays of an arm's serial chain of revolute joints, from ``model``'s plant.
+
+    For joint k (in order from the base): ``R_PF[k]``, ``p_PF[k]`` its frame F on the parent
+    link, ``R_MB[k]``, ``p_MB[k]`` the child link's frame in its frame M, ``axis[k]`` (in F),
+    and the child link's ``mass[k]``, centre of mass ``com[k]`` and rotational inertia about it
+    ``inertia[k]`` (link frame); ``R_base``, ``p_base``: the first parent link's pose in world;
+    ``R_tool``, ``p_tool``: the tool frame in the last link. ``order[k]`` is joint k's index in
+    q. Raises ValueError if the arm is not such a chain.
+    """
+
+    def __init__(self, model, context=None):
+        plant = model.plant
+        context = model._pristine if context is None else context
+        joints = [plant.get_joint(index) for index in plant.GetJointIndices()
+                  if plant.get_joint(index).num_velocities() > 0]
+        n = len(joints)
+        if n != model.num_joints or any(not isinstance(j, RevoluteJoint) for j in joints):
+            raise ValueError("ArmChain: the arm must be a chain of revolute joints only")
+        by_parent = {joint.parent_body().index(): joint for joint in joints}
+        tool_body = model.tool_frame.body()
+        base = next(j for j in joints if j.parent_body().index()
+                    not in {k.child_body().index() for k in joints}).parent_body()
+        chain, body = [], base
+        while body.index() in by_parent:
+            joint = by_parent[body.index()]
+            chain.append(joint)
+            body = joint.child_body()
+        if len(chain) != n or body.index() != tool_body.index():
+            raise ValueError("ArmChain: the joints must form one serial chain ending at the tool")
+        X_WBase = base.body_frame().CalcPoseInWorld(context)
+        self.R_base, self.p_base = X_WBase.rotation().matrix().copy(), X_WBase.translation()
+        self.R_PF, self.p_PF = np.empty((n, 3, 3)), np.empty((n, 3))
+        self.R_MB, self.p_MB = np.empty((n, 3, 3)), np.empty((n, 3))
+        self.axis, self.mass = np.empty((n, 3)), np.empty(n)
+        self.com, self.inertia = np.empty((n, 3)), np.empty((n, 3, 3))
+        self.order = np.empty(n, dtype=np.int64)
+        for k, joint in enumerate(chain):
+            X_PF = joint.frame_on_parent().GetFixedPoseInBodyFrame()
+            X_MB = joint.frame_on_child().GetFixedPoseInBodyFrame().inverse()
+            self.R_PF[k], self.p_PF[k] = X_PF.rotation().matrix(), X_PF.translation()
+            self.R_MB[k], self.p_MB[k] = X_MB.rotation().matrix(), X_MB.translation()
+            self.axis[k] = joint.revolute_axis()
+            spatial = joint.child_body().CalcSpatialInertiaInBodyFrame(context)
+            mass, com = spatial.get_mass(), spatial.get_com()
+            about_origin = spatial.CalcRotationalInertia().CopyToFullMatrix3()
+            self.mass[k], self.com[k] = mass, com
+            self.inertia[k] = about_origin - mass * (com @ com * np.eye(3) - np.outer(com, com))
+            self.order[k] = joint.velocity_start()
+        X_BE = model.tool_frame.GetFixedPoseInBodyFrame()
+        self.R_tool, self.p_tool = X_BE.rotation().matrix().copy(), X_BE.translation()
+        self.gravity = plant.gravity_field().gravity_vector().copy()
+        if not np.array_equal(self.order, np.arange(n)):
+            raise ValueError("ArmChain: the joints' velocities must be in chain order")
+        # Packed for the kernels (a compiled call's overhead grows with its argument count):
+        # one row of LINK_SIZE per link, and the base, tool and gravity in one vector.
+        self.links = np.hstack([self.R_PF.reshape(n, 9), self.p_PF, self.R_MB.reshape(n, 9),
+                                self.p_MB, self.axis, self.mass[:, None], self.com,
+                                self.inertia.reshape(n, 9)])
+        self.ends = np.concatenate([self.R_base.ravel(), self.p_base, self.R_tool.ravel(),
+                                    self.p_tool, self.gravity])
+
+    def kinematics(self, q, qdot, X, J, bias) -> None:
+        """X_WE (3 x 4) into ``X``, J_i [ω; v] (6 x n) into ``J``, J̇_i q̇_i [α; a] into
+        ``bias``."""
+        chain_kinematics(self.links, self.ends, q, qdot, X, J, bias)
+
+    def inverse_dynamics(self, q, qdot, qddot, torque) -> None:
+        """M_i q̈ + C_i q̇ + g_i into ``torque``."""
+        chain_inverse_dynamics(self.links, self.ends, q, qdot, qddot, torque)
+
+
+#: Columns of a row of :attr:`ArmChain.links`: R_PF (row-major), p_PF, R_MB, p_MB, the axis,
+#: the mass, the centre of mass, the inertia about it (row-major).
+R_PF, P_PF, R_MB, P_MB, AXIS, MASS, COM, INERTIA = 0, 9, 12, 21, 24, 27, 28, 31
+LINK_SIZE = 40
+#: Entries of :attr:`ArmChain.ends`: R_base, p_base, R_tool, p_tool, gravity.
+R_BASE, P_BASE, R_TOOL, P_TOOL, GRAVITY = 0, 9, 12, 21, 24
+
+
+@kernel
+def _rotation_about(axis, angle, out):
+    """out = Rot(axis, angle) (Rodrigues; ``axis`` a unit vector)."""
+    c, s = np.cos(angle), np.sin(angle)
+    x, y, z = axis[0], axis[1], axis[2]
+    t = 1.0 - c
+    out[0, 0] = c + x * x * t
+    out[0, 1] = x * y * t - z * s
+    out[0, 2] = x * z * t + y * s
+    out[1, 0] = y * x * t + z * s
+    out[1, 1] = c + y * y * t
+    out[1, 2] = y * z * t - x * s
+    out[2, 0] = z * x * t - y * s
+    out[2, 1] = z * y * t + x * s
+    out[2, 2] = c + z * z * t
+
+
+@kernel
+def _product(A, B, out):
+    """out = A B for 3 x 3 A, B (no BLAS: numba's matmul needs SciPy, and these are 3 x 3)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+
+
+@kernel
+def _matrix(vector, start):
+    """The 3 x 3 matrix stored row-major in vector[start:start + 9]."""
+    return vector[start:start + 9].copy().reshape(3, 3)
+
+
+@kernel
+def _forward_positions(links, ends, q, R, o, a, origins):
+    """Each link's rotation R[k] and origin origins[k], each joint's origin o[k] and axis a[k]
+    in world."""
+    n = links.shape[0]
+    R_parent = _matrix(ends, R_BASE)
+    p_parent = ends[P_BASE:P_BASE + 3].copy()
+    R_F = np.empty((3, 3))
+    R_M = np.empty((3, 3))
+    turn = np.empty((3, 3))
+    for k in range(n):
+        link = links[k]
+        _product(R_parent, _matrix(link, R_PF), R_F)
+        p_F = p_parent + rotate(R_parent, link[P_PF:P_PF + 3])
+        o[k] = p_F
+        axis = link[AXIS:AXIS + 3]
+        a[k] = rotate(R_F, axis)
+        _rotation_about(axis, q[k], turn)
+        _product(R_F, turn, R_M)
+        _product(R_M, _matrix(link, R_MB), R[k])
+        p_parent = p_F + rotate(R_M, link[P_MB:P_MB + 3])
+        origins[k] = p_parent
+        R_parent = R[k].copy()
+
+
+@kernel
+def chain_kinematics(links, ends, q, qdot, X, J, bias):
+    """The tool pose, J_i and J̇_i q̇_i (see the module docstring; Drake's orders)."""
+    n = links.shape[0]
+    R = np.empty((n, 3, 3))
+    o = np.empty((n + 1, 3))
+    a = np.empty((n, 3))
+    origins = np.empty((n, 3))
+    _forward_positions(links, ends, q, R, o, a, origins)
+    R_E = np.empty((3, 3))
+    _product(R[n - 1], _matrix(ends, R_TOOL), R_E)
+    p_E = origins[n - 1] + rotate(R[n - 1], ends[P_TOOL:P_TOOL + 3])
+    o[n] = p_E
+    X[:, :3] = R_E
+    X[:, 3] = p_E
+    omega = np.zeros(3)
+    alpha = np.zeros(3)
+    acceleration = np.zeros(3)  # of the joint origin o[k + 1], q̈ = 0
+    for k in range(n):
+        J[0:3, k] = a[k]
+        J[3:6, k] = cross3(a[k], p_E - o[k])
+        spin = a[k] * qdot[k]
+        alpha = alpha + cross3(omega, spin)
+        omega = omega + spin
+        r = o[k + 1] - o[k]
+        acceleration = acceleration + cross3(alpha, r) + cross3(omega, cross3(omega, r))
+    bias[0:3] = alpha
+    bias[3:6] = acceleration
+
+
+@kernel
+def chain_inverse_dynamics(links, ends, q, qdot, qddot, torque):
+    """τ = M q̈ + C q̇ + g by recursive Newton–Euler (see the module docstring)."""
+    n = links.shape[0]
+    R = np.empty((n, 3, 3))
+    o = np.empty((n + 1, 3))
+    a = np.empty((n, 3))
+    origins = np.empty((n, 3))
+    _forward_positions(links, ends, q, R, o, a, origins)
+    centres = np.empty((n, 3))
+    forces = np.empty((n, 3))   # m_k a_ck
+    moments = np.empty((n, 3))  # I_k α_k + ω_k × I_k ω_k (about the centre of mass)
+    omega = np.zeros(3)
+    alpha = np.zeros(3)
+    acceleration = -ends[GRAVITY:GRAVITY + 3]  # of joint origin o[k]: gravity as base accel.
+    for k in range(n):
+        link = links[k]
+        if k > 0:
+            r = o[k] - o[k - 1]
+            acceleration = (acceleration + cross3(alpha, r)
+                            + cross3(omega, cross3(omega, r)))
+        spin = a[k] * qdot[k]
+        alpha = alpha + cross3(omega, spin) + a[k] * qddot[k]
+        omega = omega + spin
+        centre = origins[k] + rotate(R[k], link[COM:COM + 3])
+        rc = centre - o[k]
+        a_c = acceleration + cross3(alpha, rc) + cross3(omega, cross3(omega, rc))
+        inertia = _matrix(link, INERTIA)  # about the centre of mass, link frame; in world R I Rᵀ
+        I_omega = rotate(R[k], rotate(inertia, rotate_transposed(R[k], omega)))
+        I_alpha = rotate(R[k], rotate(inertia, rotate_transposed(R[k], alpha)))
+        centres[k] = centre
+        forces[k] = link[MASS] * a_c
+        moments[k] = I_alpha + cross3(omega, I_omega)
+    f = np.zeros(3)
+    m = np.zeros(3)  # about o[k + 1], then shifted to o[k]
+    for k in range(n - 1, -1, -1):
+        if k < n - 1:
+            m = m + cross3(o[k + 1] - o[k], f)
+        m = m + moments[k] + cross3(centres[k] - o[k], forces[k])
+        f = f + forces[k]
+        torque[k] = a[k][0] * m[0] + a[k][1] * m[1] + a[k][2] * m[2]
