@@ -11,10 +11,11 @@ need K_v,α ξ̇_i with ξ̇_i = L_iᵀ ω_ir − L_i ω_i (``tests/test_so3.py`
 The controller uses its own model of its arm (:class:`~drake_coop.arm_model.ArmModel`); each
 tick it takes the tool pose, J_i, J̇_i q̇_i and M_i q̈_i + C_i q̇_i + g_i from that model's chain
 (:class:`~drake_coop.arm_chain.ArmChain`, two compiled passes; Drake's plant queries cost 50 µs a
-tick). K_p and K_v are numeric parameters of its context (:meth:`MotionController.set_gains` re-tunes a built diagram). It runs every
-``period`` seconds and holds its torque in between (discrete state). It clips the torque to the
-arm's torque limits, as the drives would; a demand beyond a limit for longer than
-``max_saturation_time`` stops the run with :class:`TorqueLimitError` (which arm, which joint, when).
+tick). K_p and K_v are numeric parameters of its context (:meth:`MotionController.set_gains`
+re-tunes a built diagram). It runs every ``period`` seconds and holds its torque in between
+(discrete state). It clips the torque to the arm's torque limits, as the drives would; a demand
+beyond a limit for longer than ``max_saturation_time`` stops the run with
+:class:`TorqueLimitError` (which arm, which joint, when).
 """
 
 
