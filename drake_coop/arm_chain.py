@@ -14,6 +14,7 @@ kernels answer the five questions in two passes over the chain:
   world), by the forward recursion over the joint origins o_k (each fixed in both links of joint
   k):  ω_k = ω_{k−1} + a_k q̇_k,  α_k = α_{k−1} + ω_{k−1} × a_k q̇_k + a_k q̈_k,
   a_{o_{k+1}} = a_{o_k} + α_k × r_k + ω_k × (ω_k × r_k),  r_k = o_{k+1} − o_k;
+* :func:`chain_tool_pose`: X_WE alone (the internal wrench estimator's R_i);
 * :func:`chain_inverse_dynamics`: τ = M_i(q) q̈ + C_i(q, q̇) q̇ + g_i(q), the recursive
   Newton–Euler algorithm in world coordinates with gravity as an upward acceleration of the base.
 
@@ -95,6 +96,10 @@ class ArmChain:
         """X_WE (3 x 4) into ``X``, J_i [ω; v] (6 x n) into ``J``, J̇_i q̇_i [α; a] into
         ``bias``."""
         chain_kinematics(self.links, self.ends, q, qdot, X, J, bias)
+
+    def tool_pose(self, q, X) -> None:
+        """X_WE (3 x 4, [R_i | x_it]) into ``X``: the forward kinematics alone."""
+        chain_tool_pose(self.links, self.ends, q, X)
 
     def inverse_dynamics(self, q, qdot, qddot, torque) -> None:
         """M_i q̈ + C_i q̇ + g_i into ``torque``."""
@@ -193,6 +198,21 @@ def chain_kinematics(links, ends, q, qdot, X, J, bias):
         acceleration = acceleration + cross3(alpha, r) + cross3(omega, cross3(omega, r))
     bias[0:3] = alpha
     bias[3:6] = acceleration
+
+
+@kernel
+def chain_tool_pose(links, ends, q, X):
+    """The tool pose X_WE into ``X`` (3 x 4)."""
+    n = links.shape[0]
+    R = np.empty((n, 3, 3))
+    o = np.empty((n + 1, 3))
+    a = np.empty((n, 3))
+    origins = np.empty((n, 3))
+    _forward_positions(links, ends, q, R, o, a, origins)
+    R_E = np.empty((3, 3))
+    _product(R[n - 1], _matrix(ends, R_TOOL), R_E)
+    X[:, :3] = R_E
+    X[:, 3] = origins[n - 1] + rotate(R[n - 1], ends[P_TOOL:P_TOOL + 3])
 
 
 @kernel

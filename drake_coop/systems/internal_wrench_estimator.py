@@ -2,7 +2,7 @@
 
 h_I = (I − (J_oᵀ)^# J_oᵀ) h with the object Jacobian J_o(p) of the *actual* grasp geometry: the
 virtual sticks p_i = R_i p_i^E from each end-effector's actual orientation R_i (forward
-kinematics of the arm's own model, whose context is a cache entry of this system's) and the
+kinematics of the arm's own model, :meth:`~drake_coop.arm_chain.ArmChain.tool_pose`) and the
 constant stick p_i^E from the end-effector to the object's centre in the end-effector frame
 (:func:`drake_coop.cooperative_kinematics.split_wrenches`).
 It also reports h_o = J_oᵀ h, the net wrench the grasp exerts on the object.
@@ -12,8 +12,10 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_coop.arm_chain import ArmChain
 from drake_coop.arm_model import ArmModel
 from drake_coop.cooperative_kinematics import split_wrenches_into
+from drake_coop.errors import NonFiniteSignalError
 from drake_coop.jit import kernel
 from drake_coop.so3 import rotate
 from drake_coop.spatial import SPATIAL_SIZE
@@ -44,18 +46,19 @@ class InternalWrenchEstimator(LeafSystem):
                  name: str = "internal_wrench_estimator"):
         super().__init__()
         self.set_name(name)
-        self._models = [model for model, _ in arms.values()]
+        self._chains = [ArmChain(model) for model, _ in arms.values()]
+        self._joints = [model.num_joints for model, _ in arms.values()]
         # p_i^E: from the end-effector's origin to the object's, in the end-effector frame.
         self._sticks_E = np.array([X_OE.inverse().translation() for _, X_OE in arms.values()])
-        self._arm_contexts, self._wrenches = [], []
+        self._states, self._wrenches = [], []
         for arm, (model, _) in arms.items():
-            state = self.DeclareVectorInputPort(f"{arm}_state", 2 * model.num_joints)
+            self._states.append(self.DeclareVectorInputPort(f"{arm}_state", 2 * model.num_joints))
             self._wrenches.append(self.DeclareVectorInputPort(f"{arm}_measured_wrench",
                                                               SPATIAL_SIZE))
-            self._arm_contexts.append(model.declare_arm_context(self, state, positions_only=True))
         count = len(arms)
         self._count = count
         self._rotations = np.empty((count, 3, 3))
+        self._pose = np.empty((3, 4))
         self._sticks = np.empty((count, 3))
         self._h = np.empty(SPATIAL_SIZE * count)
         self._motion_inducing = np.empty(SPATIAL_SIZE * count)
@@ -65,9 +68,15 @@ class InternalWrenchEstimator(LeafSystem):
         )
 
     def _calc_split(self, context, output):
-        for i, (model, arm_context, wrench) in enumerate(
-                zip(self._models, self._arm_contexts, self._wrenches, strict=True)):
-            self._rotations[i] = model.tool_rotation(arm_context.Eval(context))
+        for i, (chain, n, state, wrench) in enumerate(
+                zip(self._chains, self._joints, self._states, self._wrenches, strict=True)):
+            q = state.Eval(context)[:n]
+            if not np.isfinite(q).all():
+                raise NonFiniteSignalError(
+                    f"{self.get_name()} at t = {context.get_time():.6g} s: non-finite arm "
+                    f"state {q}")
+            chain.tool_pose(q, self._pose)
+            self._rotations[i] = self._pose[:, :3]
             self._h[SPATIAL_SIZE * i:SPATIAL_SIZE * (i + 1)] = wrench.Eval(context)
         _estimate(self._h, self._rotations, self._sticks_E, self._sticks, self._motion_inducing,
                   output.get_mutable_value())
@@ -78,11 +87,12 @@ def internal_wrenches_of(arms: dict[str, tuple[ArmModel, RigidTransform]],
     """The estimator's law on N samples, outside a simulation: h_I of every arm (N, 6n).
 
     ``arms`` as for :class:`InternalWrenchEstimator`; ``states[i]`` (N, 2n_i) and
-    ``wrenches[i]`` (N, 6) are arm i's logged [q_i; q̇_i] and h_i. Uses each model's offline
-    context (:meth:`~drake_coop.arm_model.ArmModel.set_state`); the same computation as the
+    ``wrenches[i]`` (N, 6) are arm i's logged [q_i; q̇_i] and h_i. The same computation as the
     system's, so it gives the same numbers for the same samples.
     """
     models = [model for model, _ in arms.values()]
+    chains = [ArmChain(model) for model in models]
+    pose = np.empty((3, 4))
     sticks_E = np.array([X_OE.inverse().translation() for _, X_OE in arms.values()])
     count, samples = len(models), len(states[0])
     rotations, sticks = np.empty((count, 3, 3)), np.empty((count, 3))
@@ -91,8 +101,8 @@ def internal_wrenches_of(arms: dict[str, tuple[ArmModel, RigidTransform]],
     internal = np.empty((samples, size))
     for k in range(samples):
         for i, model in enumerate(models):
-            model.set_state(states[i][k, :model.num_joints])
-            rotations[i] = model.tool_rotation()
+            chains[i].tool_pose(np.ascontiguousarray(states[i][k, :model.num_joints]), pose)
+            rotations[i] = pose[:, :3]
             h[SPATIAL_SIZE * i:SPATIAL_SIZE * (i + 1)] = wrenches[i][k]
         _estimate(h, rotations, sticks_E, sticks, motion_inducing, split)
         internal[k] = split[:size]
