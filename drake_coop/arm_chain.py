@@ -27,7 +27,6 @@ import numpy as np
 from pydrake.multibody.tree import RevoluteJoint
 
 from drake_coop.jit import kernel
-from drake_coop.so3 import cross3, rotate, rotate_transposed
 
 
 class ArmChain:
@@ -141,33 +140,68 @@ def _product(A, B, out):
 
 @kernel
 def _matrix(vector, start):
-    """The 3 x 3 matrix stored row-major in vector[start:start + 9]."""
-    return vector[start:start + 9].copy().reshape(3, 3)
+    """The 3 x 3 matrix stored row-major in vector[start:start + 9] (a view)."""
+    return vector[start:start + 9].reshape(3, 3)
+
+
+@kernel
+def _rotate_into(R, v, out):
+    """out = R v (3 x 3 R, 3-vectors; no allocation)."""
+    for i in range(3):
+        out[i] = R[i, 0] * v[0] + R[i, 1] * v[1] + R[i, 2] * v[2]
 
 
 @kernel
 def _forward_positions(links, ends, q, R, o, a, origins):
     """Each link's rotation R[k] and origin origins[k], each joint's origin o[k] and axis a[k]
-    in world."""
+    in world (in place: the tick's kernels allocate only their scratch)."""
     n = links.shape[0]
-    R_parent = _matrix(ends, R_BASE)
-    p_parent = ends[P_BASE:P_BASE + 3].copy()
     R_F = np.empty((3, 3))
     R_M = np.empty((3, 3))
     turn = np.empty((3, 3))
+    offset = np.empty(3)
+    R_parent = _matrix(ends, R_BASE)
+    p_parent = ends[P_BASE:P_BASE + 3]
     for k in range(n):
         link = links[k]
         _product(R_parent, _matrix(link, R_PF), R_F)
-        p_F = p_parent + rotate(R_parent, link[P_PF:P_PF + 3])
-        o[k] = p_F
+        _rotate_into(R_parent, link[P_PF:P_PF + 3], offset)
+        for i in range(3):
+            o[k, i] = p_parent[i] + offset[i]
         axis = link[AXIS:AXIS + 3]
-        a[k] = rotate(R_F, axis)
+        _rotate_into(R_F, axis, a[k])
         _rotation_about(axis, q[k], turn)
         _product(R_F, turn, R_M)
         _product(R_M, _matrix(link, R_MB), R[k])
-        p_parent = p_F + rotate(R_M, link[P_MB:P_MB + 3])
-        origins[k] = p_parent
-        R_parent = R[k].copy()
+        _rotate_into(R_M, link[P_MB:P_MB + 3], offset)
+        for i in range(3):
+            origins[k, i] = o[k, i] + offset[i]
+        R_parent = R[k]
+        p_parent = origins[k]
+
+
+@kernel
+def _cross_add(a, b, scale, out):
+    """out += scale · (a × b) (3-vectors; no allocation)."""
+    out[0] += scale * (a[1] * b[2] - a[2] * b[1])
+    out[1] += scale * (a[2] * b[0] - a[0] * b[2])
+    out[2] += scale * (a[0] * b[1] - a[1] * b[0])
+
+
+@kernel
+def _cross_into(a, b, out):
+    """out = a × b (3-vectors; no allocation)."""
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@kernel
+def _advance_point(acceleration, alpha, omega, r, scratch):
+    """acceleration += α × r + ω × (ω × r): from a point of a link to another, r apart."""
+    _cross_add(alpha, r, 1.0, acceleration)
+    _cross_into(omega, r, scratch)
+    _cross_add(omega, scratch, 1.0, acceleration)
 
 
 @kernel
@@ -179,23 +213,26 @@ def chain_kinematics(links, ends, q, qdot, X, J, bias):
     a = np.empty((n, 3))
     origins = np.empty((n, 3))
     _forward_positions(links, ends, q, R, o, a, origins)
-    R_E = np.empty((3, 3))
-    _product(R[n - 1], _matrix(ends, R_TOOL), R_E)
-    p_E = origins[n - 1] + rotate(R[n - 1], ends[P_TOOL:P_TOOL + 3])
-    o[n] = p_E
-    X[:, :3] = R_E
-    X[:, 3] = p_E
+    _product(R[n - 1], _matrix(ends, R_TOOL), X[:, :3])
+    _rotate_into(R[n - 1], ends[P_TOOL:P_TOOL + 3], o[n])
+    for i in range(3):
+        o[n, i] += origins[n - 1, i]
+        X[i, 3] = o[n, i]
     omega = np.zeros(3)
     alpha = np.zeros(3)
     acceleration = np.zeros(3)  # of the joint origin o[k + 1], q̈ = 0
+    r = np.empty(3)
+    scratch = np.empty(3)
     for k in range(n):
-        J[0:3, k] = a[k]
-        J[3:6, k] = cross3(a[k], p_E - o[k])
-        spin = a[k] * qdot[k]
-        alpha = alpha + cross3(omega, spin)
-        omega = omega + spin
-        r = o[k + 1] - o[k]
-        acceleration = acceleration + cross3(alpha, r) + cross3(omega, cross3(omega, r))
+        for i in range(3):
+            J[i, k] = a[k, i]
+            r[i] = o[n, i] - o[k, i]
+        _cross_into(a[k], r, J[3:6, k])
+        _cross_add(omega, a[k], qdot[k], alpha)  # α += ω_{k−1} × a_k q̇_k
+        for i in range(3):
+            omega[i] += a[k, i] * qdot[k]
+            r[i] = o[k + 1, i] - o[k, i]
+        _advance_point(acceleration, alpha, omega, r, scratch)
     bias[0:3] = alpha
     bias[3:6] = acceleration
 
@@ -209,10 +246,10 @@ def chain_tool_pose(links, ends, q, X):
     a = np.empty((n, 3))
     origins = np.empty((n, 3))
     _forward_positions(links, ends, q, R, o, a, origins)
-    R_E = np.empty((3, 3))
-    _product(R[n - 1], _matrix(ends, R_TOOL), R_E)
-    X[:, :3] = R_E
-    X[:, 3] = origins[n - 1] + rotate(R[n - 1], ends[P_TOOL:P_TOOL + 3])
+    _product(R[n - 1], _matrix(ends, R_TOOL), X[:, :3])
+    _rotate_into(R[n - 1], ends[P_TOOL:P_TOOL + 3], o[n])
+    for i in range(3):
+        X[i, 3] = origins[n - 1, i] + o[n, i]
 
 
 @kernel
@@ -224,35 +261,54 @@ def chain_inverse_dynamics(links, ends, q, qdot, qddot, torque):
     a = np.empty((n, 3))
     origins = np.empty((n, 3))
     _forward_positions(links, ends, q, R, o, a, origins)
-    centres = np.empty((n, 3))
+    arms = np.empty((n, 3))     # c_k − o_k: from the joint origin to the link's centre of mass
     forces = np.empty((n, 3))   # m_k a_ck
     moments = np.empty((n, 3))  # I_k α_k + ω_k × I_k ω_k (about the centre of mass)
     omega = np.zeros(3)
     alpha = np.zeros(3)
     acceleration = -ends[GRAVITY:GRAVITY + 3]  # of joint origin o[k]: gravity as base accel.
+    r = np.empty(3)
+    scratch = np.empty(3)
+    body = np.empty(3)
     for k in range(n):
         link = links[k]
         if k > 0:
-            r = o[k] - o[k - 1]
-            acceleration = (acceleration + cross3(alpha, r)
-                            + cross3(omega, cross3(omega, r)))
-        spin = a[k] * qdot[k]
-        alpha = alpha + cross3(omega, spin) + a[k] * qddot[k]
-        omega = omega + spin
-        centre = origins[k] + rotate(R[k], link[COM:COM + 3])
-        rc = centre - o[k]
-        a_c = acceleration + cross3(alpha, rc) + cross3(omega, cross3(omega, rc))
-        inertia = _matrix(link, INERTIA)  # about the centre of mass, link frame; in world R I Rᵀ
-        I_omega = rotate(R[k], rotate(inertia, rotate_transposed(R[k], omega)))
-        I_alpha = rotate(R[k], rotate(inertia, rotate_transposed(R[k], alpha)))
-        centres[k] = centre
-        forces[k] = link[MASS] * a_c
-        moments[k] = I_alpha + cross3(omega, I_omega)
+            for i in range(3):
+                r[i] = o[k, i] - o[k - 1, i]
+            _advance_point(acceleration, alpha, omega, r, scratch)
+        _cross_add(omega, a[k], qdot[k], alpha)
+        for i in range(3):
+            alpha[i] += a[k, i] * qddot[k]
+            omega[i] += a[k, i] * qdot[k]
+        _rotate_into(R[k], link[COM:COM + 3], r)
+        for i in range(3):
+            arms[k, i] = origins[k, i] + r[i] - o[k, i]
+        a_c = acceleration.copy()
+        _advance_point(a_c, alpha, omega, arms[k], scratch)
+        for i in range(3):
+            forces[k, i] = link[MASS] * a_c[i]
+        # I ω and I α in world: R I_B Rᵀ v
+        inertia = _matrix(link, INERTIA)
+        for i in range(3):
+            scratch[i] = R[k, 0, i] * omega[0] + R[k, 1, i] * omega[1] + R[k, 2, i] * omega[2]
+        _rotate_into(inertia, scratch, body)
+        _rotate_into(R[k], body, scratch)  # I ω
+        _cross_into(omega, scratch, moments[k])
+        for i in range(3):
+            scratch[i] = R[k, 0, i] * alpha[0] + R[k, 1, i] * alpha[1] + R[k, 2, i] * alpha[2]
+        _rotate_into(inertia, scratch, body)
+        _rotate_into(R[k], body, scratch)  # I α
+        for i in range(3):
+            moments[k, i] += scratch[i]
     f = np.zeros(3)
     m = np.zeros(3)  # about o[k + 1], then shifted to o[k]
     for k in range(n - 1, -1, -1):
         if k < n - 1:
-            m = m + cross3(o[k + 1] - o[k], f)
-        m = m + moments[k] + cross3(centres[k] - o[k], forces[k])
-        f = f + forces[k]
-        torque[k] = a[k][0] * m[0] + a[k][1] * m[1] + a[k][2] * m[2]
+            for i in range(3):
+                r[i] = o[k + 1, i] - o[k, i]
+            _cross_add(r, f, 1.0, m)
+        _cross_add(arms[k], forces[k], 1.0, m)
+        for i in range(3):
+            m[i] += moments[k, i]
+            f[i] += forces[k, i]
+        torque[k] = a[k, 0] * m[0] + a[k, 1] * m[1] + a[k, 2] * m[2]
