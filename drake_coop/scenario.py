@@ -6,9 +6,10 @@ holds Drake's own ``SimulatorConfig``.
 
 :class:`Scenario`'s defaults are the paper's simulation study (section VI): two human-sized arms
 hold the 0.1 m / 0.1 kg ball; over 0–0.5 s it moves 5 cm down onto the surface at z = 0.4 m while
-turning 20° about y_w, and is squeezed with 10 N of internal force (ramped over 0–0.2 s); from
-0.5 s a 5 N contact force is commanded (ramped over 0.5–0.7 s). Gains: K_p = 700, K_v = 30,
-S_i0 = 100, B_i0 = 1, D_o = 0.1, B_o − ΣB_env = 6.28, S_o − ΣS_env = 98.70 (all times I_6).
+turning 20° about y_w, touching down at 0.1 m/s, and is squeezed with 10 N of internal force
+(ramped over 0–0.2 s); from 0.5 s a 5 N contact force is commanded (ramped over 0.5–0.7 s).
+Gains: K_p = 700, K_v = 30, S_i0 = 100, B_i0 = 1, D_o = 0.1, B_o − ΣB_env = 6.28,
+S_o − ΣS_env = 98.70 (all times I_6).
 
 :func:`load_scenario` reads a file strictly (every key present, no unknown key);
 :func:`validate_scenario` checks ranges and the paper's stability conditions before anything is
@@ -41,6 +42,7 @@ from drake_coop.diagrams.controllers import (
 )
 from drake_coop.errors import ConfigError
 from drake_coop.faults import FaultsConfig, validate_faults
+from drake_coop.trajectories import MAX_END_RATE
 
 
 @dc.dataclass
@@ -51,6 +53,23 @@ class TaskConfig:
     turning by ``rotation_deg`` about ``rotation_axis`` (world) over [motion_start, motion_end];
     ``squeeze_force`` (N, total internal force) ramps over [squeeze_start, squeeze_end];
     ``contact_force`` (N) over [contact_start, contact_end].
+
+    ``touchdown_speed`` (m/s): the object origin's speed along the path as the motion ends (at
+    ``motion_end``, where the path meets the surface), after which the command holds still. The
+    motion follows the quintic s(t) of :func:`drake_coop.trajectories.quintic_profile` with the
+    end rate v̂ = touchdown_speed · (motion_end − motion_start) / path length (the rotation on
+    the same s); 0 is the minimum-jerk profile, landing at rest. s is monotone only for
+    0 ≤ v̂ ≤ 2.5, so the speed is at most 2.5 times the path's average speed
+    (:func:`motion_end_rate`; a turn in place, with no path, must give 0; a hold ignores it).
+
+    Why 0.1 m/s. The paper's object "makes contact with the environment" at t = 0.5 s "at
+    nonzero velocity" (section VI; the transients of its Figs. 3–4 are the damping of (19) at
+    that impact), but its speed is not given. The default is the path's average speed,
+    5 cm / 0.5 s = 0.1 m/s (v̂ = 1, s = 6τ³ − 8τ⁴ + 3τ⁵): the arrival of a motion that covers its
+    path at its own average pace, with no choice of ours beyond the paper's distance and time.
+    (At touchdown x_oc stops and (21) brings x_od to rest critically damped: x_od passes the
+    surface by up to v / (e ω) = 1.2 mm, so the contact force peaks near 11 N before the
+    commanded ramp; README, "The paper scenario, reproduced".)
     """
 
     final_position: list[float] = dc.field(default_factory=lambda: [0.35, 0.0, 0.5])
@@ -58,6 +77,7 @@ class TaskConfig:
     rotation_deg: float = 20.0
     motion_start: float = 0.0
     motion_end: float = 0.5
+    touchdown_speed: float = 0.1
     squeeze_force: float = 10.0
     squeeze_start: float = 0.0
     squeeze_end: float = 0.2
@@ -151,6 +171,43 @@ MIN_SQUEEZE_SHARE = 0.5
 #: Each judged window holds at least this many logged samples.
 MIN_WINDOW_SAMPLES = 5
 
+def motion_end_rate(scenario: Scenario) -> float:
+    """v̂ of the motion profile: ``task.touchdown_speed`` times the motion's duration over the
+    path's length (from ``plant.ball.initial_pose`` to ``task.final_position``); 0 when the
+    speed is 0. ConfigError, naming ``task.touchdown_speed`` and its allowed range, when v̂ is
+    outside [0, :data:`~drake_coop.trajectories.MAX_END_RATE`] (s would not be monotone) or a
+    speed is asked of a path of zero length that turns (a turn in place has no path speed).
+
+    A task that neither moves nor turns (a hold: zero path, ``rotation_deg`` 0) has no motion to
+    arrive with, so its speed is ignored (v̂ = 0) rather than refused: the default speed would
+    otherwise refuse every hold made from :class:`Scenario` by moving ``final_position`` onto the
+    start, as :func:`drake_coop.run.rebuilt_end_of_motion_radius` does."""
+    task = scenario.task
+    speed = task.touchdown_speed
+    if not isinstance(speed, (int, float)) or not math.isfinite(speed) or speed < 0:
+        raise ConfigError(f"task.touchdown_speed = {show(speed)}: must be a finite speed >= 0 "
+                          f"m/s")
+    if speed == 0:
+        return 0.0
+    start = scenario.plant.ball.initial_pose.GetDeterministicValue().translation()
+    length = float(np.linalg.norm(np.asarray(task.final_position, dtype=float) - start))
+    duration = task.motion_end - task.motion_start
+    if length < 1e-9 and task.rotation_deg == 0:
+        return 0.0
+    if length < 1e-9:
+        raise ConfigError(f"task.touchdown_speed = {show(speed)}: must be 0, the path has zero "
+                          f"length (task.final_position is plant.ball.initial_pose's position; "
+                          f"the task only turns, by task.rotation_deg = {show(task.rotation_deg)})")
+    rate = speed * duration / length
+    if rate > MAX_END_RATE:
+        highest = MAX_END_RATE * length / duration
+        raise ConfigError(f"task.touchdown_speed = {show(speed)}: must be within [0, "
+                          f"{highest:.4g}] m/s ({MAX_END_RATE:g} times the path's average speed "
+                          f"{length:.4g} m / {duration:.4g} s; faster, the motion profile would "
+                          f"overshoot and come back)")
+    return rate
+
+
 SCHEMES = ("semi_explicit_euler", "runge_kutta3", "implicit_euler", "radau3",
            "velocity_implicit_euler")
 
@@ -209,6 +266,7 @@ def validate_scenario(scenario: Scenario) -> None:
         if not end > start:
             raise ConfigError(f"task.{phase}_end = {end}: must be later than "
                               f"task.{phase}_start = {start}")
+    motion_end_rate(scenario)
     if task.squeeze_force > 0:
         shares = squeeze_shares([-np.asarray(arm.grasp_point, dtype=float)
                                  for arm in scenario.plant.arms])

@@ -148,8 +148,11 @@ def test_bad_input_exits_2(tmp_path):
 
 def test_a_stiff_three_arm_grasp_is_unstable_along_the_path():
     # Stable at the start (ρ 0.991), unstable late in the motion and at its end with the
-    # tuning of the start (ρ 1.08 at t = 0.4 s, 1.13 at 0.5 s).
+    # tuning of the start (ρ 1.08 at t = 0.4 s, 1.13 at 0.5 s). On the minimum-jerk profile,
+    # whose pose at 0.4 s has made 94 % of the turn (the paper's touchdown profile, v̂ = 1, only
+    # 78 % there: ρ 0.991, stable; its end is the same pose).
     scenario = three_arm_scenario()
+    scenario.task.touchdown_speed = 0.0
     scenario.plant.grasp.translational_stiffness = 1e6
     scenario.plant.grasp.rotational_stiffness = 1e4
     conditions = {c.name: c for c in C.check_scenario(scenario, samples=4)}

@@ -106,7 +106,7 @@ def test_exit_status_met_missed_failed(tmp_path, capsys):
     assert main(["run", _scenario_file(tmp_path, short), "--out", str(tmp_path / "short"),
                  "--no-progress"]) == EXIT_MISSED
     out = capsys.readouterr().out
-    assert "commands missed: contact.contact_force (not reached" in out
+    assert re.search(r"commands missed: .*contact\.contact_force \(not reached", out)
     assert '"status": "missed"' in (tmp_path / "short" / "summary.json").read_text()
 
     crushing = _edited(r"^  squeeze_force: 10\.0$", "  squeeze_force: 3000.0", short)

@@ -166,8 +166,9 @@ def test_unknown_key_lists_the_allowed_keys():
     text = _edited(r"^  motion_end: 0\.5$", "  motion_end: 0.5\n  speed: 3")
     assert _refused(text) == (
         f"s.yaml line {_line_of(text, 'speed')}: task.speed: unknown key; allowed keys: "
-        f"final_position, rotation_axis, rotation_deg, motion_start, motion_end, squeeze_force, "
-        f"squeeze_start, squeeze_end, contact_force, contact_start, contact_end")
+        f"final_position, rotation_axis, rotation_deg, motion_start, motion_end, "
+        f"touchdown_speed, squeeze_force, squeeze_start, squeeze_end, contact_force, "
+        f"contact_start, contact_end")
 
 
 def test_missing_keys_are_named():

@@ -150,12 +150,28 @@ def test_the_cascade_meets_the_paper_task_and_the_baselines_without_a_contact_lo
 
 def test_the_baselines_miss_what_the_cascade_adds(paper_runs):
     """Motion control alone leaves the squeeze to chance; without the external impedance the
-    commanded contact force never arrives."""
+    commanded contact force has no way into the loop, and nothing smooths the touchdown.
+
+    The paper's touchdown (0.1 m/s): x_oc stops at the surface. The cascade's (21) brings x_od to
+    rest (contact force peak 10.8 N, measured); without it the velocity step reaches the internal
+    impedance (10 rad/s), whose x_ir passes x_id by about v / (e ω) ≈ 4 mm: the ball is
+    pressed 3.4 mm deep (34 N) and then released at the internal impedance's pace, the force
+    falling through the commanded 5 N without stopping (3.6 N at 1 s, measured); the hybrid
+    controller's force loop only pushes (δ ≥ 0) and cannot pull it back either (4.2 N at 1 s)."""
     contact = {name: result.summary["contact"] for name, result in paper_runs.items()}
     assert max(contact["MotionControlOnly"]["internal_force_error_N"]) > 1.0  # of 5 N per arm
-    assert contact["InternalImpedanceOnly"]["contact_force_N"] < 0.5           # of 5 N
     assert max(contact["InternalImpedanceOnly"]["internal_force_error_N"]) < 0.1
     assert abs(contact["HeckCascade"]["contact_force_N"] - 5.0) < 0.1
+    forces = {name: paper_runs[name].logs["ball_contact_wrench"][:, 5]
+              for name in ("HeckCascade", "InternalImpedanceOnly", "HybridForcePosition")}
+    assert forces["HeckCascade"].max() < 12.0
+    times = paper_runs["HeckCascade"].logs["time"]
+    after = (times >= 0.65) & (np.round(times * 1000) % 10 == 0)  # every 10 ms from 0.65 s
+    for name in ("InternalImpedanceOnly", "HybridForcePosition"):
+        assert forces[name].max() > 25.0, name
+        assert np.all(np.diff(forces[name][after]) < 0), name  # falling, not regulated
+        assert forces[name][-1] < 4.5, name
+        assert "contact.contact_force" in paper_runs[name].summary["missed"], name
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)

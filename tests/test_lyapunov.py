@@ -103,6 +103,7 @@ def _hold() -> Scenario:
     scenario.task.final_position = list(
         scenario.plant.ball.initial_pose.GetDeterministicValue().translation())
     scenario.task.rotation_deg = 0.0
+    scenario.task.touchdown_speed = 0.0  # no path to move along
     scenario.task.squeeze_force = 0.0
     scenario.task.contact_force = 0.0
     scenario.simulation.duration = 0.6
@@ -159,7 +160,7 @@ def test_every_function_is_non_increasing_in_contact_with_the_commands_constant(
     # 0.75–1.0 s: motion ended at 0.5 s, squeeze constant since 0.2 s, contact force since 0.7 s
     V = paper_logs[name][_window(paper_logs, 0.75, 1.0)]
     assert _largest_excess(V) <= 0.0, np.max(np.diff(V, axis=0), axis=0)
-    assert np.all(V[-1] < 1e-3 * V[0])  # and they decay: 1.1e-4 -> 9e-9 (V1)
+    assert np.all(V[-1] < 2e-3 * V[0])  # and they decay: 4.5e-5 -> 4.8e-8 (V1)
 
 
 @pytest.mark.parametrize("value, rate", [("V2", "V2_dot"), ("V2", "V2_dot_26"),
@@ -175,18 +176,24 @@ def test_the_rates_integrate_to_the_logged_change_in_the_hold(hold_logs, value, 
 @pytest.mark.parametrize("value, rate", [("V1", "V1_dot"), ("V2", "V2_dot"),
                                          ("V3", "V3_dot")])
 def test_the_rates_depart_from_the_logged_change_in_contact(paper_logs, value, rate):
-    # Where the motion error (10) dominates, the sampled loop dissipates more than the paper's
-    # −Δẋᵀ K_v Δẋ: ∫ V̇ is 70 % of the logged decrease (docs/conventions.md explains it).
-    window = _window(paper_logs, 0.75, 1.0)
-    change = paper_logs[value][window][-1] - paper_logs[value][window][0]
-    ratio = _integral(paper_logs, rate, window) / change
-    print(f"{rate}: ∫V̇ / ΔV = {ratio}")
-    assert np.all((0.5 < ratio) & (ratio < 0.9)), ratio
+    # Where the motion error (10) dominates, the paper's −Δẋᵀ K_v Δẋ is not the sampled loop's
+    # rate: over each 50 ms of 0.75–1.0 s ∫ V̇ is 0.83–1.40 of the logged decrease (measured; over
+    # the whole 0.75–1.0 s the departures happen to cancel, 0.99). Right in scale, not in value
+    # (docs/conventions.md explains it).
+    ratios = []
+    for start in np.arange(0.75, 0.99, 0.05):
+        window = _window(paper_logs, start, start + 0.05)
+        change = paper_logs[value][window][-1] - paper_logs[value][window][0]
+        ratios.append(_integral(paper_logs, rate, window) / change)
+    ratios = np.array(ratios)
+    print(f"{rate}: ∫V̇ / ΔV per 50 ms = {ratios.ravel()}")
+    assert np.all((0.5 < ratios) & (ratios < 2.0)), ratios
+    assert np.abs(ratios - 1.0).max() > 0.2, ratios
 
 
 def test_the_motion_error_grows_while_the_paper_rate_says_it_decays(paper_logs):
     # 0–0.25 s: commanded motion and squeeze ramp (the commands are not constant); V1 grows
-    # from 1e-24 to 1.4e-5 while ∫ V̇₁ = −1.1e-4: (10) does not hold in the sampled,
+    # from 1e-24 to 5.7e-6 while ∫ V̇₁ = −5.0e-5: (10) does not hold in the sampled,
     # compliant loop while it is driven.
     window = _window(paper_logs, 0.0, 0.25)
     V = paper_logs["V1"][window]

@@ -41,12 +41,16 @@ def test_every_designed_mode_is_found_within_5_percent(initial_poles):
         assert frequency_error < 0.05 and damping_error < 0.05, measured
 
 
-def test_the_grasp_and_the_free_normal_direction_are_modes_of_their_own(initial_poles):
-    """Above the designed ones: out of contact the normal direction of (16) runs with
-    S_o = 1e4 + 98.7 against D_o = 0.1 (the one-sided model: 318 rad/s designed, 325 measured,
-    ζ ≈ 0.11), and the grasp's sensors ring at 0.47–1.8 krad/s."""
-    pairs = pole_pairs(initial_poles)
-    free_normal = min(pairs, key=lambda pair: abs(pair[0] - np.sqrt(10098.7 / 0.1)))
-    assert free_normal[0] == pytest.approx(np.sqrt(10098.7 / 0.1), rel=0.05)
-    assert free_normal[1] < 0.2
+def test_out_of_contact_the_normal_direction_follows_eq_21_too(initial_poles):
+    """The external impedance's difference (20) is two-sided, so at the initial hold (5 cm above
+    the surface) all six directions of (16), the normal one included, are (21): each of its two
+    sampled real poles (26.75 and 38.11 rad/s, measured) six times over. With a one-sided model
+    the normal direction ran with S_o = 1e4 + 98.7 against D_o = 0.1 instead (318 rad/s
+    designed, 325 measured, ζ ≈ 0.11): no such mode is left below the grasp's sensors, which
+    ring at 0.47–1.8 krad/s."""
+    external = find_mode(initial_poles, DesignedMode("external", 31.42, 1.0))
+    for pole in external.poles:
+        assert np.sum(np.abs(initial_poles - pole) < 1e-3 * abs(pole)) == 6, pole
+    oscillating = initial_poles[np.abs(initial_poles.imag) > 1.0]
+    assert not np.any((np.abs(oscillating) > 100.0) & (np.abs(oscillating) < 450.0))
     assert max(abs(initial_poles)) > 400.0

@@ -57,13 +57,46 @@ def test_paper_run_logs_what_the_figures_need(paper_run):
     # the ball really moved 5 cm down and touched the surface at the end of the free motion
     ball_z = logs["ball_state"][:, 6]
     assert ball_z[0] == pytest.approx(0.55, abs=1e-5)
-    contact = logs["ball_contact_wrench"][:, 5]
-    first_touch = times[np.argmax(contact > 1e-3)]
-    assert 0.45 < first_touch < 0.55
     assert ball_z[-1] == pytest.approx(0.5 - 5.0 / 1e4, abs=2e-5)  # 0.5 mm into the surface
     # the squeeze is along the grasp line: arm 1 pushes +y, arm 2 −y, 5 N each
     internal = logs["internal_wrenches"][-1]
     np.testing.assert_allclose(internal[[1, 7]], [5.0, -5.0], atol=0.05)
+
+
+def test_the_ball_touches_down_at_half_a_second_at_the_commanded_speed(paper_run):
+    """The paper's touchdown (section VI: contact at t = 0.5 s, at nonzero velocity): the motion
+    profile arrives at task.touchdown_speed = 0.1 m/s, so the first logged contact force is at
+    0.501 s (measured; the log's first sample after 0.5 s), the ball then moving down at 0.1 m/s;
+    nothing touches before. (The minimum-jerk profile landed at rest, its first touch at
+    0.485 s with the one-sided environment model, 0.563 s with the linear (20).)"""
+    logs = paper_run.logs
+    times = logs["time"]
+    contact = logs["ball_contact_wrench"][:, 5]
+    touch = np.argmax(contact > 1e-3)
+    assert times[touch] == pytest.approx(0.5, abs=2e-3)
+    assert np.all(contact[times < 0.5] < 1e-6)
+    assert logs["ball_state"][touch - 1, 12] == pytest.approx(-0.1, abs=2e-3)  # v_z (m/s)
+
+
+def test_out_of_contact_the_external_impedance_runs_eq_21_in_closed_loop(paper_run):
+    """In the paper's run, wherever x_oc and x_od are both above the surface, the external
+    impedance's logged acceleration obeys (16) with the linear (20), i.e. (21):
+    ẍ_od − ẍ_oc = D_o⁻¹[(B_o − ΣB_env) Δẋ_ocd + (S_o − ΣS_env) Δx_ocd] in every translational
+    direction, the normal one included, to round-off (measured 5e-16 m/s²). x_od does lag x_oc by
+    up to 2e-5 m (the sampled integration), so the one-sided model (Δh_ext,cd = 0 out of contact,
+    the normal with S_o = 1e4 + 98.7) would be 2 m/s² off."""
+    logs = paper_run.logs
+    commanded, desired = logs["force_commanded_motion"], logs["desired_object_motion"]
+    above = (commanded[:, 2] > 0.5 + 1e-4) & (desired[:, 2] > 0.5 + 1e-4)
+    assert above.sum() > 400
+    error = commanded[above, 0:3] - desired[above, 0:3]
+    rate = commanded[above, 12:15] - desired[above, 12:15]
+    acceleration = desired[above, 18:21] - commanded[above, 18:21]
+    np.testing.assert_allclose(acceleration, (6.28 * rate + 98.70 * error) / 0.1, rtol=0,
+                               atol=1e-12)
+    assert np.abs(error[:, 2]).max() > 1e-6
+    one_sided = (7.28 * rate[:, 2] + 10098.70 * error[:, 2]) / 0.1
+    assert np.abs(acceleration[:, 2] - one_sided).max() > 0.1
 
 
 def test_changed_squeeze_and_contact_force_are_reached():

@@ -8,7 +8,13 @@ from drake_coop.cli import main
 from drake_coop.diagrams.scenario_diagram import build_diagram
 from drake_coop.errors import ConfigError
 from drake_coop.initial_conditions import UnreachableGraspError
-from drake_coop.scenario import Scenario, load_scenario, scenario_yaml, validate_scenario
+from drake_coop.scenario import (
+    Scenario,
+    load_scenario,
+    motion_end_rate,
+    scenario_yaml,
+    validate_scenario,
+)
 
 
 def _edited_yaml(pattern: str, replacement: str) -> str:
@@ -30,6 +36,37 @@ def test_default_scenario_is_the_papers():
     assert control.external_impedance.stiffness == [98.70] * 6
     assert (scenario.task.squeeze_force, scenario.task.contact_force) == (10.0, 5.0)
     assert scenario.plant.environment.height == 0.4
+    assert scenario.task.touchdown_speed == 0.1  # the path's average speed: v̂ = 1
+
+
+def test_the_touchdown_speed_is_refused_outside_the_monotone_range():
+    """The quintic profile is monotone for 0 ≤ v̂ ≤ 2.5 (drake_coop.trajectories): on the paper's
+    5 cm in 0.5 s that is 0 to 0.25 m/s. A speed on a path of zero length that turns is refused
+    too; a hold (no path, no turn) ignores it."""
+    scenario = Scenario()
+    scenario.task.touchdown_speed = 0.25
+    validate_scenario(scenario)
+    scenario.task.touchdown_speed = 0.26
+    with pytest.raises(ConfigError, match=r"^task\.touchdown_speed = 0\.26: must be within "
+                                          r"\[0, 0\.25\] m/s \(2\.5 times the path's average "
+                                          r"speed 0\.05 m / 0\.5 s"):
+        validate_scenario(scenario)
+    scenario.task.touchdown_speed = -0.1
+    with pytest.raises(ConfigError, match=r"^task\.touchdown_speed = -0\.1: must be a finite "
+                                          r"speed >= 0 m/s"):
+        validate_scenario(scenario)
+    scenario.task.touchdown_speed = 0.1
+    scenario.task.final_position = [0.35, 0.0, 0.55]  # where the ball starts: it only turns
+    scenario.task.contact_force = 0.0
+    with pytest.raises(ConfigError, match=r"^task\.touchdown_speed = 0\.1: must be 0, the path "
+                                          r"has zero length .* only turns"):
+        validate_scenario(scenario)
+    scenario.task.touchdown_speed = 0.0
+    validate_scenario(scenario)
+    scenario.task.touchdown_speed = 0.1  # a hold (no path, no turn): nothing arrives, ignored
+    scenario.task.rotation_deg = 0.0
+    validate_scenario(scenario)
+    assert motion_end_rate(scenario) == 0.0
 
 
 @pytest.mark.parametrize("pattern, replacement, match", [

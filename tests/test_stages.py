@@ -4,9 +4,9 @@
   ë + K_v ė + K_p e = 0;
 * the internal impedance (12)–(15), tuned by (22)–(24): in y = Qᵀ Δx̃ its modes are those of
   ÿ + 2 B0 √S0 ẏ + S0 y = 0, and a wrench error w holds Δx̃ at S⁻¹ w;
-* the external impedance (16)–(21) with the environment model (19): in contact the environment
-  terms cancel and Δx_ocd obeys (21) in every direction; out of contact x_od follows a moving x_oc
-  with no error at all.
+* the external impedance (16)–(21) with the environment model (19): its difference (20) cancels
+  the environment terms, so Δx_ocd obeys (21) in every direction, in contact and out of it; out of
+  contact x_od follows a moving x_oc with no error at all.
 
 Every stage is a discrete system at 1 kHz, so the continuous laws hold up to a sampling error of
 order ω·period, which each test bounds.
@@ -358,28 +358,56 @@ def test_external_impedance_out_of_contact_tracks_a_moving_command_exactly():
     np.testing.assert_allclose(data[12:18], np.tile(twist[:, None], len(times)), atol=1e-12)
 
 
-def test_external_impedance_out_of_contact_is_stiff_and_light_in_the_normal():
-    """Out of contact (16) has the full S_o, B_o: normal stiffness 98.7 + 1e4 N/m, ζ = 0.11.
+def test_external_impedance_out_of_contact_obeys_eq_21_in_the_normal_too():
+    """Out of contact (16) is (21) as well: the model's difference (20) is two-sided.
 
-    The stage adds ΣS_env, ΣB_env itself, and out of contact the model wrenches vanish, so an error
-    along the normal rings at √(10098.7 / 0.1) = 318 rad/s with ζ = 7.28 / (2 √(10098.7 · 0.1)) =
-    0.11, while the tangential directions keep (21). Both match the stage's semi-implicit Euler
-    step of those laws to round-off.
+    The stage adds ΣS_env, ΣB_env to S_o, B_o itself and takes Δh_ext,cd of (20), linear
+    wherever x_oc and x_od are, so 5 cm above the surface an error along the normal decays like
+    the tangential one, critically damped at √(98.7 / 0.1) = 31.4 rad/s (with a one-sided model
+    the difference vanished here and the normal rang at √(10098.7 / 0.1) = 318 rad/s, ζ = 0.11).
+    Both directions match the stage's semi-implicit Euler step of (21) to round-off, and the
+    model force itself (one-sided) stays zero.
     """
     p_c = np.array([0.35, 0.0, 0.55])
     offset = np.array([1e-3, 0.0, 1e-3])
     start = pack_motion(p_c + offset, np.eye(3), AT_REST, AT_REST)
     commanded = ConstantVectorSource(pack_motion(p_c, np.eye(3), AT_REST, AT_REST))
-    _, desired, _ = _external_impedance_run(commanded, 0.0, start, duration=0.2)
+    environment, desired, _ = _external_impedance_run(commanded, 0.0, start, duration=0.2)
     errors = logged_errors(desired, p_c, np.eye(3))
-    steps = len(errors) - 1
-    normal = _semi_implicit_euler(np.array([-1e-3]), D_O, B_O + ENVIRONMENT["damping"],
-                                  S_O + ENVIRONMENT["stiffness"], steps)[:, 0]
-    tangential = _semi_implicit_euler(np.array([-1e-3]), D_O, B_O, S_O, steps)[:, 0]
-    np.testing.assert_allclose(errors[:, 2], normal, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(errors[:, 0], tangential, rtol=0, atol=1e-15)
-    assert errors[:, 2].max() > 0.5e-3  # rings: overshoots by more than half the offset
-    assert errors[:, 0].max() < 1e-9  # while the tangential error creeps in from below
+    expected = _semi_implicit_euler(np.array([-1e-3]), D_O, B_O, S_O, len(errors) - 1)[:, 0]
+    np.testing.assert_allclose(errors[:, 2], expected, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(errors[:, 0], expected, rtol=0, atol=1e-15)
+    assert errors[:, 2].max() < 1e-9  # no ringing: the error creeps in from below
+    data = desired.data()
+    assert not any(environment.wrench(data[:3, k], data[12:15, k]).any()
+                   for k in range(data.shape[1]))
+
+
+def test_the_models_difference_is_eq_20_wherever_the_poses_are():
+    """Δh_ext,cd of the stage is Σ S_env Δx + Σ B_env Δẋ, eq. (20), exactly: both poses in
+    contact, both out of it, and one on each side (x_env cancels); the one-sided model force
+    h_ext(x_oc) − h_ext(x_od) agrees only when both are in contact."""
+    environment = EnvironmentModel(**ENVIRONMENT)
+    start = pack_motion([0.0, 0.0, 0.6], np.eye(3), AT_REST, AT_REST)
+    stage = ExternalImpedance(inertia=D_O * np.eye(6), damping=B_O * np.eye(6),
+                              stiffness=S_O * np.eye(6), environment=environment,
+                              initial_motion=start)
+    context = stage.CreateDefaultContext()
+    rng = np.random.default_rng(3)
+    for leader_z, follower_z in ((0.499, 0.4985), (0.56, 0.55), (0.501, 0.499)):
+        leader = pack_motion([0.01, -0.02, leader_z], np.eye(3), rng.normal(size=6), AT_REST)
+        follower = pack_motion([0.0, 0.01, follower_z], np.eye(3), rng.normal(size=6),
+                               AT_REST)[:18]
+        n = environment.normal
+        expected = np.zeros(6)
+        expected[:3] = n * (1e4 * n @ (leader[:3] - follower[:3])
+                            + 1.0 * n @ (leader[12:15] - follower[12:15]))
+        np.testing.assert_allclose(stage.wrench(context, leader, follower), expected,
+                                   rtol=1e-14, atol=1e-14)
+        one_sided = (environment.wrench(leader[:3], leader[12:15])
+                     - environment.wrench(follower[:3], follower[12:15]))
+        in_contact = leader_z < 0.5 and follower_z < 0.5
+        assert (one_sided[2] == pytest.approx(expected[2], rel=1e-12)) == in_contact
 
 
 def test_an_impedance_is_retuned_on_its_context_not_rebuilt():

@@ -31,13 +31,13 @@ from pydrake.systems.primitives import LogVectorOutput, PassThrough, VectorLogSi
 from drake_coop.diagrams.cell import Cell, add_cell
 from drake_coop.diagrams.controllers import Commands, ControllerParts, HeckCascade, lookup
 from drake_coop.initial_conditions import solve_arm_inverse_kinematics
-from drake_coop.scenario import Scenario, validate_scenario
+from drake_coop.scenario import Scenario, motion_end_rate, validate_scenario
 from drake_coop.signals import MOTION_SIZE, motion_pose
 from drake_coop.systems.commanded_task import CommandedTask
 from drake_coop.systems.internal_wrench_estimator import internal_wrenches_of
 from drake_coop.systems.lyapunov_monitor import OUTPUTS as LYAPUNOV_OUTPUTS
 from drake_coop.systems.lyapunov_monitor import add_lyapunov_monitor
-from drake_coop.trajectories import minimum_jerk
+from drake_coop.trajectories import minimum_jerk, quintic_profile
 
 #: Number of poses along the commanded path checked for reach before building.
 FEASIBILITY_SAMPLES = 11
@@ -61,14 +61,17 @@ class ScenarioDiagram:
 
 def make_commanded_task(scenario: Scenario, grasps: dict[str, RigidTransform],
                         surface_normal) -> CommandedTask:
-    """The paper's commanded task from ``scenario.task``."""
+    """The paper's commanded task from ``scenario.task``: the motion on the quintic profile that
+    arrives at ``task.touchdown_speed`` (:func:`~drake_coop.scenario.motion_end_rate`), the
+    squeeze and the contact force on minimum-jerk ramps."""
     task = scenario.task
     return CommandedTask(
         X_WO_start=scenario.plant.ball.initial_pose.GetDeterministicValue(),
         final_position=task.final_position,
         rotation_axis=task.rotation_axis,
         rotation_angle=math.radians(task.rotation_deg),
-        motion_profile=minimum_jerk(task.motion_start, task.motion_end),
+        motion_profile=quintic_profile(task.motion_start, task.motion_end,
+                                       motion_end_rate(scenario)),
         grasps=grasps,
         squeeze_force=task.squeeze_force,
         squeeze_profile=minimum_jerk(task.squeeze_start, task.squeeze_end),

@@ -1,8 +1,9 @@
 """The commanded task: x_oc(t), the desired internal wrenches and the commanded contact wrench.
 
 The object moves from its initial pose X_WO,0 along a straight line to its final position and
-turns about a fixed world axis k by θ, both on one minimum-jerk profile s(t)
-(:func:`drake_coop.trajectories.minimum_jerk`):
+turns about a fixed world axis k by θ, both on one motion profile s(t) (any trajectory from 0 to
+1; the scenario's is the quintic of :func:`drake_coop.trajectories.quintic_profile`, arriving at
+``task.touchdown_speed``, minimum jerk when that is 0):
 
     p(t) = p_0 + s (p_1 − p_0),   R(t) = exp(s θ Λ(k)) R_0,
     v = ṡ Δp,  ω = ṡ θ k,  a = s̈ Δp,  α = s̈ θ k.
@@ -11,7 +12,7 @@ The squeeze is a total internal force F: each of the n hands pushes F/n towards 
 centre along its virtual stick, projected onto the internal subspace null(J_oᵀ) of the commanded
 grasp geometry (for symmetric grasps, as the paper's, the projection changes nothing). The
 commanded contact force f_c pushes the object into the environment along −n. Both ramp on their
-own minimum-jerk profiles.
+own profiles (the scenario's: minimum jerk).
 """
 
 import numpy as np
@@ -54,7 +55,9 @@ class CommandedTask(LeafSystem):
 
     ``desired_internal_wrenches`` stacks h_Iid of every arm (6n, [f; μ], world).
     ``grasps`` maps arm names to X_OE (grasp in the object frame). ``motion_profile``,
-    ``squeeze_profile``, ``contact_profile``: s(t) trajectories from 0 to 1.
+    ``squeeze_profile``, ``contact_profile``: s(t) trajectories from 0 to 1 (their first and
+    second derivatives are the commanded rates: a profile must hold 1 at rest after its end, as
+    :func:`drake_coop.trajectories.quintic_profile` does).
     """
 
     def __init__(self, X_WO_start: RigidTransform, final_position, rotation_axis,

@@ -7,23 +7,34 @@ motion x_od that the arms then realise. The contact wrenches come from the known
 model (19), never from a measurement (Remark 1; the optional :class:`ContactForceCorrection`
 measures only the surface's stiffness, to place the set point):
 
-    h_ext(x) = S_env Σ (x − x_env) + B_env Σ ẋ     while the object is in contact, else 0,
+    h_ext(x) = Σ S_env (x − x_env) + Σ B_env ẋ                                            (19)
 
 with Σ = n nᵀ the contact direction (n the surface normal), x_env the object position at first
 touch. h_ext is the force the object exerts on the environment (it points into the surface).
-The model must be zero out of contact: applied everywhere it would pull the ball down from far
-above the surface (500 N at 5 cm).
 
-How x_oc and the commanded contact force relate. With the model applied at both x_oc and x_od,
-Δh_ext,cd = Σ S_env Δx_ocd + Σ B_env Δẋ_ocd (20) and (16) becomes the homogeneous (21):
-x_od → x_oc, and the contact force converges to the model force *at x_oc*. A contact force f_c is
-therefore reached by commanding the pose where the model gives it: this stage takes x_oc on the
-surface (the nominal path a user draws) and the commanded contact wrench h_ext,c, and moves x_oc
-into the surface by f_c / S_env along Σ (0.5 mm for the paper's 5 N against 1e4 N/m), so that
-h_ext(x_oc) = h_ext,c. (Adding h_ext,c as a separate term in (16) instead settles the ball
-f_c / S_o *above* the surface with no contact at all.) The shift's rate is not fed forward: while
-the commanded force changes, (21) smooths the approach with D_o, B_o − ΣB_env, S_o − ΣS_env, the
-paper's tuning being critically damped at √(98.7 / 0.1) = 31.4 rad/s.
+Which form of the model is used where. The stage needs only the *difference* of (19) at x_oc and
+x_od, and takes it as the paper does, (20): Δh_ext,cd = Σ S_env Δx_ocd + Σ B_env Δẋ_ocd, the
+linear model differenced, everywhere (:func:`_model_wrench_difference`). x_env cancels, so the
+difference pulls nothing towards the surface; (16) becomes the homogeneous (21) with D_o,
+B_o − ΣB_env, S_o − ΣS_env in every direction, in contact and out of it (the paper's tuning
+critically damped at √(98.7 / 0.1) = 31.4 rad/s). The model force h_ext *itself*, on the other
+hand, is a surface's push: :meth:`EnvironmentModel.wrench` gives it one-sided, zero out of
+contact and never pulling (applied as a force the linear (19) would pull the ball down from far
+above the surface: 500 N at 5 cm). That is the model's prediction of the contact force at a pose
+(the stage tests and the ``controller_stages`` notebook read it at the set point), and
+:class:`ContactForceCorrection` measures the penetration from the same x_env. (Until
+2026-12-17 the stage differenced the one-sided h_ext: the same (20) while x_oc and x_od are both
+in contact, but out of contact the normal direction of (16) then ran with the full
+S_o = 1e4 + 98.7 N/m against D_o = 0.1, a 318 rad/s, ζ ≈ 0.11 mode instead of (21).)
+
+How x_oc and the commanded contact force relate. With (20), (16) is (21): x_od → x_oc, and the
+contact force converges to the model force *at x_oc*. A contact force f_c is therefore reached by
+commanding the pose where the model gives it: this stage takes x_oc on the surface (the nominal
+path a user draws) and the commanded contact wrench h_ext,c, and moves x_oc into the surface by
+f_c / S_env along Σ (0.5 mm for the paper's 5 N against 1e4 N/m), so that h_ext(x_oc) = h_ext,c.
+(Adding h_ext,c as a separate term in (16) instead settles the ball f_c / S_o *above* the surface
+with no contact at all.) The shift's rate is not fed forward: while the commanded force changes,
+(21) smooths the approach.
 
 The state x_od (pose and twist) advances once per period
 (:mod:`drake_coop.systems.impedance_stage`).
@@ -35,7 +46,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector
 
 from drake_coop.jit import kernel
-from drake_coop.signals import ACCELERATION, MOTION_SIZE, POSITION, VELOCITY
+from drake_coop.signals import ACCELERATION, MOTION_P, MOTION_SIZE, MOTION_V, POSITION
 from drake_coop.spatial import (
     BALL_POSITION,
     BALL_STATE_SIZE,
@@ -48,7 +59,10 @@ from drake_coop.systems.impedance_stage import ImpedanceStage
 
 
 class EnvironmentModel:
-    """The controller's model (19) of a flat environment: h_ext(x, ẋ), zero out of contact.
+    """The controller's model (19) of a flat environment: n, x_env, S_env, B_env.
+
+    The stage's law uses the model's difference (20), two-sided (the module docstring);
+    :meth:`wrench` is the model force itself, one-sided (zero out of contact).
 
     ``normal`` n (unit, out of the surface), ``touch_position``: the object origin's position at
     first touch (for a ball on a plane: a point at height z_env + r), ``stiffness`` S_env (N/m),
@@ -64,7 +78,9 @@ class EnvironmentModel:
         self.selection[LINEAR, LINEAR] = np.outer(self.normal, self.normal)
 
     def wrench(self, position, velocity) -> np.ndarray:
-        """h_ext, eq. (19): the force the object exerts on the environment ([f; μ], world)."""
+        """h_ext, eq. (19), as a surface's push: the force the object exerts on the environment
+        ([f; μ], world), zero out of contact and never pulling. The model's prediction of the
+        contact force at a pose, not what the stage's law uses (that is (20), two-sided)."""
         wrench = np.zeros(SPATIAL_SIZE)
         _add_model_wrench(self.normal, self.touch_position, self.stiffness, self.damping,
                           np.asarray(position, dtype=float), np.asarray(velocity, dtype=float),
@@ -221,31 +237,39 @@ class ExternalImpedance(ImpedanceStage):
         return self._force_commanded.Eval(context)
 
     def wrench(self, context, leader, state) -> np.ndarray:
-        """Δh_ext,cd = h_ext(x_oc) − h_ext(x_od), both from the environment model (19)."""
+        """Δh_ext,cd of (20): the linear model (19) at x_oc minus at x_od, two-sided."""
         model = self.environment
-        _model_wrench_difference(model.normal, model.touch_position, model.stiffness,
-                                 model.damping, leader, state, self._wrench)
+        _model_wrench_difference(model.normal, model.stiffness, model.damping, leader, state,
+                                 self._wrench)
         return self._wrench
 
 
 @kernel
-def _model_wrench_difference(normal, touch_position, stiffness, damping, leader, follower,
-                             wrench):
-    """wrench = h_ext(leader) − h_ext(follower) of the model (19), from the positions and
-    velocities of a leader motion (24) and a follower state (18)."""
+def _model_wrench_difference(normal, stiffness, damping, leader, follower, wrench):
+    """wrench = Δh_ext,cd = Σ S_env Δx + Σ B_env Δẋ, eq. (20), Σ = n nᵀ, from the positions and
+    velocities of a leader motion (24) and a follower state (18).
+
+    The paper's difference of the linear (19) at both poses, wherever they are: x_env cancels, so
+    out of contact too (16) is (21). Deliberately not the one-sided h_ext(leader) −
+    h_ext(follower) (:func:`_add_model_wrench`): that vanishes out of contact and leaves the
+    normal direction of (16) with the full S_o, B_o (module docstring)."""
+    depth = 0.0  # n · (p_leader − p_follower)
+    rate = 0.0   # n · (v_leader − v_follower)
+    for i in range(3):
+        depth += normal[i] * (leader[MOTION_P + i] - follower[MOTION_P + i])
+        rate += normal[i] * (leader[MOTION_V + i] - follower[MOTION_V + i])
     wrench[:] = 0.0
-    _add_model_wrench(normal, touch_position, stiffness, damping, leader[POSITION],
-                      leader[VELOCITY], 1.0, wrench)
-    _add_model_wrench(normal, touch_position, stiffness, damping, follower[POSITION],
-                      follower[VELOCITY], -1.0, wrench)
+    force = stiffness * depth + damping * rate
+    for i in range(3):
+        wrench[LIN + i] = force * normal[i]
 
 
 @kernel
 def _add_model_wrench(normal, touch_position, stiffness, damping, position, velocity, sign,
                       wrench):
-    """wrench += sign · h_ext(position, velocity) of the model (19): a one-sided spring–damper
-    along the normal, zero out of contact and never pulling (a force: the wrench's translational
-    half)."""
+    """wrench += sign · h_ext(position, velocity) of the model (19) as a surface's push: a
+    one-sided spring–damper along the normal, zero out of contact and never pulling (a force:
+    the wrench's translational half). For :meth:`EnvironmentModel.wrench` only."""
     depth = 0.0
     rate = 0.0
     for i in range(3):

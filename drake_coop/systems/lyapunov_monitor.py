@@ -24,7 +24,10 @@ evaluated at the measured errors:
     V̇₂,i(26) = V̇₁,i + Δx̃̇_iᵀ [Δh_Ii − B_i Δx̃̇_i]                   (26), with the measured Δh_I
     V̇₃       = Σ_i V̇₂,i − Δẋ_ocdᵀ (B_o − ΣB_env) Δẋ_ocd           (along (21))
 
-(31)'s first term is printed −Δx̃̇ᵀ K_v Δx̃̇ in the paper; V̇₁ of (10) is meant. These are the
+(31)'s first term is printed −Δx̃̇ᵀ K_v Δx̃̇ in the paper; V̇₁ of (10) is meant. V̇₃'s external
+part is the rate along (21) in contact and out of it: the external impedance takes the model's
+difference (20) two-sided (:mod:`drake_coop.systems.external_impedance`), so (16) is (21)
+wherever the ball is. These are the
 rates the continuous, rigid-grasp proof gives; the finite differences of the logged V are the
 rates the simulated loop has. Where they differ the proof's assumptions do not hold
 (``docs/conventions.md``, "The Lyapunov functions along a run"): the torque is held between
