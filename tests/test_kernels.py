@@ -24,7 +24,11 @@ from drake_coop.signals import pack_motion, unpack_motion
 from drake_coop.systems.commanded_task import CommandedTask
 from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
 from drake_coop.systems.motion_controller import MotionController, _solve_in_place
-from drake_coop.systems.object_kinematics import ObjectToEndEffectors
+from drake_coop.systems.object_kinematics import (
+    GraspComplianceCompensation,
+    ObjectToEndEffectors,
+    SqueezeDeflection,
+)
 from drake_coop.trajectories import minimum_jerk
 from tests.strategies import (
     drake_rotation,
@@ -87,6 +91,43 @@ def test_compliance_compensation_moves_the_object_by_the_compliance(X_WO, V_WO, 
     np.testing.assert_allclose(
         _fixed_output(stage, "desired_motions", object_motion=motion, object_wrench=h_o),
         compensated, rtol=0, atol=1e-15)
+
+
+@PROPERTY
+@given(poses(), spatial_velocities(), spatial_accelerations(), compliances(), vectors(20.0, 6),
+       st.lists(poses(0.3), min_size=2, max_size=3))
+def test_compensation_behind_the_kinematics_moves_the_hands_as_the_object(
+        X_WO, V_WO, A_WO, compliance, h_o, X_OEs):
+    """GraspComplianceCompensation on the rigid grasp's x_id gives the poses of x_id of the
+    compensated object (what ObjectToEndEffectors with the compliance gives), the twists and
+    accelerations as given."""
+    grasps = {f"arm{i}": X_OE for i, X_OE in enumerate(X_OEs)}
+    motion = _motion_of(X_WO, V_WO, A_WO)
+    rigid = _fixed_output(ObjectToEndEffectors(grasps), "desired_motions", object_motion=motion)
+    expected = _fixed_output(ObjectToEndEffectors(grasps, compliance), "desired_motions",
+                             object_motion=motion, object_wrench=h_o)
+    moved = _fixed_output(GraspComplianceCompensation(compliance, len(grasps)),
+                          "compensated_motions", object_motion=motion, object_wrench=h_o,
+                          motions=rigid)
+    for e in range(len(grasps)):
+        part = slice(24 * e, 24 * e + 12)
+        np.testing.assert_allclose(moved[part], expected[part], rtol=0, atol=1e-13)
+        np.testing.assert_array_equal(moved[24 * e + 12:24 * e + 24],
+                                      rigid[24 * e + 12:24 * e + 24])
+
+
+@PROPERTY
+@given(poses(), spatial_velocities(), spatial_accelerations(), vectors(20.0, 6))
+def test_squeeze_deflection_moves_each_hand_by_its_sensor_deflection(X_WE, V, A, wrench):
+    """p += f / k_t, R ← exp(Λ(μ / k_r)) R; twist and acceleration unchanged."""
+    motion = _motion_of(X_WE, V, A)
+    moved = _fixed_output(SqueezeDeflection(1, 2.5e5, 2.5e3), "deflected_motions",
+                          desired_motions=motion, desired_internal_wrenches=wrench)
+    p, R, twist, acceleration = unpack_motion(moved)
+    np.testing.assert_allclose(p, X_WE.translation() + wrench[:3] / 2.5e5, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(R, drake_rotation(wrench[3:] / 2.5e3) @ X_WE.rotation().matrix(),
+                               rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(moved[12:], motion[12:])
 
 
 @pytest.fixture(scope="module")

@@ -17,13 +17,23 @@ quasi-statically: the offset's rate is not fed forward) so that the object itsel
 Without it a 1e5 N/m grasp gives way by (5 N + m g) / K_o under the contact load and the contact
 force falls about 4 % short of its command (the README's grasp study,
 ``benchmarks/grasp_study.py``).
+
+Where the paper's cascade applies it: after the internal impedance
+(:class:`GraspComplianceCompensation`, on x_ir), not before it (on x_id). The offset's rate is not
+fed forward (it would be the measured wrench's derivative), so a follower stage behind it lags it:
+the internal impedance's follower x_ir, in the motion-inducing directions where no internal
+wrench pulls it, by its own 10 rad/s critically damped modes. The contact force then closes a loop
+f = k_env (u − (1 − F) f / K_o) through that lag F, with gain ε = k_env / K_o (0.02 for the paper's
+1e4 N/m surface on 2 × 2.5e5 N/m sensors): (1 + ε)(s² + a s) + b = 0, the sampled internal mode
+(−9.09, −11.11 rad/s) moving to (−8.35, −11.86), and the force trailing (21)'s response by
+ε (1 − F) f (0.03 N at 0.9 s). Applied to x_ir, the offset reaches the motion controller at once.
 """
 
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.impedance import turn_rotation
+from drake_coop.impedance import rotation_from_rotation_vector_into, turn_rotation
 from drake_coop.jit import kernel
 from drake_coop.signals import (
     ANGULAR_ACCELERATION,
@@ -36,7 +46,7 @@ from drake_coop.signals import (
     ROTATION,
 )
 from drake_coop.so3 import cross3, rotate, rotate_by_motion, rotate_transposed
-from drake_coop.spatial import ANGULAR, LINEAR, SPATIAL_SIZE
+from drake_coop.spatial import ANG, ANGULAR, LIN, LINEAR, SPATIAL_SIZE
 
 
 class ObjectToEndEffectors(LeafSystem):
@@ -91,11 +101,52 @@ class ObjectToEndEffectors(LeafSystem):
                               output.get_mutable_value())
 
 
+class GraspComplianceCompensation(LeafSystem):
+    """Frames that move with the object, moved as the object is by K_o⁻¹ h_o (see the module
+    docstring): the paper's cascade applies it to every arm's x_ir, behind the internal
+    impedance, and to x_id (for the logs and the Lyapunov monitor: the pair the motion
+    controller and the impedance then see, both moved alike).
+
+    .. pydrake_system::
+
+        name: GraspComplianceCompensation
+        input_ports:
+        - object_motion
+        - object_wrench
+        - motions
+        output_ports:
+        - compensated_motions
+
+    ``object_motion`` x_od (24), ``object_wrench`` h_o = J_oᵀ h (6, world), ``motions`` n stacked
+    motions (24n); ``compensated_motions`` each moved by the rigid displacement that takes x_od to
+    x_od + K_o⁻¹ h_o: p ← p_od + δp + R_δ (p − p_od), R ← R_δ R, R_δ = exp(Λ(δφ)); twists and
+    accelerations as given (quasi-static, as the offset: they would turn by R_δ, |δφ| ~ 1e-5).
+    """
+
+    def __init__(self, grasp_compliance: np.ndarray, count: int,
+                 name: str = "grasp_compliance_compensation"):
+        super().__init__()
+        self.set_name(name)
+        self._compliance = np.array(grasp_compliance, dtype=float)
+        self._object = self.DeclareVectorInputPort("object_motion", MOTION_SIZE)
+        self._wrench = self.DeclareVectorInputPort("object_wrench", SPATIAL_SIZE)
+        self._motions = self.DeclareVectorInputPort("motions", MOTION_SIZE * count)
+        self._offset = np.empty(SPATIAL_SIZE)
+        self.DeclareVectorOutputPort(
+            "compensated_motions", BasicVector(MOTION_SIZE * count), self._calc,
+            prerequisites_of_calc={self.all_input_ports_ticket()})
+
+    def _calc(self, context, output):
+        _compensate_motions(self._object.Eval(context), self._wrench.Eval(context),
+                            self._compliance, self._motions.Eval(context), self._offset,
+                            output.get_mutable_value())
+
+
 @kernel
-def _compensate(motion, h_o, compliance, out):
-    """out = the object motion with its pose moved by K_o⁻¹ h_o (K_o⁻¹ = ``compliance``, object
-    frame): K_o⁻¹ in world is T C_O Tᵀ with T = diag(R, R), so h_o is rotated in and the offset
-    out; the rotation offset turns the pose from the left."""
+def _compliance_offset(motion, h_o, compliance, offset):
+    """offset = K_o⁻¹ h_o in world ([δp; δφ], K_o⁻¹ = ``compliance`` in the object frame of
+    ``motion``): K_o⁻¹ in world is T C_O Tᵀ with T = diag(R, R), so h_o is rotated in and the
+    offset out."""
     R = motion[ROTATION].reshape((3, 3))
     h_O = np.empty(SPATIAL_SIZE)  # h_o in the object frame
     h_O[LINEAR] = rotate_transposed(R, h_o[LINEAR])
@@ -104,8 +155,40 @@ def _compensate(motion, h_o, compliance, out):
     for r in range(SPATIAL_SIZE):
         for c in range(SPATIAL_SIZE):
             offset_O[r] += compliance[r, c] * h_O[c]
-    position_offset = rotate(R, offset_O[LINEAR])  # in world
-    rotation_offset = rotate(R, offset_O[ANGULAR])
+    offset[LINEAR] = rotate(R, offset_O[LINEAR])
+    offset[ANGULAR] = rotate(R, offset_O[ANGULAR])
+
+
+@kernel
+def _compensate_motions(object_motion, h_o, compliance, motions, offset, out):
+    """out = ``motions`` (24n) moved by the rigid displacement that takes ``object_motion`` to
+    its pose moved by K_o⁻¹ h_o (:class:`GraspComplianceCompensation`); ``offset`` (6) is work
+    space (left holding K_o⁻¹ h_o in world)."""
+    _compliance_offset(object_motion, h_o, compliance, offset)
+    turn = np.empty((3, 3))
+    rotation_from_rotation_vector_into(offset[ANG], offset[ANG + 1], offset[ANG + 2], turn)
+    for e in range(motions.shape[0] // MOTION_SIZE):
+        base = MOTION_SIZE * e
+        out[base:base + MOTION_SIZE] = motions[base:base + MOTION_SIZE]
+        r = np.empty(3)
+        for i in range(3):
+            r[i] = motions[base + MOTION_P + i] - object_motion[MOTION_P + i]
+        turned = rotate(turn, r)
+        for i in range(3):
+            out[base + MOTION_P + i] = object_motion[MOTION_P + i] + offset[LIN + i] + turned[i]
+        turn_rotation(offset[ANG], offset[ANG + 1], offset[ANG + 2],
+                      motions[base + MOTION_R:base + MOTION_R + 9],
+                      out[base + MOTION_R:base + MOTION_R + 9])
+
+
+@kernel
+def _compensate(motion, h_o, compliance, out):
+    """out = the object motion with its pose moved by K_o⁻¹ h_o (K_o⁻¹ = ``compliance``, object
+    frame, :func:`_compliance_offset`); the rotation offset turns the pose from the left."""
+    offset = np.empty(SPATIAL_SIZE)
+    _compliance_offset(motion, h_o, compliance, offset)
+    position_offset = offset[LINEAR]
+    rotation_offset = offset[ANGULAR]
     out[:] = motion
     for i in range(3):
         out[MOTION_P + i] = motion[MOTION_P + i] + position_offset[i]
@@ -135,3 +218,57 @@ def _end_effector_motions(motion, p_OE, R_OE, out):
                 out[base + row + j] = (motion[row] * R_OE[e, 0, j]
                                        + motion[row + 1] * R_OE[e, 1, j]
                                        + motion[row + 2] * R_OE[e, 2, j])
+
+
+class SqueezeDeflection(LeafSystem):
+    """Every arm's x_id moved by its sensor's deflection under its desired internal wrench:
+    p_id ← p_id + f_Iid / k_t, R_id ← exp(Λ(μ_Iid / k_r)) R_id (isotropic sensors).
+
+    .. pydrake_system::
+
+        name: SqueezeDeflection
+        input_ports:
+        - desired_motions
+        - desired_internal_wrenches
+        output_ports:
+        - deflected_motions
+
+    With a compliant grasp a squeeze needs each hand a sensor deflection (20 µm for 5 N on
+    2.5e5 N/m) beyond the rigid grasp's x_id. Left to the internal impedance, that deflection is
+    its static error Δx̃ = S_i⁻¹ Δh_I, whose S_i (23) couples it into the other directions alike
+    for mirrored arms: a common offset of the hands, i.e. of the object (0.61 µm into the
+    surface, +6 mN of contact force, for the paper's 10 N squeeze). Fed forward from the
+    commanded h_Iid (no measurement, so no loop), the squeeze is held at Δx̃ = 0.
+    """
+
+    def __init__(self, count: int, translational_stiffness: float, rotational_stiffness: float,
+                 name: str = "squeeze_deflection"):
+        super().__init__()
+        self.set_name(name)
+        self._compliance = np.array([1.0 / translational_stiffness,
+                                     1.0 / rotational_stiffness])
+        self._motions = self.DeclareVectorInputPort("desired_motions", MOTION_SIZE * count)
+        self._wrenches = self.DeclareVectorInputPort("desired_internal_wrenches",
+                                                     SPATIAL_SIZE * count)
+        self.DeclareVectorOutputPort(
+            "deflected_motions", BasicVector(MOTION_SIZE * count), self._calc,
+            prerequisites_of_calc={self.all_input_ports_ticket()})
+
+    def _calc(self, context, output):
+        _deflect(self._motions.Eval(context), self._wrenches.Eval(context), self._compliance,
+                 output.get_mutable_value())
+
+
+@kernel
+def _deflect(motions, wrenches, compliance, out):
+    """:class:`SqueezeDeflection`'s law into ``out`` (24n)."""
+    for e in range(motions.shape[0] // MOTION_SIZE):
+        base, wrench = MOTION_SIZE * e, SPATIAL_SIZE * e
+        out[base:base + MOTION_SIZE] = motions[base:base + MOTION_SIZE]
+        for i in range(3):
+            out[base + MOTION_P + i] += compliance[0] * wrenches[wrench + LIN + i]
+        turn_rotation(compliance[1] * wrenches[wrench + ANG],
+                      compliance[1] * wrenches[wrench + ANG + 1],
+                      compliance[1] * wrenches[wrench + ANG + 2],
+                      motions[base + MOTION_R:base + MOTION_R + 9],
+                      out[base + MOTION_R:base + MOTION_R + 9])

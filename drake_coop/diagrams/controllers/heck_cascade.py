@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer
+from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from drake_coop.analysis import DesignedMode
 from drake_coop.config import _require_nonnegative, _require_positive
@@ -51,7 +51,11 @@ from drake_coop.systems.external_impedance import (
 from drake_coop.systems.internal_impedance import InternalImpedance
 from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
 from drake_coop.systems.motion_controller import MotionController
-from drake_coop.systems.object_kinematics import ObjectToEndEffectors
+from drake_coop.systems.object_kinematics import (
+    GraspComplianceCompensation,
+    ObjectToEndEffectors,
+    SqueezeDeflection,
+)
 
 
 @dc.dataclass
@@ -226,7 +230,9 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
     if config.compensate_grasp_compliance:
         sticks_O = np.array([-arm.X_OG.translation() for arm in cell.model.arms])
         compliance = np.linalg.inv(grasp_stiffness_on_object(plant_config, sticks_O))
-    kinematics = builder.AddSystem(ObjectToEndEffectors(grasps, compliance))
+    # The compensation acts behind the internal impedance, on x_ir (GraspComplianceCompensation:
+    # ahead of it, on x_id, the follower would lag the offset by its own 10 rad/s modes).
+    kinematics = builder.AddSystem(ObjectToEndEffectors(grasps))
     estimator = builder.AddSystem(InternalWrenchEstimator(
         {arm.name: (arm.model, arm.X_OG) for arm in cell.model.arms}))
     stages.update(object_to_end_effectors=kinematics, estimator=estimator)
@@ -234,15 +240,43 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
     # C++ demultiplexers hand each arm its part of the stacked signals (no Python per arm).
     split = builder.AddNamedSystem("wrench_split", Demultiplexer([6] * count + [6]))
     builder.Connect(estimator.GetOutputPort("wrench_split"), split.get_input_port())
+    stacked_desired = kinematics.GetOutputPort("desired_motions")
+    if compliance is not None:
+        deflection = builder.AddSystem(SqueezeDeflection(
+            count, plant_config.grasp.translational_stiffness,
+            plant_config.grasp.rotational_stiffness))
+        builder.Connect(stacked_desired, deflection.GetInputPort("desired_motions"))
+        builder.Connect(commands.desired_internal_wrenches,
+                        deflection.GetInputPort("desired_internal_wrenches"))
+        stacked_desired = deflection.GetOutputPort("deflected_motions")
+        stages["squeeze_deflection"] = deflection
     desired_motions = builder.AddNamedSystem(
         "desired_motions", Demultiplexer([MOTION_SIZE] * count))
-    builder.Connect(kinematics.GetOutputPort("desired_motions"),
-                    desired_motions.get_input_port())
+    builder.Connect(stacked_desired, desired_motions.get_input_port())
     desired_internal = builder.AddNamedSystem("desired_internal_wrench_split",
                                               Demultiplexer([6] * count))
     builder.Connect(commands.desired_internal_wrenches, desired_internal.get_input_port())
+    references = compensated_desired = None
     if compliance is not None:
-        builder.Connect(split.get_output_port(count), kinematics.GetInputPort("object_wrench"))
+        stacked_references = builder.AddNamedSystem(
+            "reference_motions", Multiplexer([MOTION_SIZE] * count))
+        for name, motions in (("desired", stacked_desired),
+                              ("reference", stacked_references.get_output_port())):
+            compensation = builder.AddSystem(GraspComplianceCompensation(
+                compliance, count, name=f"grasp_compliance_compensation_{name}"))
+            builder.Connect(desired_object_motion, compensation.GetInputPort("object_motion"))
+            builder.Connect(split.get_output_port(count),
+                            compensation.GetInputPort("object_wrench"))
+            builder.Connect(motions, compensation.GetInputPort("motions"))
+            unstacked = builder.AddNamedSystem(f"compensated_{name}_motions",
+                                               Demultiplexer([MOTION_SIZE] * count))
+            builder.Connect(compensation.GetOutputPort("compensated_motions"),
+                            unstacked.get_input_port())
+            stages[f"grasp_compliance_compensation_{name}"] = compensation
+            if name == "desired":
+                compensated_desired = unstacked
+            else:
+                references = unstacked
     if external and config.contact_force_correction == "adaptive":
         builder.Connect(split.get_output_port(count),
                         stages["external_impedance"].GetInputPort("object_wrench"))
@@ -278,16 +312,21 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
         builder.Connect(split.get_output_port(i), impedance.GetInputPort("internal_wrench"))
         builder.Connect(desired_internal.get_output_port(i),
                         impedance.GetInputPort("desired_internal_wrench"))
-        builder.Connect(impedance.GetOutputPort("reference_motion"),
-                        controller.GetInputPort("reference_motion"))
+        reference = impedance.GetOutputPort("reference_motion")
+        desired = desired_motions.get_output_port(i)
+        if references is not None:
+            builder.Connect(reference, stacked_references.get_input_port(i))
+            reference = references.get_output_port(i)
+            desired = compensated_desired.get_output_port(i)
+        builder.Connect(reference, controller.GetInputPort("reference_motion"))
         builder.Connect(cell.arm_state_output_port(i), controller.GetInputPort("arm_state"))
         builder.Connect(cell.measured_wrench_output_port(i),
                         controller.GetInputPort("measured_wrench"))
         builder.Connect(controller.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
         stages[f"{arm.name}/internal_impedance"] = impedance
         stages[f"{arm.name}/motion_controller"] = controller
-        signals[f"{arm.name}/desired_motion"] = desired_motions.get_output_port(i)
-        signals[f"{arm.name}/reference_motion"] = impedance.GetOutputPort("reference_motion")
+        signals[f"{arm.name}/desired_motion"] = desired
+        signals[f"{arm.name}/reference_motion"] = reference
     def rest_at(context, X_WO_rest, arm_positions):
         """The impedances' followers at rest at the held pose (the motion controllers' torques
         are set by their initialization events)."""
