@@ -19,15 +19,16 @@ def _run(correction: str, scale: float):
 
 @pytest.mark.parametrize("scale", [0.3, 3.0])
 def test_the_adaptive_correction_reaches_the_commanded_force_on_a_mismatched_surface(scale):
-    """Measured (the last 50 ms): 4.991–4.995 N on 3e3 N/m, 4.940–4.961 N on 3e4 N/m, for 5 N;
-    the estimate within 1e-5 of the surface's stiffness; the motion and squeeze figures those of
-    the paper's run; the sampled loop stable at the start, the end of the motion and in contact
-    at the end."""
+    """Measured (the last 50 ms, the paper's touchdown): 4.999–5.000 N on 3e3 N/m, 4.995–5.003 N
+    on 3e4 N/m, for 5 N; the estimate within 1e-3 of the surface's stiffness; the sampled loop
+    stable at the start, the end of the motion and in contact at the end. (Before the grasp
+    compliance compensation moved behind the internal impedance, the 3e4 N/m run missed by its
+    slow tail: 5.084–5.103 N at this touchdown, 4.941–4.962 N landing at rest.)"""
     result = _run("adaptive", scale)
     assert result.status == "met", result.summary["missed"]
     contact = result.summary["contact"]
-    assert abs(contact["contact_force_min_N"] - 5.0) < 0.1
-    assert abs(contact["contact_force_N"] - 5.0) < 0.1
+    assert abs(contact["contact_force_min_N"] - 5.0) < 0.02
+    assert abs(contact["contact_force_N"] - 5.0) < 0.02
     estimate = result.logs["environment_stiffness_estimate"][:, 0]
     assert estimate[-1] == pytest.approx(1e4 * scale, rel=1e-3)
     times = result.logs["time"]
@@ -37,12 +38,12 @@ def test_the_adaptive_correction_reaches_the_commanded_force_on_a_mismatched_sur
         assert result.summary[radius] < 1.0, radius
 
 
-@pytest.mark.parametrize("scale, pressed", [(0.3, 1.50), (3.0, 14.79)])
+@pytest.mark.parametrize("scale, pressed", [(0.3, 1.50), (3.0, 15.00)])
 def test_the_papers_cascade_presses_what_its_model_says_and_stays_stable(scale, pressed):
     """Without feedback the cascade commands f_c / S_model into the surface: the real surface
-    gives S_true / S_model × 5 N (1.50 N and 14.8 N measured). Remark 2: with the model's S_env
-    over-estimated (the 3e3 N/m surface) the loop stays stable; it is so here on the stiffer one
-    too, since (21) uses the model alone."""
+    gives S_true / S_model × 5 N (1.50 N and 15.00 N measured at the paper's touchdown). Remark
+    2: with the model's S_env over-estimated (the 3e3 N/m surface) the loop stays stable; it is
+    so here on the stiffer one too, since (21) uses the model alone."""
     result = _run("none", scale)
     assert result.status == "missed"
     assert "contact.contact_force" in result.summary["missed"]
