@@ -14,6 +14,7 @@ Tolerances, derived (see docs/conventions.md, "The Lyapunov functions along a ru
 
 import numpy as np
 import pytest
+from pydrake.math import RollPitchYaw, RotationMatrix
 
 from drake_coop.diagrams.controllers import MotionControlOnly
 from drake_coop.diagrams.scenario_diagram import build_diagram
@@ -26,6 +27,7 @@ from drake_coop.so3 import skew
 from drake_coop.systems.lyapunov_monitor import (
     OUTPUTS,
     energy,
+    follower_of,
     lyapunov_values,
     motion_lyapunov,
     motion_lyapunov_rate,
@@ -241,3 +243,54 @@ def test_the_monitors_motion_errors_are_the_motion_controllers():
         controller = built.controller.stages[f"{arm.name}/motion_controller"]
         _, errors = controller.task_space_input(controller.GetMyContextFromRoot(root))
         np.testing.assert_allclose(np.r_[motion[i][0], motion[i][1]], errors, atol=1e-15)
+
+
+def test_the_monitors_kernel_is_the_numpy_definition():
+    """The monitor computes its outputs with one compiled kernel; at random errors and gains it
+    gives what lyapunov_values of pose_errors gives."""
+    from drake_coop.systems.lyapunov_monitor import _monitor_values
+
+    rng = np.random.default_rng(3)
+
+    def motion():
+        m = np.zeros(24)
+        m[:3] = rng.normal(size=3)
+        m[3:12] = RotationMatrix(RollPitchYaw(rng.normal(size=3) * 0.3)).matrix().reshape(-1)
+        m[12:18] = rng.normal(size=6)
+        return m
+
+    def spd():
+        A = rng.normal(size=(6, 6))
+        return A @ A.T + 6 * np.eye(6)
+
+    count = 2
+    poses = np.array([
+        np.hstack([RotationMatrix(RollPitchYaw(rng.normal(size=3) * 0.3)).matrix(),
+                   rng.normal(size=(3, 1))]) for _ in range(count)])
+    twists = rng.normal(size=(count, 6))
+    references = np.array([motion() for _ in range(count)])
+    desired = np.array([motion() for _ in range(count)])
+    split, desired_internal = rng.normal(size=6 * count + 6), rng.normal(size=6 * count)
+    commanded, object_motion = motion(), motion()
+    gains = np.array([[spd(), spd()] for _ in range(count)])
+    impedances = np.array([[spd(), spd(), spd()] for _ in range(count)])
+    external = np.array([spd(), spd(), spd()])
+    values = np.empty(5 * count + 2)
+    _monitor_values(poses, twists, references, desired, split, desired_internal, commanded,
+                    object_motion, gains, impedances, external, values)
+    motion_errors = [pose_errors(references[i], poses[i][:, 3], poses[i][:, :3], twists[i])
+                     for i in range(count)]
+    internal_errors = [pose_errors(desired[i], *follower_of(references[i])) for i in range(count)]
+    wrench_errors = [split[6 * i:6 * i + 6] - desired_internal[6 * i:6 * i + 6]
+                     for i in range(count)]
+    expected = lyapunov_values(
+        motion_errors, internal_errors, wrench_errors,
+        pose_errors(commanded, *follower_of(object_motion)),
+        kp=list(gains[:, 0]), kv=list(gains[:, 1]), impedances=[tuple(m) for m in impedances],
+        external_impedance=tuple(external))
+    for k, name in enumerate(("V1", "V1_dot", "V2", "V2_dot", "V2_dot_26")):
+        np.testing.assert_allclose(values[count * k:count * (k + 1)], expected[name],
+                                   rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(values[5 * count:], np.concatenate([expected["V3"],
+                                                                   expected["V3_dot"]]),
+                               rtol=1e-12, atol=1e-12)

@@ -40,16 +40,29 @@ deviation 3). The parameters K_p, K_v, D_i, B_i, S_i, D_o, B_o − ΣB_env, S_o 
 construction (:func:`add_lyapunov_monitor` reads them from the stages' default contexts); a
 context re-tuned after the build (``set_gains``, ``set_impedance``) is not followed.
 
-The functions below are plain numpy; the system only gathers its inputs and calls
-:func:`lyapunov_values`.
+The functions below are plain numpy: the definitions, which the tests check by hand. The system
+gathers its inputs and computes the same with one compiled kernel (:func:`_monitor_values`; the
+numpy functions cost it about 0.3 ms a tick, more than the whole cascade's stages), which
+``tests/test_lyapunov.py`` checks against them.
 """
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from drake_coop.signals import MOTION_SIZE, POSITION, ROTATION, TWIST
-from drake_coop.spatial import ANGULAR, LINEAR, SPATIAL_SIZE
+from drake_coop.arm_chain import ArmChain
+from drake_coop.jit import kernel
+from drake_coop.signals import (
+    MOTION_P,
+    MOTION_R,
+    MOTION_SIZE,
+    MOTION_V,
+    MOTION_W,
+    POSITION,
+    ROTATION,
+    TWIST,
+)
+from drake_coop.spatial import ANGULAR, LINEAR, SPATIAL_SIZE, jacobian_to_paper
 
 #: The monitor's outputs, by log name: per arm (n entries) or one scalar.
 PER_ARM_OUTPUTS = ("V1", "V1_dot", "V2", "V2_dot", "V2_dot_26")
@@ -187,7 +200,20 @@ class LyapunovMonitor(LeafSystem):
         self._external = tuple(_matrix(m) for m in external_impedance)
         if not (len(self._kp) == len(self._kv) == len(self._impedances) == count):
             raise ValueError(f"{name}: kp, kv and impedances need one entry per arm ({count})")
-        self._states, self._references, self._desired, self._arm_contexts = [], [], [], []
+        self._states, self._references, self._desired = [], [], []
+        self._chains = [ArmChain(model) for _, model in arms]
+        self._pose = np.empty((3, 4))
+        self._jacobian = np.empty((SPATIAL_SIZE, SPATIAL_SIZE))
+        self._bias = np.empty(SPATIAL_SIZE)
+        # The kernel's inputs, stacked per arm.
+        self._poses = np.empty((count, 3, 4))
+        self._twists = np.empty((count, SPATIAL_SIZE))
+        self._reference_motions = np.empty((count, MOTION_SIZE))
+        self._desired_motions = np.empty((count, MOTION_SIZE))
+        self._gains = np.array([[kp_i, kv_i] for kp_i, kv_i in zip(self._kp, self._kv,
+                                                                    strict=True)])
+        self._stage_impedances = np.array([list(stage) for stage in self._impedances])
+        self._external_impedance = np.array(self._external)
         for arm_name, model in arms:
             state = self.DeclareVectorInputPort(f"{arm_name}_state", 2 * model.num_joints)
             self._states.append(state)
@@ -195,7 +221,6 @@ class LyapunovMonitor(LeafSystem):
                 self.DeclareVectorInputPort(f"{arm_name}_reference_motion", MOTION_SIZE))
             self._desired.append(
                 self.DeclareVectorInputPort(f"{arm_name}_desired_motion", MOTION_SIZE))
-            self._arm_contexts.append(model.declare_arm_context(self, state))
         self._wrench_split = self.DeclareVectorInputPort("wrench_split",
                                                          SPATIAL_SIZE * (count + 1))
         self._desired_internal = self.DeclareVectorInputPort("desired_internal_wrenches",
@@ -225,10 +250,11 @@ class LyapunovMonitor(LeafSystem):
         split = self._wrench_split.Eval(context)
         desired_internal = self._desired_internal.Eval(context)
         for i, model in enumerate(self._models):
-            arm_context = self._arm_contexts[i].Eval(context)
-            q_dot = self._states[i].Eval(context)[model.num_joints:]
-            X = model.tool_pose_matrix(arm_context)
-            twist = model.jacobian(arm_context) @ q_dot
+            state = self._states[i].Eval(context)
+            n = model.num_joints
+            X = self._pose
+            self._chains[i].kinematics(state[:n], state[n:], X, self._jacobian, self._bias)
+            twist = jacobian_to_paper(self._jacobian) @ state[n:]
             reference = self._references[i].Eval(context)
             motion.append(pose_errors(reference, X[:, 3], X[:, :3], twist))
             internal.append(pose_errors(self._desired[i].Eval(context), *follower_of(reference)))
@@ -239,9 +265,123 @@ class LyapunovMonitor(LeafSystem):
         return motion, internal, wrench, external
 
     def _calc_values(self, context, value) -> None:
-        value.set_value(lyapunov_values(
-            *self.errors(context), kp=self._kp, kv=self._kv, impedances=self._impedances,
-            external_impedance=self._external))
+        for i, model in enumerate(self._models):
+            state = self._states[i].Eval(context)
+            n = model.num_joints
+            self._chains[i].kinematics(state[:n], state[n:], self._poses[i], self._jacobian,
+                                       self._bias)
+            _paper_twist(self._jacobian, state[n:], self._twists[i])
+            self._reference_motions[i] = self._references[i].Eval(context)
+            self._desired_motions[i] = self._desired[i].Eval(context)
+        count = self._count
+        values = np.empty(len(PER_ARM_OUTPUTS) * count + len(SCALAR_OUTPUTS))
+        _monitor_values(self._poses, self._twists, self._reference_motions,
+                        self._desired_motions, self._wrench_split.Eval(context),
+                        self._desired_internal.Eval(context), self._commanded.Eval(context),
+                        self._object.Eval(context), self._gains, self._stage_impedances,
+                        self._external_impedance, values)
+        out = {name: values[count * k:count * (k + 1)] for k, name in enumerate(PER_ARM_OUTPUTS)}
+        scalars = len(PER_ARM_OUTPUTS) * count
+        out["V3"], out["V3_dot"] = values[scalars:scalars + 1], values[scalars + 1:scalars + 2]
+        value.set_value(out)
+
+
+@kernel
+def _paper_twist(J, qdot, twist):
+    """twist = J q̇ in the paper's order [v; ω] from J in Drake's [ω; v]."""
+    for r in range(3):
+        v = 0.0
+        w = 0.0
+        for c in range(qdot.shape[0]):
+            v += J[3 + r, c] * qdot[c]
+            w += J[r, c] * qdot[c]
+        twist[r] = v
+        twist[3 + r] = w
+
+
+@kernel
+def _errors_into(leader, p_f, R_f, twist_f, e, e_dot):
+    """:func:`pose_errors` of a follower (p_f, R_f, twist_f [v; ω]) behind ``leader`` (24)."""
+    Q = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            Q[i, j] = (leader[MOTION_R + 3 * i] * R_f[j, 0] + leader[MOTION_R + 3 * i + 1]
+                       * R_f[j, 1] + leader[MOTION_R + 3 * i + 2] * R_f[j, 2])
+    trace = Q[0, 0] + Q[1, 1] + Q[2, 2]
+    for i in range(3):
+        e[i] = leader[MOTION_P + i] - p_f[i]
+        e_dot[i] = leader[MOTION_V + i] - twist_f[i]
+    e[3] = 0.5 * (Q[2, 1] - Q[1, 2])
+    e[4] = 0.5 * (Q[0, 2] - Q[2, 0])
+    e[5] = 0.5 * (Q[1, 0] - Q[0, 1])
+    for i in range(3):  # Lᵀ ω_l − L ω_f, L = ½(tr Q I − Qᵀ)
+        total = 0.5 * trace * (leader[MOTION_W + i] - twist_f[3 + i])
+        for j in range(3):
+            total -= 0.5 * (Q[i, j] * leader[MOTION_W + j] - Q[j, i] * twist_f[3 + j])
+        e_dot[3 + i] = total
+
+
+@kernel
+def _quadratic(x, M, y):
+    """xᵀ M y (6-vectors, 6 x 6 M)."""
+    total = 0.0
+    for i in range(6):
+        row = 0.0
+        for j in range(6):
+            row += M[i, j] * y[j]
+        total += x[i] * row
+    return total
+
+
+@kernel
+def _monitor_values(poses, twists, references, desired, split, desired_internal, commanded,
+                    object_motion, gains, impedances, external, values):
+    """Every output of the monitor into ``values`` ([V1; V1_dot; V2; V2_dot; V2_dot_26] per arm,
+    then V3, V3_dot): :func:`lyapunov_values` of the errors :func:`pose_errors` gives."""
+    count = poses.shape[0]
+    e, e_dot = np.empty(6), np.empty(6)
+    et, et_dot = np.empty(6), np.empty(6)
+    dh = np.empty(6)
+    v2_sum = 0.0
+    v2_dot_sum = 0.0
+    for i in range(count):
+        _errors_into(references[i], poses[i, :, 3], poses[i, :, :3], twists[i], e, e_dot)
+        reference = references[i]
+        R_r = np.empty((3, 3))
+        for a in range(3):
+            for b in range(3):
+                R_r[a, b] = reference[MOTION_R + 3 * a + b]
+        _errors_into(desired[i], reference[MOTION_P:MOTION_P + 3], R_r,
+                     reference[MOTION_V:MOTION_V + 6], et, et_dot)
+        for k in range(6):
+            dh[k] = split[6 * i + k] - desired_internal[6 * i + k]
+        kinetic = 0.0
+        for k in range(6):
+            kinetic += e_dot[k] * e_dot[k]
+        v1 = 0.5 * kinetic + 0.5 * _quadratic(e, gains[i, 0], e)
+        v1_dot = -_quadratic(e_dot, gains[i, 1], e_dot)
+        inertia, damping, stiffness = impedances[i, 0], impedances[i, 1], impedances[i, 2]
+        v2 = v1 + 0.5 * _quadratic(et_dot, inertia, et_dot) + 0.5 * _quadratic(et, stiffness, et)
+        v2_dot = v1_dot - _quadratic(et_dot, damping, et_dot)
+        power = 0.0
+        for k in range(6):
+            power += et_dot[k] * dh[k]
+        values[i] = v1
+        values[count + i] = v1_dot
+        values[2 * count + i] = v2
+        values[3 * count + i] = v2_dot
+        values[4 * count + i] = v1_dot + power - _quadratic(et_dot, damping, et_dot)
+        v2_sum += v2
+        v2_dot_sum += v2_dot
+    R_o = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            R_o[a, b] = object_motion[MOTION_R + 3 * a + b]
+    _errors_into(commanded, object_motion[MOTION_P:MOTION_P + 3], R_o,
+                 object_motion[MOTION_V:MOTION_V + 6], e, e_dot)
+    values[5 * count] = (v2_sum + 0.5 * _quadratic(e_dot, external[0], e_dot)
+                         + 0.5 * _quadratic(e, external[2], e))
+    values[5 * count + 1] = v2_dot_sum - _quadratic(e_dot, external[1], e_dot)
 
 
 def add_lyapunov_monitor(builder, cell, parts, commands, name: str = "lyapunov_monitor"):
