@@ -90,8 +90,15 @@ def stage_tick_times(repeats: int = 2000) -> dict[str, float]:
                                               "commanded_contact_wrench"), True),
         "ExternalImpedance": (stages_of["external_impedance"],
                               with_update("desired_motion", "force_commanded_motion"), False),
-        "ObjectToEndEffectors": (kinematics, outputs("compensated_object_motion",
-                                                     "desired_motions"), False),
+        "ObjectToEndEffectors": (kinematics, outputs("desired_motions"), False),
+        "SqueezeDeflection": (stages_of["squeeze_deflection"], outputs("deflected_motions"),
+                              False),
+        "GraspComplianceCompensation (x_ir)": (
+            stages_of["grasp_compliance_compensation_reference"],
+            outputs("compensated_motions"), False),
+        "GraspComplianceCompensation (x_id, logs)": (
+            stages_of["grasp_compliance_compensation_desired"],
+            outputs("compensated_motions"), False),
         "InternalWrenchEstimator": (stages_of["estimator"], outputs("wrench_split"), False),
         "InternalImpedance (per arm)": (stages_of["arm1/internal_impedance"],
                                         with_update("reference_motion"), False),
@@ -161,9 +168,9 @@ def main() -> None:
     print("\nWall time of each stage's work per control tick (the stage alone, inputs fixed):")
     times = stage_tick_times()
     for stage, microseconds in times.items():
-        print(f"  {stage:<32} {microseconds:7.1f} us")
+        print(f"  {stage:<42} {microseconds:7.1f} us")
     total = sum(t * (2 if "per arm" in s else 1) for s, t in times.items())
-    print(f"  {'all stages (2 arms)':<32} {total:7.1f} us")
+    print(f"  {'all stages (2 arms)':<42} {total:7.1f} us")
 
 
 if __name__ == "__main__":
