@@ -2,8 +2,10 @@
 # plant.environment.stiffness runs from 0.3x to 3x of 1e4 N/m while the cascade's environment
 # model, controller.environment_model.stiffness, stays at the paper's 1e4 N/m. The cascade turns
 # the commanded 5 N into a position through that model (eq. 19), so its contact force scales with
-# the real stiffness (about 1.5 N on the softest surface, 14.8 N on the stiffest); the hybrid
-# position/force baseline closes a loop on the measured force and stays near 5 N. Plot
+# the real stiffness (1.5 N on the softest surface, 15.0 N on the stiffest); the hybrid
+# position/force baseline closes a loop on the measured force, but at the paper's touchdown its
+# internal impedance presses the ball millimetres deep and its force loop only pushes, so over
+# the last 50 ms it still presses 3.5-16.7 N, missing on every surface. Plot
 # contact.contact_force_N against the stiffness, one line per controller:
 #   drake-coop sweep sweeps/stiffness_mismatch.yaml --out out/stiffness_mismatch
 #   drake-coop sweep --plot out/stiffness_mismatch
