@@ -33,7 +33,7 @@ from drake_coop.diagrams.controllers import controller_name, default_config
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram, derived_signals
 from drake_coop.errors import ConfigError
 from drake_coop.integration import resolve_simulator_config
-from drake_coop.results import RunResult, commands_met, missed_commands, summarize
+from drake_coop.results import RunResult, missed_commands, summarize
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.signals import motion_pose
 
@@ -185,11 +185,18 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     logs = collect_logs(built, context)
     summary = summarize(scenario, logs)
     reached = float(context.get_time())
+    missed = missed_commands(summary)
+    if final_radius is not None and not final_hold_stable(final_radius, built.controller):
+        # The commands may be met at the end, but a loop that is unstable there will not keep
+        # them (a 60 N squeeze: ρ = 1.00075 in contact, the tilt about x_w grows at 0.75 rad/s
+        # once noise excites it): not "met".
+        missed.append(f"final_hold.closed_loop_stable (one-tick spectral radius "
+                      f"{final_radius:.6f} > 1 + {FINAL_HOLD_TOLERANCE:g})")
     if status == "finished":
-        status = "met" if commands_met(summary) else "missed"
+        status = "met" if not missed else "missed"
     summary.update(
         status=status, error=error, commands_met=status == "met",
-        missed=missed_commands(summary) if status == "missed" else [],
+        missed=missed if status == "missed" else [],
         simulated_time_s=reached, wall_time_s=wall,
         real_time_factor=reached / wall if wall > 0 else math.nan,
         closed_loop_spectral_radius=radius,
@@ -418,6 +425,19 @@ def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float,
 
 #: Spectral radii this close to 1 are called marginal, neither stable nor unstable.
 MARGINAL = 1e-3
+#: The final hold's ρ may exceed 1 by this much (a mode growing by e in 10 s at 1 kHz, or
+#: slower: the neutral modes of controllers with an unfed direction, 1 + 1.1e-6 measured, and
+#: finite-difference noise) before the run is not "met".
+FINAL_HOLD_TOLERANCE = 1e-4
+
+
+def final_hold_stable(radius: float, parts) -> bool:
+    """The loop held at the end of the run, in contact with the commands constant, is stable
+    enough to keep what the run met: ρ <= 1 + FINAL_HOLD_TOLERANCE (1 + MARGINAL for a
+    controller that leaves motions without feedback by design)."""
+    if not parts.asymptotically_stable:
+        return radius <= 1.0 + MARGINAL
+    return radius <= 1.0 + FINAL_HOLD_TOLERANCE
 
 
 def _acceptable(radius: float, built: ScenarioDiagram) -> bool:

@@ -143,6 +143,20 @@ def test_a_run_too_short_for_its_task_reports_the_contact_force_not_reached():
     assert result.summary["free"]["verdicts"]["met"]
 
 
+def test_a_loop_unstable_at_the_final_hold_is_not_met():
+    """A 60 N squeeze: the squeeze's rotational modes (README, "Stability") are unstable in
+    contact, ρ = 1.00075 there, though stable at the start and the end of the motion and the
+    symmetric task never excites them in a noise-free run, which ends meeting every command.
+    The run is "missed", naming the final hold."""
+    scenario = Scenario()
+    scenario.task.squeeze_force = 60.0
+    result = run_scenario(scenario)
+    assert result.summary["closed_loop_spectral_radius_final"] > 1.0005
+    assert result.status == "missed" and not result.summary["commands_met"]
+    assert [m for m in result.summary["missed"] if m.startswith("final_hold")] \
+        == result.summary["missed"]
+
+
 def test_a_wrong_environment_model_misses_the_contact_force():
     """The controller's model of the surface 10× softer than the surface: the external
     impedance presses 49.8 N for 5 N (measured). That run said "ok"; it is "missed" now."""
