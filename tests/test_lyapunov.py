@@ -6,8 +6,9 @@ Tolerances, derived (see docs/conventions.md, "The Lyapunov functions along a ru
   ε V_k + δ: ε = √K_p T = 0.026, the phase the fastest designed mode (10) turns in one sample
   (the held torque and the sampled wrench feed-forward act over that phase; the paper's proof
   is continuous), and δ = 6 · ½ K_p (10 nm)² = 2.1e-13, the energy of 10 nm / 10 nrad errors on
-  every coordinate, below which the run's V₁ is the grasp settling (in the hold V₁ never exceeds
-  1.1e-13, errors of 18 nm).
+  every coordinate, below which the run's V₁ is the grasp settling. (In the hold V₁ starts at
+  1.35e-9, measured: the grasp-compliance compensation on x_ir aims the hands 2 µm above the
+  sagging ball at t = 0, and the ball rises by 2.0 µm in the first 0.1 s; it is 4e-17 at 0.6 s.)
 * **Rates.** Over a window, ∫ V̇ dt (the output, trapezoid on the log) is compared with
   V(end) − V(start).
 """
@@ -195,7 +196,7 @@ def test_the_rates_depart_from_the_logged_change_in_contact(paper_logs, value, r
 
 def test_the_motion_error_grows_while_the_paper_rate_says_it_decays(paper_logs):
     # 0–0.25 s: commanded motion and squeeze ramp (the commands are not constant); V1 grows
-    # from 1e-24 to 5.7e-6 while ∫ V̇₁ = −5.0e-5: (10) does not hold in the sampled,
+    # from 1.3e-9 to 5.7e-6 while ∫ V̇₁ = −5.0e-5: (10) does not hold in the sampled,
     # compliant loop while it is driven.
     window = _window(paper_logs, 0.0, 0.25)
     V = paper_logs["V1"][window]
