@@ -49,7 +49,6 @@ import dataclasses as dc
 import importlib
 import importlib.util
 import json
-import math
 import os
 import shutil
 import subprocess
@@ -60,20 +59,19 @@ import time
 from pathlib import Path
 from unittest import mock
 
-import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 import drake_coop
 from drake_coop import run as run_module
-from drake_coop.config import ArmConfig, PlantConfig, world_pose
+from drake_coop.config import PlantConfig
 from drake_coop.diagrams import scenario_diagram
 from drake_coop.diagrams.cell import add_cell
 from drake_coop.diagrams.controllers import GravityCompensationHold, JointInverseDynamicsHold
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.errors import ConfigError
 from drake_coop.integration import grasp_simulator_config, resolve_simulator_config
-from drake_coop.scenario import Scenario, scenario_yaml, three_arm_scenario
+from drake_coop.scenario import Scenario, ring_scenario, scenario_yaml
 
 cell_module = importlib.import_module("drake_coop.diagrams.cell")
 
@@ -113,27 +111,10 @@ def _log(text: str) -> None:
 # 1-2. Simulation alone
 
 
-def ring_scenario(count: int) -> Scenario:
-    """The paper's task with ``count`` arms: 2 the paper's own cell, 3 the project's
-    ``three_arm_scenario``, more placed as that helper places three (evenly around the ball's
-    equator from -90°, each base 0.45 m from the ball's start and 0.25 m above it, facing it)."""
-    if count == 2:
-        return Scenario()
-    if count == 3:
-        return three_arm_scenario()
-    scenario = Scenario()
-    ball = np.asarray(scenario.plant.ball.initial_pose.translation, dtype=float)
-    arms = []
-    for i, angle in enumerate(np.radians(-90.0 + 360.0 * np.arange(count) / count)):
-        direction = np.array([math.cos(angle), math.sin(angle), 0.0])
-        arms.append(ArmConfig(
-            name=f"arm{i + 1}",
-            base_pose=world_pose(ball + 0.45 * direction + [0.0, 0.0, 0.25],
-                                 [0.0, 0.0, math.degrees(angle) + 180.0]),
-            grasp_point=list(scenario.plant.ball.radius * direction),
-            initial_guess_deg=[0.0, 60.0, -90.0, 0.0, 30.0, 0.0]))
-    scenario.plant.arms = arms
-    return scenario
+def cell_scenario(count: int) -> Scenario:
+    """The paper's task with ``count`` arms: 2 the paper's own cell, more
+    :func:`drake_coop.scenario.ring_scenario` (3: ``three_arm_scenario``)."""
+    return Scenario() if count == 2 else ring_scenario(count)
 
 
 def quick_scenario(scenario: Scenario) -> Scenario:
@@ -199,7 +180,7 @@ def cascade_cells(duration: float | None, repeats: int, checked: bool):
     built and its step derived (``--quick``)."""
     timings, paper_config = {}, None
     for count in ARM_COUNTS:
-        scenario = ring_scenario(count)
+        scenario = cell_scenario(count)
         _log(f"  cascade, {count} arms: building")
         try:
             if checked:

@@ -212,12 +212,7 @@ def chain_kinematics(links, ends, q, qdot, X, J, bias):
     o = np.empty((n + 1, 3))
     a = np.empty((n, 3))
     origins = np.empty((n, 3))
-    _forward_positions(links, ends, q, R, o, a, origins)
-    _product(R[n - 1], _matrix(ends, R_TOOL), X[:, :3])
-    _rotate_into(R[n - 1], ends[P_TOOL:P_TOOL + 3], o[n])
-    for i in range(3):
-        o[n, i] += origins[n - 1, i]
-        X[i, 3] = o[n, i]
+    _tool_pose_into(links, ends, q, R, o, a, origins, X)
     omega = np.zeros(3)
     alpha = np.zeros(3)
     acceleration = np.zeros(3)  # of the joint origin o[k + 1], q̈ = 0
@@ -238,18 +233,24 @@ def chain_kinematics(links, ends, q, qdot, X, J, bias):
 
 
 @kernel
-def chain_tool_pose(links, ends, q, X):
-    """The tool pose X_WE into ``X`` (3 x 4)."""
+def _tool_pose_into(links, ends, q, R, o, a, origins, X):
+    """The forward pass (:func:`_forward_positions`), then the tool pose X_WE into ``X`` and the
+    tool origin into o[n]."""
     n = links.shape[0]
-    R = np.empty((n, 3, 3))
-    o = np.empty((n + 1, 3))
-    a = np.empty((n, 3))
-    origins = np.empty((n, 3))
     _forward_positions(links, ends, q, R, o, a, origins)
     _product(R[n - 1], _matrix(ends, R_TOOL), X[:, :3])
     _rotate_into(R[n - 1], ends[P_TOOL:P_TOOL + 3], o[n])
     for i in range(3):
-        X[i, 3] = origins[n - 1, i] + o[n, i]
+        o[n, i] += origins[n - 1, i]
+        X[i, 3] = o[n, i]
+
+
+@kernel
+def chain_tool_pose(links, ends, q, X):
+    """The tool pose X_WE into ``X`` (3 x 4)."""
+    n = links.shape[0]
+    _tool_pose_into(links, ends, q, np.empty((n, 3, 3)), np.empty((n + 1, 3)),
+                    np.empty((n, 3)), np.empty((n, 3)), X)
 
 
 @kernel

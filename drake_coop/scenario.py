@@ -299,22 +299,28 @@ def validate_scenario(scenario: Scenario) -> None:
 
 
 def three_arm_scenario() -> Scenario:
-    """The paper's task with three arms, 120° apart around the ball's equator.
+    """The paper's task with three arms, 120° apart around the ball's equator
+    (:func:`ring_scenario` of 3): the squeeze is the paper's 10 N of total internal force, now
+    shared by three hands."""
+    return ring_scenario(3)
 
-    Each base stands 0.45 m from the ball's start, 0.25 m above it, facing it; the squeeze is the
-    paper's 10 N of total internal force, now shared by three hands.
+
+def ring_scenario(count: int) -> Scenario:
+    """The paper's task with ``count`` arms evenly around the ball's equator, the first at −90°.
+
+    Each base stands 0.45 m from the ball's start, 0.25 m above it, facing it.
     """
     from drake_coop.config import ArmConfig, world_pose
 
     scenario = Scenario()
     ball = np.asarray(scenario.plant.ball.initial_pose.translation, dtype=float)
     arms = []
-    for i, angle in enumerate(np.radians([-90.0, 30.0, 150.0])):
+    for i, angle in enumerate(np.radians(-90.0 + 360.0 * np.arange(count) / count)):
         direction = np.array([math.cos(angle), math.sin(angle), 0.0])
         arms.append(ArmConfig(
             name=f"arm{i + 1}",
             base_pose=world_pose(ball + 0.45 * direction + [0.0, 0.0, 0.25],
-                            [0.0, 0.0, math.degrees(angle) + 180.0]),
+                                 [0.0, 0.0, math.degrees(angle) + 180.0]),
             grasp_point=list(scenario.plant.ball.radius * direction),
             initial_guess_deg=[0.0, 60.0, -90.0, 0.0, 30.0, 0.0]))
     scenario.plant.arms = arms
