@@ -76,7 +76,6 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
-from drake_coop import figures
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.results import RunResult
 from drake_coop.scenario import scenario_yaml
@@ -158,6 +157,10 @@ class OutputTarget:
         figures and ``replay.html`` when recorded, then the manifest, and swap it into place.
         Closes the target; returns :attr:`path`."""
         def write_run(folder: Path) -> None:
+            # matplotlib only when drawing: it is most of the import time of the commands that
+            # write no figure (check, config, a sweep's workers with --no-figures).
+            from drake_coop import figures
+
             write_run_data(result, folder)
             figures.save_figures(result, folder)
             if figures.has_lyapunov(result.logs):  # a run with the Lyapunov monitor
