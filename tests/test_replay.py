@@ -35,18 +35,29 @@ def test_a_recorded_run_writes_a_self_contained_replay(replay_folder):
     assert 'src="http' not in html  # nothing loaded from the network: it replays offline
 
 
-def _screenshot(html_path, png_path) -> str:
-    command = [
-        BROWSER, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-        "--enable-unsafe-swiftshader", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
-        f"--user-data-dir={png_path.parent / 'profile'}", "--window-size=1024,768",
-        "--virtual-time-budget=8000", "--enable-logging=stderr", "--v=0",
-        f"--screenshot={png_path}", html_path.as_uri(),
-    ]
-    completed = subprocess.run(command, capture_output=True, text=True, timeout=120)
-    assert completed.returncode == 0, completed.stderr[-2000:]
-    return completed.stderr
+def _screenshot(html_path, png_path, attempts: int = 2) -> str:
+    """Chromium's log of taking the screenshot. A browser that hangs (seen once in CI on a loaded
+    machine: killed after 120 s with nothing rendered, the three CI runs before it passing in
+    seconds) is started again once, with a fresh profile: a hung browser says nothing about the
+    replay, and a second hang fails the test."""
+    for attempt in range(attempts):
+        command = [
+            BROWSER, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
+            f"--user-data-dir={png_path.parent / f'profile{attempt}'}", "--window-size=1024,768",
+            "--virtual-time-budget=8000", "--enable-logging=stderr", "--v=0",
+            f"--screenshot={png_path}", html_path.as_uri(),
+        ]
+        try:
+            completed = subprocess.run(command, capture_output=True, text=True, timeout=180)
+        except subprocess.TimeoutExpired:
+            if attempt == attempts - 1:
+                raise
+            continue
+        assert completed.returncode == 0, completed.stderr[-2000:]
+        return completed.stderr
+    raise AssertionError("unreachable")
 
 
 def test_the_replay_renders_the_scene_in_a_headless_browser(replay_folder, tmp_path):
