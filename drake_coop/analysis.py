@@ -20,8 +20,8 @@ itself (:func:`_advance_one_period`: Drake's ``EvalUniquePeriodicDiscreteUpdate`
 v ← v + h v̇, q ← q + h N(q) v, as ``SemiExplicitEulerIntegrator`` does), with no ``Simulator``:
 a ``Simulator.Initialize`` per state component cost more than the period itself (1.2 ms against
 1 ms, measured). Any other integrator, or a diagram whose periodic updates differ in period or
-offset, goes through a ``Simulator`` as before; ``tests/test_modes.py`` checks that both give the
-same multipliers.
+offset, goes through a ``Simulator`` as before; ``tests/test_analysis.py`` checks that both give
+the same multipliers.
 """
 
 import dataclasses as dc
@@ -59,18 +59,18 @@ def _set_state_vector(context: Context, x: np.ndarray) -> None:
         offset += size
 
 
-def _set_changed_state(context: Context, x: np.ndarray, reference: np.ndarray | None) -> None:
-    """Set the state of ``context`` to ``x``, only the blocks (the continuous state, each
-    discrete group) where ``x`` differs from ``reference`` (all of them when it is None)."""
+def _set_changed_state(context: Context, x: np.ndarray, reference: np.ndarray) -> None:
+    """:func:`_set_state_vector`, but only the blocks (the continuous state, each discrete
+    group) where ``x`` differs from ``reference``, the state ``context`` holds."""
     n = context.num_continuous_states()
-    if reference is None or not np.array_equal(x[:n], reference[:n]):
+    if not np.array_equal(x[:n], reference[:n]):
         context.SetContinuousState(x[:n])
     discrete = context.get_mutable_discrete_state()
     offset = n
     for group in range(discrete.num_groups()):
         size = discrete.get_vector(group).size()
         block = x[offset:offset + size]
-        if reference is None or not np.array_equal(block, reference[offset:offset + size]):
+        if not np.array_equal(block, reference[offset:offset + size]):
             discrete.get_mutable_vector(group).SetFromVector(block)
         offset += size
 
@@ -119,7 +119,7 @@ def _period_map(diagram: Diagram, context: Context, period: float,
                 _set_changed_state(work, x, x_reference)
                 _advance_one_period(diagram, plants, work, period / substeps, substeps)
                 after = _state_vector(work)
-                _set_changed_state(work, x_reference, None)
+                _set_state_vector(work, x_reference)  # a period changed every block
                 return after
 
             x_reference = _state_vector(context)
