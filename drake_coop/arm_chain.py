@@ -40,9 +40,10 @@ class ArmChain:
     q. Raises ValueError if the arm is not such a chain.
     """
 
-    def __init__(self, model, context=None):
+    def __init__(self, model, context):
+        """``model``: the :class:`~drake_coop.arm_model.ArmModel`; ``context``: a context of its
+        plant holding its parameters (use :attr:`ArmModel.chain`)."""
         plant = model.plant
-        context = model._pristine if context is None else context
         joints = [plant.get_joint(index) for index in plant.GetJointIndices()
                   if plant.get_joint(index).num_velocities() > 0]
         n = len(joints)

@@ -21,6 +21,7 @@ matter. Every query takes that context. Outside a simulation (inverse kinematics
 given none.
 """
 
+import functools
 import threading
 
 import numpy as np
@@ -82,6 +83,15 @@ class ArmModel:
         self._world = self.plant.world_frame()
         self._origin = np.zeros(3)
         self._no_forces = MultibodyForces(self.plant)
+
+    @functools.cached_property
+    def chain(self):
+        """This arm as a :class:`~drake_coop.arm_chain.ArmChain` (its parameters, link-mass
+        errors included: the compiled recursions the control tick uses); one per model, shared by
+        the stages (its kernels keep nothing between calls)."""
+        from drake_coop.arm_chain import ArmChain
+
+        return ArmChain(self, self._pristine)
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Set the joint positions q_i (and velocities q̇_i) of the offline context.

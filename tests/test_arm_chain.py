@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from drake_coop.arm_chain import ArmChain
 from drake_coop.arm_model import ArmModel
 
 
@@ -12,7 +11,7 @@ from drake_coop.arm_model import ArmModel
 def test_pose_jacobian_bias_and_inverse_dynamics_are_drakes(gravity, scale):
     model = ArmModel(RigidTransform(RollPitchYaw(0.1, -0.2, 0.3), [0.1, 0.3, 0.2]),
                      gravity=gravity, link_mass_scale=scale)
-    chain = ArmChain(model)
+    chain = model.chain
     rng = np.random.default_rng(7)
     X, J, bias, torque = np.empty((3, 4)), np.empty((6, 6)), np.empty(6), np.empty(6)
     for _ in range(25):
@@ -32,6 +31,6 @@ def test_pose_jacobian_bias_and_inverse_dynamics_are_drakes(gravity, scale):
 
 
 def test_the_link_masses_come_from_the_models_context():
-    light, heavy = (ArmChain(ArmModel(RigidTransform(), link_mass_scale=s)) for s in (1.0, 2.0))
+    light, heavy = (ArmModel(RigidTransform(), link_mass_scale=s).chain for s in (1.0, 2.0))
     np.testing.assert_allclose(heavy.mass, 2.0 * light.mass)
     np.testing.assert_allclose(heavy.inertia, 2.0 * light.inertia)

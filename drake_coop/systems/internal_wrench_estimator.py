@@ -12,7 +12,6 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.arm_chain import ArmChain
 from drake_coop.arm_model import ArmModel
 from drake_coop.cooperative_kinematics import split_wrenches_into
 from drake_coop.errors import NonFiniteSignalError
@@ -46,7 +45,7 @@ class InternalWrenchEstimator(LeafSystem):
                  name: str = "internal_wrench_estimator"):
         super().__init__()
         self.set_name(name)
-        self._chains = [ArmChain(model) for model, _ in arms.values()]
+        self._chains = [model.chain for model, _ in arms.values()]
         self._joints = [model.num_joints for model, _ in arms.values()]
         # p_i^E: from the end-effector's origin to the object's, in the end-effector frame.
         self._sticks_E = np.array([X_OE.inverse().translation() for _, X_OE in arms.values()])
@@ -91,7 +90,7 @@ def internal_wrenches_of(arms: dict[str, tuple[ArmModel, RigidTransform]],
     system's, so it gives the same numbers for the same samples.
     """
     models = [model for model, _ in arms.values()]
-    chains = [ArmChain(model) for model in models]
+    chains = [model.chain for model in models]
     pose = np.empty((3, 4))
     sticks_E = np.array([X_OE.inverse().translation() for _, X_OE in arms.values()])
     count, samples = len(models), len(states[0])

@@ -28,7 +28,6 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from drake_coop.arm_chain import ArmChain
 from drake_coop.arm_model import ArmModel
 from drake_coop.errors import NonFiniteSignalError, TorqueLimitError
 from drake_coop.impedance import ERRORS_SIZE, LAW_OK, follower_law, law_failure
@@ -87,7 +86,7 @@ class MotionController(LeafSystem):
                 calc=self._calc_gains),
             prerequisites_of_calc={self.numeric_parameter_ticket(NumericParameterIndex(i))
                                    for i in (self._kp, self._kv)})
-        self._chain = ArmChain(arm)
+        self._chain = arm.chain
         self._torque_group = self.DeclareDiscreteState(n)
         # The time the torque demand first exceeded a limit in the current stretch (-1: never).
         self._saturation_group = self.DeclareDiscreteState(np.array([-1.0]))
