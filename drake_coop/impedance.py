@@ -128,28 +128,17 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
     Q̇ = Λ(ω_l)Q − QΛ(ω_f), tr Q̇ = −2 (ω_l − ω_f)·ξ; ``tests/test_impedance.py`` checks it
     against the literal L and L̇ of ``tests/oracles.py``.
     """
-    Q = np.empty((3, 3))  # R_l is the leader's rotation entries, row-major
-    for i in range(3):
-        row = MOTION_R + 3 * i
-        for j in range(3):
-            Q[i, j] = (leader[row] * R_f[j, 0] + leader[row + 1] * R_f[j, 1]
-                       + leader[row + 2] * R_f[j, 2])
-    trace = Q[0, 0] + Q[1, 1] + Q[2, 2]
+    Q = np.empty((3, 3))
+    trace = rotation_error_matrix(leader, R_f, Q)
     if trace < MIN_TRACE:  # cos θ = (tr Q − 1) / 2
         return LAW_ORIENTATION_TOO_LARGE
+    follower_errors_into(leader, p_f, twist_f, Q, trace, errors)
     w_l = leader[ANGULAR_VELOCITY]
     w_f = twist_f[ANGULAR]
     dw = w_l - w_f
     Q_w_l = rotate(Q, w_l)
     QT_w_f = rotate_transposed(Q, w_f)
-    xi = ERROR + ANG  # where ξ(R_f, R_l) = ½ vee(Q − Qᵀ) goes in [e; ė]
-    errors[xi] = 0.5 * (Q[2, 1] - Q[1, 2])
-    errors[xi + 1] = 0.5 * (Q[0, 2] - Q[2, 0])
-    errors[xi + 2] = 0.5 * (Q[1, 0] - Q[0, 1])
-    for i in range(3):
-        errors[ERROR + LIN + i] = leader[MOTION_P + i] - p_f[i]
-        errors[ERROR_RATE + LIN + i] = leader[MOTION_V + i] - twist_f[LIN + i]
-        errors[ERROR_RATE + ANG + i] = 0.5 * (trace * dw[i] - Q_w_l[i] + QT_w_f[i])
+    xi = ERROR + ANG  # where ξ(R_f, R_l) is in [e; ė]
     minus_target = np.empty(SPATIAL_SIZE)  # B ė + S e − w
     for r in range(SPATIAL_SIZE):
         total = -wrench[r]
@@ -180,6 +169,38 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
         return LAW_L_SINGULAR
     # a NaN trace passes the angle test above and lands here
     return LAW_OK if all_finite(acceleration) and all_finite(errors) else LAW_NOT_FINITE
+
+
+@kernel
+def rotation_error_matrix(leader, R_f, Q) -> float:
+    """Q = R_l R_fᵀ into ``Q`` (R_l: the leader motion's rotation entries, row-major); returns
+    tr Q (cos θ = (tr Q − 1) / 2)."""
+    for i in range(3):
+        row = MOTION_R + 3 * i
+        for j in range(3):
+            Q[i, j] = (leader[row] * R_f[j, 0] + leader[row + 1] * R_f[j, 1]
+                       + leader[row + 2] * R_f[j, 2])
+    return Q[0, 0] + Q[1, 1] + Q[2, 2]
+
+
+@kernel
+def follower_errors_into(leader, p_f, twist_f, Q, trace, errors) -> None:
+    """[e; ė] of :func:`follower_law` into ``errors`` (12), from Q and tr Q of
+    :func:`rotation_error_matrix`: e = [p_l − p_f; ½ vee(Q − Qᵀ)] (ξ of eq. (8)),
+    ė = [v_l − v_f; Lᵀω_l − Lω_f] = [v_l − v_f; ½(tr Q (ω_l − ω_f) − Q ω_l + Qᵀ ω_f)]."""
+    w_l = leader[ANGULAR_VELOCITY]
+    w_f = twist_f[ANGULAR]
+    dw = w_l - w_f
+    Q_w_l = rotate(Q, w_l)
+    QT_w_f = rotate_transposed(Q, w_f)
+    xi = ERROR + ANG
+    errors[xi] = 0.5 * (Q[2, 1] - Q[1, 2])
+    errors[xi + 1] = 0.5 * (Q[0, 2] - Q[2, 0])
+    errors[xi + 2] = 0.5 * (Q[1, 0] - Q[0, 1])
+    for i in range(3):
+        errors[ERROR + LIN + i] = leader[MOTION_P + i] - p_f[i]
+        errors[ERROR_RATE + LIN + i] = leader[MOTION_V + i] - twist_f[LIN + i]
+        errors[ERROR_RATE + ANG + i] = 0.5 * (trace * dw[i] - Q_w_l[i] + QT_w_f[i])
 
 
 @kernel

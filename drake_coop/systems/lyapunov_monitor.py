@@ -50,19 +50,24 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from drake_coop.arm_chain import ArmChain
+from drake_coop.impedance import (
+    ERROR,
+    ERROR_RATE,
+    ERRORS_SIZE,
+    follower_errors_into,
+    rotation_error_matrix,
+)
 from drake_coop.jit import kernel
 from drake_coop.signals import (
     MOTION_P,
     MOTION_R,
     MOTION_SIZE,
     MOTION_V,
-    MOTION_W,
     POSITION,
     ROTATION,
     TWIST,
 )
-from drake_coop.spatial import ANGULAR, LINEAR, SPATIAL_SIZE, jacobian_to_paper
+from drake_coop.spatial import ANGULAR, LINEAR, SPATIAL_SIZE
 
 #: The monitor's outputs, by log name: per arm (n entries) or one scalar.
 PER_ARM_OUTPUTS = ("V1", "V1_dot", "V2", "V2_dot", "V2_dot_26")
@@ -201,8 +206,7 @@ class LyapunovMonitor(LeafSystem):
         if not (len(self._kp) == len(self._kv) == len(self._impedances) == count):
             raise ValueError(f"{name}: kp, kv and impedances need one entry per arm ({count})")
         self._states, self._references, self._desired = [], [], []
-        self._chains = [ArmChain(model) for _, model in arms]
-        self._pose = np.empty((3, 4))
+        self._chains = [model.chain for _, model in arms]
         self._jacobian = np.empty((SPATIAL_SIZE, SPATIAL_SIZE))
         self._bias = np.empty(SPATIAL_SIZE)
         # The kernel's inputs, stacked per arm.
@@ -243,28 +247,9 @@ class LyapunovMonitor(LeafSystem):
             vector.SetFromVector(self._values.Eval(context)[output])
         return calc
 
-    def errors(self, context):
-        """(motion, internal, wrench, external) errors at ``context``, as
-        :func:`lyapunov_values` takes them."""
-        motion, internal, wrench = [], [], []
-        split = self._wrench_split.Eval(context)
-        desired_internal = self._desired_internal.Eval(context)
-        for i, model in enumerate(self._models):
-            state = self._states[i].Eval(context)
-            n = model.num_joints
-            X = self._pose
-            self._chains[i].kinematics(state[:n], state[n:], X, self._jacobian, self._bias)
-            twist = jacobian_to_paper(self._jacobian) @ state[n:]
-            reference = self._references[i].Eval(context)
-            motion.append(pose_errors(reference, X[:, 3], X[:, :3], twist))
-            internal.append(pose_errors(self._desired[i].Eval(context), *follower_of(reference)))
-            part = slice(SPATIAL_SIZE * i, SPATIAL_SIZE * (i + 1))
-            wrench.append(split[part] - desired_internal[part])
-        external = pose_errors(self._commanded.Eval(context),
-                               *follower_of(self._object.Eval(context)))
-        return motion, internal, wrench, external
-
-    def _calc_values(self, context, value) -> None:
+    def _gather(self, context) -> None:
+        """Each arm's tool pose and twist ([v; ω], from its state through its model's chain),
+        x_ir and x_id at ``context`` into the stacked arrays."""
         for i, model in enumerate(self._models):
             state = self._states[i].Eval(context)
             n = model.num_joints
@@ -273,6 +258,26 @@ class LyapunovMonitor(LeafSystem):
             _paper_twist(self._jacobian, state[n:], self._twists[i])
             self._reference_motions[i] = self._references[i].Eval(context)
             self._desired_motions[i] = self._desired[i].Eval(context)
+
+    def errors(self, context):
+        """(motion, internal, wrench, external) errors at ``context``, as
+        :func:`lyapunov_values` takes them."""
+        self._gather(context)
+        split = self._wrench_split.Eval(context)
+        desired_internal = self._desired_internal.Eval(context)
+        motion, internal, wrench = [], [], []
+        for i in range(self._count):
+            pose, reference = self._poses[i], self._reference_motions[i]
+            motion.append(pose_errors(reference, pose[:, 3], pose[:, :3], self._twists[i]))
+            internal.append(pose_errors(self._desired_motions[i], *follower_of(reference)))
+            part = slice(SPATIAL_SIZE * i, SPATIAL_SIZE * (i + 1))
+            wrench.append(split[part] - desired_internal[part])
+        external = pose_errors(self._commanded.Eval(context),
+                               *follower_of(self._object.Eval(context)))
+        return motion, internal, wrench, external
+
+    def _calc_values(self, context, value) -> None:
+        self._gather(context)
         count = self._count
         values = np.empty(len(PER_ARM_OUTPUTS) * count + len(SCALAR_OUTPUTS))
         _monitor_values(self._poses, self._twists, self._reference_motions,
@@ -300,25 +305,11 @@ def _paper_twist(J, qdot, twist):
 
 
 @kernel
-def _errors_into(leader, p_f, R_f, twist_f, e, e_dot):
-    """:func:`pose_errors` of a follower (p_f, R_f, twist_f [v; ω]) behind ``leader`` (24)."""
+def _errors_into(leader, p_f, R_f, twist_f, errors):
+    """:func:`pose_errors` of a follower (p_f, R_f, twist_f [v; ω]) behind ``leader`` (24) into
+    ``errors`` ([e; ė], 12): the law's own errors (:func:`~drake_coop.impedance.follower_law`)."""
     Q = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            Q[i, j] = (leader[MOTION_R + 3 * i] * R_f[j, 0] + leader[MOTION_R + 3 * i + 1]
-                       * R_f[j, 1] + leader[MOTION_R + 3 * i + 2] * R_f[j, 2])
-    trace = Q[0, 0] + Q[1, 1] + Q[2, 2]
-    for i in range(3):
-        e[i] = leader[MOTION_P + i] - p_f[i]
-        e_dot[i] = leader[MOTION_V + i] - twist_f[i]
-    e[3] = 0.5 * (Q[2, 1] - Q[1, 2])
-    e[4] = 0.5 * (Q[0, 2] - Q[2, 0])
-    e[5] = 0.5 * (Q[1, 0] - Q[0, 1])
-    for i in range(3):  # Lᵀ ω_l − L ω_f, L = ½(tr Q I − Qᵀ)
-        total = 0.5 * trace * (leader[MOTION_W + i] - twist_f[3 + i])
-        for j in range(3):
-            total -= 0.5 * (Q[i, j] * leader[MOTION_W + j] - Q[j, i] * twist_f[3 + j])
-        e_dot[3 + i] = total
+    follower_errors_into(leader, p_f, twist_f, Q, rotation_error_matrix(leader, R_f, Q), errors)
 
 
 @kernel
@@ -339,20 +330,21 @@ def _monitor_values(poses, twists, references, desired, split, desired_internal,
     """Every output of the monitor into ``values`` ([V1; V1_dot; V2; V2_dot; V2_dot_26] per arm,
     then V3, V3_dot): :func:`lyapunov_values` of the errors :func:`pose_errors` gives."""
     count = poses.shape[0]
-    e, e_dot = np.empty(6), np.empty(6)
-    et, et_dot = np.empty(6), np.empty(6)
+    motion_errors, internal_errors = np.empty(ERRORS_SIZE), np.empty(ERRORS_SIZE)
+    e, e_dot = motion_errors[ERROR:ERROR + 6], motion_errors[ERROR_RATE:ERROR_RATE + 6]
+    et, et_dot = internal_errors[ERROR:ERROR + 6], internal_errors[ERROR_RATE:ERROR_RATE + 6]
     dh = np.empty(6)
     v2_sum = 0.0
     v2_dot_sum = 0.0
     for i in range(count):
-        _errors_into(references[i], poses[i, :, 3], poses[i, :, :3], twists[i], e, e_dot)
+        _errors_into(references[i], poses[i, :, 3], poses[i, :, :3], twists[i], motion_errors)
         reference = references[i]
         R_r = np.empty((3, 3))
         for a in range(3):
             for b in range(3):
                 R_r[a, b] = reference[MOTION_R + 3 * a + b]
         _errors_into(desired[i], reference[MOTION_P:MOTION_P + 3], R_r,
-                     reference[MOTION_V:MOTION_V + 6], et, et_dot)
+                     reference[MOTION_V:MOTION_V + 6], internal_errors)
         for k in range(6):
             dh[k] = split[6 * i + k] - desired_internal[6 * i + k]
         kinetic = 0.0
@@ -378,7 +370,7 @@ def _monitor_values(poses, twists, references, desired, split, desired_internal,
         for b in range(3):
             R_o[a, b] = object_motion[MOTION_R + 3 * a + b]
     _errors_into(commanded, object_motion[MOTION_P:MOTION_P + 3], R_o,
-                 object_motion[MOTION_V:MOTION_V + 6], e, e_dot)
+                 object_motion[MOTION_V:MOTION_V + 6], motion_errors)
     values[5 * count] = (v2_sum + 0.5 * _quadratic(e_dot, external[0], e_dot)
                          + 0.5 * _quadratic(e, external[2], e))
     values[5 * count + 1] = v2_dot_sum - _quadratic(e_dot, external[1], e_dot)
