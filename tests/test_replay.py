@@ -36,21 +36,25 @@ def test_a_recorded_run_writes_a_self_contained_replay(replay_folder):
 
 
 def _screenshot(html_path, png_path, attempts: int = 2) -> str:
-    """Chromium's log of taking the screenshot. A browser that hangs (seen once in CI on a loaded
-    machine: killed after 120 s with nothing rendered, the three CI runs before it passing in
-    seconds) is started again once, with a fresh profile: a hung browser says nothing about the
-    replay, and a second hang fails the test."""
+    """Chromium's log of taking the screenshot.
+
+    The page gets a real-time budget (``--timeout``), not a virtual-time one: with
+    ``--virtual-time-budget`` headless chromium 156 hung on this page, never taking the
+    screenshot, in 2 of 6 tries on a machine with two busy cores, and twice in a row in one CI
+    run. With ``--timeout`` it took it in 12 of 12 tries with four busy cores (6–9 s each), the
+    scene fully drawn. A browser that still hangs is started again once, with a fresh profile:
+    a hung browser says nothing about the replay, and a second hang fails the test."""
     for attempt in range(attempts):
         command = [
             BROWSER, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
             "--enable-unsafe-swiftshader", "--disable-background-networking",
             "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
             f"--user-data-dir={png_path.parent / f'profile{attempt}'}", "--window-size=1024,768",
-            "--virtual-time-budget=8000", "--enable-logging=stderr", "--v=0",
+            "--timeout=20000", "--enable-logging=stderr", "--v=0",
             f"--screenshot={png_path}", html_path.as_uri(),
         ]
         try:
-            completed = subprocess.run(command, capture_output=True, text=True, timeout=180)
+            completed = subprocess.run(command, capture_output=True, text=True, timeout=120)
         except subprocess.TimeoutExpired:
             if attempt == attempts - 1:
                 raise
