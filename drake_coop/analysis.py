@@ -8,10 +8,20 @@ the loop is locally asymptotically stable exactly when every |μ| < 1 (continuou
 eigenvalues λ relate by μ = exp(λ T)).
 
 :func:`closed_loop_multipliers` computes that Jacobian by finite differences of Drake's own
-simulation over one period (one ``Simulator.AdvanceTo`` per state component), so it covers
-everything in the diagram: the Python stages, the sensors, the integrator. Redundant coordinates
-(the ball's unit quaternion, the rotation matrices in the impedance states) add multipliers of
-exactly 1 that carry no dynamics; :func:`spectral_radius` leaves those out.
+simulation over one period (one period per state coordinate), so it covers everything in the
+diagram: the Python stages, the sensors, the integrator.
+
+The state lives on a manifold, and the Jacobian is taken on it. The ball's unit quaternion (4
+numbers, 3 degrees of freedom) and each impedance stage's rotation matrix (9 numbers, 3 degrees
+of freedom; a stage names them by ``rotation_states()``) are perturbed along SO(3), x ⊕ δθ, and
+the period's change is read back as a rotation vector (:func:`_charts`). Their redundant
+directions, off SO(3), used to be differenced too: each added a multiplier of 1 that carries no
+dynamics, a Jordan block of them per stage. With the sensors loaded (a squeeze held in them) the
+finite differences' round-off coupled those blocks with the dynamics and split them into rings
+of |μ| = 1 + 3e-8 about 1 (|μ − 1| = 2.5e-6), a false "marginal" radius. On the manifold the
+paper's scenario has 87 coordinates instead of 106, and the multipliers that carry dynamics are
+the same. States that persist unchanged (a saturation clock) still give multipliers of exactly
+1; :func:`spectral_radius` leaves those out.
 
 How one period is taken. Under the fixed-step semi-explicit Euler every cell runs with, a period
 is the diagram's periodic discrete update at its start followed by m integration steps with the
@@ -83,16 +93,122 @@ def closed_loop_multipliers(diagram: Diagram, context: Context, period: float,
     ``context`` must hold the state just before a tick's discrete update (as a Simulator leaves
     it after ``AdvanceTo`` a tick time). Costs one simulated period per state component.
     """
+    return np.linalg.eigvals(period_jacobian(diagram, context, period, simulator_config,
+                                             relative_step))
+
+
+def period_jacobian(diagram: Diagram, context: Context, period: float,
+                    simulator_config: SimulatorConfig,
+                    relative_step: float = 1e-7) -> np.ndarray:
+    """The Jacobian of the one-period map at ``context``, in the manifold coordinates of
+    :func:`_charts` (rotations as rotation vectors, every other coordinate as it is); see
+    :func:`closed_loop_multipliers`."""
     x0 = _state_vector(context)
+    rotations, quaternions = _charts(diagram, context)
     advance = _period_map(diagram, context, period, simulator_config)
     f0 = advance(x0)
-    jacobian = np.empty((x0.size, x0.size))
-    for j in range(x0.size):
-        x = x0.copy()
-        step = relative_step * max(1.0, abs(x0[j]))
-        x[j] += step
-        jacobian[:, j] = (advance(x) - f0) / step
-    return np.linalg.eigvals(jacobian)
+    tangent, read_back, scales = _tangent_space(x0, f0, rotations, quaternions)
+    jacobian = np.empty((scales.size, scales.size))
+    for j, scale in enumerate(scales):
+        step = relative_step * scale
+        jacobian[:, j] = read_back @ (advance(x0 + step * tangent[:, j]) - f0) / step
+    return jacobian
+
+
+def _charts(diagram: Diagram, context: Context) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Where :func:`_state_vector` holds rotations: the indices of every row-major rotation
+    matrix (9 each, from the systems' ``rotation_states()``: (discrete state group, first
+    entry) pairs) and of every floating body's quaternion (4 each, w x y z, of every
+    MultibodyPlant). Found by writing each coordinate's own index into a copy of ``context`` and
+    reading the systems' states back, so no assumption on how a diagram orders its states."""
+    probe = context.Clone()
+    _set_state_vector(probe, np.arange(_state_vector(context).size, dtype=float))
+    rotations, quaternions = [], []
+    for system in _leaf_systems(diagram):
+        local = system.GetMyContextFromRoot(probe)
+        for group, start in getattr(system, "rotation_states", lambda: ())():
+            values = local.get_discrete_state(group).get_value()[start:start + 9]
+            rotations.append(np.rint(values).astype(int))
+        if isinstance(system, MultibodyPlant):
+            positions = system.GetPositions(local)
+            for index in system.GetFloatingBaseBodies():
+                body = system.get_body(index)
+                if body.has_quaternion_dofs():
+                    start = body.floating_positions_start()
+                    quaternions.append(np.rint(positions[start:start + 4]).astype(int))
+    return rotations, quaternions
+
+
+def _leaf_systems(diagram: Diagram):
+    for system in diagram.GetSystems():
+        if isinstance(system, Diagram):
+            yield from _leaf_systems(system)
+        else:
+            yield system
+
+
+def _tangent_space(x0: np.ndarray, f0: np.ndarray, rotations, quaternions):
+    """(T, P, scales): T's columns are the state's tangent directions at ``x0`` (unit vectors
+    for plain coordinates; R₀ [e_k]× for a rotation matrix, ½ q₀ ⊗ (0, e_k) for a quaternion: a
+    turn of the body by e_k), P reads a state change at ``f0`` back in the same coordinates (a
+    rotation matrix change δR as vee(skew(R₁ᵀ δR)), a quaternion change as 2 vec(q₁* ⊗ δq)):
+    at a fixed point P T = I. ``scales``: each direction's finite-difference scale, max(1, |x|)
+    for a plain coordinate, 1 (rad) for a turn."""
+    size = x0.size
+    charted = np.zeros(size, dtype=bool)
+    for block in [*rotations, *quaternions]:
+        charted[block] = True
+    plain = np.flatnonzero(~charted)
+    count = plain.size + 3 * (len(rotations) + len(quaternions))
+    tangent = np.zeros((size, count))
+    read_back = np.zeros((count, size))
+    tangent[plain, np.arange(plain.size)] = 1.0
+    read_back[np.arange(plain.size), plain] = 1.0
+    scales = np.ones(count)
+    scales[:plain.size] = np.maximum(1.0, np.abs(x0[plain]))
+    column = plain.size
+    for block in rotations:
+        R0, R1 = x0[block].reshape(3, 3), f0[block].reshape(3, 3)
+        for k in range(3):
+            tangent[block, column + k] = (R0 @ _hat(np.eye(3)[k])).reshape(9)
+            # vee(skew(R₁ᵀ δR)), linear in δR (row-major): row k of that map
+            read_back[column + k, block] = _vee_skew_row(R1, k)
+        column += 3
+    for block in quaternions:
+        q0, q1 = x0[block], f0[block]
+        for k in range(3):
+            tangent[block, column + k] = 0.5 * _quaternion_product(q0, np.r_[0.0, np.eye(3)[k]])
+            # 2 vec(q₁* ⊗ δq): row k of that linear map of δq
+            read_back[column + k, block] = [
+                2.0 * _quaternion_product(_conjugate(q1), np.eye(4)[m])[1 + k] for m in range(4)]
+        column += 3
+    return tangent, read_back, scales
+
+
+def _hat(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def _vee_skew_row(R1: np.ndarray, k: int) -> np.ndarray:
+    """Row k of the linear map δR (row-major 9) -> vee((A − Aᵀ)/2), A = R₁ᵀ δR."""
+    row = np.empty(9)
+    for m in range(9):
+        delta = np.zeros(9)
+        delta[m] = 1.0
+        A = R1.T @ delta.reshape(3, 3)
+        skew = 0.5 * (A - A.T)
+        row[m] = (skew[2, 1], skew[0, 2], skew[1, 0])[k]
+    return row
+
+
+def _quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a ⊗ b, w x y z."""
+    w1, v1, w2, v2 = a[0], a[1:], b[0], b[1:]
+    return np.r_[w1 * w2 - v1 @ v2, w1 * v2 + w2 * v1 + np.cross(v1, v2)]
+
+
+def _conjugate(q: np.ndarray) -> np.ndarray:
+    return np.r_[q[0], -q[1:]]
 
 
 def _period_map(diagram: Diagram, context: Context, period: float,

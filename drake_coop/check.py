@@ -22,8 +22,9 @@ along the commanded path checked) and evaluates, for its controller,
    K = Σ J_oiᵀ S_i J_oi, which must be regular (:func:`linearized_grasp_stiffness`).
 4. **The sampled-data loop**: the one-tick spectral radius ρ (:mod:`drake_coop.analysis`) at the
    start, held at ``samples`` poses along the commanded path with the run's own tuning, and held
-   at the end of the motion (the ball on the surface), as :func:`drake_coop.run.
-   check_end_of_motion_stable` does for the end alone. Each costs ~0.2 s.
+   at the end of the motion (the ball on the surface), each hold with the squeeze commanded
+   then in the sensors (:func:`drake_coop.run.held_radius`), as a run does before simulating at
+   its ``simulation.path_checks`` poses. Each costs ~0.2 s.
 
 Conditions that do not apply to the scenario's controller are listed as ``n/a``.
 """
@@ -33,7 +34,6 @@ import itertools
 import math
 
 import numpy as np
-from pydrake.math import RigidTransform
 
 from drake_coop.analysis import initial_spectral_radius
 from drake_coop.cooperative_kinematics import object_jacobian
@@ -41,9 +41,14 @@ from drake_coop.diagrams.controllers import controller_name
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.impedance import MAX_ORIENTATION_ERROR_DEG
 from drake_coop.integration import resolve_simulator_config
-from drake_coop.run import acceptable_radius, deterministic, held_radius
+from drake_coop.run import (
+    acceptable_radius,
+    commanded_pose,
+    deterministic,
+    held_radius,
+    path_check_times,
+)
 from drake_coop.scenario import Scenario
-from drake_coop.signals import motion_pose
 from drake_coop.so3 import skew
 from drake_coop.spatial import ANGULAR, LINEAR
 
@@ -197,20 +202,6 @@ def _pd(name: str, reference: str, matrices, note: str = "") -> Condition:
     return Condition(name, reference, f"λ_min = {margin:.4g}", margin, margin > 0, note)
 
 
-def sample_times(scenario: Scenario, samples: int) -> np.ndarray:
-    """The ``samples`` times strictly inside the commanded motion, evenly spaced."""
-    task = scenario.task
-    return task.motion_start + (task.motion_end - task.motion_start) * (
-        np.arange(1, samples + 1) / (samples + 1))
-
-
-def commanded_pose(built: ScenarioDiagram, t: float) -> RigidTransform:
-    """X_WO of the commanded motion x_oc(t)."""
-    context = built.task.CreateDefaultContext()
-    context.SetTime(t)
-    return motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))
-
-
 def check_scenario(scenario: Scenario, samples: int = DEFAULT_SAMPLES) -> list[Condition]:
     """Every condition of the paper that applies to ``scenario``'s controller (module docstring).
 
@@ -305,7 +296,7 @@ def _lemma3(scenario: Scenario, built: ScenarioDiagram, samples: int) -> list[Co
                     f"{controller_name(config)} has no internal impedance (12)")]
     stiffnesses = [t[1] for t in tuning]
     arms = built.cell.model.arms
-    times = [scenario.task.motion_start, *sample_times(scenario, samples),
+    times = [scenario.task.motion_start, *path_check_times(scenario, samples),
              scenario.task.motion_end]
     poses = [commanded_pose(built, t) for t in times]
     where = f"start, {samples} poses along the path, end of motion"
@@ -366,12 +357,12 @@ def _sampled_loop(built: ScenarioDiagram, samples: int) -> list[Condition]:
     start = initial_spectral_radius(built.diagram, period, resolve_simulator_config(
         built.diagram, period, scenario.simulation.simulator))
     rows.append(row("at the start", start, "the run refuses ρ ≥ 1 here"))
-    for t in sample_times(scenario, samples):
-        rows.append(row(f"held at t = {t:.3g} s", held_radius(built, commanded_pose(built, t)),
-                        "tuning of the start"))
+    for t in path_check_times(scenario, samples):
+        rows.append(row(f"held at t = {t:.3g} s", held_radius(built, commanded_pose(built, t), t),
+                        "tuning of the start, the squeeze of t in the sensors"))
     end = scenario.task.motion_end
     rows.append(row(f"held at the end of motion (t = {end:g} s)",
-                    held_radius(built, commanded_pose(built, end)),
+                    held_radius(built, commanded_pose(built, end), end),
                     "on the surface; the run refuses ρ ≥ 1 here"))
     return rows
 

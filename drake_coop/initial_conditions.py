@@ -10,6 +10,11 @@ The ball then hangs in its sensors: :func:`preloaded_ball_pose` moves it by the 
 deflection δ under its weight, δ = K_o⁻¹ w_g with K_o = Σ J_oiᵀ K_i J_oi the grasp stiffness seen
 by the ball (eq. (2)), so that at t = 0 the sensors already carry the ball and the measured
 wrenches equal its weight shared between the arms.
+
+A held state may also carry a squeeze (``grasp_wrenches``: what each hand pushes on the ball):
+each hand then stands where its sensor is compressed by f_i / k_t and turned by μ_i / k_r from
+its grasp pose (:func:`loaded_grasp_pose`), so the sensors measure the squeeze the controller
+commands. The closed loop's squeeze modes need that load to show (README, "Stability").
 """
 
 import dataclasses as dc
@@ -118,15 +123,32 @@ class InitialState:
     ball_pose: RigidTransform
 
 
+def loaded_grasp_pose(X_WE: RigidTransform, wrench, config: PlantConfig) -> RigidTransform:
+    """The hand's tool pose when its sensor carries ``wrench`` (h_i = [f; μ] in world, what the
+    hand exerts on the ball) and the ball stands where the unloaded grasp pose X_WE puts it:
+    moved by f / k_t and turned by μ / k_r (the sensor's springs, linearized)."""
+    wrench = np.asarray(wrench, dtype=float)
+    grasp = config.grasp
+    turn = wrench[ANGULAR] / grasp.rotational_stiffness
+    rotation = RotationMatrix(AngleAxis(np.linalg.norm(turn), _unit(turn)))
+    return RigidTransform(rotation @ X_WE.rotation(),
+                          X_WE.translation() + wrench[LINEAR] / grasp.translational_stiffness)
+
+
 def solve_initial_state(
-    config: PlantConfig, arm_models: list[ArmModel], X_WO: RigidTransform | None = None
+    config: PlantConfig, arm_models: list[ArmModel], X_WO: RigidTransform | None = None,
+    grasp_wrenches=None,
 ) -> InitialState:
-    """The consistent initial state for the ball at X_WO (default: ``config.ball.initial_pose``)."""
+    """The consistent initial state for the ball at X_WO (default: ``config.ball.initial_pose``);
+    with ``grasp_wrenches`` (one h_i per arm) the sensors also carry those
+    (:func:`loaded_grasp_pose`)."""
     if X_WO is None:
         X_WO = config.ball.initial_pose.GetDeterministicValue()
     positions = []
     for i, (arm_config, arm) in enumerate(zip(config.arms, arm_models, strict=True)):
         X_WE = X_WO @ grasp_frame_pose(arm_config)
+        if grasp_wrenches is not None:
+            X_WE = loaded_grasp_pose(X_WE, grasp_wrenches[i], config)
         positions.append(solve_arm_inverse_kinematics(
             arm, X_WE, np.radians(arm_config.initial_guess_deg),
             label=f"arms[{i}] ({arm_config.name!r})",

@@ -2,7 +2,8 @@
 
 :func:`run_scenario` builds the scenario's diagram (the cell, the task, the chosen controller:
 :mod:`drake_coop.diagrams.scenario_diagram`), refuses a sampled closed loop that is unstable at
-the start or held at the end of the commanded motion, simulates it with Drake's ``Simulator``
+the start, held at ``simulation.path_checks`` poses along the commanded path or held at its end
+(:func:`prepare_run`), simulates it with Drake's ``Simulator``
 (configured from the plant's modes, :mod:`drake_coop.integration`), and returns the logged
 signals with the figures of merit and their verdicts (:mod:`drake_coop.results`). A run that
 fails (a non-finite signal, a torque beyond its limit for too long, a diverging integrator) keeps
@@ -52,17 +53,21 @@ class PreparedRun:
     simulator_config: SimulatorConfig
     radius: float                 #: one-tick spectral radius at the initial hold
     end_radius: float | None      #: the same held at the end of the commanded motion
+    #: (t, ρ) held at each of ``simulation.path_checks`` poses along the commanded path
+    path_radii: list = dc.field(default_factory=list)
 
 
 def prepare_run(scenario: Scenario, meshcat=None,
-                check_end_of_motion: bool = True, monitor: bool = False) -> PreparedRun:
+                check_path: bool = True, monitor: bool = False) -> PreparedRun:
     """Everything before the simulation: validate, build, check the sampled loop's stability.
 
     Raises :class:`~drake_coop.errors.ConfigError` on bad input. A loop that is unstable at the
-    initial hold or (with ``check_end_of_motion``) held at the end of the commanded motion is
-    refused with its cause: each field where ``scenario`` differs from the paper's scenario is
-    put back to the paper's value, one at a time, and the message names those that make the loop
-    stable again (:func:`stability_causes`).
+    initial hold or (with ``check_path``) held along the commanded path — at
+    ``simulation.path_checks`` poses inside it (:func:`path_check_times`) and at its end, each
+    with the squeeze commanded there held in the sensors (:func:`held_radius`) — is refused with
+    its cause: each field where ``scenario`` differs from the paper's scenario is put back to the
+    paper's value, one at a time, and the message names those that make the loop stable again
+    (:func:`stability_causes`).
 
     The loop is checked without the sensors' noise, quantization and drop-outs
     (:func:`deterministic`): they are disturbances and non-smooth maps that a linearization
@@ -77,12 +82,12 @@ def prepare_run(scenario: Scenario, meshcat=None,
     checked_built = built if checked is scenario else build_diagram(checked)
     try:
         radius = check_closed_loop_stable(checked_built, period, simulator_config)
-        end_radius = (check_end_of_motion_stable(checked_built, period) if check_end_of_motion
-                      else None)
+        path_radii = check_path_stable(checked_built) if check_path else []
+        end_radius = check_end_of_motion_stable(checked_built, period) if check_path else None
     except UnstableLoop as unstable:
         raise ConfigError(f"{unstable}; {stability_causes(checked_built, unstable)}") \
             from unstable
-    return PreparedRun(built, simulator_config, radius, end_radius)
+    return PreparedRun(built, simulator_config, radius, end_radius, path_radii)
 
 
 def active_faults(scenario: Scenario) -> list[str]:
@@ -109,14 +114,14 @@ def deterministic(scenario: Scenario) -> Scenario:
 
 def run_scenario(scenario: Scenario, progress: bool = False,
                  analyze_final_hold: bool = True, meshcat=None,
-                 record: bool = False, check_end_of_motion: bool = True,
+                 record: bool = False, check_path: bool = True,
                  prepared: PreparedRun | None = None, monitor: bool = False) -> RunResult:
     """Build, check and simulate ``scenario``; ``progress`` shows a progress bar on stderr.
 
     Raises :class:`~drake_coop.errors.ConfigError` (before simulating) on bad input, including a
-    sampled closed loop that is unstable at the start or, with ``check_end_of_motion``, held
-    at the end of the commanded motion (:func:`prepare_run`; pass its result as ``prepared`` to
-    skip that work). With ``analyze_final_hold`` the summary also holds the loop's spectral
+    sampled closed loop that is unstable at the start or, with ``check_path``, held along the
+    commanded path or at its end (:func:`prepare_run`; pass its result as ``prepared`` to skip
+    that work). With ``analyze_final_hold`` the summary also holds the loop's spectral
     radius at the end of the run (in contact, commands constant).
     With a ``meshcat`` the run is drawn there live; with ``record`` (a Meshcat of its own if none
     is given) it is also recorded, and ``replay_html`` holds the self-contained replay.
@@ -132,8 +137,8 @@ def run_scenario(scenario: Scenario, progress: bool = False,
 
         meshcat = Meshcat()
     if prepared is None:
-        prepared = prepare_run(scenario, meshcat=meshcat,
-                               check_end_of_motion=check_end_of_motion, monitor=monitor)
+        prepared = prepare_run(scenario, meshcat=meshcat, check_path=check_path,
+                               monitor=monitor)
     built, simulator_config = prepared.built, prepared.simulator_config
     radius, end_radius = prepared.radius, prepared.end_radius
     period = built.controller.period
@@ -201,6 +206,9 @@ def run_scenario(scenario: Scenario, progress: bool = False,
         real_time_factor=reached / wall if wall > 0 else math.nan,
         closed_loop_spectral_radius=radius,
         closed_loop_spectral_radius_end_of_motion=end_radius,
+        closed_loop_spectral_radius_path=(max(r for _, r in prepared.path_radii)
+                                          if prepared.path_radii else None),
+        closed_loop_path_times_s=[t for t, _ in prepared.path_radii],
         closed_loop_spectral_radius_final=final_radius,
         integrator={"scheme": simulator_config.integration_scheme,
                     "step_s": simulator_config.max_step_size,
@@ -211,12 +219,14 @@ def run_scenario(scenario: Scenario, progress: bool = False,
 
 class UnstableLoop(ConfigError):
     """The sampled closed loop is unstable where :func:`prepare_run` checks it (a ConfigError:
-    the design cannot run). ``instant`` is "initial hold" or "end of motion"."""
+    the design cannot run). ``instant`` is "initial hold", "path" (held at ``time`` along the
+    commanded path) or "end of motion"."""
 
-    def __init__(self, message: str, instant: str, radius: float):
+    def __init__(self, message: str, instant: str, radius: float, time: float = 0.0):
         super().__init__(message)
         self.instant = instant
         self.radius = radius
+        self.time = time
 
 
 def check_closed_loop_stable(built: ScenarioDiagram, period: float,
@@ -236,6 +246,39 @@ def check_closed_loop_stable(built: ScenarioDiagram, period: float,
     return radius
 
 
+def path_check_times(scenario: Scenario, samples: int | None = None) -> np.ndarray:
+    """The times strictly inside the commanded motion at which the loop is checked held:
+    ``samples`` (default ``simulation.path_checks``) of them, evenly spaced."""
+    task = scenario.task
+    if samples is None:
+        samples = scenario.simulation.path_checks
+    return task.motion_start + (task.motion_end - task.motion_start) * (
+        np.arange(1, samples + 1) / (samples + 1))
+
+
+def check_path_stable(built: ScenarioDiagram) -> list[tuple[float, float]]:
+    """(t, ρ) held at each :func:`path_check_times` pose of x_oc(t) (:func:`held_radius`, the
+    squeeze commanded at t in the sensors); :class:`UnstableLoop` at the first that is not
+    below 1.
+
+    The internal impedance is tuned once, at the start, and the squeeze ramps up while the
+    object moves: a design can be stable at the start and at the end of the motion and not in
+    between, or only once the squeeze is on (60 N at this tuning: ρ = 1.0007 held with its
+    squeeze anywhere on the path, 0.9910 without it). Each pose costs one ρ (about 0.15–0.2 s).
+    """
+    radii = []
+    for t in path_check_times(built.scenario):
+        radius = held_radius(built, commanded_pose(built, t), t)
+        if not _acceptable(radius, built):
+            raise UnstableLoop(
+                f"the sampled closed loop of {controller_name(built.scenario.controller)} is "
+                f"unstable held on the commanded path at t = {t:.4g} s (the squeeze commanded "
+                f"there in the sensors): one-tick spectral radius {radius:.4f}, must be "
+                f"{_bound(built)}", "path", radius, t)
+        radii.append((float(t), radius))
+    return radii
+
+
 def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     """The closed loop's spectral radius held at the end of the commanded motion;
     :class:`UnstableLoop` if it is not below 1.
@@ -247,11 +290,12 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     0.991 re-tuned at that pose.) This puts a context of the run's own diagram at rest at
     x_oc(motion_end) — the task a hold there (:meth:`CommandedTask.hold_at`), the cell re-posed
     (:meth:`Cell.rest_at`), the controller's state re-posed by its ``rest_at``, its gains and
-    tuning as they are — and computes ρ there (:mod:`drake_coop.analysis`). A controller that
-    gives no ``rest_at`` is rebuilt at that pose instead, with its ``tuning``.
+    tuning as they are, the squeeze commanded then held in the sensors — and computes ρ there
+    (:mod:`drake_coop.analysis`). A controller that gives no ``rest_at`` is rebuilt at that pose
+    instead, with its ``tuning``.
     """
     X_WO = end_of_motion_pose(built)
-    radius = held_radius(built, X_WO)
+    radius = held_radius(built, X_WO, built.scenario.task.motion_end)
     if not _acceptable(radius, built):
         scenario = built.scenario
         env = scenario.plant.environment
@@ -280,17 +324,32 @@ def closed_loop_poles(scenario: Scenario, time: float = 0.0) -> np.ndarray:
                                                     period, config), period)
 
 
-def held_radius(built: ScenarioDiagram, X_WO) -> float:
-    """ρ of one tick of ``built`` at rest holding the ball at X_WO, its gains and tuning as they
-    are: a context of the run's own diagram re-posed there (the task a hold,
-    :meth:`CommandedTask.hold_at`; the cell, :meth:`Cell.rest_at`; the controller's state, its
-    ``rest_at``), or, for a controller that gives no ``rest_at``, the scenario rebuilt there."""
+def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0) -> float:
+    """ρ of one tick of ``built`` at rest holding the ball at X_WO at ``time``, its gains and
+    tuning as they are: a context of the run's own diagram at that time (a control tick) re-posed
+    there — the task a hold with the squeeze it commands at ``time``
+    (:meth:`CommandedTask.hold_at`), the cell at rest with its sensors carrying that squeeze
+    (:meth:`Cell.rest_at`; both only for a controller that ``squeezes``), the controller's state
+    re-posed by its ``rest_at`` — or, for a controller that gives no ``rest_at``, the scenario
+    rebuilt there (no squeeze).
+
+    The squeeze must be in the sensors: the measured split turns with the hands while the
+    commanded h_Iid does not, a negative rotational stiffness that grows with the squeeze
+    (README, "Stability"), and a hold with unloaded sensors cannot show it. The held state is
+    the hold's equilibrium to within the sensors' linearized springs and the ball's µm-scale
+    sag (not the contact force's: the task's contact force is left out of the hold)."""
     period = built.controller.period
     if built.controller.rest_at is None:
         return rebuilt_end_of_motion_radius(built, X_WO, period)
     held = built.diagram.CreateDefaultContext()
-    built.task.hold_at(built.task.GetMyMutableContextFromRoot(held), X_WO)
-    rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO)
+    held.SetTime(period * round(time / period))
+    task = built.task.GetMyMutableContextFromRoot(held)
+    squeezes = built.controller.squeezes
+    built.task.hold_at(task, X_WO, squeeze=squeezes)
+    squeeze = (np.reshape(built.task.GetOutputPort("desired_internal_wrenches").Eval(task),
+                          (-1, 6)) if squeezes else None)
+    rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO,
+                              squeeze)
     built.controller.rest_at(held, X_WO, rest.arm_positions)
     return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
         built.diagram, period, built.scenario.simulation.simulator, context=held), held)
@@ -298,11 +357,16 @@ def held_radius(built: ScenarioDiagram, X_WO) -> float:
 
 def end_of_motion_pose(built: ScenarioDiagram):
     """X_WO of the commanded motion at ``task.motion_end``."""
+    return commanded_pose(built, built.scenario.task.motion_end)
+
+
+def commanded_pose(built: ScenarioDiagram, t: float):
+    """X_WO of the commanded motion x_oc(t)."""
     if built.task is None:
-        raise ValueError("the end of the commanded motion needs the scenario's CommandedTask to "
-                         "know x_oc(motion_end); a diagram built with export_commands has none")
+        raise ValueError("a pose of the commanded motion needs the scenario's CommandedTask to "
+                         "know x_oc(t); a diagram built with export_commands has none")
     context = built.task.CreateDefaultContext()
-    context.SetTime(built.scenario.task.motion_end)
+    context.SetTime(t)
     return motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))
 
 
@@ -328,7 +392,7 @@ def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
         variant = copy.deepcopy(ours)
         _put(variant, path, _get(theirs, path))
         try:
-            radius = _radius_at(load_scenario(yaml_dump(variant)), unstable.instant)
+            radius = _radius_at(load_scenario(yaml_dump(variant)), unstable)
         except ConfigError:
             continue  # that field alone cannot go back (e.g. the grasp would be out of reach)
         tried.append((radius, _dotted(path), _get(ours, path), _get(theirs, path)))
@@ -355,12 +419,14 @@ def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
     return text
 
 
-def _radius_at(scenario: Scenario, instant: str) -> float:
+def _radius_at(scenario: Scenario, unstable: UnstableLoop) -> float:
     built = build_diagram(scenario)
     period = built.controller.period
-    if instant == "initial hold":
+    if unstable.instant == "initial hold":
         return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
             built.diagram, period, scenario.simulation.simulator))
+    if unstable.instant == "path":
+        return held_radius(built, commanded_pose(built, unstable.time), unstable.time)
     try:
         return check_end_of_motion_stable(built, period)
     except UnstableLoop as unstable:
@@ -411,14 +477,19 @@ def _bound(built: ScenarioDiagram) -> str:
 def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float,
                                   retune: bool = False) -> float:
     """ρ of the scenario rebuilt at rest at X_WO with the controller's ``tuning`` (for a
-    controller that cannot re-pose a context), or tuned there afresh with ``retune``."""
+    controller that cannot re-pose a context: no squeeze), or tuned there afresh with
+    ``retune`` (held there with the squeeze of the end of the motion, :func:`held_radius`, so
+    that a squeeze too strong for the loop is not taken for a tuning that no longer fits)."""
     held = copy.deepcopy(built.scenario)
     held.plant.ball.initial_pose = Transform(X_WO)
     held.task.final_position = list(X_WO.translation())
     held.task.rotation_deg = 0.0
-    held.task.squeeze_force = 0.0
     held.task.contact_force = 0.0
+    if built.controller.rest_at is None:
+        held.task.squeeze_force = 0.0
     hold = build_diagram(held, tuning=None if retune else built.controller.tuning)
+    if hold.controller.rest_at is not None:
+        return held_radius(hold, X_WO, built.scenario.task.motion_end)
     return initial_spectral_radius(hold.diagram, period, resolve_simulator_config(
         hold.diagram, period, held.simulation.simulator))
 

@@ -96,7 +96,8 @@ def default_simulator_config() -> SimulatorConfig:
 
 @dc.dataclass
 class SimulationConfig:
-    """How long to simulate (s), how often to log (s), and Drake's ``SimulatorConfig``.
+    """How long to simulate (s), how often to log (s), Drake's ``SimulatorConfig``, and how many
+    poses along the path the run checks the closed loop at before simulating.
 
     ``simulator.max_step_size: 0`` means the step is derived from the plant's modes: for a
     fixed-step explicit scheme the largest divisor of the control period that is stable on the
@@ -107,6 +108,15 @@ class SimulationConfig:
     duration: float = 1.0
     log_period: float = 1e-3
     simulator: SimulatorConfig = dc.field(default_factory=default_simulator_config)
+    #: Poses inside the commanded motion, evenly spaced, at which the run checks the loop held
+    #: (with the squeeze commanded there) before simulating, besides the start and the end of
+    #: the motion (:func:`drake_coop.run.prepare_run`): 0 to MAX_PATH_CHECKS, each costs one
+    #: spectral radius (about 0.2 s).
+    path_checks: int = 2
+
+
+#: At most this many path checks (:attr:`SimulationConfig.path_checks`).
+MAX_PATH_CHECKS = 20
 
 
 @dc.dataclass
@@ -234,6 +244,10 @@ def validate_scenario(scenario: Scenario) -> None:
                           f"[{period:g}, {longest:g}] s (from one control period, 1 / "
                           f"controller.rate, to {MIN_WINDOW_SAMPLES} samples per judged "
                           f"{SUMMARY_WINDOW:g} s window)")
+    if not 0 <= simulation.path_checks <= MAX_PATH_CHECKS:
+        raise ConfigError(f"simulation.path_checks = {simulation.path_checks}: must be an "
+                          f"integer within [0, {MAX_PATH_CHECKS}] (poses along the commanded path "
+                          f"checked before the run, about 0.2 s each)")
     simulator = simulation.simulator
     if simulator.integration_scheme not in SCHEMES:
         raise ConfigError(f"simulation.simulator.integration_scheme = "

@@ -138,9 +138,9 @@ PHASE_FIGURES = ("object_position_error_m", "object_orientation_error_rad",
                  "internal_force_commanded_N", "contact_force_N", "contact_force_min_N",
                  "contact_force_commanded_N", "contact_force_error_N")
 #: The run-level figures of a summary that become columns of their own name.
-RUN_FIGURES = ("closed_loop_spectral_radius", "closed_loop_spectral_radius_end_of_motion",
-               "closed_loop_spectral_radius_final", "simulated_time_s", "wall_time_s",
-               "real_time_factor")
+RUN_FIGURES = ("closed_loop_spectral_radius", "closed_loop_spectral_radius_path",
+               "closed_loop_spectral_radius_end_of_motion", "closed_loop_spectral_radius_final",
+               "simulated_time_s", "wall_time_s", "real_time_factor")
 #: The columns of runs.csv after ``run``, ``run_id`` and the axes.
 COLUMNS = ("status", "commands_met", "missed", "error",
            *(f"{phase}.{name}" for phase in ("free", "contact")
@@ -158,8 +158,14 @@ _STANDARD_TAGS = {f"tag:yaml.org,2002:{kind}" for kind in
 #: What drake_coop.outputs leaves beside a run folder while it writes one (its lock, staging and
 #: aside folders): transient names tolerated in ``runs/``.
 _TRANSIENT = re.compile(r"^\..+\.(?:drake-coop\.lock|(?:staging|old)-[0-9]+-[a-z0-9_]{8})$")
-_UNSTABLE = re.compile(r"unstable at (?P<instant>the initial hold|the end of the commanded "
-                       r"motion).*?one-tick spectral radius (?P<radius>[0-9.eE+-]+)")
+_UNSTABLE = re.compile(r"unstable (?P<instant>at the initial hold|held on the commanded path|"
+                       r"at the end of the commanded motion).*?one-tick spectral radius "
+                       r"(?P<radius>[0-9.eE+-]+)")
+#: The summary's name of the radius of each refusal's instant.
+_REFUSED_RADIUS = {"at the initial hold": "closed_loop_spectral_radius",
+                   "held on the commanded path": "closed_loop_spectral_radius_path",
+                   "at the end of the commanded motion":
+                       "closed_loop_spectral_radius_end_of_motion"}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -740,9 +746,7 @@ def summary_row(summary: dict) -> dict[str, Any]:
         row[name] = summary.get(name)
     unstable = _UNSTABLE.search(row["error"]) if row["status"] == "refused" else None
     if unstable:  # the radius the refusal names, where the run would have reported it
-        name = ("closed_loop_spectral_radius" if unstable["instant"] == "the initial hold"
-                else "closed_loop_spectral_radius_end_of_motion")
-        row[name] = float(unstable["radius"].rstrip("."))
+        row[_REFUSED_RADIUS[unstable["instant"]]] = float(unstable["radius"].rstrip("."))
     return row
 
 

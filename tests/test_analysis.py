@@ -53,3 +53,39 @@ def test_other_integrators_go_through_a_simulator():
     config.integration_scheme = "semi_explicit_euler"
     config.max_step_size = 0.3e-3  # not a divisor of the period
     assert analysis._fixed_substeps(1e-3, config) == 0
+
+
+def test_the_jacobian_is_taken_on_so3(paper_at_rest):
+    """Rotations are perturbed and read back on SO(3): 6 coordinates fewer per rotation matrix,
+    1 per quaternion, and at a fixed point the read-back inverts the perturbation."""
+    diagram, simulator, config = paper_at_rest
+    context = simulator.get_context()
+    x0 = analysis._state_vector(context)
+    rotations, quaternions = analysis._charts(diagram, context)
+    assert (len(rotations), len(quaternions)) == (3, 1)  # two internal, one external; the ball
+    for block in rotations:  # the indices found are where the rotations are
+        R = x0[block].reshape(3, 3)
+        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(x0[quaternions[0]]), 1.0, atol=1e-12)
+    tangent, read_back, scales = analysis._tangent_space(x0, x0, rotations, quaternions)
+    assert tangent.shape == (x0.size, x0.size - 6 * 3 - 1) == read_back.T.shape
+    np.testing.assert_allclose(read_back @ tangent, np.eye(scales.size), atol=1e-14)
+    # a tangent step is a turn: to first order it stays a rotation / a unit quaternion
+    for block in rotations:
+        for j in range(tangent.shape[1]):
+            R = (x0 + 1e-6 * tangent[:, j])[block].reshape(3, 3)
+            assert np.abs(R @ R.T - np.eye(3)).max() < 1e-11
+
+
+def test_loaded_sensors_give_no_false_marginal_radius():
+    """Held with its squeeze in the sensors (10 N), the loop's slowest mode is the squeeze's
+    rotational one, −5.58 rad/s (README, "Stability"): ρ = 0.99443. The redundant coordinates
+    of rotation matrices, differenced as plain numbers, made Jordan blocks at 1 that the
+    finite differences' round-off split into rings of |μ| = 1 + 3e-8 there: a false marginal
+    radius (1.0000000, measured before this was fixed)."""
+    from drake_coop.run import held_radius
+
+    built = build_diagram(Scenario())
+    X_WO = built.scenario.plant.ball.initial_pose.GetDeterministicValue()
+    radius = held_radius(built, X_WO, built.scenario.task.squeeze_end + 0.1)
+    assert radius == pytest.approx(np.exp(-5.577e-3), abs=2e-5)

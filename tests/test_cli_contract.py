@@ -109,11 +109,13 @@ def test_exit_status_met_missed_failed(tmp_path, capsys):
     assert re.search(r"commands missed: .*contact\.contact_force \(not reached", out)
     assert '"status": "missed"' in (tmp_path / "short" / "summary.json").read_text()
 
-    crushing = _edited(r"^  squeeze_force: 10\.0$", "  squeeze_force: 3000.0", short)
-    assert main(["run", _scenario_file(tmp_path, crushing, "c.yaml"), "--out",
-                 str(tmp_path / "crushing"), "--no-progress"]) == EXIT_FAILED
+    # 100 N of sensor noise: a disturbance, outside the checked loop (a 3000 N squeeze did this
+    # until the run checked the loop held with its squeeze, and now refuses it: exit 2)
+    noisy = _edited(r"^    noise_force_N: 0\.0$", "    noise_force_N: 100.0", short)
+    assert main(["run", _scenario_file(tmp_path, noisy, "c.yaml"), "--out",
+                 str(tmp_path / "noisy"), "--no-progress"]) == EXIT_FAILED
     assert "TorqueLimitError" in capsys.readouterr().err
-    assert '"status": "failed"' in (tmp_path / "crushing" / "summary.json").read_text()
+    assert '"status": "failed"' in (tmp_path / "noisy" / "summary.json").read_text()
 
 
 # ---------------------------------------------------------------------------------------------

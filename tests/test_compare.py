@@ -8,10 +8,10 @@ from drake_coop.cli import main
 from drake_coop.scenario import Scenario, scenario_yaml
 
 
-def _short_scenario(tmp_path, squeeze=10.0):
+def _short_scenario(tmp_path, noise=0.0):
     scenario = Scenario()
     scenario.simulation.duration = 0.6
-    scenario.task.squeeze_force = squeeze
+    scenario.faults.sensors.noise_force_N = noise
     path = tmp_path / "short.yaml"
     path.write_text(scenario_yaml(scenario))
     return path
@@ -43,10 +43,11 @@ def test_compare_writes_a_run_folder_per_controller_the_json_and_the_figure(tmp_
 
 
 def test_a_controller_that_fails_is_a_row_with_its_diagnosis(tmp_path, capsys):
-    """A squeeze no arm can deliver: the cascade's torque watchdog stops its run; the hold, which
-    ignores the squeeze, runs on; the comparison completes."""
+    """100 N of sensor noise: the cascade's torque watchdog stops its run (its internal impedance
+    turns the noise into torque beyond the limits); the hold, whose feed-forward J_iᵀ h_i passes
+    the noise on unamplified, runs on; the comparison completes."""
     out = tmp_path / "compare"
-    assert main(["compare", str(_short_scenario(tmp_path, squeeze=3000.0)), "--out", str(out),
+    assert main(["compare", str(_short_scenario(tmp_path, noise=100.0)), "--out", str(out),
                  "--controllers", "HeckCascade,GravityCompensationHold"]) == 0
     comparison = json.loads((out / "comparison.json").read_text())
     assert comparison["HeckCascade"]["status"] == "failed"

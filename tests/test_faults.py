@@ -129,7 +129,7 @@ def test_sensor_noise_is_reproducible_from_the_seed_in_a_run():
             s.faults.seed = seed
         scenario = _short(edit)
         scenario.simulation.duration = 0.55
-        return run_scenario(scenario, analyze_final_hold=False, check_end_of_motion=False)
+        return run_scenario(scenario, analyze_final_hold=False, check_path=False)
 
     first, again, other = noisy(1), noisy(1), noisy(2)
     np.testing.assert_array_equal(first.logs["arm1/measured_wrench"],
@@ -207,7 +207,7 @@ def test_torque_limits_are_configurable_and_saturate_every_controller():
         s.task.squeeze_force = 3000.0
         for arm in s.plant.arms:
             arm.torque_limits_Nm = [60.0, 60.0, 60.0, 15.0, 15.0, 15.0]
-    result = run_scenario(_short(edit), analyze_final_hold=False, check_end_of_motion=False)
+    result = run_scenario(_short(edit), analyze_final_hold=False, check_path=False)
     assert result.status == "failed"
     assert "TorqueLimitError" in result.error
     for arm in ("arm1", "arm2"):
@@ -224,7 +224,7 @@ def test_heavier_links_in_the_model_leave_the_object_off_its_path():
     gravity and the ball rides 1.6 mm off its path (measured 1.65e-3 m free, 1.52e-3 m in
     contact), beyond the 1 mm acceptance: 'missed', naming the object position."""
     scenario = _short(lambda s: setattr(s.faults.model, "link_mass_scale", 1.1))
-    result = run_scenario(scenario, analyze_final_hold=False, check_end_of_motion=False)
+    result = run_scenario(scenario, analyze_final_hold=False, check_path=False)
     assert result.status == "missed"
     assert "free.object_position" in result.summary["missed"]
     assert 1e-3 < result.summary["free"]["object_position_error_m"] < 3e-3
@@ -235,7 +235,7 @@ def test_a_wrong_grasp_point_in_the_model_moves_the_object():
     about that much too low (measured 3.4 mm) and presses on the surface instead of touching it."""
     scenario = _short(lambda s: setattr(s.faults.model, "grasp_point_offset_mm",
                                         [0.0, 0.0, 2.0]))
-    result = run_scenario(scenario, analyze_final_hold=False, check_end_of_motion=False)
+    result = run_scenario(scenario, analyze_final_hold=False, check_path=False)
     assert result.status == "missed"
     assert result.summary["free"]["object_position_error_m"] > 1.5e-3
 
@@ -273,6 +273,6 @@ def test_a_failed_faulty_run_names_its_faults():
     def edit(s):
         s.task.squeeze_force = 3000.0
         s.faults.actuation.delay_ticks = 1
-    result = run_scenario(_short(edit), analyze_final_hold=False, check_end_of_motion=False)
+    result = run_scenario(_short(edit), analyze_final_hold=False, check_path=False)
     assert result.status == "failed"
     assert "with the faults faults.actuation.delay_ticks = 1" in result.error

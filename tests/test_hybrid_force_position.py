@@ -317,7 +317,7 @@ def test_a_stiffer_surface_than_modelled_still_gets_the_commanded_force():
     cascade, trusting its model, presses 14.8 N there)."""
     scenario = _landing_at_rest(Scenario(controller=HybridForcePosition()))
     scenario.plant.environment.stiffness = 3e4
-    result = run_scenario(scenario, analyze_final_hold=False, check_end_of_motion=False)
+    result = run_scenario(scenario, analyze_final_hold=False, check_path=False)
     assert result.status == "met", result.error
     contact = result.summary["contact"]
     assert abs(contact["contact_force_min_N"] - 5.0) < 0.025

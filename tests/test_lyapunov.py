@@ -115,7 +115,7 @@ def _hold() -> Scenario:
 
 def _run(scenario):
     return run_scenario(scenario, monitor=True, analyze_final_hold=False,
-                        check_end_of_motion=False).logs
+                        check_path=False).logs
 
 
 @pytest.fixture(scope="module")

@@ -123,9 +123,11 @@ def test_an_unstable_grasp_design_is_refused_before_the_run():
 
 
 def test_a_failed_run_keeps_its_logs_and_says_why(tmp_path, capsys):
-    """A squeeze the arms cannot deliver trips the torque watchdog: logs kept, run marked failed."""
+    """100 N of sensor noise trips the torque watchdog: logs kept, run marked failed, the
+    diagnosis naming the fault. (A 3000 N squeeze did this until the run checked the loop held
+    with its squeeze in the sensors; it is refused now, test_trust.py.)"""
     scenario = Scenario()
-    scenario.task.squeeze_force = 3000.0
+    scenario.faults.sensors.noise_force_N = 100.0
     path = tmp_path / "strong.yaml"
     path.write_text(scenario_yaml(scenario))
     out = tmp_path / "out"
@@ -135,8 +137,9 @@ def test_a_failed_run_keeps_its_logs_and_says_why(tmp_path, capsys):
     assert summary["status"] == "failed"
     assert "_motion_controller at t = " in summary["error"]
     assert "beyond its limit" in summary["error"]
-    # the diagnosis: the loop itself was fine; the arms simply cannot squeeze that hard
-    assert "the sampled closed loop was stable at t = 0 s" in summary["error"]
+    # the diagnosis: the loop linearized where the run was, and the fault
+    assert "the sampled closed loop was" in summary["error"]
+    assert summary["error"].endswith("with the faults faults.sensors.noise_force_N = 100")
     log = np.load(out / "log.npz")
     assert 0.0 < log["time"][-1] < 1.0
     assert log["time"][-1] == pytest.approx(summary["simulated_time_s"], abs=2e-3)
@@ -264,7 +267,7 @@ def test_a_loop_that_becomes_unstable_on_the_way_is_diagnosed():
     """The same cell run without the end-of-motion check: the sampled loop turns unstable as the
     ball turns (ρ ≈ 1.13 by 0.5 s); the failed run says so."""
     scenario = _three_arms_on_stiff_sensors()
-    result = run_scenario(scenario, analyze_final_hold=False, check_end_of_motion=False)
+    result = run_scenario(scenario, analyze_final_hold=False, check_path=False)
     assert result.summary["closed_loop_spectral_radius"] < 1.0
     assert result.status == "failed"
     assert re.search(r"the sampled closed loop was unstable at t = 0\.\d+ s "
@@ -275,7 +278,7 @@ def test_a_log_period_that_does_not_divide_the_duration_still_judges_both_phases
     scenario = Scenario()
     scenario.simulation.duration = 0.6
     scenario.simulation.log_period = 0.007  # the last sample at 0.595 s
-    result = run_scenario(scenario, analyze_final_hold=False, check_end_of_motion=False)
+    result = run_scenario(scenario, analyze_final_hold=False, check_path=False)
     assert result.logs["time"][-1] < 0.6
     assert result.summary["contact"] is not None
     assert result.summary["free"]["verdicts"]["met"]

@@ -71,6 +71,28 @@ def test_measured_wrenches_carry_the_weight_at_rest(paper_plant):
     assert np.abs(internal).max() < 1e-6
 
 
+def test_a_cell_at_rest_with_loaded_sensors_measures_the_load(paper_plant):
+    """Cell.rest_at with grasp wrenches (a held check's squeeze) stands each hand where its
+    sensor carries them: the sensors measure the weight's share plus each wrench, the sign
+    included (a squeeze pushes each hand towards the centre)."""
+    diagram, cell = paper_plant
+    context = diagram.CreateDefaultContext()
+    plant_context = cell.plant.GetMyMutableContextFromRoot(context)
+    X_WO = cell.config.ball.initial_pose.GetDeterministicValue()
+    sticks = _sticks(cell, plant_context)
+    squeeze = 30.0 / 2  # N per hand, along each stick, and a small moment about it
+    loads = np.array([np.concatenate((squeeze * u, 0.02 * u))
+                      for u in sticks / np.linalg.norm(sticks, axis=1, keepdims=True)])
+    cell.rest_at(plant_context, X_WO, loads)
+    measured = np.array(_wrenches(diagram, cell, context))
+    weight = np.array([0, 0, cell.config.ball.mass * 9.81 / 2, 0, 0, 0])
+    # the sensors' springs linearized: round-off and the µm sag's geometry, 1e-4 of the load
+    np.testing.assert_allclose(measured - weight, loads, atol=2e-3)
+    _, internal = split_wrenches(measured.ravel(), _sticks(cell, plant_context))
+    np.testing.assert_allclose(np.linalg.norm(internal.reshape(2, 6)[:, :3], axis=1), squeeze,
+                               rtol=1e-4)
+
+
 def test_measured_wrench_is_the_net_wrench_on_the_ball(paper_plant):
     """J_oᵀ h equals the net grasp wrench on the ball that Drake's dynamics produce.
 

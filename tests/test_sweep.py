@@ -32,13 +32,14 @@ FOUR_RUNS = SHORT + """axes:
 - key: controller
   values: [HeckCascade, HybridForcePosition]
 """
-#: One run goes well, one fails (a squeeze no arm can deliver: the torque watchdog), two are
-#: refused before they run (a 1e7 N/m grasp: the sampled loop is unstable at 1 kHz).
+#: One run goes well, one fails (100 N of sensor noise, a disturbance outside the checked loop:
+#: the torque watchdog), two are refused before they run (a 1e7 N/m grasp: the sampled loop is
+#: unstable at 1 kHz).
 MIXED_RUNS = SHORT + """axes:
 - key: plant.grasp.translational_stiffness
   values: [2.5e5, 1.0e7]
-- key: task.squeeze_force
-  values: [10, 3000]
+- key: faults.sensors.noise_force_N
+  values: [0, 100]
 """
 RUN_FILES = {"fig3_object_motion.png", "fig4_forces.png", "log.npz", "manifest.json",
              "scenario.yaml", "summary.json"}
@@ -378,7 +379,7 @@ def test_an_interrupted_sweep_resumes_and_failures_are_rows(tmp_path, capsys):
     for run in (2, 3):
         assert rows.loc[run, "status"] == "refused"
         assert "the sampled closed loop of HeckCascade is unstable at" in rows.loc[run, "error"]
-        radii = rows.loc[run, ["closed_loop_spectral_radius",
+        radii = rows.loc[run, ["closed_loop_spectral_radius", "closed_loop_spectral_radius_path",
                                "closed_loop_spectral_radius_end_of_motion"]]
         assert radii.max() > 1  # the radius the refusal names
         refused = out / "runs" / rows.loc[run, "run_id"]

@@ -65,7 +65,7 @@ def test_a_changed_gravity_is_met_by_the_cascade():
     scenario = Scenario()
     scenario.plant.gravity = 20.0
     scenario.simulation.duration = 0.5 + 0.05  # judge the free motion; contact unreached
-    result = run_scenario(scenario, analyze_final_hold=False, check_end_of_motion=False)
+    result = run_scenario(scenario, analyze_final_hold=False, check_path=False)
     free = result.summary["free"]
     assert free["verdicts"]["met"], free
     assert free["object_position_error_m"] < 1e-4
@@ -143,14 +143,28 @@ def test_a_run_too_short_for_its_task_reports_the_contact_force_not_reached():
     assert result.summary["free"]["verdicts"]["met"]
 
 
-def test_a_loop_unstable_at_the_final_hold_is_not_met():
-    """A 60 N squeeze: the squeeze's rotational modes (README, "Stability") are unstable in
-    contact, ρ = 1.00075 there, though stable at the start and the end of the motion and the
-    symmetric task never excites them in a noise-free run, which ends meeting every command.
-    The run is "missed", naming the final hold."""
+def test_a_squeeze_too_strong_for_the_loop_is_refused_before_the_run():
+    """A 60 N squeeze: the squeeze's rotational modes (README, "Stability") are unstable once
+    the squeeze is in the sensors. The run checks the loop held on the path with the squeeze
+    commanded there in the sensors, and refuses it, naming the squeeze (ρ = 1.0005 at
+    t = 0.167 s, the squeeze ramping; 0.9910 held with empty sensors, where this ran)."""
     scenario = Scenario()
     scenario.task.squeeze_force = 60.0
-    result = run_scenario(scenario)
+    with pytest.raises(ConfigError, match=r"unstable held on the commanded path at t = 0\.1667 "
+                       r"s \(the squeeze commanded there in the sensors\): one-tick spectral "
+                       r"radius 1\.000[4-6].*cause: task\.squeeze_force = 60 \(with the paper's "
+                       r"10: rho = 0\.994"):
+        prepare_run(scenario)
+
+
+def test_a_loop_unstable_at_the_final_hold_is_not_met():
+    """The same 60 N squeeze run without the checks before it (``check_path=False``): the
+    symmetric task never excites the unstable modes in a noise-free run, which ends meeting
+    every command, but the loop is unstable held in contact at its end, ρ = 1.0007. The run is
+    "missed", naming the final hold."""
+    scenario = Scenario()
+    scenario.task.squeeze_force = 60.0
+    result = run_scenario(scenario, check_path=False)
     assert result.summary["closed_loop_spectral_radius_final"] > 1.0005
     assert result.status == "missed" and not result.summary["commands_met"]
     assert [m for m in result.summary["missed"] if m.startswith("final_hold")] \

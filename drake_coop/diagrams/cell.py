@@ -163,11 +163,15 @@ class Cell:
         """
         return self.plant.get_generalized_contact_forces_output_port(self.ball.model_instance())
 
-    def rest_at(self, plant_context, X_WO: RigidTransform) -> InitialState:
+    def rest_at(self, plant_context, X_WO: RigidTransform,
+                grasp_wrenches=None) -> InitialState:
         """Put the cell, in ``plant_context``, at rest holding the ball at X_WO: the joint
         positions from the inverse kinematics of every grasp, the ball preloaded by its weight
-        (as the default context is at ``ball.initial_pose``); returns that state."""
-        state = solve_initial_state(self.config, [arm.model for arm in self.arms], X_WO)
+        (as the default context is at ``ball.initial_pose``), and with ``grasp_wrenches`` (h_i
+        per arm, [f; μ] world) the sensors loaded by those too
+        (:func:`~drake_coop.initial_conditions.loaded_grasp_pose`); returns that state."""
+        state = solve_initial_state(self.config, [arm.model for arm in self.arms], X_WO,
+                                    grasp_wrenches)
         for arm, q in zip(self.arms, state.arm_positions, strict=True):
             self.plant.SetPositions(plant_context, arm.model_instance, q)
         self.plant.SetFreeBodyPose(plant_context, self.ball, state.ball_pose)

@@ -98,13 +98,17 @@ class CommandedTask(LeafSystem):
             "commanded_contact_wrench", BasicVector(SPATIAL_SIZE), self._calc_contact,
             prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()})
 
-    def hold_at(self, context, X_WO: RigidTransform) -> None:
-        """Make this task, in ``context``, a hold at X_WO: no motion, no squeeze, no contact
-        force (for :func:`drake_coop.run.check_end_of_motion_stable`)."""
+    def hold_at(self, context, X_WO: RigidTransform, squeeze: bool = False) -> None:
+        """Make this task, in ``context``, a hold at X_WO: no motion, no contact force, and no
+        squeeze, or with ``squeeze`` the task's own (on its profile, at the context's time);
+        for :func:`drake_coop.run.held_radius`."""
+        parameter = context.get_mutable_numeric_parameter(self._task)
         task = np.zeros(TASK_SIZE)
         task[TASK_P0] = X_WO.translation()
         task[TASK_R0] = X_WO.rotation().matrix().reshape(9)
-        context.get_mutable_numeric_parameter(self._task).SetFromVector(task)
+        if squeeze:
+            task[TASK_SQUEEZE] = parameter.GetAtIndex(TASK_SQUEEZE)
+        parameter.SetFromVector(task)
 
     def _task_vector(self, context) -> np.ndarray:
         return context.get_numeric_parameter(self._task).get_value()

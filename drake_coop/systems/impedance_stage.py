@@ -69,6 +69,12 @@ class ImpedanceStage(LeafSystem):
         )
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
+    def rotation_states(self) -> list[tuple]:
+        """Where the state holds a rotation matrix: [(discrete state group, first entry)], R
+        (9, row-major); :func:`drake_coop.analysis.closed_loop_multipliers` perturbs it on
+        SO(3)."""
+        return [(self._state_index, MOTION_R)]
+
     def impedance(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(D, B, S) of the law in ``context`` (6 x 6 each)."""
         return self._impedance.get(context)

@@ -58,6 +58,11 @@ class ControllerParts:
     #: None (the default, for a controller that does not say) makes the check rebuild the
     #: diagram at that pose instead, passing ``tuning``.
     rest_at: object = None
+    #: True for a controller that squeezes the object with the task's h_Iid: the stability
+    #: checks along the path then hold the loop with that squeeze in the sensors
+    #: (:func:`drake_coop.run.held_radius`); a controller that ignores it (a hold) is checked
+    #: with empty sensors, its own equilibrium.
+    squeezes: bool = False
 
 
 def diagonal_field(value: float):

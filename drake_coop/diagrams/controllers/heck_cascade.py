@@ -341,4 +341,4 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
                 X_WE.translation(), X_WE.rotation().matrix(), at_rest, at_rest))
 
     return ControllerParts(period=period, signals=signals, stages=stages, tuning=tunings,
-                           rest_at=rest_at)
+                           rest_at=rest_at, squeezes=True)

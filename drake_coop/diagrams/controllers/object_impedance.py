@@ -122,4 +122,4 @@ def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands
         signals[f"{arm.name}/reference_motion"] = references.get_output_port(i)
     # No state depends on the pose: nothing to re-pose.
     return ControllerParts(period=period, signals=signals, stages=stages,
-                           rest_at=lambda context, X_WO, arm_positions: None)
+                           rest_at=lambda context, X_WO, arm_positions: None, squeezes=True)
