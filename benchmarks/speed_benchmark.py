@@ -299,6 +299,7 @@ def instrumented(timer: PhaseTimer):
         (scenario_diagram, "check_task_feasible", "feasibility IK (task path)"),
         (run_module, "resolve_simulator_config", "integrator step derivation"),
         (run_module, "check_closed_loop_stable", "initial rho check"),
+        (run_module, "check_path_stable", "path rho checks"),
         (run_module, "check_end_of_motion_stable", "end-of-motion rho check"),
         (run_module, "initial_spectral_radius", LINEARIZATION),
         (run_module, "closed_loop_multipliers", "final hold rho check"),
@@ -694,7 +695,7 @@ def _phase_order(path: str):
     order = ["prepare_run", "build_diagram", "validate_scenario", "add_cell (plant)",
              "controllers' arm models (ArmModel)", "initial-state IK", "ForceTorqueSensors",
              "feasibility IK (task path)", "controller stages", "integrator step derivation",
-             "initial rho check", "end-of-motion rho check", LINEARIZATION,
+             "initial rho check", "path rho checks", "end-of-motion rho check", LINEARIZATION,
              "Simulator.Initialize", SIMULATION, "final hold rho check",
              "collect logs (+ derived signals)", "summary (figures of merit)", "(rest)"]
     return [order.index(part) if part in order else len(order) for part in path.split("/")]
