@@ -93,12 +93,9 @@ def stage_tick_times(repeats: int = 2000) -> dict[str, float]:
         "ObjectToEndEffectors": (kinematics, outputs("desired_motions"), False),
         "SqueezeDeflection": (stages_of["squeeze_deflection"], outputs("deflected_motions"),
                               False),
-        "GraspComplianceCompensation (x_ir)": (
-            stages_of["grasp_compliance_compensation_reference"],
-            outputs("compensated_motions"), False),
-        "GraspComplianceCompensation (x_id, logs)": (
-            stages_of["grasp_compliance_compensation_desired"],
-            outputs("compensated_motions"), False),
+        "GraspComplianceCompensation (x_ir; x_id for the logs)": (
+            stages_of["grasp_compliance_compensation"],
+            outputs("compensated_reference_motions", "compensated_desired_motions"), False),
         "InternalWrenchEstimator": (stages_of["estimator"], outputs("wrench_split"), False),
         "InternalImpedance (per arm)": (stages_of["arm1/internal_impedance"],
                                         with_update("reference_motion"), False),

@@ -91,7 +91,8 @@ def closed_loop_multipliers(diagram: Diagram, context: Context, period: float,
     """Eigenvalues of the one-period map of ``diagram`` at ``context`` (a control tick).
 
     ``context`` must hold the state just before a tick's discrete update (as a Simulator leaves
-    it after ``AdvanceTo`` a tick time). Costs one simulated period per state component.
+    it after ``AdvanceTo`` a tick time). Costs one simulated period per coordinate of the state
+    on its manifold (:func:`period_jacobian`): 87 for the paper's diagram.
     """
     return np.linalg.eigvals(period_jacobian(diagram, context, period, simulator_config,
                                              relative_step))

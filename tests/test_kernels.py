@@ -73,47 +73,36 @@ def compliances(draw):
 
 
 @PROPERTY
-@given(poses(), spatial_velocities(), spatial_accelerations(), compliances(), vectors(20.0, 6))
-def test_compliance_compensation_moves_the_object_by_the_compliance(X_WO, V_WO, A_WO,
-                                                                     compliance, h_o):
-    """x_od + K_o⁻¹ h_o, K_o⁻¹ given in the object frame: δ_O = C Tᵀ h_o, δ = T δ_O."""
-    stage = ObjectToEndEffectors({"arm": RigidTransform()}, compliance)
-    motion = _motion_of(X_WO, V_WO, A_WO)
-    compensated = _fixed_output(stage, "compensated_object_motion", object_motion=motion,
-                                object_wrench=h_o)
-    R = X_WO.rotation().matrix()
-    offset_O = compliance @ np.concatenate((R.T @ h_o[:3], R.T @ h_o[3:]))
-    p, R_new, twist, acceleration = unpack_motion(compensated)
-    np.testing.assert_allclose(p, X_WO.translation() + R @ offset_O[:3], rtol=0, atol=1e-13)
-    np.testing.assert_allclose(R_new, drake_rotation(R @ offset_O[3:]) @ R, rtol=0, atol=1e-14)
-    np.testing.assert_array_equal(compensated[12:], motion[12:])
-    # The end-effectors follow the compensated pose (the identity grasp: the object's own).
-    np.testing.assert_allclose(
-        _fixed_output(stage, "desired_motions", object_motion=motion, object_wrench=h_o),
-        compensated, rtol=0, atol=1e-15)
-
-
-@PROPERTY
 @given(poses(), spatial_velocities(), spatial_accelerations(), compliances(), vectors(20.0, 6),
        st.lists(poses(0.3), min_size=2, max_size=3))
-def test_compensation_behind_the_kinematics_moves_the_hands_as_the_object(
+def test_compensation_moves_the_hands_as_the_object_moves_by_the_compliance(
         X_WO, V_WO, A_WO, compliance, h_o, X_OEs):
-    """GraspComplianceCompensation on the rigid grasp's x_id gives the poses of x_id of the
-    compensated object (what ObjectToEndEffectors with the compliance gives), the twists and
-    accelerations as given."""
+    """GraspComplianceCompensation on the rigid grasp's x_id: every group of frames gets the
+    poses of the hands on the object moved by K_o⁻¹ h_o (K_o⁻¹ given in the object frame:
+    δ_O = C Tᵀ h_o, δ = T δ_O; the pose X_WO moved to (exp(δφ) R, p + δp), Drake's types), the
+    twists and accelerations as given; one displacement serves both groups."""
     grasps = {f"arm{i}": X_OE for i, X_OE in enumerate(X_OEs)}
     motion = _motion_of(X_WO, V_WO, A_WO)
     rigid = _fixed_output(ObjectToEndEffectors(grasps), "desired_motions", object_motion=motion)
-    expected = _fixed_output(ObjectToEndEffectors(grasps, compliance), "desired_motions",
-                             object_motion=motion, object_wrench=h_o)
-    moved = _fixed_output(GraspComplianceCompensation(compliance, len(grasps)),
-                          "compensated_motions", object_motion=motion, object_wrench=h_o,
-                          motions=rigid)
-    for e in range(len(grasps)):
-        part = slice(24 * e, 24 * e + 12)
-        np.testing.assert_allclose(moved[part], expected[part], rtol=0, atol=1e-13)
-        np.testing.assert_array_equal(moved[24 * e + 12:24 * e + 24],
-                                      rigid[24 * e + 12:24 * e + 24])
+    R = X_WO.rotation().matrix()
+    offset_O = compliance @ np.concatenate((R.T @ h_o[:3], R.T @ h_o[3:]))
+    X_WO_moved = RigidTransform(RotationMatrix(drake_rotation(R @ offset_O[3:]) @ R),
+                                X_WO.translation() + R @ offset_O[:3])
+    stage = GraspComplianceCompensation(compliance, len(grasps), groups=("a", "b"))
+    context = stage.CreateDefaultContext()
+    stage.GetInputPort("object_motion").FixValue(context, motion)
+    stage.GetInputPort("object_wrench").FixValue(context, h_o)
+    for group in ("a", "b"):
+        stage.GetInputPort(f"{group}_motions").FixValue(context, rigid)
+    for group in ("a", "b"):
+        moved = stage.GetOutputPort(f"compensated_{group}_motions").Eval(context)
+        for e, X_OE in enumerate(X_OEs):
+            X_WE = X_WO_moved @ X_OE
+            p, R_WE, _, _ = unpack_motion(moved[24 * e:24 * e + 24])
+            np.testing.assert_allclose(p, X_WE.translation(), rtol=0, atol=1e-13)
+            np.testing.assert_allclose(R_WE, X_WE.rotation().matrix(), rtol=0, atol=1e-13)
+            np.testing.assert_array_equal(moved[24 * e + 12:24 * e + 24],
+                                          rigid[24 * e + 12:24 * e + 24])
 
 
 @PROPERTY

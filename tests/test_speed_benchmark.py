@@ -15,7 +15,7 @@ SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "speed_benchmark.p
 ARMS = ("cascade_2_arms", "cascade_3_arms", "cascade_4_arms")
 HOLDS = ("cxx_inverse_dynamics_hold", "python_gravity_compensation_hold", "plant_alone")
 STAGES = ("CommandedTask", "ExternalImpedance", "ObjectToEndEffectors", "SqueezeDeflection",
-          "GraspComplianceCompensation (x_ir)", "GraspComplianceCompensation (x_id, logs)",
+          "GraspComplianceCompensation (x_ir; x_id for the logs)",
           "InternalWrenchEstimator", "InternalImpedance (per arm)", "MotionController (per arm)",
           "ForceTorqueSensors (all arms)")
 PHASES = ("prepare_run", "prepare_run/build_diagram", "prepare_run/build_diagram/add_cell (plant)",

@@ -11,8 +11,8 @@ Compensation of the known grasp compliance (a deviation from the paper, which as
 grasp). The hands hold the object through F/T sensors of known stiffness, so under the net wrench
 h_o that the grasp exerts on the object (its weight, its inertia, the contact force) the object
 sits δ = −K_o⁻¹ h_o away from where a rigid grasp would hold it, K_o = Σ J_oiᵀ K_i J_oi being the
-sensors' stiffness seen by the object. With ``grasp_compliance`` = K_o⁻¹ (in the object frame)
-given, this stage aims the hands at the object pose x_od + K_o⁻¹ h_o (h_o measured,
+sensors' stiffness seen by the object. :class:`GraspComplianceCompensation`, given K_o⁻¹ (in the
+object frame), aims the hands as if at the object pose x_od + K_o⁻¹ h_o (h_o measured,
 quasi-statically: the offset's rate is not fed forward) so that the object itself ends up at x_od.
 Without it a 1e5 N/m grasp gives way by (5 N + m g) / K_o under the contact load and the contact
 force falls about 4 % short of its command (the README's grasp study,
@@ -30,8 +30,9 @@ f = k_env (u − (1 − F) f / K_o) through that lag F, with gain ε = k_env / K
 """
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from drake_coop.impedance import rotation_from_rotation_vector_into, turn_rotation
 from drake_coop.jit import kernel
@@ -57,47 +58,25 @@ class ObjectToEndEffectors(LeafSystem):
         name: ObjectToEndEffectors
         input_ports:
         - object_motion
-        - object_wrench (only with grasp_compliance)
         output_ports:
         - desired_motions
-        - compensated_object_motion (only with grasp_compliance)
 
     All motions are 24-vectors (:mod:`drake_coop.signals`). ``grasps`` maps each arm's name to its
     X_OE; ``desired_motions`` stacks every arm's x_id (24n), in the order of ``grasps``.
-    ``object_wrench`` is h_o = J_oᵀ h (6, world) and ``grasp_compliance`` K_o⁻¹ (6 x 6, paper
-    order, object frame).
     """
 
-    def __init__(self, grasps: dict[str, RigidTransform],
-                 grasp_compliance: np.ndarray | None = None,
-                 name: str = "object_to_end_effectors"):
+    def __init__(self, grasps: dict[str, RigidTransform], name: str = "object_to_end_effectors"):
         super().__init__()
         self.set_name(name)
         self._object = self.DeclareVectorInputPort("object_motion", MOTION_SIZE)
-        self._compliance = None
-        prerequisites = {self._object.ticket()}
-        if grasp_compliance is not None:
-            self._compliance = np.array(grasp_compliance, dtype=float)
-            self._wrench = self.DeclareVectorInputPort("object_wrench", SPATIAL_SIZE)
-            prerequisites.add(self._wrench.ticket())
-            self._compensated = self.DeclareVectorOutputPort(
-                "compensated_object_motion", BasicVector(MOTION_SIZE), self._calc_compensated,
-                prerequisites_of_calc=prerequisites)
-            prerequisites = {self._compensated.cache_entry().ticket()}
         self._p_OE = np.array([X_OE.translation() for X_OE in grasps.values()])
         self._R_OE = np.array([X_OE.rotation().matrix() for X_OE in grasps.values()])
         self.DeclareVectorOutputPort(
             "desired_motions", BasicVector(MOTION_SIZE * len(grasps)), self._calc_all,
-            prerequisites_of_calc=prerequisites)
-
-    def _calc_compensated(self, context, output):
-        """x_od moved by K_o⁻¹ h_o: where the rigid grasp must hold the object."""
-        _compensate(self._object.Eval(context), self._wrench.Eval(context), self._compliance,
-                    output.get_mutable_value())
+            prerequisites_of_calc={self._object.ticket()})
 
     def _calc_all(self, context, output):
-        source = self._object if self._compliance is None else self._compensated
-        _end_effector_motions(source.Eval(context), self._p_OE, self._R_OE,
+        _end_effector_motions(self._object.Eval(context), self._p_OE, self._R_OE,
                               output.get_mutable_value())
 
 
@@ -105,7 +84,7 @@ class GraspComplianceCompensation(LeafSystem):
     """Frames that move with the object, moved as the object is by K_o⁻¹ h_o (see the module
     docstring): the paper's cascade applies it to every arm's x_ir, behind the internal
     impedance, and to x_id (for the logs and the Lyapunov monitor: the pair the motion
-    controller and the impedance then see, both moved alike).
+    controller and the impedance then see, both moved alike) — one offset for both.
 
     .. pydrake_system::
 
@@ -113,33 +92,45 @@ class GraspComplianceCompensation(LeafSystem):
         input_ports:
         - object_motion
         - object_wrench
-        - motions
+        - <group>_motions
+        - ...
         output_ports:
-        - compensated_motions
+        - compensated_<group>_motions
+        - ...
 
-    ``object_motion`` x_od (24), ``object_wrench`` h_o = J_oᵀ h (6, world), ``motions`` n stacked
-    motions (24n); ``compensated_motions`` each moved by the rigid displacement that takes x_od to
-    x_od + K_o⁻¹ h_o: p ← p_od + δp + R_δ (p − p_od), R ← R_δ R, R_δ = exp(Λ(δφ)); twists and
-    accelerations as given (quasi-static, as the offset: they would turn by R_δ, |δφ| ~ 1e-5).
+    ``object_motion`` x_od (24), ``object_wrench`` h_o = J_oᵀ h (6, world); for each name in
+    ``groups``, ``<group>_motions`` n stacked motions (24n) and ``compensated_<group>_motions``
+    each of them moved by the rigid displacement that takes x_od to x_od + K_o⁻¹ h_o:
+    p ← p_od + δp + R_δ (p − p_od), R ← R_δ R, R_δ = exp(Λ(δφ)); twists and accelerations as
+    given (quasi-static, as the offset: they would turn by R_δ, |δφ| ~ 1e-5). The displacement
+    [δp; R_δ] is a cache entry of the two first inputs, computed once per tick for all groups.
     """
 
     def __init__(self, grasp_compliance: np.ndarray, count: int,
+                 groups: tuple[str, ...] = ("reference", "desired"),
                  name: str = "grasp_compliance_compensation"):
         super().__init__()
         self.set_name(name)
         self._compliance = np.array(grasp_compliance, dtype=float)
         self._object = self.DeclareVectorInputPort("object_motion", MOTION_SIZE)
         self._wrench = self.DeclareVectorInputPort("object_wrench", SPATIAL_SIZE)
-        self._motions = self.DeclareVectorInputPort("motions", MOTION_SIZE * count)
-        self._offset = np.empty(SPATIAL_SIZE)
-        self.DeclareVectorOutputPort(
-            "compensated_motions", BasicVector(MOTION_SIZE * count), self._calc,
-            prerequisites_of_calc={self.all_input_ports_ticket()})
+        self._displacement = self.DeclareCacheEntry(
+            description="[δp (3); R_δ (9, row-major)], the object's displacement K_o⁻¹ h_o",
+            value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(12)),
+                                         calc=self._calc_displacement),
+            prerequisites_of_calc={self._object.ticket(), self._wrench.ticket()})
+        for group in groups:
+            motions = self.DeclareVectorInputPort(f"{group}_motions", MOTION_SIZE * count)
+            self.DeclareVectorOutputPort(
+                f"compensated_{group}_motions", BasicVector(MOTION_SIZE * count),
+                lambda context, output, motions=motions: _displace_motions(
+                    self._object.Eval(context), self._displacement.Eval(context),
+                    motions.Eval(context), output.get_mutable_value()),
+                prerequisites_of_calc={self._displacement.ticket(), motions.ticket()})
 
-    def _calc(self, context, output):
-        _compensate_motions(self._object.Eval(context), self._wrench.Eval(context),
-                            self._compliance, self._motions.Eval(context), self._offset,
-                            output.get_mutable_value())
+    def _calc_displacement(self, context, value) -> None:
+        _compliance_displacement(self._object.Eval(context), self._wrench.Eval(context),
+                                 self._compliance, value.get_mutable_value())
 
 
 @kernel
@@ -160,13 +151,24 @@ def _compliance_offset(motion, h_o, compliance, offset):
 
 
 @kernel
-def _compensate_motions(object_motion, h_o, compliance, motions, offset, out):
-    """out = ``motions`` (24n) moved by the rigid displacement that takes ``object_motion`` to
-    its pose moved by K_o⁻¹ h_o (:class:`GraspComplianceCompensation`); ``offset`` (6) is work
-    space (left holding K_o⁻¹ h_o in world)."""
+def _compliance_displacement(object_motion, h_o, compliance, displacement):
+    """displacement = [δp (3); R_δ (9, row-major)] with [δp; δφ] = K_o⁻¹ h_o in world and
+    R_δ = exp(Λ(δφ)) (:class:`GraspComplianceCompensation`)."""
+    offset = np.empty(SPATIAL_SIZE)
     _compliance_offset(object_motion, h_o, compliance, offset)
     turn = np.empty((3, 3))
     rotation_from_rotation_vector_into(offset[ANG], offset[ANG + 1], offset[ANG + 2], turn)
+    for i in range(3):
+        displacement[i] = offset[LIN + i]
+        for j in range(3):
+            displacement[3 + 3 * i + j] = turn[i, j]
+
+
+@kernel
+def _displace_motions(object_motion, displacement, motions, out):
+    """out = ``motions`` (24n) moved by the rigid displacement [δp; R_δ] of ``object_motion``:
+    p ← p_od + δp + R_δ (p − p_od), R ← R_δ R, the rest as given."""
+    turn = displacement[3:12].reshape((3, 3))
     for e in range(motions.shape[0] // MOTION_SIZE):
         base = MOTION_SIZE * e
         out[base:base + MOTION_SIZE] = motions[base:base + MOTION_SIZE]
@@ -175,25 +177,13 @@ def _compensate_motions(object_motion, h_o, compliance, motions, offset, out):
             r[i] = motions[base + MOTION_P + i] - object_motion[MOTION_P + i]
         turned = rotate(turn, r)
         for i in range(3):
-            out[base + MOTION_P + i] = object_motion[MOTION_P + i] + offset[LIN + i] + turned[i]
-        turn_rotation(offset[ANG], offset[ANG + 1], offset[ANG + 2],
-                      motions[base + MOTION_R:base + MOTION_R + 9],
-                      out[base + MOTION_R:base + MOTION_R + 9])
-
-
-@kernel
-def _compensate(motion, h_o, compliance, out):
-    """out = the object motion with its pose moved by K_o⁻¹ h_o (K_o⁻¹ = ``compliance``, object
-    frame, :func:`_compliance_offset`); the rotation offset turns the pose from the left."""
-    offset = np.empty(SPATIAL_SIZE)
-    _compliance_offset(motion, h_o, compliance, offset)
-    position_offset = offset[LINEAR]
-    rotation_offset = offset[ANGULAR]
-    out[:] = motion
-    for i in range(3):
-        out[MOTION_P + i] = motion[MOTION_P + i] + position_offset[i]
-    turn_rotation(rotation_offset[0], rotation_offset[1], rotation_offset[2], motion[ROTATION],
-                  out[ROTATION])
+            out[base + MOTION_P + i] = (object_motion[MOTION_P + i] + displacement[i]
+                                        + turned[i])
+            row = base + MOTION_R + 3 * i  # R_δ R, both row-major
+            for j in range(3):
+                out[row + j] = (turn[i, 0] * motions[base + MOTION_R + j]
+                                + turn[i, 1] * motions[base + MOTION_R + 3 + j]
+                                + turn[i, 2] * motions[base + MOTION_R + 6 + j])
 
 
 @kernel

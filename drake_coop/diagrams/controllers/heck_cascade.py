@@ -260,19 +260,18 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
     if compliance is not None:
         stacked_references = builder.AddNamedSystem(
             "reference_motions", Multiplexer([MOTION_SIZE] * count))
+        compensation = builder.AddSystem(GraspComplianceCompensation(
+            compliance, count, groups=("reference", "desired")))
+        builder.Connect(desired_object_motion, compensation.GetInputPort("object_motion"))
+        builder.Connect(split.get_output_port(count), compensation.GetInputPort("object_wrench"))
+        stages["grasp_compliance_compensation"] = compensation
         for name, motions in (("desired", stacked_desired),
                               ("reference", stacked_references.get_output_port())):
-            compensation = builder.AddSystem(GraspComplianceCompensation(
-                compliance, count, name=f"grasp_compliance_compensation_{name}"))
-            builder.Connect(desired_object_motion, compensation.GetInputPort("object_motion"))
-            builder.Connect(split.get_output_port(count),
-                            compensation.GetInputPort("object_wrench"))
-            builder.Connect(motions, compensation.GetInputPort("motions"))
+            builder.Connect(motions, compensation.GetInputPort(f"{name}_motions"))
             unstacked = builder.AddNamedSystem(f"compensated_{name}_motions",
                                                Demultiplexer([MOTION_SIZE] * count))
-            builder.Connect(compensation.GetOutputPort("compensated_motions"),
+            builder.Connect(compensation.GetOutputPort(f"compensated_{name}_motions"),
                             unstacked.get_input_port())
-            stages[f"grasp_compliance_compensation_{name}"] = compensation
             if name == "desired":
                 compensated_desired = unstacked
             else:
