@@ -290,7 +290,8 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
     plant.SetDefaultFloatingBaseBodyPose(ball, initial_state.ball_pose)
 
     sensors = builder.AddSystem(ForceTorqueSensors(
-        plant, {arm.name: bushing for arm, bushing in zip(config.arms, bushings, strict=True)}))
+        plant, {arm.name: bushing for arm, bushing in zip(config.arms, bushings, strict=True)},
+        {arm.name: model for arm, model in zip(config.arms, arm_models, strict=True)}))
     builder.Connect(plant.get_state_output_port(), sensors.get_input_port())
     arms = []
     for i, arm in enumerate(config.arms):
