@@ -35,7 +35,8 @@ around a run, cold starts), measured in one run and printed next to the goals.
    compiles drake_coop's sources in every process).
 
 Every figure is the best of ``--repeats`` (default 3) measured in this run; only the goals are
-constants. ``--json`` prints one JSON object on stdout and nothing else (progress goes to
+constants. The simulations of 1. and 2. are taken in turn, one of each per round, so that the
+machine's drift (its speed changes by up to 2× within minutes) is not in their ratios. ``--json`` prints one JSON object on stdout and nothing else (progress goes to
 stderr); ``--table-from`` prints the table of such a JSON again. ``--quick`` (for the test)
 shortens everything: 0.05 s simulated per cell, a five times faster task for the phases and the
 cold run, one repetition, no plain ``drake-coop run`` beside the instrumented one; its figures
@@ -63,6 +64,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 import drake_coop
+from drake_coop import analysis
 from drake_coop import run as run_module
 from drake_coop.config import PlantConfig
 from drake_coop.diagrams import scenario_diagram
@@ -149,34 +151,54 @@ class Timing:
         return self.steps / (self.duration_s * self.rate_hz)
 
 
-def time_simulation(diagram, simulator_config, duration: float, rate: float, repeats: int,
-                    fix_inputs=None) -> Timing:
-    """Best of ``repeats``: a fresh Simulator (the diagram's default context), Initialize, then
-    AdvanceTo(duration) timed alone; after an untimed WARM_UP_S of it (numba's kernels loaded,
-    Drake's and Python's first-call costs paid)."""
-    best = None
-    for repetition in range(repeats + 1):
-        simulator = Simulator(diagram)
-        ApplySimulatorConfig(simulator_config, simulator)
-        if fix_inputs is not None:
-            fix_inputs(simulator.get_mutable_context())
+@dc.dataclass
+class SimulationTimer:
+    """One timed simulation of a diagram: a fresh Simulator (the diagram's default context),
+    Initialize, then AdvanceTo(duration) timed alone (:meth:`once`); the first call is an
+    untimed WARM_UP_S of it (numba's kernels loaded, Drake's and Python's first-call costs paid)
+    and returns None."""
+
+    diagram: object
+    simulator_config: object
+    duration: float
+    rate: float
+    fix_inputs: object = None
+    warm: bool = False
+
+    def once(self) -> Timing | None:
+        simulator = Simulator(self.diagram)
+        ApplySimulatorConfig(self.simulator_config, simulator)
+        if self.fix_inputs is not None:
+            self.fix_inputs(simulator.get_mutable_context())
         simulator.Initialize()
-        if repetition == 0:
-            simulator.AdvanceTo(min(WARM_UP_S, duration))
-            continue
+        if not self.warm:
+            self.warm = True
+            simulator.AdvanceTo(min(WARM_UP_S, self.duration))
+            return None
         start = time.perf_counter()
-        simulator.AdvanceTo(duration)
+        simulator.AdvanceTo(self.duration)
         wall = time.perf_counter() - start
-        timing = Timing(wall, duration, rate, simulator.get_integrator().get_num_steps_taken())
-        if best is None or timing.wall_s < best.wall_s:
-            best = timing
+        return Timing(wall, self.duration, self.rate,
+                      simulator.get_integrator().get_num_steps_taken())
+
+
+def interleaved_best(timers: dict, repeats: int) -> dict:
+    """{name: the best Timing of ``repeats``}, the timers taken in turn, one run of each per
+    round (after a warm-up round): this machine's speed drifts by up to 2× within minutes, and
+    taking each cell's repeats back to back would put that drift into the ratios between cells."""
+    best = {}
+    for _ in range(repeats + 1):
+        for name, timer in timers.items():
+            timing = timer.once()
+            if timing is not None and (name not in best or timing.wall_s < best[name].wall_s):
+                best[name] = timing
     return best
 
 
-def cascade_cells(duration: float | None, repeats: int, checked: bool):
-    """{arms: Timing or the refusal's message} and the paper cell's simulator config.
+def cascade_cells(duration: float | None, checked: bool):
+    """{arms: SimulationTimer or the refusal's message} and the paper cell's simulator config.
 
-    ``checked``: each cell through ``prepare_run`` (validation, reach, both ρ checks), else only
+    ``checked``: each cell through ``prepare_run`` (validation, reach, the ρ checks), else only
     built and its step derived (``--quick``)."""
     timings, paper_config = {}, None
     for count in ARM_COUNTS:
@@ -196,21 +218,19 @@ def cascade_cells(duration: float | None, repeats: int, checked: bool):
         if count == 2:
             paper_config = config
         span = scenario.simulation.duration if duration is None else duration
-        _log(f"  cascade, {count} arms: simulating {span:g} s x {repeats}")
-        timings[count] = time_simulation(built.diagram, config, span,
-                                         scenario.controller.rate, repeats)
+        timings[count] = SimulationTimer(built.diagram, config, span, scenario.controller.rate)
     return timings, paper_config
 
 
-def hold_timing(controller, duration: float, rate: float, repeats: int) -> Timing:
+def hold_timing(controller, duration: float, rate: float) -> SimulationTimer:
     """The paper's cell held still by ``controller`` (``build_hold_diagram``, its loggers on),
     with the step derived from the diagram's modes (as ``plant_benchmark.py``)."""
     hold = build_hold_diagram(PlantConfig(), controller)
     config = grasp_simulator_config(hold.diagram, 1.0 / rate, "semi_explicit_euler")
-    return time_simulation(hold.diagram, config, duration, rate, repeats)
+    return SimulationTimer(hold.diagram, config, duration, rate)
 
 
-def plant_alone_timing(simulator_config, duration: float, rate: float, repeats: int) -> Timing:
+def plant_alone_timing(simulator_config, duration: float, rate: float) -> SimulationTimer:
     """The cell alone (no controller, no loggers), each arm's actuation input fixed to
     g_i(q_i) + J_iᵀ h_i at the initial state, with the paper scenario's integrator."""
     builder = DiagramBuilder()
@@ -230,7 +250,7 @@ def plant_alone_timing(simulator_config, duration: float, rate: float, repeats: 
         for i, torque in enumerate(torques):
             diagram.get_input_port(i).FixValue(root, torque)
 
-    return time_simulation(diagram, simulator_config, duration, rate, repeats, fix_inputs)
+    return SimulationTimer(diagram, simulator_config, duration, rate, fix_inputs)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -330,10 +350,12 @@ def around_run(scenario_of, repeats: int, warm_up: bool = True) -> dict:
         tree = {path.removeprefix("run_scenario/"): t for path, t in timer.tree().items()}
         total = tree.pop("run_scenario")
         simulation = tree.get(SIMULATION, 0.0)
-        context = timer.returned["build_diagram"].diagram.CreateDefaultContext()
-        discrete = context.get_discrete_state()
-        states = context.num_continuous_states() + sum(
-            discrete.get_vector(group).size() for group in range(discrete.num_groups()))
+        diagram = timer.returned["build_diagram"].diagram
+        context = diagram.CreateDefaultContext()
+        rotations, quaternions = analysis._charts(diagram, context)
+        # the coordinates a ρ check differences: the state on its manifold (analysis.py)
+        states = (analysis._state_vector(context).size - 6 * len(rotations)
+                  - len(quaternions))
         measured = {"total_s": total - simulation, "run_scenario_s": total,
                     "simulation_s": simulation, "status": result.status,
                     "linearized_states": states, "phases_s": tree}
@@ -500,15 +522,19 @@ def measure(repeats: int, quick: bool) -> dict:
     rate = paper.controller.rate
     span = paper.simulation.duration if duration is None else duration
 
-    _log("1. cascade cells")
-    cells, paper_config = cascade_cells(duration, repeats, checked=not quick)
-    if not isinstance(cells[2], Timing):
+    _log("1-2. cascade cells, holds and the plant alone, taken in turn")
+    cells, paper_config = cascade_cells(duration, checked=not quick)
+    if not isinstance(cells[2], SimulationTimer):
         raise RuntimeError(f"the paper scenario itself was {cells[2]}")
-
-    _log("2. holds and the plant alone")
-    cxx = hold_timing(JointInverseDynamicsHold(), span, rate, repeats)
-    python = hold_timing(GravityCompensationHold(), span, rate, repeats)
-    plant = plant_alone_timing(paper_config, span, rate, repeats)
+    timers = {count: timer for count, timer in cells.items()
+              if isinstance(timer, SimulationTimer)}
+    timers.update(cxx=hold_timing(JointInverseDynamicsHold(), span, rate),
+                  python=hold_timing(GravityCompensationHold(), span, rate),
+                  plant=plant_alone_timing(paper_config, span, rate))
+    _log(f"  {len(timers)} diagrams x {repeats} rounds of {span:g} s")
+    best = interleaved_best(timers, repeats)
+    cells = {count: best.get(count, cell) for count, cell in cells.items()}
+    cxx, python, plant = best["cxx"], best["python"], best["plant"]
 
     _log("3. stages")
     stage_tick_times = _plant_benchmark().stage_tick_times
@@ -646,7 +672,8 @@ def print_table(m: dict) -> None:
         print(_row("  " * depth + path.rsplit("/", 1)[-1], t, "s", 58))
     ticks = around["linearized_states"] + 1
     check = around["phases_s"].get(f"prepare_run/initial rho check/{LINEARIZATION}")
-    print(f"  (a rho check simulates {ticks} single control ticks, one per state and one more"
+    print(f"  (a rho check simulates {ticks} single control ticks, one per state coordinate "
+          f"and one more"
           + ("" if check is None else f": {check / ticks * 1e3:.2f} ms each at the start") + ")")
     print(_row("whole run_scenario", around["run_scenario_s"], "s"))
     print(_row("work around the simulation (run_scenario - AdvanceTo)", around["total_s"], "s"))
