@@ -36,11 +36,12 @@ around a run, cold starts), measured in one run and printed next to the goals.
 
 Every figure is the best of ``--repeats`` (default 3) measured in this run; only the goals are
 constants. The simulations of 1. and 2. are taken in turn, one of each per round, so that the
-machine's drift (its speed changes by up to 2× within minutes) is not in their ratios. ``--json`` prints one JSON object on stdout and nothing else (progress goes to
-stderr); ``--table-from`` prints the table of such a JSON again. ``--quick`` (for the test)
-shortens everything: 0.05 s simulated per cell, a five times faster task for the phases and the
-cold run, one repetition, no plain ``drake-coop run`` beside the instrumented one; its figures
-are not the issue's. The machine's timing varies from run to run: compare the figures of one run.
+machine's drift (its speed changes by up to 2× within minutes) is not in their ratios.
+``--json`` prints one JSON object on stdout and nothing else (progress goes to stderr);
+``--table-from`` prints the table of such a JSON again. ``--quick`` (for the test) shortens
+everything: 0.05 s simulated per cell, a five times faster task for the phases and the cold
+run, one repetition, no plain ``drake-coop run`` beside the instrumented one; its figures are
+not the issue's. The machine's timing varies from run to run: compare the figures of one run.
 """
 
 import argparse
