@@ -46,7 +46,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector
 
 from drake_coop.jit import kernel
-from drake_coop.signals import ACCELERATION, MOTION_P, MOTION_SIZE, MOTION_V, POSITION
+from drake_coop.signals import ACCELERATION, MOTION_A, MOTION_P, MOTION_SIZE, MOTION_V, POSITION
 from drake_coop.spatial import (
     BALL_POSITION,
     BALL_STATE_SIZE,
@@ -148,11 +148,17 @@ class ExternalImpedance(ImpedanceStage):
         output_ports:
         - desired_motion
         - force_commanded_motion
+        - object_wrench_rate
 
     ``commanded_motion`` x_oc (24, on or above the surface), ``commanded_contact_wrench`` h_ext,c
     (6, [f; μ] the object shall exert on the environment, world), ``desired_motion`` x_od (24),
     ``force_commanded_motion`` x_oc moved f_c / S_env into the surface: the pose x_od converges to
-    and the one the object's motion errors are measured from.
+    and the one the object's motion errors are measured from. ``object_wrench_rate`` ḣ_o (6,
+    world): the rate of the net wrench the hands must exert on the object as the model's
+    contact force changes along x_od, ḣ_o = −ḟ n with f = S_env δ + B_env δ̇ at x_od
+    (one-sided: zero out of contact), ḟ = −S_env n·v_od − B_env n·a_od (the object's inertia
+    left out). The motion controllers feed it forward over half a tick
+    (:class:`~drake_coop.systems.motion_controller.MotionController`'s ``wrench_rate``).
     ``inertia``, ``damping``, ``stiffness`` are the paper's D_o, B_o − ΣB_env, S_o − ΣS_env
     (6 x 6); the stage adds ΣB_env and ΣS_env of ``environment`` itself.
 
@@ -188,6 +194,10 @@ class ExternalImpedance(ImpedanceStage):
             "force_commanded_motion", BasicVector(MOTION_SIZE), self._calc_force_commanded,
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
         )
+        self.DeclareVectorOutputPort(
+            "object_wrench_rate", BasicVector(SPATIAL_SIZE), self._calc_object_wrench_rate,
+            prerequisites_of_calc={self._follower_output.cache_entry().ticket(),
+                                   self.xd_ticket()})
 
     def impedance(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(D_o, B_o − ΣB_env, S_o − ΣS_env) in ``context``: the paper's design matrices, as the
@@ -215,6 +225,14 @@ class ExternalImpedance(ImpedanceStage):
         stiffness = (model.stiffness if self.correction is None
                      else context.get_discrete_state(self._estimate).get_value()[0])
         motion[POSITION] -= (force / stiffness) * model.normal
+
+    def _calc_object_wrench_rate(self, context, output):
+        """ḣ_o = −ḟ n of the model at x_od (see the class docstring)."""
+        model = self.environment
+        stiffness = (model.stiffness if self.correction is None
+                     else context.get_discrete_state(self._estimate).get_value()[0])
+        _object_wrench_rate(model.normal, model.touch_position, stiffness, model.damping,
+                            self._follower_output.Eval(context), output.get_mutable_value())
 
     def _update_estimate(self, context, discrete_state) -> None:
         """One step of Ŝ's filter (:class:`ContactForceCorrection`)."""
@@ -262,6 +280,24 @@ def _model_wrench_difference(normal, stiffness, damping, leader, follower, wrenc
     force = stiffness * depth + damping * rate
     for i in range(3):
         wrench[LIN + i] = force * normal[i]
+
+
+@kernel
+def _object_wrench_rate(normal, touch_position, stiffness, damping, motion, rate):
+    """rate = ḣ_o = −ḟ n, f = S δ + B δ̇ the one-sided model force at ``motion`` (24: x_od with
+    its acceleration), δ = n·(x_touch − p): zero out of contact (δ ≤ 0 or f ≤ 0)."""
+    depth = 0.0
+    speed = 0.0         # δ̇ = −n·v
+    acceleration = 0.0  # δ̈ = −n·a
+    for i in range(3):
+        depth += normal[i] * (touch_position[i] - motion[MOTION_P + i])
+        speed -= normal[i] * motion[MOTION_V + i]
+        acceleration -= normal[i] * motion[MOTION_A + i]
+    rate[:] = 0.0
+    if depth > 0.0 and stiffness * depth + damping * speed > 0.0:
+        force_rate = stiffness * speed + damping * acceleration
+        for i in range(3):
+            rate[LIN + i] = -force_rate * normal[i]
 
 
 @kernel

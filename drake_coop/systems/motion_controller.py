@@ -54,16 +54,25 @@ class MotionController(LeafSystem):
         - arm_state
         - measured_wrench
         - reference_motion
+        - wrench_rate (only with wrench_rate_lead)
         output_ports:
         - joint_torque
 
     ``arm_state`` [q_i; q̇_i] (12); ``measured_wrench`` h_i (6, [f; μ], world);
     ``reference_motion`` x_ir with its twist and acceleration (24, see :mod:`drake_coop.signals`);
     ``joint_torque`` τ_i (6), held between updates.
+
+    With ``wrench_rate_lead`` (s) the feed-forward of eq. (6) is J_iᵀ (h_i + lead ḣ_i), ḣ_i
+    (``wrench_rate``, 6) a model's prediction of the wrench's rate. A deviation from the paper's
+    continuous law: the torque is held for the tick while the sensed wrench keeps changing, so
+    J_iᵀ h_i(t_k) falls short of the tick's mean load by ḣ T / 2; a ramping contact force (12–17
+    N/s per hand in the paper's task) then leaves the hands tens of µm behind. A lead of T / 2
+    takes the tick's mean.
     """
 
     def __init__(self, arm: ArmModel, kp, kv, period: float = 1e-3,
-                 max_saturation_time: float = 0.01, name: str = "motion_controller"):
+                 max_saturation_time: float = 0.01, wrench_rate_lead: float | None = None,
+                 name: str = "motion_controller"):
         super().__init__()
         self.set_name(name)
         if arm.num_joints != 6:
@@ -77,6 +86,10 @@ class MotionController(LeafSystem):
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self._wrench = self.DeclareVectorInputPort("measured_wrench", SPATIAL_SIZE)
         self._reference = self.DeclareVectorInputPort("reference_motion", MOTION_SIZE)
+        self._lead = wrench_rate_lead
+        if wrench_rate_lead is not None:
+            self._wrench_rate = self.DeclareVectorInputPort("wrench_rate", SPATIAL_SIZE)
+            self._led_wrench = np.empty(SPATIAL_SIZE)
         self._kp = self.DeclareNumericParameter(BasicVector(np.asarray(kp, dtype=float)))
         self._kv = self.DeclareNumericParameter(BasicVector(np.asarray(kv, dtype=float)))
         self._gains = self.DeclareCacheEntry(
@@ -151,6 +164,9 @@ class MotionController(LeafSystem):
         x = self._state.Eval(context)
         reference = self._reference.Eval(context)
         wrench = self._wrench.Eval(context)
+        if self._lead is not None:
+            np.add(wrench, self._lead * self._wrench_rate.Eval(context), out=self._led_wrench)
+            wrench = self._led_wrench
         arm = self._arm
         n = self._n
         J = self._solve(context, x, reference)

@@ -55,6 +55,7 @@ from drake_coop.systems.object_kinematics import (
     GraspComplianceCompensation,
     ObjectToEndEffectors,
     SqueezeDeflection,
+    WrenchRateShares,
 )
 
 
@@ -283,6 +284,18 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
                         stages["external_impedance"].GetInputPort("object_state"))
     builder.Connect(desired_object_motion, kinematics.GetInputPort("object_motion"))
 
+    wrench_rates = None
+    if external:
+        # The contact force's rate, fed forward over half a tick (MotionController's
+        # wrench_rate_lead: the held J_iᵀ h_i of eq. (6) would fall ḣ T / 2 short).
+        shares = builder.AddSystem(WrenchRateShares(
+            [-arm.X_OG.translation() for arm in cell.model.arms]))
+        builder.Connect(desired_object_motion, shares.GetInputPort("object_motion"))
+        builder.Connect(stages["external_impedance"].GetOutputPort("object_wrench_rate"),
+                        shares.GetInputPort("object_wrench_rate"))
+        wrench_rates = builder.AddNamedSystem("arm_wrench_rates", Demultiplexer([6] * count))
+        builder.Connect(shares.GetOutputPort("arm_wrench_rates"), wrench_rates.get_input_port())
+        stages["wrench_rate_shares"] = shares
     gains = config.internal_impedance
     tunings = []
     for i, arm in enumerate(cell.model.arms):
@@ -305,7 +318,12 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
             period=period, name=f"{arm.name}_internal_impedance"))
         controller = builder.AddSystem(MotionController(
             arm.model, config.motion.kp, config.motion.kv, period,
-            config.max_saturation_time, name=f"{arm.name}_motion_controller"))
+            config.max_saturation_time,
+            wrench_rate_lead=None if wrench_rates is None else 0.5 * period,
+            name=f"{arm.name}_motion_controller"))
+        if wrench_rates is not None:
+            builder.Connect(wrench_rates.get_output_port(i),
+                            controller.GetInputPort("wrench_rate"))
         builder.Connect(desired_motions.get_output_port(i),
                         impedance.GetInputPort("desired_motion"))
         builder.Connect(split.get_output_port(i), impedance.GetInputPort("internal_wrench"))
