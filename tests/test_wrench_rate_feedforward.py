@@ -43,3 +43,49 @@ def test_the_shares_add_up_to_the_object_wrench_rate():
     shares = system.GetOutputPort("arm_wrench_rates").Eval(context)
     np.testing.assert_allclose(net_object_wrench(shares, (turn @ sticks_O.T).T), rate,
                                atol=1e-12)
+
+
+def _designed_contact_force(logs, start=0.45, step=1e-4, damping=1.0, stiffness=1e4):
+    """The contact force of (21)'s designed response: x_od of D_o ẍ + (B_o − B_env) ẋ +
+    (S_o − S_env) x = the same of x_oc's force-commanded pose (its position, velocity and
+    acceleration, interpolated), from the logged x_od at ``start``, integrated by RK4; the force
+    the surface's spring-damper (the plant's 1e4 N/m, 1 N s/m, at z = 0.5 m for the ball's
+    centre) gives at that x_od."""
+    t = logs["time"]
+    leader, follower = logs["force_commanded_motion"], logs["desired_object_motion"]
+    z_c, v_c, a_c = (lambda s, k=k: np.interp(s, t, leader[:, k]) for k in (2, 14, 20))
+
+    def derivative(s, y):
+        return np.array([y[1], a_c(s) + (6.28 * (v_c(s) - y[1]) + 98.7 * (z_c(s) - y[0])) / 0.1])
+
+    first = int(np.argmin(np.abs(t - start)))
+    y, s = np.array([follower[first, 2], follower[first, 14]]), t[first]
+    force = np.full(t.size, np.nan)
+    for k in range(first, t.size):
+        while s < t[k] - 1e-12:
+            k1 = derivative(s, y)
+            k2 = derivative(s + step / 2, y + step / 2 * k1)
+            k3 = derivative(s + step / 2, y + step / 2 * k2)
+            k4 = derivative(s + step, y + step * k3)
+            y, s = y + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4), s + step
+        depth = TOUCH[2] - y[0]
+        force[k] = max(0.0, stiffness * depth - damping * y[1]) if depth > 0 else 0.0
+    return force
+
+
+def test_landing_at_rest_the_contact_force_follows_21_within_a_tenth_of_a_newton():
+    """Issue 11: the contact force follows (21)'s designed response within 0.1 N through the
+    ramp. Without the half-tick feed-forward it trailed by up to 0.14 N at 0.70 s (the held
+    J_iᵀ h_i of eq. (6) short by ḣ T / 2 per hand); with it, 0.06 N (measured)."""
+    from drake_coop.run import run_scenario
+    from drake_coop.scenario import Scenario
+
+    scenario = Scenario()
+    scenario.task.touchdown_speed = 0.0
+    result = run_scenario(scenario, analyze_final_hold=False)
+    assert result.status == "met"
+    logs = result.logs
+    designed = _designed_contact_force(logs)
+    window = logs["time"] >= 0.5 - 1e-9
+    gap = np.abs(logs["ball_contact_wrench"][:, 5] - designed)[window]
+    assert gap.max() < 0.1, gap.max()

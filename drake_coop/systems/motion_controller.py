@@ -32,7 +32,7 @@ from drake_coop.arm_model import ArmModel
 from drake_coop.errors import NonFiniteSignalError, TorqueLimitError
 from drake_coop.impedance import ERRORS_SIZE, LAW_OK, follower_law, law_failure
 from drake_coop.jit import kernel
-from drake_coop.signals import MOTION_SIZE, ROTATION
+from drake_coop.signals import MOTION_A, MOTION_SIZE, ROTATION
 from drake_coop.spatial import (
     ANG,
     DRAKE_ANG,
@@ -55,6 +55,7 @@ class MotionController(LeafSystem):
         - measured_wrench
         - reference_motion
         - wrench_rate (only with wrench_rate_lead)
+        - desired_motion (only with wrench_rate_lead)
         output_ports:
         - joint_torque
 
@@ -67,7 +68,10 @@ class MotionController(LeafSystem):
     continuous law: the torque is held for the tick while the sensed wrench keeps changing, so
     J_iᵀ h_i(t_k) falls short of the tick's mean load by ḣ T / 2; a ramping contact force (12–17
     N/s per hand in the paper's task) then leaves the hands tens of µm behind. A lead of T / 2
-    takes the tick's mean.
+    takes the tick's mean. The reference acceleration is advanced alike, by lead / T of the last
+    tick's change of x_id's (``desired_motion``, 24: the rigid grasp's motion, not x_ir, whose
+    acceleration carries the measured internal wrench: a difference of a measurement made the
+    loop unstable, ρ = 1.112, in the study that led here).
     """
 
     def __init__(self, arm: ArmModel, kp, kv, period: float = 1e-3,
@@ -86,10 +90,14 @@ class MotionController(LeafSystem):
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self._wrench = self.DeclareVectorInputPort("measured_wrench", SPATIAL_SIZE)
         self._reference = self.DeclareVectorInputPort("reference_motion", MOTION_SIZE)
-        self._lead = wrench_rate_lead
+        self._lead, self._period = wrench_rate_lead, period
         if wrench_rate_lead is not None:
             self._wrench_rate = self.DeclareVectorInputPort("wrench_rate", SPATIAL_SIZE)
+            self._desired = self.DeclareVectorInputPort("desired_motion", MOTION_SIZE)
+            # x_id's acceleration at the last update (NaN before the first)
+            self._previous_group = self.DeclareDiscreteState(np.full(SPATIAL_SIZE, np.nan))
             self._led_wrench = np.empty(SPATIAL_SIZE)
+            self._led_reference = np.empty(MOTION_SIZE)
         self._kp = self.DeclareNumericParameter(BasicVector(np.asarray(kp, dtype=float)))
         self._kv = self.DeclareNumericParameter(BasicVector(np.asarray(kv, dtype=float)))
         self._gains = self.DeclareCacheEntry(
@@ -167,6 +175,14 @@ class MotionController(LeafSystem):
         if self._lead is not None:
             np.add(wrench, self._lead * self._wrench_rate.Eval(context), out=self._led_wrench)
             wrench = self._led_wrench
+            desired = self._desired.Eval(context)[MOTION_A:MOTION_A + SPATIAL_SIZE]
+            previous = discrete_state.get_mutable_vector(self._previous_group)
+            self._led_reference[:] = reference
+            if np.isfinite(previous.get_value()).all():
+                self._led_reference[MOTION_A:MOTION_A + SPATIAL_SIZE] += (
+                    self._lead / self._period * (desired - previous.get_value()))
+            previous.set_value(desired)
+            reference = self._led_reference
         arm = self._arm
         n = self._n
         J = self._solve(context, x, reference)

@@ -321,9 +321,7 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
             config.max_saturation_time,
             wrench_rate_lead=None if wrench_rates is None else 0.5 * period,
             name=f"{arm.name}_motion_controller"))
-        if wrench_rates is not None:
-            builder.Connect(wrench_rates.get_output_port(i),
-                            controller.GetInputPort("wrench_rate"))
+
         builder.Connect(desired_motions.get_output_port(i),
                         impedance.GetInputPort("desired_motion"))
         builder.Connect(split.get_output_port(i), impedance.GetInputPort("internal_wrench"))
@@ -336,6 +334,10 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
             reference = references.get_output_port(i)
             desired = compensated_desired.get_output_port(i)
         builder.Connect(reference, controller.GetInputPort("reference_motion"))
+        if wrench_rates is not None:
+            builder.Connect(wrench_rates.get_output_port(i),
+                            controller.GetInputPort("wrench_rate"))
+            builder.Connect(desired, controller.GetInputPort("desired_motion"))
         builder.Connect(cell.arm_state_output_port(i), controller.GetInputPort("arm_state"))
         builder.Connect(cell.measured_wrench_output_port(i),
                         controller.GetInputPort("measured_wrench"))
