@@ -1,5 +1,6 @@
-"""The contact force's rate fed forward over half a tick (branch ramp-feedforward; see the
-MotionController's ``wrench_rate_lead``): the model's ḣ_o and its split to the arms."""
+"""The contact force's rate fed forward over half a tick (``HeckCascade.wrench_rate_feedforward``;
+see the MotionController's ``wrench_rate_lead``): the model's ḣ_o, its split to the arms, and the
+contact force it makes follow (21) through the ramp."""
 
 import numpy as np
 from oracles import net_object_wrench
@@ -75,17 +76,21 @@ def _designed_contact_force(logs, start=0.45, step=1e-4, damping=1.0, stiffness=
 
 def test_landing_at_rest_the_contact_force_follows_21_within_a_tenth_of_a_newton():
     """Issue 11: the contact force follows (21)'s designed response within 0.1 N through the
-    ramp. Without the half-tick feed-forward it trailed by up to 0.14 N at 0.70 s (the held
-    J_iᵀ h_i of eq. (6) short by ḣ T / 2 per hand); with it, 0.06 N (measured)."""
+    ramp. Eq. (6) as printed (``wrench_rate_feedforward: false``) trails it by up to 0.14 N at
+    0.70 s (the held J_iᵀ h_i short by ḣ T / 2 per hand); with the feed-forward, 0.06 N
+    (measured)."""
     from drake_coop.run import run_scenario
     from drake_coop.scenario import Scenario
 
-    scenario = Scenario()
-    scenario.task.touchdown_speed = 0.0
-    result = run_scenario(scenario, analyze_final_hold=False)
-    assert result.status == "met"
-    logs = result.logs
-    designed = _designed_contact_force(logs)
-    window = logs["time"] >= 0.5 - 1e-9
-    gap = np.abs(logs["ball_contact_wrench"][:, 5] - designed)[window]
-    assert gap.max() < 0.1, gap.max()
+    gaps = {}
+    for feedforward in (True, False):
+        scenario = Scenario()
+        scenario.task.touchdown_speed = 0.0
+        scenario.controller.wrench_rate_feedforward = feedforward
+        result = run_scenario(scenario, analyze_final_hold=False)
+        assert result.status == "met"
+        logs = result.logs
+        designed = _designed_contact_force(logs)
+        window = logs["time"] >= 0.5 - 1e-9
+        gaps[feedforward] = np.abs(logs["ball_contact_wrench"][:, 5] - designed)[window].max()
+    assert gaps[True] < 0.1 < 0.12 < gaps[False], gaps

@@ -97,7 +97,11 @@ class HeckCascade:
     before the run stops), and ``contact_force_correction``: ``none`` (the paper's: f_c is
     reached only if ``environment_model`` is the surface) or ``adaptive`` (the surface's
     stiffness estimated in contact from the F/T sensors,
-    :class:`~drake_coop.systems.external_impedance.ContactForceCorrection`)."""
+    :class:`~drake_coop.systems.external_impedance.ContactForceCorrection`), and
+    ``wrench_rate_feedforward``: the model's contact-force rate fed forward over half a tick
+    (:class:`~drake_coop.systems.motion_controller.MotionController`'s ``wrench_rate_lead``,
+    a deviation from the paper's continuous law for its sampled implementation; ``false`` runs
+    eq. (6) as printed, its held J_iᵀ h_i a tick's half-change behind a ramping force)."""
 
     rate: float = 1000.0
     motion: MotionControlConfig = dc.field(default_factory=MotionControlConfig)
@@ -109,6 +113,7 @@ class HeckCascade:
     compensate_grasp_compliance: bool = True
     max_saturation_time: float = 0.01
     contact_force_correction: str = "none"
+    wrench_rate_feedforward: bool = True
 
 
 #: The values of ``HeckCascade.contact_force_correction``.
@@ -285,7 +290,7 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
     builder.Connect(desired_object_motion, kinematics.GetInputPort("object_motion"))
 
     wrench_rates = None
-    if external:
+    if external and config.wrench_rate_feedforward:
         # The contact force's rate, fed forward over half a tick (MotionController's
         # wrench_rate_lead: the held J_iᵀ h_i of eq. (6) would fall ḣ T / 2 short).
         shares = builder.AddSystem(WrenchRateShares(
