@@ -19,7 +19,7 @@ directions, off SO(3), used to be differenced too: each added a multiplier of 1 
 dynamics, a Jordan block of them per stage. With the sensors loaded (a squeeze held in them) the
 finite differences' round-off coupled those blocks with the dynamics and split them into rings
 of |μ| = 1 + 3e-8 about 1 (|μ − 1| = 2.5e-6), a false "marginal" radius. On the manifold the
-paper's scenario has 87 coordinates instead of 106, and the multipliers that carry dynamics are
+paper's scenario has 98 coordinates instead of 117, and the multipliers that carry dynamics are
 the same. States that persist unchanged (a saturation clock) still give multipliers of exactly
 1; :func:`spectral_radius` leaves those out.
 
@@ -92,7 +92,7 @@ def closed_loop_multipliers(diagram: Diagram, context: Context, period: float,
 
     ``context`` must hold the state just before a tick's discrete update (as a Simulator leaves
     it after ``AdvanceTo`` a tick time). Costs one simulated period per coordinate of the state
-    on its manifold (:func:`period_jacobian`): 87 for the paper's diagram.
+    on its manifold (:func:`period_jacobian`): 98 for the paper's diagram.
     """
     return np.linalg.eigvals(period_jacobian(diagram, context, period, simulator_config,
                                              relative_step))

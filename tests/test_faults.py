@@ -240,6 +240,23 @@ def test_a_wrong_grasp_point_in_the_model_moves_the_object():
     assert result.summary["free"]["object_position_error_m"] > 1.5e-3
 
 
+def test_a_surface_believed_higher_than_it_is_changes_nothing_in_the_cascade():
+    """The model believes the surface 2 mm higher: (16) differences the model at x_oc and x_od
+    (its height cancels), and the feed-forward's contact-force rate is gated by x_oc's surface
+    too, so the run is the fault-free one sample for sample (gated by the model's surface alone,
+    the feed-forward pushed the ball 38 µm into the surface before 0.5 s and the free internal
+    moment error missed, 0.028 N m)."""
+    def run(offset):
+        scenario = _short(lambda s: setattr(s.faults.model, "surface_height_offset_m", offset))
+        scenario.simulation.duration = 0.55
+        return run_scenario(scenario, analyze_final_hold=False, check_path=False)
+
+    believed_higher, truth = run(0.002), run(0.0)
+    assert believed_higher.summary["free"]["internal_moment_error_Nm"] == pytest.approx(
+        truth.summary["free"]["internal_moment_error_Nm"], abs=1e-12)
+    np.testing.assert_array_equal(believed_higher.logs["ball_state"], truth.logs["ball_state"])
+
+
 def test_the_object_impedance_uses_the_modelled_ball_mass():
     """ObjectImpedance computes the object's wrench from its model of the ball: the model 50 %
     heavier lifts it, the cascade (which needs no object model) does not notice."""

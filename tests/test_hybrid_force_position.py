@@ -266,7 +266,7 @@ def paper_run():
 
 def test_paper_task_reaches_the_commanded_contact_force(paper_run):
     """The paper's task, landing at rest: 5 N within 0.5 % over the last 50 ms (measured
-    5.011–5.015 N; peak 5.06 N), every acceptance figure met, the loop stable at the start, at
+    5.007–5.008 N), every acceptance figure met, the loop stable at the start, at
     the end of the motion and in contact at the end."""
     result = paper_run
     assert result.status == "met", result.error
@@ -313,8 +313,8 @@ def test_paper_task_tangential_motion_errors_stay_small(paper_run):
 
 def test_a_stiffer_surface_than_modelled_still_gets_the_commanded_force():
     """The real surface 3e4 N/m, the controller's model 1e4 N/m: the loop's pole moves to
-    94 rad/s and the measured force still settles on 5 N (measured 5.010–5.012 N; the paper's
-    cascade, trusting its model, presses 14.8 N there)."""
+    94 rad/s and the measured force still settles on 5 N (measured 5.008 N; the paper's
+    cascade, trusting its model, presses 15.002–15.003 N there)."""
     scenario = _landing_at_rest(Scenario(controller=HybridForcePosition()))
     scenario.plant.environment.stiffness = 3e4
     result = run_scenario(scenario, analyze_final_hold=False, check_path=False)

@@ -13,11 +13,13 @@ NORMAL = np.array([0.0, 0.0, 1.0])
 TOUCH = np.array([0.0, 0.6, 0.5])
 
 
-def _rate(position, velocity, acceleration, stiffness=1e4, damping=1.0):
+def _rate(position, velocity, acceleration, stiffness=1e4, damping=1.0, commanded=TOUCH):
+    """The rate at x_od = (position, velocity, acceleration), x_oc at rest at ``commanded``."""
     rate = np.empty(6)
     _object_wrench_rate(NORMAL, TOUCH, stiffness, damping,
                         pack_motion(position, np.eye(3), np.r_[velocity, 0, 0, 0],
-                                    np.r_[acceleration, 0, 0, 0]), rate)
+                                    np.r_[acceleration, 0, 0, 0]),
+                        pack_motion(commanded, np.eye(3), np.zeros(6), np.zeros(6)), rate)
     return rate
 
 
@@ -29,6 +31,11 @@ def test_the_hands_push_harder_as_the_object_sinks_into_the_surface():
     # out of contact, and in contact but the model's force not pushing: nothing to feed forward
     np.testing.assert_array_equal(_rate(TOUCH + [0, 0, 1e-4], [0, 0, -1e-3], [0, 0, 0]), 0.0)
     np.testing.assert_array_equal(_rate(TOUCH - [0, 0, 1e-6], [0, 0, 0.1], [0, 0, 0]), 0.0)
+    # a model that believes the surface 2 mm higher than x_oc's (the real one): x_od 1 mm below
+    # the believed surface is not yet in contact, and nothing is fed forward
+    np.testing.assert_array_equal(
+        _rate(TOUCH - [0, 0, 1e-3], [0, 0, -1e-3], [0, 0, 0], commanded=TOUCH - [0, 0, 2e-3]),
+        0.0)
 
 
 def test_the_shares_add_up_to_the_object_wrench_rate():
@@ -77,7 +84,7 @@ def _designed_contact_force(logs, start=0.45, step=1e-4, damping=1.0, stiffness=
 def test_landing_at_rest_the_contact_force_follows_21_within_a_tenth_of_a_newton():
     """Issue 11: the contact force follows (21)'s designed response within 0.1 N through the
     ramp. Eq. (6) as printed (``wrench_rate_feedforward: false``) trails it by up to 0.14 N at
-    0.70 s (the held J_iᵀ h_i short by ḣ T / 2 per hand); with the feed-forward, 0.06 N
+    0.70 s (the held J_iᵀ h_i short by ḣ T / 2 per hand); with the feed-forward, 0.048 N
     (measured)."""
     from drake_coop.run import run_scenario
     from drake_coop.scenario import Scenario

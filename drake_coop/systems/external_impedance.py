@@ -155,9 +155,11 @@ class ExternalImpedance(ImpedanceStage):
     ``force_commanded_motion`` x_oc moved f_c / S_env into the surface: the pose x_od converges to
     and the one the object's motion errors are measured from. ``object_wrench_rate`` ḣ_o (6,
     world): the rate of the net wrench the hands must exert on the object as the model's
-    contact force changes along x_od, ḣ_o = −ḟ n with f = S_env δ + B_env δ̇ at x_od
-    (one-sided: zero out of contact), ḟ = −S_env n·v_od − B_env n·a_od (the object's inertia
-    left out). The motion controllers feed it forward over half a tick
+    contact force changes along x_od, ḣ_o = −ḟ n with f = S_env δ + B_env δ̇ at x_od, ḟ =
+    −S_env n·v_od − B_env n·a_od (the object's inertia left out); zero unless x_od is in
+    contact both with the model's surface and with x_oc's (the model's force differenced from
+    x_oc, as in (20), is positive: a commanded contact force puts x_oc on the real surface, so
+    a model that believes the surface higher than it is does not push the ball down early). The motion controllers feed it forward over half a tick
     (:class:`~drake_coop.systems.motion_controller.MotionController`'s ``wrench_rate``).
     ``inertia``, ``damping``, ``stiffness`` are the paper's D_o, B_o − ΣB_env, S_o − ΣS_env
     (6 x 6); the stage adds ΣB_env and ΣS_env of ``environment`` itself.
@@ -197,7 +199,7 @@ class ExternalImpedance(ImpedanceStage):
         self.DeclareVectorOutputPort(
             "object_wrench_rate", BasicVector(SPATIAL_SIZE), self._calc_object_wrench_rate,
             prerequisites_of_calc={self._follower_output.cache_entry().ticket(),
-                                   self.xd_ticket()})
+                                   self._commanded.ticket(), self.xd_ticket()})
 
     def impedance(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(D_o, B_o − ΣB_env, S_o − ΣS_env) in ``context``: the paper's design matrices, as the
@@ -232,7 +234,8 @@ class ExternalImpedance(ImpedanceStage):
         stiffness = (model.stiffness if self.correction is None
                      else context.get_discrete_state(self._estimate).get_value()[0])
         _object_wrench_rate(model.normal, model.touch_position, stiffness, model.damping,
-                            self._follower_output.Eval(context), output.get_mutable_value())
+                            self._follower_output.Eval(context), self._commanded.Eval(context),
+                            output.get_mutable_value())
 
     def _update_estimate(self, context, discrete_state) -> None:
         """One step of Ŝ's filter (:class:`ContactForceCorrection`)."""
@@ -283,18 +286,26 @@ def _model_wrench_difference(normal, stiffness, damping, leader, follower, wrenc
 
 
 @kernel
-def _object_wrench_rate(normal, touch_position, stiffness, damping, motion, rate):
-    """rate = ḣ_o = −ḟ n, f = S δ + B δ̇ the one-sided model force at ``motion`` (24: x_od with
-    its acceleration), δ = n·(x_touch − p): zero out of contact (δ ≤ 0 or f ≤ 0)."""
+def _object_wrench_rate(normal, touch_position, stiffness, damping, motion, commanded, rate):
+    """rate = ḣ_o = −ḟ n, f = S δ + B δ̇ the model force at ``motion`` (24: x_od with its
+    acceleration), δ = n·(x_touch − p); zero unless f > 0 both with the model's surface and
+    with ``commanded``'s (x_oc's) position and velocity in place of x_touch's (see
+    :class:`ExternalImpedance`)."""
     depth = 0.0
-    speed = 0.0         # δ̇ = −n·v
-    acceleration = 0.0  # δ̈ = −n·a
+    commanded_depth = 0.0
+    speed = 0.0             # δ̇ = −n·v
+    commanded_speed = 0.0
+    acceleration = 0.0      # δ̈ = −n·a
     for i in range(3):
         depth += normal[i] * (touch_position[i] - motion[MOTION_P + i])
+        commanded_depth += normal[i] * (commanded[MOTION_P + i] - motion[MOTION_P + i])
         speed -= normal[i] * motion[MOTION_V + i]
+        commanded_speed += normal[i] * (commanded[MOTION_V + i] - motion[MOTION_V + i])
         acceleration -= normal[i] * motion[MOTION_A + i]
     rate[:] = 0.0
-    if depth > 0.0 and stiffness * depth + damping * speed > 0.0:
+    if (depth > 0.0 and stiffness * depth + damping * speed > 0.0
+            and commanded_depth > 0.0
+            and stiffness * commanded_depth + damping * commanded_speed > 0.0):
         force_rate = stiffness * speed + damping * acceleration
         for i in range(3):
             rate[LIN + i] = -force_rate * normal[i]
