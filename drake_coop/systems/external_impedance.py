@@ -159,7 +159,8 @@ class ExternalImpedance(ImpedanceStage):
     −S_env n·v_od − B_env n·a_od (the object's inertia left out); zero unless x_od is in
     contact both with the model's surface and with x_oc's (the model's force differenced from
     x_oc, as in (20), is positive: a commanded contact force puts x_oc on the real surface, so
-    a model that believes the surface higher than it is does not push the ball down early). The motion controllers feed it forward over half a tick
+    a model that believes the surface higher than it is does not push the ball down early).
+    The motion controllers feed it forward over half a tick
     (:class:`~drake_coop.systems.motion_controller.MotionController`'s ``wrench_rate``).
     ``inertia``, ``damping``, ``stiffness`` are the paper's D_o, B_o − ΣB_env, S_o − ΣS_env
     (6 x 6); the stage adds ΣB_env and ΣS_env of ``environment`` itself.
