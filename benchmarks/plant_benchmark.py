@@ -89,7 +89,10 @@ def stage_tick_times(repeats: int = 2000) -> dict[str, float]:
         "CommandedTask": (built.task, outputs("commanded_motion", "desired_internal_wrenches",
                                               "commanded_contact_wrench"), True),
         "ExternalImpedance": (stages_of["external_impedance"],
-                              with_update("desired_motion", "force_commanded_motion"), False),
+                              with_update("desired_motion", "force_commanded_motion",
+                                          *(("object_wrench_rate",)
+                                            if "wrench_rate_shares" in stages_of else ())),
+                              False),
         "ObjectToEndEffectors": (kinematics, outputs("desired_motions"), False),
         "SqueezeDeflection": (stages_of["squeeze_deflection"], outputs("deflected_motions"),
                               False),
@@ -106,6 +109,9 @@ def stage_tick_times(repeats: int = 2000) -> dict[str, float]:
                                           outputs(*(f"{arm.name}_measured_wrench"
                                                     for arm in built.cell.arms)), False),
     }
+    if "wrench_rate_shares" in stages_of:  # the half-tick feed-forward (wrench_rate_feedforward)
+        stages["WrenchRateShares"] = (stages_of["wrench_rate_shares"],
+                                      outputs("arm_wrench_rates"), False)
     times = {}
     for stage, (system, work, time_driven) in stages.items():
         context = _standalone_context(system, root)

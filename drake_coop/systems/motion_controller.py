@@ -173,16 +173,11 @@ class MotionController(LeafSystem):
         reference = self._reference.Eval(context)
         wrench = self._wrench.Eval(context)
         if self._lead is not None:
-            np.add(wrench, self._lead * self._wrench_rate.Eval(context), out=self._led_wrench)
-            wrench = self._led_wrench
-            desired = self._desired.Eval(context)[MOTION_A:MOTION_A + SPATIAL_SIZE]
-            previous = discrete_state.get_mutable_vector(self._previous_group)
-            self._led_reference[:] = reference
-            if np.isfinite(previous.get_value()).all():
-                self._led_reference[MOTION_A:MOTION_A + SPATIAL_SIZE] += (
-                    self._lead / self._period * (desired - previous.get_value()))
-            previous.set_value(desired)
-            reference = self._led_reference
+            _lead_into(wrench, self._wrench_rate.Eval(context), self._desired.Eval(context),
+                       reference, self._lead, self._lead / self._period,
+                       discrete_state.get_mutable_vector(self._previous_group)
+                       .get_mutable_value(), self._led_wrench, self._led_reference)
+            wrench, reference = self._led_wrench, self._led_reference
         arm = self._arm
         n = self._n
         J = self._solve(context, x, reference)
@@ -211,6 +206,26 @@ class MotionController(LeafSystem):
             since = -1.0
         discrete_state.get_mutable_vector(self._torque_group).set_value(torque)
         discrete_state.get_mutable_vector(self._saturation_group).SetAtIndex(0, since)
+
+
+@kernel
+def _lead_into(wrench, rate, desired, reference, lead, gain, previous, led_wrench,
+               led_reference):
+    """The half-tick lead of :class:`MotionController`: ``led_wrench`` = h_i + lead ḣ_i,
+    ``led_reference`` = x_ir with its acceleration advanced by gain (a_id − ``previous``) (not
+    before the first update, while ``previous`` is NaN); then ``previous`` = a_id, x_id's
+    acceleration (``desired``, 24)."""
+    for i in range(SPATIAL_SIZE):
+        led_wrench[i] = wrench[i] + lead * rate[i]
+    led_reference[:] = reference
+    known = True
+    for i in range(SPATIAL_SIZE):
+        known = known and np.isfinite(previous[i])
+    for i in range(SPATIAL_SIZE):
+        if known:
+            led_reference[MOTION_A + i] = (reference[MOTION_A + i]
+                                           + gain * (desired[MOTION_A + i] - previous[i]))
+        previous[i] = desired[MOTION_A + i]
 
 
 #: :func:`task_space_acceleration`'s status beyond the law's (:mod:`drake_coop.impedance`).
