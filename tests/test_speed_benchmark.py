@@ -17,7 +17,7 @@ HOLDS = ("cxx_inverse_dynamics_hold", "python_gravity_compensation_hold", "plant
 STAGES = ("CommandedTask", "ExternalImpedance", "ObjectToEndEffectors", "SqueezeDeflection",
           "GraspComplianceCompensation (x_ir; x_id for the logs)",
           "InternalWrenchEstimator", "InternalImpedance (per arm)", "MotionController (per arm)",
-          "ForceTorqueSensors (all arms)")
+          "ForceTorqueSensors (all arms)", "WrenchRateShares")
 PHASES = ("prepare_run", "prepare_run/build_diagram", "prepare_run/build_diagram/add_cell (plant)",
           "prepare_run/build_diagram/feasibility IK (task path)",
           "prepare_run/integrator step derivation", "prepare_run/initial rho check",
