@@ -310,16 +310,40 @@ def spectral_radius(multipliers: np.ndarray) -> float:
     return float(np.abs(dynamic).max()) if dynamic.size else 0.0
 
 
-def initial_spectral_radius(diagram: Diagram, period: float,
-                            simulator_config: SimulatorConfig,
-                            context: Context | None = None) -> float:
-    """The spectral radius of the closed loop at the diagram's initial state (at rest, t = 0), or
-    at ``context`` (a state at rest, before the initialization events, which this runs)."""
+def simulator_from(diagram: Diagram, simulator_config: SimulatorConfig,
+                   context: Context | None = None) -> Simulator:
+    """A Simulator of ``diagram`` with ``simulator_config`` applied, from a clone of ``context``
+    (default: the diagram's default context) at that context's time, not initialized.
+    (ApplySimulatorConfig alone puts the context at the config's ``start_time``, 0; a held
+    context's time sets what its task commands, the squeeze and the contact force on their
+    profiles.)"""
     simulator = Simulator(diagram) if context is None else Simulator(diagram, context.Clone())
     ApplySimulatorConfig(simulator_config, simulator)
+    if context is not None:
+        simulator.get_mutable_context().SetTime(context.get_time())
+    return simulator
+
+
+def initial_spectral_radius(diagram: Diagram, period: float,
+                            simulator_config: SimulatorConfig,
+                            context: Context | None = None, warm_up: int = 0) -> float:
+    """The spectral radius of the closed loop at the diagram's initial state (at rest, t = 0), or
+    at ``context`` (a state at rest, before the initialization events, which this runs), after
+    ``warm_up`` periods simulated from there: systems whose state is a memory of the loop's own
+    signals (a drive's delay line, empty at the start, :class:`TorqueDelay`) must be filled
+    for their dynamics to be in the period's map."""
+    return spectral_radius(initial_multipliers(diagram, period, simulator_config, context,
+                                               warm_up))
+
+
+def initial_multipliers(diagram: Diagram, period: float, simulator_config: SimulatorConfig,
+                        context: Context | None = None, warm_up: int = 0) -> np.ndarray:
+    """The multipliers :func:`initial_spectral_radius` takes the radius of."""
+    simulator = simulator_from(diagram, simulator_config, context)
     simulator.Initialize()
-    return spectral_radius(
-        closed_loop_multipliers(diagram, simulator.get_context(), period, simulator_config))
+    if warm_up:
+        simulator.AdvanceTo(simulator.get_context().get_time() + warm_up * period)
+    return closed_loop_multipliers(diagram, simulator.get_context(), period, simulator_config)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -31,7 +31,7 @@ spatial velocity and acceleration of frame B in W, expressed in W.
 import numpy as np
 
 from drake_coop.jit import kernel
-from drake_coop.so3 import cross3, skew
+from drake_coop.so3 import cross3, rotate_by_motion, skew
 from drake_coop.spatial import ANG, ANGULAR, LIN, LINEAR, SPATIAL_SIZE
 
 
@@ -151,6 +151,59 @@ def split_wrenches_into(wrenches, sticks, motion_inducing, internal, net):
             motion_inducing[base + ANG + k] = moment[k]
             internal[base + LIN + k] = wrenches[base + LIN + k] - force
             internal[base + ANG + k] = wrenches[base + ANG + k] - moment[k]
+
+
+def distribute_object_wrench(object_motion, object_wrench, internal_wrenches,
+                             grasp_points) -> np.ndarray:
+    """h_d = (J_oᵀ)⁺ h_o + (I − (J_oᵀ)⁺ J_oᵀ) h_Id (6n): the object wrench ``object_wrench`` h_o
+    (6, at the object's origin, world) shared among the hands by the Moore–Penrose inverse of
+    :func:`split_wrenches`, plus the internal part of ``internal_wrenches`` h_Id (6n); J_o with
+    the sticks −R_o p_OE_i of the object motion's (24) rotation and the (n, 3) ``grasp_points``
+    p_OE_i (the grasp points in the object frame)."""
+    points = np.ascontiguousarray(grasp_points, dtype=np.float64).reshape(-1, 3)
+    out = np.empty(SPATIAL_SIZE * len(points))
+    distribute_object_wrench_into(_contiguous(object_motion), _contiguous(object_wrench),
+                                  _contiguous(internal_wrenches), points, out,
+                                  np.empty((3, SPATIAL_SIZE * len(points))))
+    return out
+
+
+@kernel
+def object_wrench_shares_into(motion, object_wrench, grasp_points, sticks, out, scratch):
+    """(J_oᵀ)⁺ h_o into ``out`` (6n), the sticks p_i = −R_o p_OE_i into ``sticks`` (n, 3);
+    ``scratch`` is (2, 6n).
+
+    The motion-inducing part of a stacked wrench whose net wrench is h_o (h_o at the first
+    hand, [f_o; μ_o + p_1 × f_o]) is (J_oᵀ)⁺ J_oᵀ of it, (J_oᵀ)⁺ h_o
+    (:func:`split_wrenches_into`)."""
+    for i in range(grasp_points.shape[0]):
+        point = rotate_by_motion(motion, grasp_points[i])
+        for k in range(3):
+            sticks[i, k] = -point[k]
+    carrier = scratch[0]
+    carrier[:] = 0.0
+    moment = cross3(sticks[0], object_wrench[LINEAR])
+    for k in range(3):
+        carrier[LIN + k] = object_wrench[LIN + k]
+        carrier[ANG + k] = object_wrench[ANG + k] + moment[k]
+    split_wrenches_into(carrier, sticks, out, scratch[1], np.empty(SPATIAL_SIZE))
+
+
+@kernel
+def distribute_object_wrench_into(motion, object_wrench, internal, grasp_points, out, scratch):
+    """:func:`distribute_object_wrench`'s kernel, into ``out`` (6n); ``scratch`` is (3, 6n)."""
+    sticks = np.empty((grasp_points.shape[0], 3))
+    motion_inducing = scratch[2]
+    object_wrench_shares_into(motion, object_wrench, grasp_points, sticks, motion_inducing,
+                              scratch[:2])
+    internal_part = scratch[1]
+    split_wrenches_into(internal, sticks, out, internal_part, np.empty(SPATIAL_SIZE))
+    for j in range(out.shape[0]):
+        out[j] = motion_inducing[j] + internal_part[j]
+
+
+def _contiguous(x) -> np.ndarray:
+    return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
 
 
 @kernel

@@ -21,6 +21,7 @@ import time
 import numpy as np
 from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_dump, yaml_load_data
+from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
 from drake_coop.analysis import (
@@ -29,14 +30,16 @@ from drake_coop.analysis import (
     initial_spectral_radius,
     spectral_radius,
 )
+from drake_coop.config import grasp_frame_pose
 from drake_coop.config_file import show
+from drake_coop.cooperative_kinematics import distribute_object_wrench
 from drake_coop.diagrams.controllers import controller_name, default_config
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram, derived_signals
 from drake_coop.errors import ConfigError
 from drake_coop.integration import resolve_simulator_config
 from drake_coop.results import RunResult, missed_commands, summarize
 from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
-from drake_coop.signals import motion_pose
+from drake_coop.signals import motion_pose, pack_motion
 
 #: Simulated time per Simulator.AdvanceTo call (s), the progress granularity.
 PROGRESS_CHUNK = 0.01
@@ -237,13 +240,21 @@ def check_closed_loop_stable(built: ScenarioDiagram, period: float,
     lightly damped stiff grasp makes the sampled wrench feed-forward of eq. (6) unstable
     (ρ = 1.06 at 1e6 N/m, ζ = 0.05, 1 kHz), which a run would only show as a torque blow-up.
     """
-    radius = initial_spectral_radius(built.diagram, period, simulator_config)
+    radius = initial_spectral_radius(built.diagram, period, simulator_config,
+                                     warm_up=warm_up_ticks(built.scenario))
     if not _acceptable(radius, built):
         raise UnstableLoop(
             f"the sampled closed loop of {controller_name(built.scenario.controller)} is "
             f"unstable at the initial hold: one-tick spectral radius {radius:.4f}, must be "
             f"{_bound(built)}", "initial hold", radius)
     return radius
+
+
+def warm_up_ticks(scenario: Scenario) -> int:
+    """Control periods a ρ check simulates before it linearizes: the drives' delay
+    (``faults.actuation.delay_ticks``), so that their delay lines hold the loop's own torques
+    (:func:`~drake_coop.analysis.initial_spectral_radius`); 0 without one."""
+    return int(scenario.faults.actuation.delay_ticks)
 
 
 def path_check_times(scenario: Scenario, samples: int | None = None) -> np.ndarray:
@@ -295,17 +306,32 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     instead, with its ``tuning``.
     """
     X_WO = end_of_motion_pose(built)
-    radius = held_radius(built, X_WO, built.scenario.task.motion_end)
+    scenario = built.scenario
+    time, contact = end_of_motion_hold(scenario)
+    radius = held_radius(built, X_WO, time, contact=contact)
     if not _acceptable(radius, built):
-        scenario = built.scenario
         env = scenario.plant.environment
         on_surface = X_WO.translation()[2] - scenario.plant.ball.radius <= env.height + 1e-6
+        where = (f", the ball pressed into the surface by the commanded contact force, as at "
+                 f"t = {time:g} s" if contact else
+                 ", the ball on the surface" if on_surface else "")
         raise UnstableLoop(
             f"the sampled closed loop of {controller_name(scenario.controller)} is unstable at "
-            f"the end of the commanded motion (t = {scenario.task.motion_end:g} s"
-            f"{', the ball on the surface' if on_surface else ''}): one-tick spectral radius "
-            f"{radius:.4f}, must be {_bound(built)}", "end of motion", radius)
+            f"the end of the commanded motion (t = {scenario.task.motion_end:g} s{where}): "
+            f"one-tick spectral radius {radius:.4f}, must be {_bound(built)}", "end of motion",
+            radius)
     return radius
+
+
+def end_of_motion_hold(scenario: Scenario) -> tuple[float, bool]:
+    """(time, contact) of the hold at the end of the commanded motion: a task that commands a
+    contact force is held in contact, pressing it (``contact``), at the time its ramp ends
+    (``task.contact_end``, or the run's end if that comes first); any other at
+    ``task.motion_end``."""
+    task = scenario.task
+    if task.contact_force > 0:
+        return max(task.motion_end, min(task.contact_end, scenario.simulation.duration)), True
+    return task.motion_end, False
 
 
 def closed_loop_poles(scenario: Scenario, time: float = 0.0) -> np.ndarray:
@@ -324,7 +350,7 @@ def closed_loop_poles(scenario: Scenario, time: float = 0.0) -> np.ndarray:
                                                     period, config), period)
 
 
-def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0) -> float:
+def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0, contact: bool = False) -> float:
     """ρ of one tick of ``built`` at rest holding the ball at X_WO at ``time``, its gains and
     tuning as they are: a context of the run's own diagram at that time (a control tick) re-posed
     there — the task a hold with the squeeze it commands at ``time``
@@ -337,22 +363,60 @@ def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0) -> float:
     commanded h_Iid does not, a negative rotational stiffness that grows with the squeeze
     (README, "Stability"), and a hold with unloaded sensors cannot show it. The held state is
     the hold's equilibrium to within the sensors' linearized springs and the ball's µm-scale
-    sag (not the contact force's: the task's contact force is left out of the hold)."""
+    sag. With ``contact`` the hold also presses the task's contact force commanded at ``time``
+    (X_WO on the surface): the ball rests where the plant's surface gives that force, and each
+    hand's share of the push is in its sensor too (:func:`pressed_rest`); the ball is then in
+    contact, where the bare touch at the end of the motion puts it at the kink of the contact
+    law."""
     period = built.controller.period
     if built.controller.rest_at is None:
         return rebuilt_end_of_motion_radius(built, X_WO, period)
+    held = held_context(built, X_WO, time, contact)
+    return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
+        built.diagram, period, built.scenario.simulation.simulator, context=held), held,
+        warm_up=warm_up_ticks(built.scenario))
+
+
+def held_context(built: ScenarioDiagram, X_WO, time: float = 0.0, contact: bool = False):
+    """The context :func:`held_radius` linearizes (for a controller with a ``rest_at``): a new
+    context of ``built``'s diagram at the control tick nearest ``time``, before its
+    initialization events."""
+    period = built.controller.period
     held = built.diagram.CreateDefaultContext()
     held.SetTime(period * round(time / period))
     task = built.task.GetMyMutableContextFromRoot(held)
     squeezes = built.controller.squeezes
-    built.task.hold_at(task, X_WO, squeeze=squeezes)
-    squeeze = (np.reshape(built.task.GetOutputPort("desired_internal_wrenches").Eval(task),
-                          (-1, 6)) if squeezes else None)
-    rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO,
-                              squeeze)
+    built.task.hold_at(task, X_WO, squeeze=squeezes, contact=contact)
+    loads = (np.reshape(built.task.GetOutputPort("desired_internal_wrenches").Eval(task),
+                        (-1, 6)) if squeezes else None)
+    if contact:
+        X_WO, loads = pressed_rest(
+            built, X_WO, built.task.GetOutputPort("commanded_contact_wrench").Eval(task), loads)
+    rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO, loads)
     built.controller.rest_at(held, X_WO, rest.arm_positions)
-    return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-        built.diagram, period, built.scenario.simulation.simulator, context=held), held)
+    return held
+
+
+def pressed_rest(built: ScenarioDiagram, X_WO, pushed, squeeze=None):
+    """(X_WO', h) of the ball at rest at X_WO on the surface pressing the commanded contact
+    wrench ``pushed`` (h_ext,c, 6: what the object exerts on the environment, world): X_WO moved
+    f / k_env along −n, where the plant's surface gives the force f = −n·f_ext,c, and the
+    hands' wrenches, each its share of h_ext,c ((J_oᵀ)⁺ h_ext,c, section II-C's split) plus the
+    internal part of ``squeeze`` (n x 6, or none), n x 6 (their weight-bearing part is the
+    cell's own, :meth:`Cell.rest_at`)."""
+    config = built.scenario.plant
+    normal = built.cell.surface_normal
+    force = -float(normal @ np.asarray(pushed)[:3])
+    pressed = RigidTransform(X_WO.rotation(), X_WO.translation()
+                             - (force / config.environment.stiffness) * normal)
+    arms = config.arms  # the true grasp points: this is the plant's state
+    internal = (np.zeros(6 * len(arms)) if squeeze is None
+                else np.asarray(squeeze, dtype=float).reshape(-1))
+    at_rest = np.zeros(6)
+    wrenches = distribute_object_wrench(
+        pack_motion(pressed.translation(), pressed.rotation().matrix(), at_rest, at_rest),
+        pushed, internal, [grasp_frame_pose(arm).translation() for arm in arms])
+    return pressed, wrenches.reshape(-1, 6)
 
 
 def end_of_motion_pose(built: ScenarioDiagram):
@@ -424,7 +488,8 @@ def _radius_at(scenario: Scenario, unstable: UnstableLoop) -> float:
     period = built.controller.period
     if unstable.instant == "initial hold":
         return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-            built.diagram, period, scenario.simulation.simulator))
+            built.diagram, period, scenario.simulation.simulator),
+            warm_up=warm_up_ticks(scenario))
     if unstable.instant == "path":
         return held_radius(built, commanded_pose(built, unstable.time), unstable.time)
     try:
@@ -491,7 +556,7 @@ def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float,
     if hold.controller.rest_at is not None:
         return held_radius(hold, X_WO, built.scenario.task.motion_end)
     return initial_spectral_radius(hold.diagram, period, resolve_simulator_config(
-        hold.diagram, period, held.simulation.simulator))
+        hold.diagram, period, held.simulation.simulator), warm_up=warm_up_ticks(held))
 
 
 #: Spectral radii this close to 1 are called marginal, neither stable nor unstable.

@@ -89,3 +89,35 @@ def test_loaded_sensors_give_no_false_marginal_radius():
     X_WO = built.scenario.plant.ball.initial_pose.GetDeterministicValue()
     radius = held_radius(built, X_WO, built.scenario.task.squeeze_end + 0.1)
     assert radius == pytest.approx(np.exp(-5.577e-3), abs=2e-5)
+
+
+def test_a_held_context_keeps_its_time_and_the_pressed_hold_is_a_rest():
+    """The hold at the end of the paper's motion presses the commanded 5 N: the held context is
+    at t = 0.7 s (the contact ramp's end; ApplySimulatorConfig alone would put it at 0, where
+    the task commands no contact force and no squeeze), and from it the cell stays at rest:
+    over 0.1 s the ball moves by less than 5 µm (measured 1.5 µm) and the contact force stays
+    within 1 % of 5 N (measured 5.005–5.020 N, the ball's µm-scale sag under its weight)."""
+    from drake_coop.integration import resolve_simulator_config
+    from drake_coop.run import end_of_motion_hold, end_of_motion_pose, held_context
+
+    scenario = Scenario()
+    built = build_diagram(scenario)
+    time, contact = end_of_motion_hold(scenario)
+    assert (time, contact) == (pytest.approx(0.7), True)
+    held = held_context(built, end_of_motion_pose(built), time, contact)
+    period = built.controller.period
+    simulator = analysis.simulator_from(built.diagram, resolve_simulator_config(
+        built.diagram, period, scenario.simulation.simulator, context=held), held)
+    simulator.Initialize()
+    context = simulator.get_context()
+    assert context.get_time() == pytest.approx(0.7)
+    plant, ball = built.cell.plant, built.cell.ball
+    port = built.cell.ball_contact_wrench_output_port()
+    heights, forces, start = [], [], context.get_time()
+    for k in range(101):
+        simulator.AdvanceTo(start + k * period)
+        heights.append(plant.EvalBodyPoseInWorld(plant.GetMyContextFromRoot(context),
+                                                 ball).translation()[2])
+        forces.append(port.Eval(port.get_system().GetMyContextFromRoot(context))[5])
+    assert np.ptp(heights) < 5e-6
+    np.testing.assert_allclose(forces, 5.0, rtol=0.01)

@@ -250,9 +250,12 @@ def _three_arms_on_stiff_sensors():
 
 def test_a_loop_unstable_at_the_end_of_the_motion_is_refused_before_the_run():
     """Three arms on 1e6 N/m sensors: stable at the start (ρ = 0.991), but with the impedance
-    tuned there, held at the turned end pose ρ = 1.13 (re-tuned there it would be 0.991)."""
+    tuned there, held at the turned end pose pressing the commanded 5 N, ρ = 1.1307 (re-tuned
+    there it would be 0.9935)."""
     with pytest.raises(ConfigError, match=r"HeckCascade is unstable at the end of the commanded "
-                                          r"motion \(t = 0\.5 s, the ball on the surface\): "
+                                          r"motion \(t = 0\.5 s, the ball pressed into the "
+                                          r"surface by the commanded contact force, as at "
+                                          r"t = 0\.7 s\): "
                                           r"one-tick spectral radius 1\.1\d+, must be < 1; "
                                           r"cause: plant\.grasp\..*the internal impedance tuned "
                                           r"at the start \(eq\. \(22\)\) no longer fits the arms "

@@ -33,11 +33,11 @@ FOUR_RUNS = SHORT + """axes:
   values: [HeckCascade, HybridForcePosition]
 """
 #: One run goes well, one fails (100 N of sensor noise, a disturbance outside the checked loop:
-#: the torque watchdog), two are refused before they run (a 1e7 N/m grasp: the sampled loop is
-#: unstable at 1 kHz).
+#: the torque watchdog), two are refused before they run (a grasp of 1e5 N m/rad: the sampled
+#: loop is unstable at 1 kHz, ρ = 1.0288 at the start).
 MIXED_RUNS = SHORT + """axes:
-- key: plant.grasp.translational_stiffness
-  values: [2.5e5, 1.0e7]
+- key: plant.grasp.rotational_stiffness
+  values: [2.5e3, 1.0e5]
 - key: faults.sensors.noise_force_N
   values: [0, 100]
 """
@@ -362,7 +362,7 @@ def test_an_interrupted_sweep_resumes_and_failures_are_rows(tmp_path, capsys):
     first = _rows(out)
     assert len(first) == 2
     with open(out / "runs.csv", "a") as runs:
-        runs.write("7,0123456789abcdef,2.5e5,10,met")  # a row cut short
+        runs.write("7,0123456789abcdef,2.5e3,10,met")  # a row cut short
     folders = {run_id: (out / "runs" / run_id / "manifest.json").stat().st_mtime_ns
                for run_id in first["run_id"]}
     assert main(["sweep", str(path), "--out", str(out), "--workers", "2", "--no-progress",

@@ -44,7 +44,7 @@ def test_the_shares_add_up_to_the_object_wrench_rate():
     turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     motion = pack_motion([0.2, 0.5, 0.6], turn, np.zeros(6), np.zeros(6))
     rate = np.array([0.3, -0.2, 12.0, 0.01, 0.02, -0.03])
-    system = WrenchRateShares(sticks_O)
+    system = WrenchRateShares(-sticks_O)  # grasp points p_OE_i = −(stick in the object frame)
     context = system.CreateDefaultContext()
     system.GetInputPort("object_motion").FixValue(context, motion)
     system.GetInputPort("object_wrench_rate").FixValue(context, rate)

@@ -98,16 +98,19 @@ class CommandedTask(LeafSystem):
             "commanded_contact_wrench", BasicVector(SPATIAL_SIZE), self._calc_contact,
             prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()})
 
-    def hold_at(self, context, X_WO: RigidTransform, squeeze: bool = False) -> None:
-        """Make this task, in ``context``, a hold at X_WO: no motion, no contact force, and no
-        squeeze, or with ``squeeze`` the task's own (on its profile, at the context's time);
-        for :func:`drake_coop.run.held_radius`."""
+    def hold_at(self, context, X_WO: RigidTransform, squeeze: bool = False,
+                contact: bool = False) -> None:
+        """Make this task, in ``context``, a hold at X_WO: no motion, and no squeeze and no
+        contact force, or with ``squeeze`` and ``contact`` the task's own (on their profiles, at
+        the context's time); for :func:`drake_coop.run.held_radius`."""
         parameter = context.get_mutable_numeric_parameter(self._task)
         task = np.zeros(TASK_SIZE)
         task[TASK_P0] = X_WO.translation()
         task[TASK_R0] = X_WO.rotation().matrix().reshape(9)
         if squeeze:
             task[TASK_SQUEEZE] = parameter.GetAtIndex(TASK_SQUEEZE)
+        if contact:
+            task[TASK_CONTACT] = parameter.GetAtIndex(TASK_CONTACT)
         parameter.SetFromVector(task)
 
     def _task_vector(self, context) -> np.ndarray:

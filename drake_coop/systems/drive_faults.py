@@ -42,7 +42,7 @@ class TorqueDelay(LeafSystem):
 
     def _output(self, context, output) -> None:
         buffer = context.get_discrete_state(self._buffer).value()
-        if buffer[-1] == 0.0:
+        if buffer[-1] < 0.5:  # not filled yet (a flag: not a slope for a linearization)
             output.SetFromVector(self._command.Eval(context))
         else:
             output.SetFromVector(buffer[:self._size])
@@ -53,7 +53,7 @@ class TorqueDelay(LeafSystem):
         buffer = discrete_state.get_mutable_vector(self._buffer).get_mutable_value()
         command = self._command.Eval(context)  # the command of the period that just ended
         size = self._size
-        if buffer[-1] == 0.0:
+        if buffer[-1] < 0.5:
             buffer[:-1] = np.tile(command, self._ticks)
             buffer[-1] = 1.0
         else:

@@ -92,7 +92,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.cooperative_kinematics import split_wrenches_into
+from drake_coop.cooperative_kinematics import distribute_object_wrench_into
 from drake_coop.impedance import (
     ERROR,
     ERROR_RATE,
@@ -116,7 +116,7 @@ from drake_coop.signals import (
     MOTION_W,
     ROTATION,
 )
-from drake_coop.so3 import cross3, rotate, rotate_by_motion
+from drake_coop.so3 import cross3, rotate
 from drake_coop.spatial import (
     ANG,
     BALL_P,
@@ -125,7 +125,6 @@ from drake_coop.spatial import (
     BALL_V,
     BALL_W,
     LIN,
-    LINEAR,
     SPATIAL_SIZE,
     paper_from_drake,
 )
@@ -266,19 +265,6 @@ def object_wrench(object_motion, contact_wrench, mass: float, inertia, gravity) 
     return out
 
 
-def distribute_object_wrench(object_motion, object_wrench, internal_wrenches,
-                             grasp_points) -> np.ndarray:
-    """h_d of (e) (6n): ``object_wrench`` h_o* shared by (J_oᵀ)⁺ plus the internal part of
-    ``internal_wrenches`` h_Id (6n), J_o with the sticks −R_o p_OE_i of the object motion's
-    rotation and the (n, 3) ``grasp_points`` p_OE_i."""
-    points = _matrix(grasp_points).reshape(-1, 3)
-    out = np.empty(SPATIAL_SIZE * len(points))
-    distribute_object_wrench_into(_vector(object_motion), _vector(object_wrench),
-                                  _vector(internal_wrenches), points, out,
-                                  np.empty((3, SPATIAL_SIZE * len(points))))
-    return out
-
-
 def _vector(x) -> np.ndarray:
     return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
 
@@ -379,34 +365,3 @@ def object_wrench_into(motion, contact, mass, inertia, gravity, out):
     for i in range(3):
         out[LIN + i] = mass * (motion[MOTION_A + i] - gravity[i]) - minus_h_e[LIN + i]
         out[ANG + i] = angular[i] + gyroscopic[i] - minus_h_e[ANG + i]
-
-
-@kernel
-def distribute_object_wrench_into(motion, object_wrench, internal, grasp_points, out, scratch):
-    """(e): h_d = (J_oᵀ)⁺ h_o* + (I − (J_oᵀ)⁺ J_oᵀ) h_Id into ``out`` (6n).
-
-    The sticks are p_i = −R_o p_OE_i (R_o of ``motion``). Both parts come from
-    :func:`~drake_coop.cooperative_kinematics.split_wrenches_into`: the internal part of h_Id,
-    and the motion-inducing part of a stacked wrench whose net wrench is h_o* (h_o* at the first
-    hand, [f_o; μ_o + p_1 × f_o]; its motion-inducing part is (J_oᵀ)⁺ J_oᵀ of it, (J_oᵀ)⁺ h_o*).
-    ``scratch`` is (3, 6n).
-    """
-    count = grasp_points.shape[0]
-    sticks = np.empty((count, 3))
-    for i in range(count):
-        point = rotate_by_motion(motion, grasp_points[i])
-        for k in range(3):
-            sticks[i, k] = -point[k]
-    carrier = scratch[0]
-    carrier[:] = 0.0
-    moment = cross3(sticks[0], object_wrench[LINEAR])
-    for k in range(3):
-        carrier[LIN + k] = object_wrench[LIN + k]
-        carrier[ANG + k] = object_wrench[ANG + k] + moment[k]
-    net = np.empty(SPATIAL_SIZE)
-    motion_inducing = scratch[1]
-    internal_part = scratch[2]
-    split_wrenches_into(carrier, sticks, motion_inducing, out, net)  # out: scratch here
-    split_wrenches_into(internal, sticks, out, internal_part, net)
-    for j in range(SPATIAL_SIZE * count):
-        out[j] = motion_inducing[j] + internal_part[j]

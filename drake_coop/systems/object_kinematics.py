@@ -34,7 +34,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from drake_coop.cooperative_kinematics import split_wrenches_into
+from drake_coop.cooperative_kinematics import object_wrench_shares_into
 from drake_coop.impedance import rotation_from_rotation_vector_into, turn_rotation
 from drake_coop.jit import kernel
 from drake_coop.signals import (
@@ -267,7 +267,8 @@ def _deflect(motions, wrenches, compliance, out):
 
 class WrenchRateShares(LeafSystem):
     """Every arm's share of the object's wrench rate ḣ_o: the motion-inducing split of
-    section II-C, h_M = J_o (J_oᵀ J_o)⁻¹ ḣ_o, with the sticks of x_od's pose.
+    section II-C, (J_oᵀ)⁺ ḣ_o, with the sticks of x_od's pose
+    (:func:`~drake_coop.cooperative_kinematics.object_wrench_shares_into`).
 
     .. pydrake_system::
 
@@ -279,43 +280,24 @@ class WrenchRateShares(LeafSystem):
         - arm_wrench_rates
 
     ``object_motion`` x_od (24), ``object_wrench_rate`` ḣ_o (6, world), ``arm_wrench_rates`` the
-    n arms' shares stacked (6n, [ḟ_i; μ̇_i], world). ``sticks_O`` (n x 3): each arm's stick, from
-    its grasp point to the object's origin, in the object frame.
+    n arms' shares stacked (6n, [ḟ_i; μ̇_i], world). ``grasp_points`` (n x 3): each arm's grasp
+    point p_OE_i in the object frame.
     """
 
-    def __init__(self, sticks_O, name: str = "wrench_rate_shares"):
+    def __init__(self, grasp_points, name: str = "wrench_rate_shares"):
         super().__init__()
         self.set_name(name)
-        self._sticks_O = np.array(sticks_O, dtype=float)
-        count = self._sticks_O.shape[0]
+        self._grasp_points = np.array(grasp_points, dtype=float)
+        count = self._grasp_points.shape[0]
         self._object = self.DeclareVectorInputPort("object_motion", MOTION_SIZE)
         self._rate = self.DeclareVectorInputPort("object_wrench_rate", SPATIAL_SIZE)
-        self._work = (np.empty((count, 3)), np.empty(SPATIAL_SIZE * count),
-                      np.empty(SPATIAL_SIZE * count), np.empty(SPATIAL_SIZE * count),
-                      np.empty(SPATIAL_SIZE))
+        self._work = (np.empty((count, 3)), np.empty((2, SPATIAL_SIZE * count)))
         self.DeclareVectorOutputPort(
             "arm_wrench_rates", BasicVector(SPATIAL_SIZE * count), self._calc,
             prerequisites_of_calc={self.all_input_ports_ticket()})
 
     def _calc(self, context, output):
-        sticks, carried, shares, internal, net = self._work
-        _wrench_rate_shares(self._object.Eval(context), self._rate.Eval(context),
-                            self._sticks_O, sticks, carried, shares, internal, net)
-        output.SetFromVector(shares)
-
-
-@kernel
-def _wrench_rate_shares(object_motion, rate, sticks_O, sticks, carried, shares, internal, net):
-    """shares = the motion-inducing split of ``rate`` (ḣ_o) over the sticks R_od p_i^O: arm 0
-    is given all of it, [ḟ; p_0 × ḟ + μ̇] (so that J_oᵀ of it is ḣ_o), and the split of
-    :func:`~drake_coop.cooperative_kinematics.split_wrenches_into` shares it out."""
-    for i in range(sticks_O.shape[0]):
-        r = rotate_by_motion(object_motion, sticks_O[i])
-        for k in range(3):
-            sticks[i, k] = r[k]
-    carried[:] = 0.0
-    moment = cross3(sticks[0], rate[LINEAR])
-    for k in range(3):
-        carried[LIN + k] = rate[LIN + k]
-        carried[ANG + k] = rate[ANG + k] + moment[k]
-    split_wrenches_into(carried, sticks, shares, internal, net)
+        sticks, scratch = self._work
+        object_wrench_shares_into(self._object.Eval(context), self._rate.Eval(context),
+                                  self._grasp_points, sticks, output.get_mutable_value(),
+                                  scratch)

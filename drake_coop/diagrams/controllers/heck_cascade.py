@@ -294,7 +294,7 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
         # The contact force's rate, fed forward over half a tick (MotionController's
         # wrench_rate_lead: the held J_iᵀ h_i of eq. (6) would fall ḣ T / 2 short).
         shares = builder.AddSystem(WrenchRateShares(
-            [-arm.X_OG.translation() for arm in cell.model.arms]))
+            [arm.X_OG.translation() for arm in cell.model.arms]))
         builder.Connect(desired_object_motion, shares.GetInputPort("object_motion"))
         builder.Connect(stages["external_impedance"].GetOutputPort("object_wrench_rate"),
                         shares.GetInputPort("object_wrench_rate"))
