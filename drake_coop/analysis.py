@@ -326,24 +326,26 @@ def simulator_from(diagram: Diagram, simulator_config: SimulatorConfig,
 
 def initial_spectral_radius(diagram: Diagram, period: float,
                             simulator_config: SimulatorConfig,
-                            context: Context | None = None, warm_up: int = 0) -> float:
+                            context: Context | None = None) -> float:
     """The spectral radius of the closed loop at the diagram's initial state (at rest, t = 0), or
-    at ``context`` (a state at rest, before the initialization events, which this runs), after
-    ``warm_up`` periods simulated from there: systems whose state is a memory of the loop's own
-    signals (a drive's delay line, empty at the start, :class:`TorqueDelay`) must be filled
-    for their dynamics to be in the period's map."""
-    return spectral_radius(initial_multipliers(diagram, period, simulator_config, context,
-                                               warm_up))
+    at ``context`` (a state at rest, before the initialization events, which this runs)."""
+    return spectral_radius(initial_multipliers(diagram, period, simulator_config, context))
 
 
 def initial_multipliers(diagram: Diagram, period: float, simulator_config: SimulatorConfig,
-                        context: Context | None = None, warm_up: int = 0) -> np.ndarray:
-    """The multipliers :func:`initial_spectral_radius` takes the radius of."""
+                        context: Context | None = None) -> np.ndarray:
+    """The multipliers :func:`initial_spectral_radius` takes the radius of. After the
+    initialization events every system with a ``prime(context)`` method is primed: a system
+    whose state is a memory of the loop's own signals, empty at the start (a drive's delay
+    line, :class:`~drake_coop.systems.drive_faults.TorqueDelay`), is filled with them, as at
+    rest, so that its dynamics are in the period's map."""
     simulator = simulator_from(diagram, simulator_config, context)
     simulator.Initialize()
-    if warm_up:
-        simulator.AdvanceTo(simulator.get_context().get_time() + warm_up * period)
-    return closed_loop_multipliers(diagram, simulator.get_context(), period, simulator_config)
+    root = simulator.get_mutable_context()
+    for system in diagram.GetSystems():
+        if callable(getattr(system, "prime", None)):
+            system.prime(system.GetMyMutableContextFromRoot(root))
+    return closed_loop_multipliers(diagram, root, period, simulator_config)
 
 
 # ---------------------------------------------------------------------------------------------

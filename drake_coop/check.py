@@ -48,7 +48,6 @@ from drake_coop.run import (
     end_of_motion_hold,
     held_radius,
     path_check_times,
-    warm_up_ticks,
 )
 from drake_coop.scenario import Scenario
 from drake_coop.so3 import skew
@@ -357,17 +356,17 @@ def _sampled_loop(built: ScenarioDiagram, samples: int) -> list[Condition]:
                          note)
 
     start = initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-        built.diagram, period, scenario.simulation.simulator), warm_up=warm_up_ticks(scenario))
+        built.diagram, period, scenario.simulation.simulator))
     rows.append(row("at the start", start, "the run refuses ρ ≥ 1 here"))
     for t in path_check_times(scenario, samples):
         rows.append(row(f"held at t = {t:.3g} s", held_radius(built, commanded_pose(built, t), t),
                         "tuning of the start, the squeeze of t in the sensors"))
     end = scenario.task.motion_end
-    time, contact = end_of_motion_hold(scenario)
+    time, depth = end_of_motion_hold(built)
     rows.append(row(f"held at the end of motion (t = {end:g} s)",
-                    held_radius(built, commanded_pose(built, end), time, contact=contact),
-                    (f"pressing the contact force commanded at {time:g} s; " if contact
-                     else "on the surface; ") + "the run refuses ρ ≥ 1 here"))
+                    held_radius(built, commanded_pose(built, end), time, depth=depth),
+                    (f"pressing the contact force commanded at {time:g} s; "
+                     if depth is not None else "") + "the run refuses ρ ≥ 1 here"))
     return rows
 
 

@@ -240,21 +240,13 @@ def check_closed_loop_stable(built: ScenarioDiagram, period: float,
     lightly damped stiff grasp makes the sampled wrench feed-forward of eq. (6) unstable
     (ρ = 1.06 at 1e6 N/m, ζ = 0.05, 1 kHz), which a run would only show as a torque blow-up.
     """
-    radius = initial_spectral_radius(built.diagram, period, simulator_config,
-                                     warm_up=warm_up_ticks(built.scenario))
+    radius = initial_spectral_radius(built.diagram, period, simulator_config)
     if not _acceptable(radius, built):
         raise UnstableLoop(
             f"the sampled closed loop of {controller_name(built.scenario.controller)} is "
             f"unstable at the initial hold: one-tick spectral radius {radius:.4f}, must be "
             f"{_bound(built)}", "initial hold", radius)
     return radius
-
-
-def warm_up_ticks(scenario: Scenario) -> int:
-    """Control periods a ρ check simulates before it linearizes: the drives' delay
-    (``faults.actuation.delay_ticks``), so that their delay lines hold the loop's own torques
-    (:func:`~drake_coop.analysis.initial_spectral_radius`); 0 without one."""
-    return int(scenario.faults.actuation.delay_ticks)
 
 
 def path_check_times(scenario: Scenario, samples: int | None = None) -> np.ndarray:
@@ -307,13 +299,13 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     """
     X_WO = end_of_motion_pose(built)
     scenario = built.scenario
-    time, contact = end_of_motion_hold(scenario)
-    radius = held_radius(built, X_WO, time, contact=contact)
+    time, depth = end_of_motion_hold(built)
+    radius = held_radius(built, X_WO, time, depth=depth)
     if not _acceptable(radius, built):
         env = scenario.plant.environment
         on_surface = X_WO.translation()[2] - scenario.plant.ball.radius <= env.height + 1e-6
-        where = (f", the ball pressed into the surface by the commanded contact force, as at "
-                 f"t = {time:g} s" if contact else
+        where = (f", the ball pressed into the surface by the contact force commanded at "
+                 f"t = {time:g} s" if depth is not None else
                  ", the ball on the surface" if on_surface else "")
         raise UnstableLoop(
             f"the sampled closed loop of {controller_name(scenario.controller)} is unstable at "
@@ -323,15 +315,26 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     return radius
 
 
-def end_of_motion_hold(scenario: Scenario) -> tuple[float, bool]:
-    """(time, contact) of the hold at the end of the commanded motion: a task that commands a
-    contact force is held in contact, pressing it (``contact``), at the time its ramp ends
-    (``task.contact_end``, or the run's end if that comes first); any other at
-    ``task.motion_end``."""
+def end_of_motion_hold(built: ScenarioDiagram) -> tuple[float, float | None]:
+    """(time, depth) of the hold at the end of the commanded motion. A controller that presses
+    a commanded contact force by design (``ControllerParts.presses``) is held pressing the force
+    the task commands at the end of its ramp (``task.contact_end``, or the run's end if that
+    comes first), the ball ``depth`` = f / k_env into the surface, where the plant's surface
+    gives it (:func:`pressed_rest`; with a wrong environment model that is not where the
+    controller settles, which the run's final hold measures); otherwise (no contact force
+    commanded, or a controller that does not press) at ``task.motion_end`` at a bare touch,
+    ``depth`` None."""
+    scenario, parts = built.scenario, built.controller
     task = scenario.task
-    if task.contact_force > 0:
-        return max(task.motion_end, min(task.contact_end, scenario.simulation.duration)), True
-    return task.motion_end, False
+    if task.contact_force > 0 and parts.presses and parts.rest_at is not None:
+        time = max(task.motion_end, min(task.contact_end, scenario.simulation.duration))
+        context = built.task.CreateDefaultContext()
+        context.SetTime(time)
+        force = -float(built.cell.surface_normal @ built.task.GetOutputPort(
+            "commanded_contact_wrench").Eval(context)[:3])
+        if force > 0:
+            return time, force / scenario.plant.environment.stiffness
+    return task.motion_end, None
 
 
 def closed_loop_poles(scenario: Scenario, time: float = 0.0) -> np.ndarray:
@@ -350,7 +353,8 @@ def closed_loop_poles(scenario: Scenario, time: float = 0.0) -> np.ndarray:
                                                     period, config), period)
 
 
-def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0, contact: bool = False) -> float:
+def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0,
+                depth: float | None = None) -> float:
     """ρ of one tick of ``built`` at rest holding the ball at X_WO at ``time``, its gains and
     tuning as they are: a context of the run's own diagram at that time (a control tick) re-posed
     there — the task a hold with the squeeze it commands at ``time``
@@ -363,21 +367,20 @@ def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0, contact: bool =
     commanded h_Iid does not, a negative rotational stiffness that grows with the squeeze
     (README, "Stability"), and a hold with unloaded sensors cannot show it. The held state is
     the hold's equilibrium to within the sensors' linearized springs and the ball's µm-scale
-    sag. With ``contact`` the hold also presses the task's contact force commanded at ``time``
-    (X_WO on the surface): the ball rests where the plant's surface gives that force, and each
-    hand's share of the push is in its sensor too (:func:`pressed_rest`); the ball is then in
-    contact, where the bare touch at the end of the motion puts it at the kink of the contact
-    law."""
+    sag. With a ``depth`` the hold also presses (X_WO on the surface): the task commands its
+    contact force of ``time``, the ball rests ``depth`` into the surface and each hand's share
+    of the surface's push is in its sensor (:func:`pressed_rest`; :func:`end_of_motion_hold`
+    says where the controller holds it); the ball is then in contact, where a bare touch puts
+    it at the kink of the contact law."""
     period = built.controller.period
     if built.controller.rest_at is None:
         return rebuilt_end_of_motion_radius(built, X_WO, period)
-    held = held_context(built, X_WO, time, contact)
+    held = held_context(built, X_WO, time, depth)
     return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-        built.diagram, period, built.scenario.simulation.simulator, context=held), held,
-        warm_up=warm_up_ticks(built.scenario))
+        built.diagram, period, built.scenario.simulation.simulator, context=held), held)
 
 
-def held_context(built: ScenarioDiagram, X_WO, time: float = 0.0, contact: bool = False):
+def held_context(built: ScenarioDiagram, X_WO, time: float = 0.0, depth: float | None = None):
     """The context :func:`held_radius` linearizes (for a controller with a ``rest_at``): a new
     context of ``built``'s diagram at the control tick nearest ``time``, before its
     initialization events."""
@@ -386,36 +389,35 @@ def held_context(built: ScenarioDiagram, X_WO, time: float = 0.0, contact: bool 
     held.SetTime(period * round(time / period))
     task = built.task.GetMyMutableContextFromRoot(held)
     squeezes = built.controller.squeezes
-    built.task.hold_at(task, X_WO, squeeze=squeezes, contact=contact)
+    built.task.hold_at(task, X_WO, squeeze=squeezes, contact=depth is not None)
     loads = (np.reshape(built.task.GetOutputPort("desired_internal_wrenches").Eval(task),
                         (-1, 6)) if squeezes else None)
-    if contact:
-        X_WO, loads = pressed_rest(
-            built, X_WO, built.task.GetOutputPort("commanded_contact_wrench").Eval(task), loads)
+    if depth is not None:
+        X_WO, loads = pressed_rest(built, X_WO, depth, loads)
     rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO, loads)
     built.controller.rest_at(held, X_WO, rest.arm_positions)
     return held
 
 
-def pressed_rest(built: ScenarioDiagram, X_WO, pushed, squeeze=None):
-    """(X_WO', h) of the ball at rest at X_WO on the surface pressing the commanded contact
-    wrench ``pushed`` (h_ext,c, 6: what the object exerts on the environment, world): X_WO moved
-    f / k_env along −n, where the plant's surface gives the force f = −n·f_ext,c, and the
-    hands' wrenches, each its share of h_ext,c ((J_oᵀ)⁺ h_ext,c, section II-C's split) plus the
-    internal part of ``squeeze`` (n x 6, or none), n x 6 (their weight-bearing part is the
-    cell's own, :meth:`Cell.rest_at`)."""
+def pressed_rest(built: ScenarioDiagram, X_WO, depth: float, squeeze=None):
+    """(X_WO', h) of the ball at rest pressed ``depth`` m into the surface from X_WO (a touch):
+    X_WO moved ``depth`` along −n, and the hands' wrenches (n x 6, world) that hold it there
+    against the push the plant's surface then gives, f = k_env ``depth`` along n: each its
+    share of [−f n; 0] ((J_oᵀ)⁺ of it, section II-C's split, with the true grasp points) plus
+    the internal part of ``squeeze`` (n x 6, or none). Their weight-bearing part is the cell's
+    own (:meth:`Cell.rest_at`)."""
     config = built.scenario.plant
     normal = built.cell.surface_normal
-    force = -float(normal @ np.asarray(pushed)[:3])
-    pressed = RigidTransform(X_WO.rotation(), X_WO.translation()
-                             - (force / config.environment.stiffness) * normal)
+    pressed = RigidTransform(X_WO.rotation(), X_WO.translation() - depth * normal)
+    push = np.zeros(6)
+    push[:3] = -config.environment.stiffness * depth * normal
     arms = config.arms  # the true grasp points: this is the plant's state
     internal = (np.zeros(6 * len(arms)) if squeeze is None
                 else np.asarray(squeeze, dtype=float).reshape(-1))
     at_rest = np.zeros(6)
     wrenches = distribute_object_wrench(
         pack_motion(pressed.translation(), pressed.rotation().matrix(), at_rest, at_rest),
-        pushed, internal, [grasp_frame_pose(arm).translation() for arm in arms])
+        push, internal, [grasp_frame_pose(arm).translation() for arm in arms])
     return pressed, wrenches.reshape(-1, 6)
 
 
@@ -488,8 +490,7 @@ def _radius_at(scenario: Scenario, unstable: UnstableLoop) -> float:
     period = built.controller.period
     if unstable.instant == "initial hold":
         return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-            built.diagram, period, scenario.simulation.simulator),
-            warm_up=warm_up_ticks(scenario))
+            built.diagram, period, scenario.simulation.simulator))
     if unstable.instant == "path":
         return held_radius(built, commanded_pose(built, unstable.time), unstable.time)
     try:
@@ -549,14 +550,15 @@ def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float,
     held.plant.ball.initial_pose = Transform(X_WO)
     held.task.final_position = list(X_WO.translation())
     held.task.rotation_deg = 0.0
-    held.task.contact_force = 0.0
     if built.controller.rest_at is None:
         held.task.squeeze_force = 0.0
+        held.task.contact_force = 0.0
     hold = build_diagram(held, tuning=None if retune else built.controller.tuning)
     if hold.controller.rest_at is not None:
-        return held_radius(hold, X_WO, built.scenario.task.motion_end)
+        time, depth = end_of_motion_hold(hold)
+        return held_radius(hold, X_WO, time, depth=depth)
     return initial_spectral_radius(hold.diagram, period, resolve_simulator_config(
-        hold.diagram, period, held.simulation.simulator), warm_up=warm_up_ticks(held))
+        hold.diagram, period, held.simulation.simulator))
 
 
 #: Spectral radii this close to 1 are called marginal, neither stable nor unstable.

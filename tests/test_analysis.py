@@ -102,9 +102,9 @@ def test_a_held_context_keeps_its_time_and_the_pressed_hold_is_a_rest():
 
     scenario = Scenario()
     built = build_diagram(scenario)
-    time, contact = end_of_motion_hold(scenario)
-    assert (time, contact) == (pytest.approx(0.7), True)
-    held = held_context(built, end_of_motion_pose(built), time, contact)
+    time, depth = end_of_motion_hold(built)
+    assert time == pytest.approx(0.7) and depth == pytest.approx(5.0 / 1e4)
+    held = held_context(built, end_of_motion_pose(built), time, depth)
     period = built.controller.period
     simulator = analysis.simulator_from(built.diagram, resolve_simulator_config(
         built.diagram, period, scenario.simulation.simulator, context=held), held)

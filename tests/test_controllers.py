@@ -209,10 +209,10 @@ def test_the_registry_holds_the_paper_cascade_first_and_every_baseline():
 def test_the_end_of_motion_check_re_poses_the_built_diagram_as_a_rebuild_would(name):
     """Re-posing a context of the run's own diagram (the task a hold, the cell and the
     controller's state at rest at x_oc(motion_end), the gains as they are) gives the spectral
-    radius of the diagram rebuilt at that pose with the same tuning (the bare touch: the
-    rebuild commands no contact force)."""
+    radius of the diagram rebuilt at that pose with the same tuning (held as the run holds it:
+    pressing the commanded contact force where the controller presses it)."""
     from drake_coop.diagrams.scenario_diagram import build_diagram
-    from drake_coop.run import held_radius, rebuilt_end_of_motion_radius
+    from drake_coop.run import check_end_of_motion_stable, rebuilt_end_of_motion_radius
     from drake_coop.signals import motion_pose
 
     scenario = Scenario()
@@ -223,4 +223,5 @@ def test_the_end_of_motion_check_re_poses_the_built_diagram_as_a_rebuild_would(n
     context.SetTime(scenario.task.motion_end)
     X_WO = motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))
     rebuilt = rebuilt_end_of_motion_radius(built, X_WO, built.controller.period)
-    assert held_radius(built, X_WO, scenario.task.motion_end) == pytest.approx(rebuilt, abs=1e-9)
+    assert check_end_of_motion_stable(built, built.controller.period) == pytest.approx(
+        rebuilt, abs=1e-9)

@@ -296,27 +296,31 @@ def test_a_failed_faulty_run_names_its_faults():
 
 
 def test_the_drives_delay_is_in_the_checked_loop():
-    """A ρ check simulates the delay's ticks before it linearizes (run.warm_up_ticks): with the
-    delay line empty, as in the initial state, the drive passes the torque straight through and
-    the checked loop was the undelayed one (its multipliers those of the loop without the
-    delay to 5e-12, measured); filled, the delay moves them (up to 0.34 in |μ|, measured)."""
+    """A ρ check primes the drives' delay lines before it linearizes (TorqueDelay.prime, at
+    rest the line holds the torque being applied): left empty, as in the initial state, the
+    drive passes the torque straight through and the checked loop is the undelayed one (its
+    multipliers those of the loop without the delay to 5e-12, measured); filled, the delay
+    moves them (by up to 0.34 in |μ| with 3 ticks, measured), with 1 tick as with 3."""
     from drake_coop import analysis
     from drake_coop.diagrams.scenario_diagram import build_diagram
     from drake_coop.integration import resolve_simulator_config
-    from drake_coop.run import warm_up_ticks
 
-    def multipliers(ticks, warm_up=None):
+    def multipliers(ticks, prime=True):
         scenario = Scenario()
         scenario.faults.actuation.delay_ticks = ticks
         built = build_diagram(scenario)
         period = built.controller.period
-        mu = analysis.initial_multipliers(
-            built.diagram, period,
-            resolve_simulator_config(built.diagram, period, scenario.simulation.simulator),
-            warm_up=warm_up_ticks(scenario) if warm_up is None else warm_up)
+        config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator)
+        if prime:
+            mu = analysis.initial_multipliers(built.diagram, period, config)
+        else:
+            simulator = analysis.simulator_from(built.diagram, config)
+            simulator.Initialize()
+            mu = analysis.closed_loop_multipliers(built.diagram, simulator.get_context(), period,
+                                                  config)
         return np.sort(np.abs(mu[np.abs(mu - 1.0) > 1e-6]))[::-1][:60]
 
     undelayed = multipliers(0)
-    assert warm_up_ticks(Scenario()) == 0
-    np.testing.assert_allclose(multipliers(3, warm_up=0), undelayed, atol=1e-9)
-    assert np.max(np.abs(multipliers(3) - undelayed)) > 0.1
+    np.testing.assert_allclose(multipliers(3, prime=False), undelayed, atol=1e-9)
+    for ticks in (1, 3):
+        assert np.max(np.abs(multipliers(ticks) - undelayed)) > 0.1, ticks

@@ -373,14 +373,12 @@ def test_set_impedance_retunes_a_built_diagram():
 
 def test_a_stiffer_surface_is_refused_before_the_run_naming_the_surface():
     """Its measured contact force comes back a tick late: on a 2e4 N/m surface the loop held at
-    the end of the motion, the ball pressed into the surface by the commanded 5 N, is unstable
-    (ρ = 1.0053), and the refusal says where."""
+    the end of the motion (the ball on the surface) is unstable, and the refusal says where."""
     scenario = Scenario(controller=ObjectImpedance())
     scenario.plant.environment.stiffness = 2e4
     with pytest.raises(ConfigError, match=r"ObjectImpedance is unstable at the end of the "
-                                          r"commanded motion \(t = 0\.5 s, the ball pressed "
-                                          r"into the surface by the commanded contact force, as "
-                                          r"at t = 0\.7 s\): one-tick spectral radius 1\.0\d+, "
+                                          r"commanded motion \(t = 0\.5 s, the ball on the "
+                                          r"surface\): one-tick spectral radius 1\.0\d+, "
                                           r"must be < 1; cause: plant\.environment\.stiffness "
                                           r"= 20000 \(with the paper's 10000: rho = 0\.98"):
         run_scenario(scenario)

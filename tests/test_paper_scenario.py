@@ -254,7 +254,7 @@ def test_a_loop_unstable_at_the_end_of_the_motion_is_refused_before_the_run():
     there it would be 0.9935)."""
     with pytest.raises(ConfigError, match=r"HeckCascade is unstable at the end of the commanded "
                                           r"motion \(t = 0\.5 s, the ball pressed into the "
-                                          r"surface by the commanded contact force, as at "
+                                          r"surface by the contact force commanded at "
                                           r"t = 0\.7 s\): "
                                           r"one-tick spectral radius 1\.1\d+, must be < 1; "
                                           r"cause: plant\.grasp\..*the internal impedance tuned "

@@ -26,7 +26,8 @@ class TorqueDelay(LeafSystem):
         - torque
 
     The state is the last ``ticks`` commands (oldest first) and whether it is filled yet; at each
-    tick after the first the command of the period that just ended is pushed in.
+    tick after the first the command of the period that just ended is pushed in (the first
+    filling the line; until then the command passes straight through).
     """
 
     def __init__(self, size: int, ticks: int, period: float, name: str = "torque_delay"):
@@ -40,6 +41,14 @@ class TorqueDelay(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort("torque", BasicVector(size), self._output)
 
+    def prime(self, context) -> None:
+        """Fill the line in ``context`` with the current command, as if the drive had been
+        applying it for ``ticks`` periods: an empty line passes the command straight through,
+        so a linearization there would see no delay (:mod:`drake_coop.analysis` primes every
+        system that has this method before it linearizes at rest)."""
+        buffer = np.append(np.tile(self._command.Eval(context), self._ticks), 1.0)
+        context.get_mutable_discrete_state(self._buffer).set_value(buffer)
+
     def _output(self, context, output) -> None:
         buffer = context.get_discrete_state(self._buffer).value()
         if buffer[-1] < 0.5:  # not filled yet (a flag: not a slope for a linearization)
@@ -48,9 +57,9 @@ class TorqueDelay(LeafSystem):
             output.SetFromVector(buffer[:self._size])
 
     def _update(self, context, discrete_state) -> None:
-        if context.get_time() < 0.5 * self._period:
-            return  # no period has ended yet
         buffer = discrete_state.get_mutable_vector(self._buffer).get_mutable_value()
+        if buffer[-1] < 0.5 and context.get_time() < 0.5 * self._period:
+            return  # no period has ended yet (unless primed: the line holds the past already)
         command = self._command.Eval(context)  # the command of the period that just ended
         size = self._size
         if buffer[-1] < 0.5:
@@ -85,10 +94,15 @@ class TorqueRateLimiter(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort("torque", BasicVector(size), self._output)
 
+    def prime(self, context) -> None:
+        """Start the limiter in ``context`` at the current command (see TorqueDelay.prime)."""
+        context.get_mutable_discrete_state(self._applied).set_value(
+            np.append(self._command.Eval(context), 1.0))
+
     def _limited(self, context) -> np.ndarray:
         state = context.get_discrete_state(self._applied).value()
         command = self._command.Eval(context)
-        if state[-1] == 0.0:
+        if state[-1] < 0.5:  # not started (a flag: not a slope for a linearization)
             return command.copy()
         last = state[:self._size]
         return last + np.clip(command - last, -self._step, self._step)
@@ -97,7 +111,8 @@ class TorqueRateLimiter(LeafSystem):
         output.SetFromVector(self._limited(context))
 
     def _update(self, context, discrete_state) -> None:
-        if context.get_time() < 0.5 * self._period:
-            return  # no period has ended yet
+        started = discrete_state.get_vector(self._applied).GetAtIndex(self._size) >= 0.5
+        if not started and context.get_time() < 0.5 * self._period:
+            return  # no period has ended yet (unless primed)
         discrete_state.get_mutable_vector(self._applied).SetFromVector(
             np.append(self._limited(context), 1.0))

@@ -225,16 +225,19 @@ class ExternalImpedance(ImpedanceStage):
         motion[:] = self._commanded.Eval(context)
         model = self.environment
         force = float(commanded_normal_force(model.normal, self._contact.Eval(context)))
-        stiffness = (model.stiffness if self.correction is None
-                     else context.get_discrete_state(self._estimate).get_value()[0])
-        motion[POSITION] -= (force / stiffness) * model.normal
+        motion[POSITION] -= (force / self._surface_stiffness(context)) * model.normal
+
+    def _surface_stiffness(self, context) -> float:
+        """S_env as the stage uses it: the model's, or with the correction its estimate Ŝ."""
+        if self.correction is None:
+            return self.environment.stiffness
+        return context.get_discrete_state(self._estimate).get_value()[0]
 
     def _calc_object_wrench_rate(self, context, output):
         """ḣ_o = −ḟ n of the model at x_od (see the class docstring)."""
         model = self.environment
-        stiffness = (model.stiffness if self.correction is None
-                     else context.get_discrete_state(self._estimate).get_value()[0])
-        _object_wrench_rate(model.normal, model.touch_position, stiffness, model.damping,
+        _object_wrench_rate(model.normal, model.touch_position, self._surface_stiffness(context),
+                            model.damping,
                             self._follower_output.Eval(context), self._commanded.Eval(context),
                             output.get_mutable_value())
 

@@ -63,6 +63,11 @@ class ControllerParts:
     #: (:func:`drake_coop.run.held_radius`); a controller that ignores it (a hold) is checked
     #: with empty sensors, its own equilibrium.
     squeezes: bool = False
+    #: True for a controller that presses the task's commanded contact force by design (the
+    #: cascade): the end-of-motion check then holds the loop in contact, the ball where the
+    #: surface gives that force (:func:`drake_coop.run.pressed_rest`); False (the default)
+    #: holds it at a bare touch, for a controller that does not press by itself.
+    presses: bool = False
 
 
 def diagonal_field(value: float):

@@ -98,7 +98,9 @@ class HeckCascade:
     reached only if ``environment_model`` is the surface) or ``adaptive`` (the surface's
     stiffness estimated in contact from the F/T sensors,
     :class:`~drake_coop.systems.external_impedance.ContactForceCorrection`), and
-    ``wrench_rate_feedforward``: the model's contact-force rate fed forward over half a tick
+    ``wrench_rate_feedforward``: the torque of eq. (6) aimed at the middle of its tick, the
+    model's contact-force rate fed forward over half a tick and the reference acceleration
+    advanced by half the last tick's change of x_id's, in free motion too
     (:class:`~drake_coop.systems.motion_controller.MotionController`'s ``wrench_rate_lead``,
     a deviation from the paper's continuous law for its sampled implementation; ``false`` runs
     eq. (6) as printed, its held J_iᵀ h_i a tick's half-change behind a ramping force)."""
@@ -365,4 +367,4 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
                 X_WE.translation(), X_WE.rotation().matrix(), at_rest, at_rest))
 
     return ControllerParts(period=period, signals=signals, stages=stages, tuning=tunings,
-                           rest_at=rest_at, squeezes=True)
+                           rest_at=rest_at, squeezes=True, presses=external)
