@@ -22,9 +22,10 @@ along the commanded path checked) and evaluates, for its controller,
    K = Σ J_oiᵀ S_i J_oi, which must be regular (:func:`linearized_grasp_stiffness`).
 4. **The sampled-data loop**: the one-tick spectral radius ρ (:mod:`drake_coop.analysis`) at the
    start, held at ``samples`` poses along the commanded path with the run's own tuning, and held
-   at the end of the motion (the ball on the surface), each hold with the squeeze commanded
-   then in the sensors (:func:`drake_coop.run.held_radius`), as a run does before simulating at
-   its ``simulation.path_checks`` poses. Each costs ~0.2 s.
+   at the end of the motion (on the surface; pressing the commanded contact force for a
+   controller that presses it, :func:`drake_coop.run.end_of_motion_hold`), each hold with the
+   squeeze commanded then in the sensors (:func:`drake_coop.run.held_radius`), as a run does
+   before simulating at its ``simulation.path_checks`` poses. Each costs ~0.15 s.
 
 Conditions that do not apply to the scenario's controller are listed as ``n/a``.
 """
