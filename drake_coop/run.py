@@ -266,8 +266,9 @@ def check_path_stable(built: ScenarioDiagram) -> list[tuple[float, float]]:
 
     The internal impedance is tuned once, at the start, and the squeeze ramps up while the
     object moves: a design can be stable at the start and at the end of the motion and not in
-    between, or only once the squeeze is on (60 N at this tuning: ρ = 1.0007 held with its
-    squeeze anywhere on the path, 0.9910 without it). Each pose costs one ρ (about 0.15–0.2 s).
+    between, or only once the squeeze is on (60 N at this tuning: ρ = 1.0006 held at 0.167 s
+    with the squeeze of that time, 1.0008 from 0.2 s, 0.9910 with empty sensors). Each pose
+    costs one ρ (about 0.15 s).
     """
     radii = []
     for t in path_check_times(built.scenario):
