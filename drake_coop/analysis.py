@@ -342,7 +342,7 @@ def initial_multipliers(diagram: Diagram, period: float, simulator_config: Simul
     simulator = simulator_from(diagram, simulator_config, context)
     simulator.Initialize()
     root = simulator.get_mutable_context()
-    for system in diagram.GetSystems():
+    for system in _leaf_systems(diagram):
         if callable(getattr(system, "prime", None)):
             system.prime(system.GetMyMutableContextFromRoot(root))
     return closed_loop_multipliers(diagram, root, period, simulator_config)
