@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 from pydrake.common.schema import Transform
-from pydrake.common.yaml import yaml_dump, yaml_load_data
+from pydrake.common.yaml import yaml_dump
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
@@ -34,11 +34,22 @@ from drake_coop.config import grasp_frame_pose
 from drake_coop.config_file import show
 from drake_coop.cooperative_kinematics import distribute_object_wrench
 from drake_coop.diagrams.controllers import controller_name, default_config
-from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram, derived_signals
+from drake_coop.diagrams.scenario_diagram import (
+    DiagramCache,
+    ScenarioDiagram,
+    build_diagram,
+    derived_signals,
+)
 from drake_coop.errors import ConfigError
 from drake_coop.integration import resolve_simulator_config
 from drake_coop.results import RunResult, missed_commands, summarize
-from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.scenario import (
+    Scenario,
+    dotted,
+    load_scenario,
+    scenario_tree,
+    tree_differences,
+)
 from drake_coop.signals import motion_pose, pack_motion
 
 #: Simulated time per Simulator.AdvanceTo call (s), the progress granularity.
@@ -60,8 +71,8 @@ class PreparedRun:
     path_radii: list = dc.field(default_factory=list)
 
 
-def prepare_run(scenario: Scenario, meshcat=None,
-                check_path: bool = True, monitor: bool = False) -> PreparedRun:
+def prepare_run(scenario: Scenario, meshcat=None, check_path: bool = True,
+                monitor: bool = False, diagrams: DiagramCache | None = None) -> PreparedRun:
     """Everything before the simulation: validate, build, check the sampled loop's stability.
 
     Raises :class:`~drake_coop.errors.ConfigError` on bad input. A loop that is unstable at the
@@ -76,13 +87,20 @@ def prepare_run(scenario: Scenario, meshcat=None,
     (:func:`deterministic`): they are disturbances and non-smooth maps that a linearization
     cannot see (quantization has no slope), and what they do is what the run measures. Bias,
     drift, the drives' faults and the model errors are in the checked loop.
+
+    With ``diagrams`` (and no ``meshcat``) the diagrams come from that cache, built once per
+    structure (:class:`~drake_coop.diagrams.scenario_diagram.DiagramCache`).
     """
-    built = build_diagram(scenario, meshcat=meshcat, monitor=monitor)
+    cached = diagrams is not None and meshcat is None
+    built = (diagrams.build(scenario, monitor=monitor) if cached
+             else build_diagram(scenario, meshcat=meshcat, monitor=monitor))
     period = built.controller.period
     simulator_config = resolve_simulator_config(built.diagram, period,
-                                                scenario.simulation.simulator)
+                                                scenario.simulation.simulator,
+                                                context=built.create_context())
     checked = deterministic(scenario)
-    checked_built = built if checked is scenario else build_diagram(checked)
+    checked_built = built if checked is scenario else (
+        diagrams.build(checked) if cached else build_diagram(checked))
     try:
         radius = check_closed_loop_stable(checked_built, period, simulator_config)
         path_radii = check_path_stable(checked_built) if check_path else []
@@ -95,10 +113,10 @@ def prepare_run(scenario: Scenario, meshcat=None,
 
 def active_faults(scenario: Scenario) -> list[str]:
     """Every fault field of ``scenario`` that differs from none, as ``faults.x.y = value``."""
-    ours = yaml_load_data(scenario_yaml(scenario))["faults"]
-    none = yaml_load_data(scenario_yaml(Scenario()))["faults"]
-    return [f"faults.{_dotted(path)} = {_show(_get(ours, path))}"
-            for path in _differences(ours, none) if path != ("seed",)]
+    ours = scenario_tree(scenario)["faults"]
+    none = scenario_tree(Scenario())["faults"]
+    return [f"faults.{dotted(path)} = {_show(_get(ours, path))}"
+            for path in tree_differences(ours, none) if path != ("seed",)]
 
 
 def deterministic(scenario: Scenario) -> Scenario:
@@ -118,7 +136,8 @@ def deterministic(scenario: Scenario) -> Scenario:
 def run_scenario(scenario: Scenario, progress: bool = False,
                  analyze_final_hold: bool = True, meshcat=None,
                  record: bool = False, check_path: bool = True,
-                 prepared: PreparedRun | None = None, monitor: bool = False) -> RunResult:
+                 prepared: PreparedRun | None = None, monitor: bool = False,
+                 diagrams: DiagramCache | None = None) -> RunResult:
     """Build, check and simulate ``scenario``; ``progress`` shows a progress bar on stderr.
 
     Raises :class:`~drake_coop.errors.ConfigError` (before simulating) on bad input, including a
@@ -134,6 +153,7 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     ``failed`` (the run stopped early; ``error`` holds the diagnosis).
     With ``monitor`` (HeckCascade only) the paper's Lyapunov functions are logged too
     (:mod:`drake_coop.systems.lyapunov_monitor`; ``build_diagram(monitor=True)``).
+    ``diagrams``: a cache to build from (:func:`prepare_run`).
     """
     if record and meshcat is None:
         from pydrake.geometry import Meshcat
@@ -141,11 +161,11 @@ def run_scenario(scenario: Scenario, progress: bool = False,
         meshcat = Meshcat()
     if prepared is None:
         prepared = prepare_run(scenario, meshcat=meshcat, check_path=check_path,
-                               monitor=monitor)
+                               monitor=monitor, diagrams=diagrams)
     built, simulator_config = prepared.built, prepared.simulator_config
     radius, end_radius = prepared.radius, prepared.end_radius
     period = built.controller.period
-    simulator = Simulator(built.diagram)
+    simulator = Simulator(built.diagram, built.create_context())
     ApplySimulatorConfig(simulator_config, simulator)
     duration = scenario.simulation.duration
     bar = _progress_bar(duration) if progress else None
@@ -240,7 +260,8 @@ def check_closed_loop_stable(built: ScenarioDiagram, period: float,
     lightly damped stiff grasp makes the sampled wrench feed-forward of eq. (6) unstable
     (ρ = 1.06 at 1e6 N/m, ζ = 0.05, 1 kHz), which a run would only show as a torque blow-up.
     """
-    radius = initial_spectral_radius(built.diagram, period, simulator_config)
+    radius = initial_spectral_radius(built.diagram, period, simulator_config,
+                                     built.create_context())
     if not _acceptable(radius, built):
         raise UnstableLoop(
             f"the sampled closed loop of {controller_name(built.scenario.controller)} is "
@@ -329,7 +350,7 @@ def end_of_motion_hold(built: ScenarioDiagram) -> tuple[float, float | None]:
     task = scenario.task
     if task.contact_force > 0 and parts.presses and parts.rest_at is not None:
         time = max(task.motion_end, min(task.contact_end, scenario.simulation.duration))
-        context = built.task.CreateDefaultContext()
+        context = built.create_task_context()
         context.SetTime(time)
         force = -float(built.cell.surface_normal @ built.task.GetOutputPort(
             "commanded_contact_wrench").Eval(context)[:3])
@@ -344,8 +365,9 @@ def closed_loop_poles(scenario: Scenario, time: float = 0.0) -> np.ndarray:
     ``time`` (0: the initial hold)."""
     built = build_diagram(scenario)
     period = built.controller.period
-    config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator)
-    simulator = Simulator(built.diagram)
+    config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator,
+                                      context=built.create_context())
+    simulator = Simulator(built.diagram, built.create_context())
     ApplySimulatorConfig(config, simulator)
     simulator.Initialize()
     if time > 0:
@@ -386,7 +408,7 @@ def held_context(built: ScenarioDiagram, X_WO, time: float = 0.0, depth: float |
     context of ``built``'s diagram at the control tick nearest ``time``, before its
     initialization events."""
     period = built.controller.period
-    held = built.diagram.CreateDefaultContext()
+    held = built.create_context()
     held.SetTime(period * round(time / period))
     task = built.task.GetMyMutableContextFromRoot(held)
     squeezes = built.controller.squeezes
@@ -432,7 +454,7 @@ def commanded_pose(built: ScenarioDiagram, t: float):
     if built.task is None:
         raise ValueError("a pose of the commanded motion needs the scenario's CommandedTask to "
                          "know x_oc(t); a diagram built with export_commands has none")
-    context = built.task.CreateDefaultContext()
+    context = built.create_task_context()
     context.SetTime(t)
     return motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))
 
@@ -453,16 +475,16 @@ def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
     scenario = built.scenario
     paper = Scenario()
     paper.controller = default_config(controller_name(scenario.controller))
-    ours, theirs = (yaml_load_data(scenario_yaml(s)) for s in (scenario, paper))
+    ours, theirs = (scenario_tree(s) for s in (scenario, paper))
     tried = []
-    for path in _differences(ours, theirs)[:MAX_CAUSE_CANDIDATES]:
+    for path in tree_differences(ours, theirs)[:MAX_CAUSE_CANDIDATES]:
         variant = copy.deepcopy(ours)
         _put(variant, path, _get(theirs, path))
         try:
             radius = _radius_at(load_scenario(yaml_dump(variant)), unstable)
         except ConfigError:
             continue  # that field alone cannot go back (e.g. the grasp would be out of reach)
-        tried.append((radius, _dotted(path), _get(ours, path), _get(theirs, path)))
+        tried.append((radius, dotted(path), _get(ours, path), _get(theirs, path)))
     tried.sort(key=lambda entry: entry[0])
     causes = [entry for entry in tried if entry[0] < 1.0]
     retuned = None
@@ -491,28 +513,14 @@ def _radius_at(scenario: Scenario, unstable: UnstableLoop) -> float:
     period = built.controller.period
     if unstable.instant == "initial hold":
         return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-            built.diagram, period, scenario.simulation.simulator))
+            built.diagram, period, scenario.simulation.simulator,
+            context=built.create_context()), built.create_context())
     if unstable.instant == "path":
         return held_radius(built, commanded_pose(built, unstable.time), unstable.time)
     try:
         return check_end_of_motion_stable(built, period)
     except UnstableLoop as unstable:
         return unstable.radius
-
-
-def _differences(ours, theirs, path=()) -> list[tuple]:
-    """The paths of the leaves where two loaded YAML trees differ (a list of numbers is a leaf;
-    lists of mappings of the same length are compared item by item)."""
-    if isinstance(ours, dict) and isinstance(theirs, dict) and \
-            ours.get("_tag") == theirs.get("_tag"):
-        return [found for key in ours if key in theirs and key != "_tag"
-                for found in _differences(ours[key], theirs[key], path + (key,))]
-    if isinstance(ours, list) and any(isinstance(item, dict) for item in ours):
-        if not isinstance(theirs, list) or len(ours) != len(theirs):
-            return []  # another number of arms: not one field to put back
-        return [found for i, (a, b) in enumerate(zip(ours, theirs, strict=True))
-                for found in _differences(a, b, path + (i,))]
-    return [] if ours == theirs else [path]
 
 
 def _get(tree, path):
@@ -523,10 +531,6 @@ def _get(tree, path):
 
 def _put(tree, path, value) -> None:
     _get(tree, path[:-1])[path[-1]] = copy.deepcopy(value)
-
-
-def _dotted(path) -> str:
-    return "".join(f"[{key}]" if isinstance(key, int) else f".{key}" for key in path).lstrip(".")
 
 
 def _show(value) -> str:
@@ -559,7 +563,8 @@ def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float,
         time, depth = end_of_motion_hold(hold)
         return held_radius(hold, X_WO, time, depth=depth)
     return initial_spectral_radius(hold.diagram, period, resolve_simulator_config(
-        hold.diagram, period, held.simulation.simulator))
+        hold.diagram, period, held.simulation.simulator, context=hold.create_context()),
+        hold.create_context())
 
 
 #: Spectral radii this close to 1 are called marginal, neither stable nor unstable.

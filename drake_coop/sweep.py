@@ -82,6 +82,7 @@ import contextlib
 import copy
 import csv
 import dataclasses as dc
+import functools
 import hashlib
 import io
 import itertools
@@ -103,7 +104,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 import yaml
-from pydrake.common.yaml import yaml_dump, yaml_load_data
+from pydrake.common.yaml import yaml_dump
 
 from drake_coop.config_file import read_config_text, show
 from drake_coop.diagrams.controllers import controller_name, controller_names, default_config
@@ -115,7 +116,7 @@ from drake_coop.outputs import (
     read_manifest,
     write_run_data,
 )
-from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.scenario import Scenario, dotted, load_scenario, scenario_tree, scenario_yaml
 
 RUNS_CSV = "runs.csv"
 RUNS_FOLDER = "runs"
@@ -179,18 +180,6 @@ def parse_key(key: str) -> tuple[str | int, ...]:
         raise ConfigError(f"{show(key)}: not a dotted scenario key (e.g. "
                           f"plant.environment.stiffness or controller.motion.kp[2])")
     return tuple(name if name else int(index) for name, index in _KEY_PART.findall(key))
-
-
-def dotted(path: tuple[str | int, ...]) -> str:
-    """The inverse of :func:`parse_key`."""
-    return "".join(f"[{part}]" if isinstance(part, int) else f".{part}"
-                   for part in path).lstrip(".")
-
-
-def scenario_tree(scenario: Scenario) -> dict:
-    """The plain YAML tree of ``scenario`` (tags as ``_tag`` keys, as Drake's yaml_load_data
-    reads them); ``yaml_dump`` writes it back."""
-    return yaml_load_data(scenario_yaml(scenario))
 
 
 def check_path(tree: dict, path: tuple[str | int, ...]) -> None:
@@ -671,6 +660,17 @@ def _walk_nodes(node: yaml.Node) -> Iterator[yaml.Node]:
 # One run, in a Dask worker
 
 
+@functools.cache
+def worker_diagrams():
+    """This process's built diagrams (a
+    :class:`~drake_coop.diagrams.scenario_diagram.DiagramCache`): the runs a worker is given
+    that differ only in the fields a diagram takes from its context (``CONTEXT_FIELDS``: the
+    surface's contact material, the commanded forces) share one diagram, built by the first."""
+    from drake_coop.diagrams.scenario_diagram import DiagramCache
+
+    return DiagramCache()
+
+
 def run_task(scenario_text: str, figures: bool = True, die_marker: str | None = None) -> dict:
     """Run one resolved scenario (in a Dask worker) and return what the client records:
     ``{"summary": ..., "files": {name: bytes}, "run_wall_s": ...}``, the files being the run
@@ -695,7 +695,7 @@ def run_task(scenario_text: str, figures: bool = True, die_marker: str | None = 
     try:
         scenario = load_scenario(scenario_text)
         try:
-            result = run_scenario(scenario)
+            result = run_scenario(scenario, diagrams=worker_diagrams())
         except ConfigError as error:
             return diagnosis({"controller": controller_name(scenario.controller),
                               "status": "refused", "error": str(error), "commands_met": False})

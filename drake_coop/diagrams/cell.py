@@ -178,6 +178,19 @@ class Cell:
         self.plant.SetVelocities(plant_context, np.zeros(self.plant.num_velocities()))
         return state
 
+    def set_contact_material(self, scene_graph_context, config: PlantConfig) -> None:
+        """Give the ball and the surface, in ``scene_graph_context`` (the cell's SceneGraph's),
+        the contact material of ``config.environment``: its stiffness, damping and friction. The
+        plant reads the geometries' proximity properties from the context at every evaluation,
+        so a built cell's contact law is its context's (what :func:`add_cell` assigns is the
+        default)."""
+        properties = _contact_properties(config)
+        surface = self.plant.GetBodyByName(models.SURFACE_BODY)
+        for body in (self.ball, surface):
+            for geometry_id in self.plant.GetCollisionGeometriesForBody(body):
+                self.scene_graph.AssignRole(scene_graph_context, self.plant.get_source_id(),
+                                            geometry_id, properties, RoleAssign.kReplace)
+
     @property
     def surface_normal(self) -> np.ndarray:
         """n: the environment surface's unit normal in world, out of the surface (3)."""

@@ -21,20 +21,39 @@ controller: ``internal_wrenches``, h_I of every arm split from the measured wren
 II-C) by the internal wrench estimator's law (:func:`~drake_coop.systems.internal_wrench_estimator
 .internal_wrenches_of`) at each logged sample — the instrument every controller is measured by,
 at no cost per control tick.
+
+A built diagram serves every scenario that differs from its own only in :data:`CONTEXT_FIELDS`,
+the numbers its systems take from their context (the surface's contact material, the commanded
+squeeze and contact force): :meth:`ScenarioDiagram.for_scenario` gives it for such a scenario
+and :meth:`ScenarioDiagram.create_context` the contexts that hold them, and a
+:class:`DiagramCache` keeps built diagrams for reuse (a sweep's workers: build once per
+structure, not per run).
 """
 
+import collections
+import copy
 import dataclasses as dc
 import math
+import threading
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, PassThrough, VectorLogSink
 
 from drake_coop.diagrams.cell import Cell, add_cell
 from drake_coop.diagrams.controllers import Commands, ControllerParts, HeckCascade, lookup
+from drake_coop.faults import believed_plant
 from drake_coop.initial_conditions import solve_arm_inverse_kinematics
-from drake_coop.scenario import Scenario, motion_end_rate, validate_scenario
+from drake_coop.scenario import (
+    Scenario,
+    dotted,
+    motion_end_rate,
+    scenario_tree,
+    scenario_yaml,
+    tree_differences,
+    validate_scenario,
+)
 from drake_coop.signals import MOTION_SIZE, motion_pose
 from drake_coop.systems.commanded_task import CommandedTask
 from drake_coop.systems.internal_wrench_estimator import internal_wrenches_of
@@ -44,6 +63,17 @@ from drake_coop.trajectories import minimum_jerk, quintic_profile
 
 #: Number of poses along the commanded path checked for reach before building.
 FEASIBILITY_SAMPLES = 11
+
+#: The scenario's fields a built diagram takes from its context, not from its systems: the
+#: surface's contact material (the SceneGraph context's proximity properties of the ball and
+#: the surface, :meth:`Cell.set_contact_material`) and the commanded squeeze and contact force
+#: (the CommandedTask's numeric parameter, :meth:`CommandedTask.set_forces`). Nothing else in
+#: the diagram depends on them: the controllers' environment model is their own config's
+#: (``controller.environment_model``), and the start, where the integrator's step is derived
+#: and the arms' feasibility is checked, has no squeeze and no contact.
+CONTEXT_FIELDS = ("plant.environment.stiffness", "plant.environment.damping",
+                  "plant.environment.damping_reference_force", "plant.environment.friction",
+                  "task.squeeze_force", "task.contact_force")
 
 
 @dc.dataclass
@@ -60,6 +90,111 @@ class ScenarioDiagram:
     #: the :class:`~drake_coop.systems.lyapunov_monitor.LyapunovMonitor`, when built with
     #: ``monitor`` under the HeckCascade (None otherwise)
     monitor: object = None
+
+    def create_context(self) -> Context:
+        """A new context of :attr:`diagram` in its default state holding :attr:`scenario`'s
+        :data:`CONTEXT_FIELDS`: what every run, check and hold of this scenario starts from."""
+        context = self.diagram.CreateDefaultContext()
+        cell = self.cell
+        cell.set_contact_material(cell.scene_graph.GetMyMutableContextFromRoot(context),
+                                  self.scenario.plant)
+        if self.task is not None:
+            self._set_forces(self.task.GetMyMutableContextFromRoot(context))
+        return context
+
+    def create_task_context(self) -> Context:
+        """A context of :attr:`task` alone holding :attr:`scenario`'s commanded forces."""
+        if self.task is None:
+            raise ValueError("a diagram built with export_commands has no CommandedTask")
+        context = self.task.CreateDefaultContext()
+        self._set_forces(context)
+        return context
+
+    def _set_forces(self, task_context) -> None:
+        task = self.scenario.task
+        self.task.set_forces(task_context, task.squeeze_force, task.contact_force)
+
+    def for_scenario(self, scenario: Scenario) -> "ScenarioDiagram":
+        """This diagram serving ``scenario``: the same systems, ``scenario`` in every context
+        :meth:`create_context` makes. ``scenario`` is validated (ConfigError) and may differ
+        from the one the diagram was built for only in :data:`CONTEXT_FIELDS` (ValueError
+        naming the fields that differ otherwise)."""
+        validate_scenario(scenario)
+        if structure_key(scenario) != structure_key(self.scenario):
+            differing = [dotted(path) for path in tree_differences(
+                scenario_tree(structure_of(scenario)),
+                scenario_tree(structure_of(self.scenario)))]
+            raise ValueError(f"this diagram cannot serve that scenario: it differs in "
+                             f"{', '.join(differing) or 'the number of arms'}, and only "
+                             f"{', '.join(CONTEXT_FIELDS)} may differ")
+        cell = dc.replace(self.cell, config=scenario.plant, model=dc.replace(
+            self.cell.model, config=believed_plant(scenario.plant, scenario.faults.model)))
+        return dc.replace(self, scenario=scenario, cell=cell)
+
+
+def structure_of(scenario: Scenario) -> Scenario:
+    """``scenario`` with its :data:`CONTEXT_FIELDS` at the paper's values: what its diagram is
+    built from."""
+    structure = copy.deepcopy(scenario)
+    for field in CONTEXT_FIELDS:
+        *owners, name = field.split(".")
+        ours, papers = structure, Scenario()
+        for owner in owners:
+            ours, papers = getattr(ours, owner), getattr(papers, owner)
+        setattr(ours, name, getattr(papers, name))
+    return structure
+
+
+def structure_key(scenario: Scenario) -> str:
+    """The YAML of :func:`structure_of`: scenarios with the same key are served by one built
+    diagram (:meth:`ScenarioDiagram.for_scenario`)."""
+    return scenario_yaml(structure_of(scenario))
+
+
+class DiagramCache:
+    """Built diagrams kept for reuse, the ``size`` most recently used: :meth:`build` of a
+    scenario whose :func:`structure_key` matches one kept gives that diagram for it
+    (:meth:`ScenarioDiagram.for_scenario`), else builds one (:func:`build_diagram`). A built
+    diagram's systems keep work buffers, so a diagram serves one thread at a time: each
+    thread has its own cache. ``hits`` and ``builds`` count what it did."""
+
+    def __init__(self, size: int = 4):
+        self.size = size
+        self._local = threading.local()
+
+    def _kept(self) -> collections.OrderedDict:
+        if not hasattr(self._local, "kept"):
+            self._local.kept = collections.OrderedDict()
+            self._local.hits = self._local.builds = 0
+        return self._local.kept
+
+    @property
+    def hits(self) -> int:
+        """Builds served by a kept diagram, in this thread."""
+        self._kept()
+        return self._local.hits
+
+    @property
+    def builds(self) -> int:
+        """Diagrams built, in this thread."""
+        self._kept()
+        return self._local.builds
+
+    def build(self, scenario: Scenario, monitor: bool = False) -> ScenarioDiagram:
+        """The diagram of ``scenario`` (as :func:`build_diagram` builds it, with ``monitor``)."""
+        kept = self._kept()
+        key = (structure_key(scenario), monitor)
+        if key in kept:
+            kept.move_to_end(key)
+            built = kept[key].for_scenario(scenario)
+            self._local.hits += 1
+            return built
+        built = build_diagram(scenario, monitor=monitor)
+        self._local.builds += 1
+        kept[key] = built
+        while len(kept) > self.size:
+            kept.popitem(last=False)
+        return built
 
 
 def make_commanded_task(scenario: Scenario, grasps: dict[str, RigidTransform],

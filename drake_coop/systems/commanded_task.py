@@ -113,6 +113,14 @@ class CommandedTask(LeafSystem):
             task[TASK_CONTACT] = parameter.GetAtIndex(TASK_CONTACT)
         parameter.SetFromVector(task)
 
+    def set_forces(self, context, squeeze_force: float, contact_force: float) -> None:
+        """Set, in ``context``, the total internal force (N, shared equally by the grasps) and the
+        contact force (N) the task commands at the ends of their ramps: what a built task takes
+        from its context (:data:`drake_coop.diagrams.scenario_diagram.CONTEXT_FIELDS`)."""
+        parameter = context.get_mutable_numeric_parameter(self._task)
+        parameter.SetAtIndex(TASK_SQUEEZE, squeeze_force / len(self._p_OE))
+        parameter.SetAtIndex(TASK_CONTACT, contact_force)
+
     def _task_vector(self, context) -> np.ndarray:
         return context.get_numeric_parameter(self._task).get_value()
 

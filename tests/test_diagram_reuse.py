@@ -1,0 +1,104 @@
+"""A built diagram serves the scenarios that differ from its own only in the fields it takes from
+its context (CONTEXT_FIELDS: the surface's contact material, the commanded forces), and a run on
+a reused diagram is the run on a fresh build, sample for sample."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from drake_coop.diagrams.scenario_diagram import (
+    CONTEXT_FIELDS,
+    DiagramCache,
+    build_diagram,
+    structure_key,
+)
+from drake_coop.errors import ConfigError
+from drake_coop.run import prepare_run, run_scenario
+from drake_coop.scenario import Scenario, scenario_yaml
+from drake_coop.sweep import run_task, set_scenario_key, worker_diagrams
+
+
+def _variant(duration=0.6, **fields) -> Scenario:
+    scenario = Scenario()
+    scenario.simulation.duration = duration
+    for key, value in fields.items():
+        scenario = set_scenario_key(scenario, key.replace("__", "."), value)
+    return scenario
+
+
+CHANGES = {"plant.environment.stiffness": 2e4, "plant.environment.damping": 3.0,
+           "plant.environment.damping_reference_force": 2.0, "plant.environment.friction": 0.8,
+           "task.squeeze_force": 20.0, "task.contact_force": 3.0}
+
+
+def test_only_the_context_fields_leave_the_structure_as_it_is():
+    assert set(CHANGES) == set(CONTEXT_FIELDS)
+    base = structure_key(Scenario())
+    for key, value in CHANGES.items():
+        assert structure_key(set_scenario_key(Scenario(), key, value)) == base, key
+    for key, value in {"simulation.log_period": 0.002, "controller.rate": 2000,
+                       "faults.sensors.noise_force_N": 0.01, "task.contact_end": 0.75,
+                       "plant.ball.mass": 0.2}.items():
+        assert structure_key(set_scenario_key(Scenario(), key, value)) != base, key
+
+
+def test_a_diagram_refuses_a_scenario_of_another_structure():
+    built = build_diagram(_variant())
+    with pytest.raises(ValueError, match=r"differs in controller\.rate, and only "
+                                         r"plant\.environment\.stiffness"):
+        built.for_scenario(_variant(controller__rate=2000))
+    invalid = _variant()
+    invalid.plant.environment.stiffness = -1.0
+    with pytest.raises(ConfigError, match=r"plant\.environment\.stiffness"):
+        built.for_scenario(invalid)
+    served = built.for_scenario(_variant(plant__environment__stiffness=2e4))
+    assert served.diagram is built.diagram
+    assert served.scenario.plant.environment.stiffness == 2e4
+    assert served.cell.config.environment.stiffness == 2e4
+    assert built.scenario.plant.environment.stiffness == 1e4  # the original is unchanged
+
+
+def test_a_reused_diagram_runs_as_a_fresh_build():
+    cache = DiagramCache()
+    first = run_scenario(_variant(), diagrams=cache, analyze_final_hold=False)
+    changed = {key.replace(".", "__"): value for key, value in CHANGES.items()
+               if key != "plant.environment.friction"}
+    other = _variant(**changed)
+    reused = run_scenario(other, diagrams=cache, analyze_final_hold=False)
+    fresh = run_scenario(copy.deepcopy(other), analyze_final_hold=False)
+    again = run_scenario(_variant(), diagrams=cache, analyze_final_hold=False)
+    assert (cache.builds, cache.hits) == (1, 2)
+    for name in fresh.logs:
+        assert np.array_equal(reused.logs[name], fresh.logs[name]), name
+        assert np.array_equal(again.logs[name], first.logs[name]), name
+    for radius in ("closed_loop_spectral_radius", "closed_loop_spectral_radius_end_of_motion",
+                   "closed_loop_spectral_radius_path"):
+        assert reused.summary[radius] == fresh.summary[radius], radius
+    # the reused diagram ran the other scenario: its surface and its commands
+    assert reused.scenario is other
+    force = reused.logs["ball_contact_wrench"][:, 5]
+    assert force.max() > 1.5 * first.logs["ball_contact_wrench"][:, 5].max()  # 2e4 N/m
+    squeeze = np.linalg.norm(reused.logs["desired_internal_wrenches"][-1, :3])
+    assert squeeze == pytest.approx(10.0, rel=1e-9)  # 20 N total, half per hand
+
+
+def test_the_end_of_motion_hold_presses_with_the_served_surface():
+    cache = DiagramCache()
+    prepare_run(_variant(), diagrams=cache, check_path=False)
+    stiff = _variant(plant__environment__stiffness=3e4, task__contact_force=8.0)
+    reused = prepare_run(stiff, diagrams=cache, check_path=True)
+    fresh = prepare_run(copy.deepcopy(stiff), check_path=True)
+    assert cache.hits == 1
+    assert reused.end_radius == fresh.end_radius
+    assert reused.path_radii == fresh.path_radii
+
+
+def test_a_sweep_worker_builds_once_per_structure():
+    cache = worker_diagrams()
+    builds, hits = cache.builds, cache.hits
+    texts = [scenario_yaml(_variant(0.55, plant__environment__stiffness=k)) for k in (5e3, 2e4)]
+    for text in texts:
+        assert run_task(text, figures=False)["summary"]["status"] in ("met", "missed")
+    assert cache.builds - builds <= 1
+    assert cache.hits - hits >= 1
