@@ -16,7 +16,11 @@ simulation (building the diagram, the stability checks, the figures and files:
 ``run_wall_s - wall_time_s``) and what Dask and the client add (the rest: scheduling, moving the
 run folder's bytes, writing it). Then the scaling ratio (runs/s on 2 workers over runs/s on 1) and,
 for reference, the same ratio for a plain CPU-bound loop in 1 and 2 processes: what this machine's
-cores allow. ``--json`` prints the same as JSON.
+cores allow. Last, in this process, what reusing a built diagram saves a run: the time to build
+a run's diagram (:func:`~drake_coop.diagrams.scenario_diagram.build_diagram`) against the time a
+worker's :class:`~drake_coop.diagrams.scenario_diagram.DiagramCache` takes to serve it from one
+built before (the sweep's runs differ in ``task.squeeze_force`` only, a field a diagram takes from
+its context: each worker builds one diagram for them all). ``--json`` prints the same as JSON.
 """
 
 import argparse
@@ -70,6 +74,28 @@ def measure(sweep: sweeps.Sweep, workers: int, figures: bool) -> dict:
             "dask_overhead_per_run_s": per_run - task}
 
 
+def build_costs(sweep: sweeps.Sweep, repeats: int = 3) -> dict:
+    """The best of ``repeats`` times to build a run's diagram fresh and to serve it from a cache
+    holding the diagram of another run, and how many structures the sweep's runs have."""
+    from drake_coop.diagrams.scenario_diagram import DiagramCache, build_diagram, structure_key
+    from drake_coop.scenario import load_scenario
+
+    scenarios = [load_scenario(run.scenario_text) for run in sweep.runs]
+    cache = DiagramCache()
+    cache.build(scenarios[0])
+    fresh, reused = [], []
+    for k in range(repeats):
+        scenario = scenarios[(k + 1) % len(scenarios)]
+        start = time.perf_counter()
+        build_diagram(scenario)
+        fresh.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        cache.build(scenario)
+        reused.append(time.perf_counter() - start)
+    return {"build_s": min(fresh), "reused_s": min(reused),
+            "structures": len({structure_key(scenario) for scenario in scenarios})}
+
+
 def _spin(_: int) -> float:
     start = time.perf_counter()
     total = 0
@@ -101,7 +127,7 @@ def main() -> None:
     report = {"runs": args.runs, "duration_s": args.duration, "figures": not args.no_figures,
               "cpu_count": os.cpu_count(), "results": results,
               "scaling": results[1]["runs_per_s"] / results[0]["runs_per_s"],
-              "cpu_scaling": cpu_scaling()}
+              "cpu_scaling": cpu_scaling(), "diagram": build_costs(sweep)}
     if args.json:
         print(json.dumps(report, indent=2))
         return
@@ -126,6 +152,11 @@ def main() -> None:
                                            for status in result["statuses"]})))
     print(f"mean over runs; per-run overhead = elapsed x workers / runs - simulation "
           f"({statistics.mean(r['overhead_per_run_s'] for r in results):.3f} s on average)")
+    diagram = report["diagram"]
+    print(f"a run's diagram: built {diagram['build_s']:.3f} s, served by a worker's cache "
+          f"{diagram['reused_s'] * 1e3:.2f} ms ({diagram['structures']} structure"
+          f"{'s' * (diagram['structures'] != 1)} among the {args.runs} runs: each worker builds "
+          f"that many)")
 
 
 if __name__ == "__main__":
