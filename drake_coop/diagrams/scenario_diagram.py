@@ -127,6 +127,10 @@ class ScenarioDiagram:
             raise ValueError(f"this diagram cannot serve that scenario: it differs in "
                              f"{', '.join(differing) or 'the number of arms'}, and only "
                              f"{', '.join(CONTEXT_FIELDS)} may differ")
+        return self._serving(scenario)
+
+    def _serving(self, scenario: Scenario) -> "ScenarioDiagram":
+        """:meth:`for_scenario` for a validated ``scenario`` of this structure."""
         cell = dc.replace(self.cell, config=scenario.plant, model=dc.replace(
             self.cell.model, config=believed_plant(scenario.plant, scenario.faults.model)))
         return dc.replace(self, scenario=scenario, cell=cell)
@@ -185,10 +189,10 @@ class DiagramCache:
         kept = self._kept()
         key = (structure_key(scenario), monitor)
         if key in kept:
+            validate_scenario(scenario)
             kept.move_to_end(key)
-            built = kept[key].for_scenario(scenario)
             self._local.hits += 1
-            return built
+            return kept[key]._serving(scenario)
         built = build_diagram(scenario, monitor=monitor)
         self._local.builds += 1
         kept[key] = built
