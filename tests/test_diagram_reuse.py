@@ -1,6 +1,7 @@
 """A built diagram serves the scenarios that differ from its own only in the fields it takes from
-its context (CONTEXT_FIELDS: the surface's contact material, the commanded forces), and a run on
-a reused diagram is the run on a fresh build, sample for sample."""
+its context (context_fields: the surface's contact material, the commanded forces, the
+controller's motion gains), and a run on a reused diagram is the run on a fresh build, sample for
+sample."""
 
 import copy
 
@@ -11,6 +12,7 @@ from drake_coop.diagrams.scenario_diagram import (
     CONTEXT_FIELDS,
     DiagramCache,
     build_diagram,
+    context_fields,
     structure_key,
 )
 from drake_coop.errors import ConfigError
@@ -43,6 +45,20 @@ def test_only_the_context_fields_leave_the_structure_as_it_is():
         assert structure_key(set_scenario_key(Scenario(), key, value)) != base, key
 
 
+def test_the_controllers_motion_gains_are_context_fields_but_not_under_a_monitor():
+    assert context_fields(Scenario())[-2:] == ("controller.motion.kp", "controller.motion.kv")
+    gains = set_scenario_key(Scenario(), "controller.motion.kp[2]", 900.0)
+    assert structure_key(gains) == structure_key(Scenario())
+    assert structure_key(gains, monitor=True) != structure_key(Scenario(), monitor=True)
+    impedance = set_scenario_key(Scenario(), "controller", "ObjectImpedance")
+    assert context_fields(impedance) == CONTEXT_FIELDS  # its gains are built into its system
+    stiffer = set_scenario_key(impedance, "controller.stiffness[2]", 500.0)
+    assert structure_key(stiffer) != structure_key(impedance)
+    monitored = build_diagram(_variant(), monitor=True)
+    with pytest.raises(ValueError, match=r"differs in controller\.motion\.kp"):
+        monitored.for_scenario(_variant(controller__motion__kp=[900.0] * 6))
+
+
 def test_a_diagram_refuses_a_scenario_of_another_structure():
     built = build_diagram(_variant())
     with pytest.raises(ValueError, match=r"differs in controller\.rate, and only "
@@ -64,6 +80,8 @@ def test_a_reused_diagram_runs_as_a_fresh_build():
     first = run_scenario(_variant(), diagrams=cache, analyze_final_hold=False)
     changed = {key.replace(".", "__"): value for key, value in CHANGES.items()
                if key != "plant.environment.friction"}
+    changed["controller__motion__kp"] = [800.0, 800.0, 600.0, 700.0, 700.0, 700.0]
+    changed["controller__motion__kv"] = [32.0] * 6
     other = _variant(**changed)
     reused = run_scenario(other, diagrams=cache, analyze_final_hold=False)
     fresh = run_scenario(copy.deepcopy(other), analyze_final_hold=False)

@@ -22,9 +22,10 @@ II-C) by the internal wrench estimator's law (:func:`~drake_coop.systems.interna
 .internal_wrenches_of`) at each logged sample — the instrument every controller is measured by,
 at no cost per control tick.
 
-A built diagram serves every scenario that differs from its own only in :data:`CONTEXT_FIELDS`,
-the numbers its systems take from their context (the surface's contact material, the commanded
-squeeze and contact force): :meth:`ScenarioDiagram.for_scenario` gives it for such a scenario
+A built diagram serves every scenario that differs from its own only in the numbers its systems
+take from their context (:func:`context_fields`: the surface's contact material, the commanded
+squeeze and contact force, :data:`CONTEXT_FIELDS`, and the controller's own, its motion gains
+K_p, K_v): :meth:`ScenarioDiagram.for_scenario` gives it for such a scenario
 and :meth:`ScenarioDiagram.create_context` the contexts that hold them, and a
 :class:`DiagramCache` keeps built diagrams for reuse (a sweep's workers: build once per
 structure, not per run).
@@ -64,11 +65,12 @@ from drake_coop.trajectories import minimum_jerk, quintic_profile
 #: Number of poses along the commanded path checked for reach before building.
 FEASIBILITY_SAMPLES = 11
 
-#: The scenario's fields a built diagram takes from its context, not from its systems: the
-#: surface's contact material (the SceneGraph context's proximity properties of the ball and
-#: the surface, :meth:`Cell.set_contact_material`) and the commanded squeeze and contact force
-#: (the CommandedTask's numeric parameter, :meth:`CommandedTask.set_forces`). Nothing else in
-#: the diagram depends on them: the controllers' environment model is their own config's
+#: The scenario's fields outside the controller that a built diagram takes from its context,
+#: not from its systems (:func:`context_fields` adds the controller's): the surface's contact
+#: material (the SceneGraph context's proximity properties of the ball and the surface,
+#: :meth:`Cell.set_contact_material`) and the commanded squeeze and contact force (the
+#: CommandedTask's numeric parameter, :meth:`CommandedTask.set_forces`). Nothing else in the
+#: diagram depends on them: the controllers' environment model is their own config's
 #: (``controller.environment_model``), and the start, where the integrator's step is derived
 #: and the arms' feasibility is checked, has no squeeze and no contact.
 CONTEXT_FIELDS = ("plant.environment.stiffness", "plant.environment.damping",
@@ -93,13 +95,15 @@ class ScenarioDiagram:
 
     def create_context(self) -> Context:
         """A new context of :attr:`diagram` in its default state holding :attr:`scenario`'s
-        :data:`CONTEXT_FIELDS`: what every run, check and hold of this scenario starts from."""
+        :func:`context_fields`: what every run, check and hold of this scenario starts from."""
         context = self.diagram.CreateDefaultContext()
         cell = self.cell
         cell.set_contact_material(cell.scene_graph.GetMyMutableContextFromRoot(context),
                                   self.scenario.plant)
         if self.task is not None:
             self._set_forces(self.task.GetMyMutableContextFromRoot(context))
+        if self.controller.configure is not None:
+            self.controller.configure(context, self.scenario.controller)
         return context
 
     def create_task_context(self) -> Context:
@@ -117,16 +121,17 @@ class ScenarioDiagram:
     def for_scenario(self, scenario: Scenario) -> "ScenarioDiagram":
         """This diagram serving ``scenario``: the same systems, ``scenario`` in every context
         :meth:`create_context` makes. ``scenario`` is validated (ConfigError) and may differ
-        from the one the diagram was built for only in :data:`CONTEXT_FIELDS` (ValueError
+        from the one the diagram was built for only in :func:`context_fields` (ValueError
         naming the fields that differ otherwise)."""
         validate_scenario(scenario)
-        if structure_key(scenario) != structure_key(self.scenario):
+        monitor = self.monitor is not None
+        if structure_key(scenario, monitor) != structure_key(self.scenario, monitor):
             differing = [dotted(path) for path in tree_differences(
-                scenario_tree(structure_of(scenario)),
-                scenario_tree(structure_of(self.scenario)))]
+                scenario_tree(structure_of(scenario, monitor)),
+                scenario_tree(structure_of(self.scenario, monitor)))]
             raise ValueError(f"this diagram cannot serve that scenario: it differs in "
                              f"{', '.join(differing) or 'the number of arms'}, and only "
-                             f"{', '.join(CONTEXT_FIELDS)} may differ")
+                             f"{', '.join(context_fields(self.scenario, monitor))} may differ")
         return self._serving(scenario)
 
     def _serving(self, scenario: Scenario) -> "ScenarioDiagram":
@@ -136,23 +141,35 @@ class ScenarioDiagram:
         return dc.replace(self, scenario=scenario, cell=cell)
 
 
-def structure_of(scenario: Scenario) -> Scenario:
-    """``scenario`` with its :data:`CONTEXT_FIELDS` at the paper's values: what its diagram is
-    built from."""
+def context_fields(scenario: Scenario, monitor: bool = False) -> tuple[str, ...]:
+    """The dotted fields of ``scenario`` that its built diagram takes from its context:
+    :data:`CONTEXT_FIELDS` and its controller's (the registry's ``context_fields``, set by its
+    parts' ``configure``), the latter not under a Lyapunov monitor (``monitor``: it takes the
+    cascade's gains when it is built)."""
+    own = () if monitor and isinstance(scenario.controller, HeckCascade) else tuple(
+        f"controller.{field}" for field in lookup(scenario.controller).context_fields)
+    return CONTEXT_FIELDS + own
+
+
+def structure_of(scenario: Scenario, monitor: bool = False) -> Scenario:
+    """``scenario`` with its :func:`context_fields` at the paper's values (the controller's at
+    its defaults): what its diagram is built from."""
     structure = copy.deepcopy(scenario)
-    for field in CONTEXT_FIELDS:
+    reference = Scenario()
+    reference.controller = type(scenario.controller)()
+    for field in context_fields(scenario, monitor):
         *owners, name = field.split(".")
-        ours, papers = structure, Scenario()
+        ours, theirs = structure, reference
         for owner in owners:
-            ours, papers = getattr(ours, owner), getattr(papers, owner)
-        setattr(ours, name, getattr(papers, name))
+            ours, theirs = getattr(ours, owner), getattr(theirs, owner)
+        setattr(ours, name, copy.deepcopy(getattr(theirs, name)))
     return structure
 
 
-def structure_key(scenario: Scenario) -> str:
+def structure_key(scenario: Scenario, monitor: bool = False) -> str:
     """The YAML of :func:`structure_of`: scenarios with the same key are served by one built
-    diagram (:meth:`ScenarioDiagram.for_scenario`)."""
-    return scenario_yaml(structure_of(scenario))
+    diagram (:meth:`ScenarioDiagram.for_scenario`; built with ``monitor``, if so)."""
+    return scenario_yaml(structure_of(scenario, monitor))
 
 
 class DiagramCache:
@@ -187,7 +204,7 @@ class DiagramCache:
     def build(self, scenario: Scenario, monitor: bool = False) -> ScenarioDiagram:
         """The diagram of ``scenario`` (as :func:`build_diagram` builds it, with ``monitor``)."""
         kept = self._kept()
-        key = (structure_key(scenario), monitor)
+        key = (structure_key(scenario, monitor), monitor)
         if key in kept:
             validate_scenario(scenario)
             kept.move_to_end(key)

@@ -18,7 +18,12 @@ import dataclasses as dc
 import typing
 from collections.abc import Callable
 
-from drake_coop.diagrams.controllers.base import Commands, ControllerParts, MotionControlConfig
+from drake_coop.diagrams.controllers.base import (
+    MOTION_GAINS,
+    Commands,
+    ControllerParts,
+    MotionControlConfig,
+)
 from drake_coop.diagrams.controllers.heck_cascade import (
     EnvironmentModelConfig,
     ExternalImpedanceConfig,
@@ -63,19 +68,27 @@ class Controller:
     add: Callable[..., ControllerParts]
     validate: Callable[[object, str], None]
     summary: str  #: one line, for tables
+    #: the config's fields (dotted, below ``controller.``) that its systems take from their
+    #: context, set by its parts' ``configure``: a built diagram serves configs that differ
+    #: only in them (:mod:`drake_coop.diagrams.scenario_diagram`)
+    context_fields: tuple[str, ...] = ()
 
 
 #: Config type -> controller. The first entry is the default (the paper's).
 REGISTRY: dict[type, Controller] = {
     HeckCascade: Controller(add_heck_cascade, validate_heck_cascade,
-                            "the paper's cascade: motion, internal and external impedance"),
+                            "the paper's cascade: motion, internal and external impedance",
+                            MOTION_GAINS),
     MotionControlOnly: Controller(add_motion_control_only, validate_motion_control_only,
-                                  "motion control (6)-(10) of the rigidly mapped command"),
+                                  "motion control (6)-(10) of the rigidly mapped command",
+                                  MOTION_GAINS),
     InternalImpedanceOnly: Controller(add_internal_impedance_only,
                                       validate_internal_impedance_only,
-                                      "internal impedance only (Bonitz & Hsia 1996)"),
+                                      "internal impedance only (Bonitz & Hsia 1996)",
+                                      MOTION_GAINS),
     HybridForcePosition: Controller(add_hybrid_force_position, validate_hybrid_force_position,
-                                    "hybrid position/force at object level (Raibert & Craig 1981)"),
+                                    "hybrid position/force at object level (Raibert & Craig 1981)",
+                                    MOTION_GAINS),
     ObjectImpedance: Controller(add_object_impedance, validate_object_impedance,
                                 "object impedance (Schneider & Cannon 1992)"),
     GravityCompensationHold: Controller(add_gravity_compensation_hold,

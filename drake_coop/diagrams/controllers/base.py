@@ -68,6 +68,29 @@ class ControllerParts:
     #: surface gives that force (:func:`drake_coop.run.pressed_rest`); False (the default)
     #: holds it at a bare touch, for a controller that does not press by itself.
     presses: bool = False
+    #: ``configure(context, config)``: set, in a context of the whole diagram, the fields of the
+    #: controller's ``config`` that its systems take from their context (its registry entry's
+    #: ``context_fields``), so that one built diagram serves configs that differ only in them
+    #: (:meth:`drake_coop.diagrams.scenario_diagram.ScenarioDiagram.create_context`); None for a
+    #: controller that takes none.
+    configure: object = None
+
+
+#: The context fields (below ``controller.``) of a controller whose MotionControllers run its
+#: ``motion`` gains: K_p and K_v are the MotionControllers' numeric parameters, and nothing else
+#: is built from them (the internal impedance's tuning (22)–(24) is not).
+MOTION_GAINS = ("motion.kp", "motion.kv")
+
+
+def configure_motion_gains(controllers: list) -> object:
+    """``ControllerParts.configure`` for :data:`MOTION_GAINS`: sets ``config.motion``'s K_p, K_v
+    in each of ``controllers`` (MotionControllers)."""
+    def configure(context, config) -> None:
+        for controller in controllers:
+            controller.set_gains(controller.GetMyMutableContextFromRoot(context),
+                                 config.motion.kp, config.motion.kv)
+
+    return configure
 
 
 def diagonal_field(value: float):

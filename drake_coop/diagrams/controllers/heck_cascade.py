@@ -34,6 +34,7 @@ from drake_coop.diagrams.controllers.base import (
     Commands,
     ControllerParts,
     MotionControlConfig,
+    configure_motion_gains,
     diagonal_field,
     require_positive_diagonal,
     validate_motion_gains,
@@ -366,5 +367,7 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
             stage.set_follower(stage.GetMyMutableContextFromRoot(context), pack_motion(
                 X_WE.translation(), X_WE.rotation().matrix(), at_rest, at_rest))
 
+    motion_controllers = [stages[f"{arm.name}/motion_controller"] for arm in cell.model.arms]
     return ControllerParts(period=period, signals=signals, stages=stages, tuning=tunings,
-                           rest_at=rest_at, squeezes=True, presses=external)
+                           rest_at=rest_at, squeezes=True, presses=external,
+                           configure=configure_motion_gains(motion_controllers))

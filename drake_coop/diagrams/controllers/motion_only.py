@@ -20,6 +20,7 @@ from drake_coop.diagrams.controllers.base import (
     Commands,
     ControllerParts,
     MotionControlConfig,
+    configure_motion_gains,
     validate_motion_gains,
     validate_rate,
 )
@@ -68,4 +69,7 @@ def add_motion_control_only(builder: DiagramBuilder, cell: Cell, commands: Comma
         signals[f"{arm.name}/reference_motion"] = references.get_output_port(i)
     # No state depends on the pose: nothing to re-pose.
     return ControllerParts(period=period, signals=signals, stages=stages,
-                           rest_at=lambda context, X_WO, arm_positions: None)
+                           rest_at=lambda context, X_WO, arm_positions: None,
+                           configure=configure_motion_gains(
+                               [stages[f"{arm.name}/motion_controller"]
+                                for arm in cell.model.arms]))
