@@ -357,7 +357,8 @@ def _sampled_loop(built: ScenarioDiagram, samples: int) -> list[Condition]:
                          note)
 
     start = initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-        built.diagram, period, scenario.simulation.simulator))
+        built.diagram, period, scenario.simulation.simulator, context=built.create_context()),
+        built.create_context())
     rows.append(row("at the start", start, "the run refuses ρ ≥ 1 here"))
     for t in path_check_times(scenario, samples):
         rows.append(row(f"held at t = {t:.3g} s", held_radius(built, commanded_pose(built, t), t),

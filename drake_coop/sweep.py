@@ -664,8 +664,9 @@ def _walk_nodes(node: yaml.Node) -> Iterator[yaml.Node]:
 def worker_diagrams():
     """This process's built diagrams (a
     :class:`~drake_coop.diagrams.scenario_diagram.DiagramCache`): the runs a worker is given
-    that differ only in the fields a diagram takes from its context (``CONTEXT_FIELDS``: the
-    surface's contact material, the commanded forces) share one diagram, built by the first."""
+    that differ only in the fields a diagram takes from its context (``context_fields``: the
+    surface's contact material, the commanded forces, the controller's motion gains) share one
+    diagram, built by the first."""
     from drake_coop.diagrams.scenario_diagram import DiagramCache
 
     return DiagramCache()

@@ -45,6 +45,27 @@ def test_only_the_context_fields_leave_the_structure_as_it_is():
         assert structure_key(set_scenario_key(Scenario(), key, value)) != base, key
 
 
+def test_the_simulations_settings_are_not_built_into_the_diagram():
+    base = structure_key(Scenario())
+    for key, value in {"simulation.duration": 0.8, "simulation.path_checks": 0,
+                       "simulation.simulator.accuracy": 1e-4}.items():
+        assert structure_key(set_scenario_key(Scenario(), key, value)) == base, key
+    noisy = set_scenario_key(Scenario(), "faults.sensors.noise_force_N", 0.01)
+    longer = set_scenario_key(noisy, "simulation.duration", 0.8)
+    assert structure_key(longer) != structure_key(noisy)  # the noise is drawn for the duration
+
+
+def test_the_surfaces_friction_is_served_from_the_context():
+    cache = DiagramCache()
+    run_scenario(_variant(), diagrams=cache, check_path=False, analyze_final_hold=False)
+    rough = _variant(plant__environment__friction=0.8)
+    reused = run_scenario(rough, diagrams=cache, check_path=False, analyze_final_hold=False)
+    fresh = run_scenario(copy.deepcopy(rough), check_path=False, analyze_final_hold=False)
+    assert cache.hits == 1
+    for name in fresh.logs:
+        assert np.array_equal(reused.logs[name], fresh.logs[name]), name
+
+
 def test_the_controllers_motion_gains_are_context_fields_but_not_under_a_monitor():
     assert context_fields(Scenario())[-2:] == ("controller.motion.kp", "controller.motion.kv")
     gains = set_scenario_key(Scenario(), "controller.motion.kp[2]", 900.0)

@@ -185,11 +185,9 @@ class Cell:
         so a built cell's contact law is its context's (what :func:`add_cell` assigns is the
         default)."""
         properties = _contact_properties(config)
-        surface = self.plant.GetBodyByName(models.SURFACE_BODY)
-        for body in (self.ball, surface):
-            for geometry_id in self.plant.GetCollisionGeometriesForBody(body):
-                self.scene_graph.AssignRole(scene_graph_context, self.plant.get_source_id(),
-                                            geometry_id, properties, RoleAssign.kReplace)
+        for body in (self.ball, self.plant.GetBodyByName(models.SURFACE_BODY)):
+            _assign_contact_properties(self.plant, self.scene_graph, body, properties,
+                                       scene_graph_context)
 
     @property
     def surface_normal(self) -> np.ndarray:
@@ -224,9 +222,13 @@ def _contact_properties(config: PlantConfig) -> ProximityProperties:
     return properties
 
 
-def _assign_contact_properties(plant, scene_graph, body, properties) -> None:
+def _assign_contact_properties(plant, scene_graph, body, properties, context=None) -> None:
+    """Replace ``body``'s collision geometries' proximity properties: in the SceneGraph's
+    model, or in its ``context``."""
+    where = () if context is None else (context,)
     for geometry_id in plant.GetCollisionGeometriesForBody(body):
-        scene_graph.AssignRole(plant.get_source_id(), geometry_id, properties, RoleAssign.kReplace)
+        scene_graph.AssignRole(*where, plant.get_source_id(), geometry_id, properties,
+                               RoleAssign.kReplace)
 
 
 def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig | None = None,

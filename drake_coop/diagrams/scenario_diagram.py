@@ -43,7 +43,13 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, PassThrough, VectorLogSink
 
 from drake_coop.diagrams.cell import Cell, add_cell
-from drake_coop.diagrams.controllers import Commands, ControllerParts, HeckCascade, lookup
+from drake_coop.diagrams.controllers import (
+    Commands,
+    ControllerParts,
+    HeckCascade,
+    controller_name,
+    lookup,
+)
 from drake_coop.faults import believed_plant
 from drake_coop.initial_conditions import solve_arm_inverse_kinematics
 from drake_coop.scenario import (
@@ -76,6 +82,11 @@ FEASIBILITY_SAMPLES = 11
 CONTEXT_FIELDS = ("plant.environment.stiffness", "plant.environment.damping",
                   "plant.environment.damping_reference_force", "plant.environment.friction",
                   "task.squeeze_force", "task.contact_force")
+
+#: The simulation's settings no system is built from: the integrator (applied to the Simulator),
+#: the path checks' count and, unless a fault draws its schedule for it, the duration. Like the
+#: context fields, they may differ between the scenarios one built diagram serves.
+RUN_SETTINGS = ("simulation.simulator", "simulation.path_checks", "simulation.duration")
 
 
 @dc.dataclass
@@ -121,8 +132,8 @@ class ScenarioDiagram:
     def for_scenario(self, scenario: Scenario) -> "ScenarioDiagram":
         """This diagram serving ``scenario``: the same systems, ``scenario`` in every context
         :meth:`create_context` makes. ``scenario`` is validated (ConfigError) and may differ
-        from the one the diagram was built for only in :func:`context_fields` (ValueError
-        naming the fields that differ otherwise)."""
+        from the one the diagram was built for only in :func:`context_fields` and
+        :data:`RUN_SETTINGS` (ValueError naming the fields that differ otherwise)."""
         validate_scenario(scenario)
         monitor = self.monitor is not None
         if structure_key(scenario, monitor) != structure_key(self.scenario, monitor):
@@ -131,7 +142,8 @@ class ScenarioDiagram:
                 scenario_tree(structure_of(self.scenario, monitor)))]
             raise ValueError(f"this diagram cannot serve that scenario: it differs in "
                              f"{', '.join(differing) or 'the number of arms'}, and only "
-                             f"{', '.join(context_fields(self.scenario, monitor))} may differ")
+                             f"{', '.join(context_fields(self.scenario, monitor))} and the "
+                             f"simulation's settings may differ")
         return self._serving(scenario)
 
     def _serving(self, scenario: Scenario) -> "ScenarioDiagram":
@@ -152,12 +164,15 @@ def context_fields(scenario: Scenario, monitor: bool = False) -> tuple[str, ...]
 
 
 def structure_of(scenario: Scenario, monitor: bool = False) -> Scenario:
-    """``scenario`` with its :func:`context_fields` at the paper's values (the controller's at
-    its defaults): what its diagram is built from."""
+    """``scenario`` with its :func:`context_fields` and :data:`RUN_SETTINGS` at the paper's
+    values (the controller's at its defaults): what its diagram is built from."""
     structure = copy.deepcopy(scenario)
     reference = Scenario()
     reference.controller = type(scenario.controller)()
-    for field in context_fields(scenario, monitor):
+    timed = scenario.faults.sensors.active() or scenario.faults.actuation.active()
+    settings = tuple(field for field in RUN_SETTINGS
+                     if not (timed and field == "simulation.duration"))
+    for field in context_fields(scenario, monitor) + settings:
         *owners, name = field.split(".")
         ours, theirs = structure, reference
         for owner in owners:
@@ -203,10 +218,10 @@ class DiagramCache:
 
     def build(self, scenario: Scenario, monitor: bool = False) -> ScenarioDiagram:
         """The diagram of ``scenario`` (as :func:`build_diagram` builds it, with ``monitor``)."""
+        validate_scenario(scenario)
         kept = self._kept()
         key = (structure_key(scenario, monitor), monitor)
         if key in kept:
-            validate_scenario(scenario)
             kept.move_to_end(key)
             self._local.hits += 1
             return kept[key]._serving(scenario)
@@ -306,8 +321,11 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
         for name, system in passes.items():
             builder.Connect(task.GetOutputPort(name), system.get_input_port())
     commands = Commands(**{name: system.get_output_port() for name, system in passes.items()})
-    parts = lookup(scenario.controller).add(builder, cell, commands, scenario.controller,
-                                            tuning=tuning)
+    controller = lookup(scenario.controller)
+    parts = controller.add(builder, cell, commands, scenario.controller, tuning=tuning)
+    if controller.context_fields and parts.configure is None:
+        raise ValueError(f"{controller_name(scenario.controller)} names context fields "
+                         f"{controller.context_fields} but its parts have no configure")
 
     logged = {name: getattr(commands, name) for name in command_sizes(len(cell.arms))}
     logged.update(ball_state=cell.ball_state_output_port(),

@@ -18,9 +18,10 @@ through the :class:`ControllerParts` it returns.
 """
 
 import dataclasses as dc
+from collections.abc import Callable
 
 import numpy as np
-from pydrake.systems.framework import OutputPort, System
+from pydrake.systems.framework import Context, OutputPort, System
 
 from drake_coop.config import _require_positive, _require_vector
 from drake_coop.errors import ConfigError
@@ -73,7 +74,7 @@ class ControllerParts:
     #: ``context_fields``), so that one built diagram serves configs that differ only in them
     #: (:meth:`drake_coop.diagrams.scenario_diagram.ScenarioDiagram.create_context`); None for a
     #: controller that takes none.
-    configure: object = None
+    configure: Callable[[Context, object], None] | None = None
 
 
 #: The context fields (below ``controller.``) of a controller whose MotionControllers run its
@@ -82,7 +83,7 @@ class ControllerParts:
 MOTION_GAINS = ("motion.kp", "motion.kv")
 
 
-def configure_motion_gains(controllers: list) -> object:
+def configure_motion_gains(controllers: list) -> Callable[[Context, object], None]:
     """``ControllerParts.configure`` for :data:`MOTION_GAINS`: sets ``config.motion``'s K_p, K_v
     in each of ``controllers`` (MotionControllers)."""
     def configure(context, config) -> None:
