@@ -30,7 +30,7 @@ spatial velocity and acceleration of frame B in W, expressed in W.
 
 import numpy as np
 
-from drake_coop.jit import kernel
+from drake_coop.jit import as_vector, kernel
 from drake_coop.so3 import cross3, rotate_by_motion, skew
 from drake_coop.spatial import ANG, ANGULAR, LIN, LINEAR, SPATIAL_SIZE
 
@@ -162,8 +162,8 @@ def distribute_object_wrench(object_motion, object_wrench, internal_wrenches,
     p_OE_i (the grasp points in the object frame)."""
     points = np.ascontiguousarray(grasp_points, dtype=np.float64).reshape(-1, 3)
     out = np.empty(SPATIAL_SIZE * len(points))
-    distribute_object_wrench_into(_contiguous(object_motion), _contiguous(object_wrench),
-                                  _contiguous(internal_wrenches), points, out,
+    distribute_object_wrench_into(as_vector(object_motion), as_vector(object_wrench),
+                                  as_vector(internal_wrenches), points, out,
                                   np.empty((3, SPATIAL_SIZE * len(points))))
     return out
 
@@ -200,10 +200,6 @@ def distribute_object_wrench_into(motion, object_wrench, internal, grasp_points,
     split_wrenches_into(internal, sticks, out, internal_part, np.empty(SPATIAL_SIZE))
     for j in range(out.shape[0]):
         out[j] = motion_inducing[j] + internal_part[j]
-
-
-def _contiguous(x) -> np.ndarray:
-    return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
 
 
 @kernel

@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from drake_coop.errors import NonFiniteSignalError, OrientationErrorTooLarge
-from drake_coop.jit import kernel
+from drake_coop.jit import as_matrix, as_vector, kernel
 from drake_coop.signals import (
     ANGULAR_ACCELERATION,
     ANGULAR_VELOCITY,
@@ -67,9 +67,9 @@ def follower_acceleration(
     leader_vector = pack_motion(p_l, R_l, twist_l, acceleration_l)
     acceleration, errors = np.empty(SPATIAL_SIZE), np.empty(ERRORS_SIZE)
     status = follower_law(
-        leader_vector, _vector(p_f), _matrix(R_f), _vector(twist_f), _matrix(inverse_inertia),
-        _matrix(damping), _matrix(stiffness),
-        np.zeros(SPATIAL_SIZE) if wrench is None else _vector(wrench), acceleration, errors)
+        leader_vector, as_vector(p_f), as_matrix(R_f), as_vector(twist_f),
+        as_matrix(inverse_inertia), as_matrix(damping), as_matrix(stiffness),
+        np.zeros(SPATIAL_SIZE) if wrench is None else as_vector(wrench), acceleration, errors)
     if status != LAW_OK:
         raise law_failure(status, R_l, R_f)
     return acceleration, errors
@@ -100,14 +100,6 @@ def law_failure(status: int, R_leader, R_follower) -> Exception:
         f"the angle/axis error between leader and follower is {angle:.1f}°, beyond the "
         f"{MAX_ORIENTATION_ERROR_DEG:g}° within which ξ and L of eqs. (8)–(9) are used "
         f"(L is singular at 90°)")
-
-
-def _vector(x) -> np.ndarray:
-    return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
-
-
-def _matrix(x) -> np.ndarray:
-    return np.ascontiguousarray(x, dtype=np.float64)
 
 
 @kernel
@@ -295,7 +287,7 @@ def integrate_motion(p, R, twist, acceleration, dt: float):
     """:func:`integrate_follower` on (p, R, twist); returns new (p, R, twist) arrays."""
     state = np.concatenate((np.ravel(p), np.ravel(R), np.ravel(twist))).astype(np.float64)
     new = np.empty(FOLLOWER_STATE_SIZE)
-    integrate_follower(state, _vector(acceleration), float(dt), new)
+    integrate_follower(state, as_vector(acceleration), float(dt), new)
     return new[POSITION], new[ROTATION].reshape(3, 3), new[TWIST]
 
 

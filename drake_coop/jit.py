@@ -23,6 +23,7 @@ import hashlib
 from pathlib import Path
 
 import numba
+import numpy as np
 
 
 def _drop_stale_cache() -> None:
@@ -61,3 +62,13 @@ _drop_stale_cache()
 #: njit with the disk cache; ``error_model="numpy"``: a division by zero gives inf/NaN (which the
 #: stages' finiteness checks report) instead of raising inside compiled code.
 kernel = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+def as_vector(x) -> np.ndarray:
+    """``x`` as a kernel takes a vector: contiguous float64, flat (no copy if it already is)."""
+    return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
+
+
+def as_matrix(x) -> np.ndarray:
+    """``x`` as a kernel takes a matrix: contiguous float64 (no copy if it already is)."""
+    return np.ascontiguousarray(x, dtype=np.float64)

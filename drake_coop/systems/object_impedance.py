@@ -104,7 +104,7 @@ from drake_coop.impedance import (
     all_finite,
     law_failure,
 )
-from drake_coop.jit import kernel
+from drake_coop.jit import as_matrix, as_vector, kernel
 from drake_coop.signals import (
     ANGULAR_ACCELERATION,
     ANGULAR_VELOCITY,
@@ -245,12 +245,12 @@ def object_impedance_acceleration(commanded, object_state, contact_wrench, imped
     contact wrench on the ball (Drake's [τ; f]); M_d, D_d, K_d 6 x 6. Raises the named error
     (:func:`drake_coop.impedance.law_failure`) beyond the orientation limit or on NaN.
     """
-    commanded, state = _vector(commanded), _vector(object_state)
+    commanded, state = as_vector(commanded), as_vector(object_state)
     motion, errors = np.empty(MOTION_SIZE), np.empty(ERRORS_SIZE)
     status = object_impedance_acceleration_into(
-        commanded, state, _vector(contact_wrench),
-        np.linalg.inv(np.asarray(impedance_inertia, dtype=float)), _matrix(damping),
-        _matrix(stiffness), motion, errors)
+        commanded, state, as_vector(contact_wrench),
+        np.linalg.inv(np.asarray(impedance_inertia, dtype=float)), as_matrix(damping),
+        as_matrix(stiffness), motion, errors)
     if status != LAW_OK:
         raise law_failure(status, commanded[ROTATION], _rotation_or_nan(state))
     return motion, errors
@@ -260,17 +260,9 @@ def object_wrench(object_motion, contact_wrench, mass: float, inertia, gravity) 
     """h_o* of (d) (6, [f; μ], world, about the object's centre) for an object motion (24) whose
     acceleration is a_o*; ``inertia`` I_B (3 x 3, object frame), ``gravity`` (3, world)."""
     out = np.empty(SPATIAL_SIZE)
-    object_wrench_into(_vector(object_motion), _vector(contact_wrench), float(mass),
-                       _matrix(inertia), _vector(gravity), out)
+    object_wrench_into(as_vector(object_motion), as_vector(contact_wrench), float(mass),
+                       as_matrix(inertia), as_vector(gravity), out)
     return out
-
-
-def _vector(x) -> np.ndarray:
-    return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
-
-
-def _matrix(x) -> np.ndarray:
-    return np.ascontiguousarray(x, dtype=np.float64)
 
 
 @kernel
