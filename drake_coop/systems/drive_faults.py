@@ -51,18 +51,18 @@ class TorqueDelay(LeafSystem):
 
     def _output(self, context, output) -> None:
         buffer = context.get_discrete_state(self._buffer).value()
-        if buffer[-1] < 0.5:  # not filled yet (a flag: not a slope for a linearization)
+        if not _flag(buffer):  # not filled yet
             output.SetFromVector(self._command.Eval(context))
         else:
             output.SetFromVector(buffer[:self._size])
 
     def _update(self, context, discrete_state) -> None:
         buffer = discrete_state.get_mutable_vector(self._buffer).get_mutable_value()
-        if buffer[-1] < 0.5 and context.get_time() < 0.5 * self._period:
+        if not _flag(buffer) and context.get_time() < 0.5 * self._period:
             return  # no period has ended yet (unless primed: the line holds the past already)
         command = self._command.Eval(context)  # the command of the period that just ended
         size = self._size
-        if buffer[-1] < 0.5:
+        if not _flag(buffer):
             buffer[:-1] = np.tile(command, self._ticks)
             buffer[-1] = 1.0
         else:
@@ -102,7 +102,7 @@ class TorqueRateLimiter(LeafSystem):
     def _limited(self, context) -> np.ndarray:
         state = context.get_discrete_state(self._applied).value()
         command = self._command.Eval(context)
-        if state[-1] < 0.5:  # not started (a flag: not a slope for a linearization)
+        if not _flag(state):  # not started
             return command.copy()
         last = state[:self._size]
         return last + np.clip(command - last, -self._step, self._step)
@@ -111,8 +111,15 @@ class TorqueRateLimiter(LeafSystem):
         output.SetFromVector(self._limited(context))
 
     def _update(self, context, discrete_state) -> None:
-        started = discrete_state.get_vector(self._applied).GetAtIndex(self._size) >= 0.5
+        started = _flag(discrete_state.get_vector(self._applied).value())
         if not started and context.get_time() < 0.5 * self._period:
             return  # no period has ended yet (unless primed)
         discrete_state.get_mutable_vector(self._applied).SetFromVector(
             np.append(self._limited(context), 1.0))
+
+
+def _flag(state) -> bool:
+    """The 0/1 flag a drive keeps as its state's last entry (the line filled, the limiter
+    started), read against 0.5: a linearization perturbs every state entry (:mod:`drake_coop
+    .analysis`), and a flag must not flip under it nor act as a slope."""
+    return bool(state[-1] >= 0.5)
