@@ -61,12 +61,15 @@ def _state_vector(context: Context) -> np.ndarray:
 def _set_state_vector(context: Context, x: np.ndarray) -> None:
     n = context.num_continuous_states()
     context.SetContinuousState(x[:n])
-    discrete = context.get_mutable_discrete_state()
+    # Filled apart and set in one call: a write to a context's group notifies the dependents of
+    # every group, the whole diagram, each time.
+    discrete = context.get_discrete_state().Clone()
     offset = n
     for group in range(discrete.num_groups()):
-        size = discrete.get_vector(group).size()
-        discrete.get_mutable_vector(group).SetFromVector(x[offset:offset + size])
-        offset += size
+        vector = discrete.get_mutable_vector(group)
+        vector.SetFromVector(x[offset:offset + vector.size()])
+        offset += vector.size()
+    context.SetDiscreteState(discrete)
 
 
 def _set_changed_state(context: Context, x: np.ndarray, reference: np.ndarray) -> None:
@@ -287,21 +290,25 @@ def _advance_one_period(diagram: Diagram, plants: list, context: Context, step: 
     """One control period of ``context`` in place: the periodic discrete update at its time,
     then ``substeps`` semi-explicit Euler steps of ``step`` of the ``plants`` (Drake's
     ``SemiExplicitEulerIntegrator``: v ← v + h v̇, then q ← q + h N(q) v with the new v)."""
-    updated = diagram.EvalUniquePeriodicDiscreteUpdate(context)
-    discrete = context.get_mutable_discrete_state()
-    for group in range(updated.num_groups()):
-        discrete.get_mutable_vector(group).SetFromVector(updated.get_vector(group).value())
+    # Each write to a context sends out-of-date notifications through the whole diagram, so the
+    # update is set in one call (a group at a time notified every group's dependents) and each
+    # step's time and state in one more.
+    context.SetDiscreteState(diagram.EvalUniquePeriodicDiscreteUpdate(context))
     start = context.get_time()
     contexts = [plant.GetMyMutableContextFromRoot(context) for plant in plants]
+    # The diagram's continuous state is its plants' [q; v], plant after plant.
+    blocks, offset = [], 0
+    for plant in plants:
+        nq, nv = plant.num_positions(), plant.num_velocities()
+        blocks.append((slice(offset, offset + nq), slice(offset + nq, offset + nq + nv)))
+        offset += nq + nv
     for k in range(substeps):
-        vdot = diagram.EvalTimeDerivatives(context).get_generalized_velocity().CopyToVector()
-        velocities = context.get_continuous_state().get_generalized_velocity().CopyToVector()
-        context.SetTime(start + (k + 1) * step)
-        context.get_mutable_continuous_state().get_mutable_generalized_velocity().SetFromVector(
-            velocities + step * vdot)
-        for plant, plant_context in zip(plants, contexts, strict=True):
-            qdot = plant.MapVelocityToQDot(plant_context, plant.GetVelocities(plant_context))
-            plant.SetPositions(plant_context, plant.GetPositions(plant_context) + step * qdot)
+        derivatives = diagram.EvalTimeDerivatives(context).CopyToVector()
+        x = context.get_continuous_state_vector().CopyToVector()
+        for plant, plant_context, (q, v) in zip(plants, contexts, blocks, strict=True):
+            x[v] += step * derivatives[v]
+            x[q] += step * plant.MapVelocityToQDot(plant_context, x[v])
+        context.SetTimeAndContinuousState(start + (k + 1) * step, x)
 
 
 def spectral_radius(multipliers: np.ndarray) -> float:
