@@ -72,9 +72,12 @@ def test_the_controllers_motion_gains_are_context_fields_but_not_under_a_monitor
     assert structure_key(gains) == structure_key(Scenario())
     assert structure_key(gains, monitor=True) != structure_key(Scenario(), monitor=True)
     impedance = set_scenario_key(Scenario(), "controller", "ObjectImpedance")
-    assert context_fields(impedance) == CONTEXT_FIELDS  # its gains are built into its system
+    assert context_fields(impedance)[-3:] == tuple(
+        f"controller.{name}" for name in ("inertia", "damping", "stiffness"))
     stiffer = set_scenario_key(impedance, "controller.stiffness[2]", 500.0)
-    assert structure_key(stiffer) != structure_key(impedance)
+    assert structure_key(stiffer) == structure_key(impedance)
+    watchdog = set_scenario_key(impedance, "controller.max_saturation_time", 0.02)
+    assert structure_key(watchdog) != structure_key(impedance)  # built into its stages
     monitored = build_diagram(_variant(), monitor=True)
     with pytest.raises(ValueError, match=r"differs in controller\.motion\.kp"):
         monitored.for_scenario(_variant(controller__motion__kp=[900.0] * 6))
@@ -120,6 +123,19 @@ def test_a_reused_diagram_runs_as_a_fresh_build():
     assert force.max() > 1.5 * first.logs["ball_contact_wrench"][:, 5].max()  # 2e4 N/m
     squeeze = np.linalg.norm(reused.logs["desired_internal_wrenches"][-1, :3])
     assert squeeze == pytest.approx(10.0, rel=1e-9)  # 20 N total, half per hand
+
+
+def test_the_object_impedance_is_served_its_gains():
+    cache = DiagramCache()
+    impedance = set_scenario_key(_variant(), "controller", "ObjectImpedance")
+    run_scenario(impedance, diagrams=cache, check_path=False, analyze_final_hold=False)
+    stiffer = set_scenario_key(impedance, "controller.stiffness", [150.0] * 3 + [120.0] * 3)
+    stiffer = set_scenario_key(stiffer, "controller.damping", [8.0] * 6)
+    reused = run_scenario(stiffer, diagrams=cache, check_path=False, analyze_final_hold=False)
+    fresh = run_scenario(copy.deepcopy(stiffer), check_path=False, analyze_final_hold=False)
+    assert cache.hits == 1
+    for name in fresh.logs:
+        assert np.array_equal(reused.logs[name], fresh.logs[name]), name
 
 
 def test_the_end_of_motion_hold_presses_with_the_served_surface():

@@ -54,6 +54,7 @@ from drake_coop.diagrams.controllers.motion_only import (
     validate_motion_control_only,
 )
 from drake_coop.diagrams.controllers.object_impedance import (
+    IMPEDANCE_GAINS,
     ObjectImpedance,
     add_object_impedance,
     validate_object_impedance,
@@ -90,7 +91,7 @@ REGISTRY: dict[type, Controller] = {
                                     "hybrid position/force at object level (Raibert & Craig 1981)",
                                     MOTION_GAINS),
     ObjectImpedance: Controller(add_object_impedance, validate_object_impedance,
-                                "object impedance (Schneider & Cannon 1992)"),
+                                "object impedance (Schneider & Cannon 1992)", IMPEDANCE_GAINS),
     GravityCompensationHold: Controller(add_gravity_compensation_hold,
                                         validate_gravity_compensation_hold,
                                         "gravity compensation, no feedback (holds still)"),

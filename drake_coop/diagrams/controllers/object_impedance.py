@@ -72,6 +72,12 @@ class ObjectImpedance:
     max_saturation_time: float = 0.01
 
 
+#: ObjectImpedance's context fields (below ``controller.``): M_d, D_d, K_d are the controller's
+#: numeric parameter (:meth:`ObjectImpedanceController.set_impedance`), nothing else is built
+#: from them.
+IMPEDANCE_GAINS = ("inertia", "damping", "stiffness")
+
+
 def validate_object_impedance(config: ObjectImpedance, field: str) -> None:
     """A positive rate and watchdog; M_d, D_d, K_d positive definite diagonals."""
     validate_rate(field, config)
@@ -120,6 +126,13 @@ def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands
         builder.Connect(controller.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
         stages[f"{arm.name}/motion_controller"] = controller
         signals[f"{arm.name}/reference_motion"] = references.get_output_port(i)
+    def configure(context, config: ObjectImpedance) -> None:
+        """M_d, D_d, K_d from ``config`` (:data:`IMPEDANCE_GAINS`), in a context of the diagram."""
+        impedance.set_impedance(impedance.GetMyMutableContextFromRoot(context),
+                                inertia=np.diag(config.inertia), damping=np.diag(config.damping),
+                                stiffness=np.diag(config.stiffness))
+
     # No state depends on the pose: nothing to re-pose.
     return ControllerParts(period=period, signals=signals, stages=stages,
-                           rest_at=lambda context, X_WO, arm_positions: None, squeezes=True)
+                           rest_at=lambda context, X_WO, arm_positions: None, squeezes=True,
+                           configure=configure)
