@@ -108,6 +108,16 @@ def prepare_run(scenario: Scenario, meshcat=None, check_path: bool = True,
     except UnstableLoop as unstable:
         raise ConfigError(f"{unstable}; {stability_causes(checked_built, unstable)}") \
             from unstable
+    except ConfigError:
+        raise
+    except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as failure:
+        # A stage's named error (a non-finite signal, the torque watchdog, the angle/axis
+        # limit) or Drake's, in a held loop before any simulation: the design cannot run as
+        # given (a force or a time so large that the laws overflow, ...).
+        raise ConfigError(f"the sampled closed loop of {controller_name(scenario.controller)} "
+                          f"cannot be checked before the run, a held loop fails: "
+                          f"{type(failure).__name__}: {' '.join(str(failure).split())}") \
+            from failure
     return PreparedRun(built, simulator_config, radius, end_radius, path_radii)
 
 

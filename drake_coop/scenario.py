@@ -117,6 +117,13 @@ class SimulationConfig:
 
 #: At most this many path checks (:attr:`SimulationConfig.path_checks`).
 MAX_PATH_CHECKS = 20
+#: The latest time (s) a scenario may name, for the task's phases and the duration: past it the
+#: ramps' quintics overflow (their values turn NaN from about 1e30 s), and no control task lasts
+#: 11 days.
+MAX_TIME_S = 1e6
+#: With sensor faults, the noise and drop-out schedule is drawn for every tick and sensor before
+#: the run (57 bytes each): at most this much memory for it.
+MAX_FAULT_SCHEDULE_BYTES = 512 * 2**20
 
 
 @dc.dataclass
@@ -264,6 +271,24 @@ def validate_scenario(scenario: Scenario) -> None:
 
     task, simulation = scenario.task, scenario.simulation
     _require_positive("simulation.duration", simulation.duration)
+    for field, value in [("simulation.duration", simulation.duration)] + [
+            (f"task.{phase}_{end}", getattr(task, f"{phase}_{end}"))
+            for phase in ("motion", "squeeze", "contact") for end in ("start", "end")]:
+        if isinstance(value, (int, float)) and value > MAX_TIME_S:
+            raise ConfigError(f"{field} = {show(value)}: must be within "
+                              f"[0, {MAX_TIME_S:,.0f}] s")
+    if scenario.faults.sensors.active():
+        ticks = math.ceil(simulation.duration * scenario.controller.rate) + 2
+        size = ticks * len(scenario.plant.arms) * 57
+        if size > MAX_FAULT_SCHEDULE_BYTES:
+            longest = (MAX_FAULT_SCHEDULE_BYTES / (57 * len(scenario.plant.arms)) - 2) \
+                / scenario.controller.rate
+            raise ConfigError(
+                f"simulation.duration = {show(simulation.duration)}: with sensor faults at most "
+                f"{longest:.0f} s at controller.rate = {scenario.controller.rate:g} Hz (their "
+                f"noise and drop-outs are drawn for every tick and sensor before the run, "
+                f"{size / 2**20:.0f} MiB for this one; at most "
+                f"{MAX_FAULT_SCHEDULE_BYTES / 2**20:.0f} MiB)")
     _require_positive("simulation.log_period", simulation.log_period)
     period, longest = 1.0 / scenario.controller.rate, SUMMARY_WINDOW / MIN_WINDOW_SAMPLES
     if not period - 1e-12 <= simulation.log_period <= longest + 1e-12:

@@ -97,6 +97,15 @@ def test_malformed_files_are_refused(pattern, replacement, match):
     (lambda s: setattr(s.simulation.simulator, "integration_scheme", "euler"),
      r"simulation\.simulator\.integration_scheme = 'euler'"),
     (lambda s: setattr(s.simulation, "duration", 0.4), r"simulation\.duration = 0\.4"),
+    # a ramp's quintic overflows to NaN past about 1e30 s (found by the CLI's fuzz test)
+    (lambda s: setattr(s.task, "contact_end", 6.619139425470063e30),
+     r"task\.contact_end = 6\.619.*e\+30: must be within \[0, 1,000,000\] s"),
+    (lambda s: setattr(s.simulation, "duration", 2e6),
+     r"simulation\.duration = 2000000\.0: must be within \[0, 1,000,000\] s"),
+    (lambda s: (setattr(s.faults.sensors, "noise_force_N", 0.01),
+                setattr(s.simulation, "duration", 1e5)),
+     r"simulation\.duration = 100000\.0: with sensor faults at most 4709 s at "
+     r"controller\.rate = 1000 Hz .* 10872 MiB for this one"),
 ])
 def test_out_of_range_scenarios_are_refused(edit, match):
     scenario = Scenario()
@@ -142,3 +151,15 @@ def test_yaml_syntax_errors_and_empty_files_are_one_message(tmp_path, capsys, te
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
     assert re.search(match, capsys.readouterr().err)
     assert not (tmp_path / "out").exists()
+
+
+def test_a_held_loop_that_overflows_is_refused_before_the_run():
+    """A squeeze of 1e300 N overflows the held loop's linearization (found by fuzzing the CLI):
+    a refusal naming the failure, not a traceback."""
+    from drake_coop.run import prepare_run
+
+    scenario = Scenario()
+    scenario.task.squeeze_force = 1e300
+    with pytest.raises(ConfigError, match=r"cannot be checked before the run, a held loop "
+                                          r"fails: LinAlgError"):
+        prepare_run(scenario)
