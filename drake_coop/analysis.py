@@ -61,15 +61,12 @@ def _state_vector(context: Context) -> np.ndarray:
 def _set_state_vector(context: Context, x: np.ndarray) -> None:
     n = context.num_continuous_states()
     context.SetContinuousState(x[:n])
-    # Filled apart and set in one call: a write to a context's group notifies the dependents of
-    # every group, the whole diagram, each time.
-    discrete = context.get_discrete_state().Clone()
+    discrete = context.get_mutable_discrete_state()
     offset = n
     for group in range(discrete.num_groups()):
-        vector = discrete.get_mutable_vector(group)
-        vector.SetFromVector(x[offset:offset + vector.size()])
-        offset += vector.size()
-    context.SetDiscreteState(discrete)
+        size = discrete.get_vector(group).size()
+        discrete.get_mutable_vector(group).SetFromVector(x[offset:offset + size])
+        offset += size
 
 
 def _set_changed_state(context: Context, x: np.ndarray, reference: np.ndarray) -> None:
@@ -290,9 +287,8 @@ def _advance_one_period(diagram: Diagram, plants: list, context: Context, step: 
     """One control period of ``context`` in place: the periodic discrete update at its time,
     then ``substeps`` semi-explicit Euler steps of ``step`` of the ``plants`` (Drake's
     ``SemiExplicitEulerIntegrator``: v ← v + h v̇, then q ← q + h N(q) v with the new v)."""
-    # Each write to a context sends out-of-date notifications through the whole diagram, so the
-    # update is set in one call (a group at a time notified every group's dependents) and each
-    # step's time and state in one more.
+    # A write of the time or the continuous state sends out-of-date notifications through the
+    # whole diagram: each step writes both in one call (three writes took 10 % of a check).
     context.SetDiscreteState(diagram.EvalUniquePeriodicDiscreteUpdate(context))
     start = context.get_time()
     contexts = [plant.GetMyMutableContextFromRoot(context) for plant in plants]

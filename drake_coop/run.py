@@ -40,7 +40,7 @@ from drake_coop.diagrams.scenario_diagram import (
     build_diagram,
     derived_signals,
 )
-from drake_coop.errors import ConfigError
+from drake_coop.errors import ConfigError, NonFiniteSignalError, TorqueLimitError
 from drake_coop.integration import resolve_simulator_config
 from drake_coop.results import RunResult, missed_commands, summarize
 from drake_coop.scenario import (
@@ -52,6 +52,10 @@ from drake_coop.scenario import (
 )
 from drake_coop.signals import motion_pose, pack_motion
 
+#: What a held loop may raise inside a stability check, for a design that cannot run as given:
+#: the stages' named errors and numpy's on a linearization of non-finite numbers
+#: (OrientationErrorTooLarge is a LinAlgError). Anything else is a bug and keeps its traceback.
+HELD_LOOP_FAILURES = (NonFiniteSignalError, TorqueLimitError, np.linalg.LinAlgError)
 #: Simulated time per Simulator.AdvanceTo call (s), the progress granularity.
 PROGRESS_CHUNK = 0.01
 #: A failed run is diagnosed at a snapshot of the diagram taken every SNAPSHOT_PERIOD (s),
@@ -108,12 +112,10 @@ def prepare_run(scenario: Scenario, meshcat=None, check_path: bool = True,
     except UnstableLoop as unstable:
         raise ConfigError(f"{unstable}; {stability_causes(checked_built, unstable)}") \
             from unstable
-    except ConfigError:
-        raise
-    except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as failure:
+    except HELD_LOOP_FAILURES as failure:
         # A stage's named error (a non-finite signal, the torque watchdog, the angle/axis
-        # limit) or Drake's, in a held loop before any simulation: the design cannot run as
-        # given (a force or a time so large that the laws overflow, ...).
+        # limit) or a linearization of non-finite numbers, in a held loop before any
+        # simulation: the design cannot run as given (a force so large that the laws overflow).
         raise ConfigError(f"the sampled closed loop of {controller_name(scenario.controller)} "
                           f"cannot be checked before the run, a held loop fails: "
                           f"{type(failure).__name__}: {' '.join(str(failure).split())}") \
@@ -492,7 +494,7 @@ def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
         _put(variant, path, _get(theirs, path))
         try:
             radius = _radius_at(load_scenario(yaml_dump(variant)), unstable)
-        except ConfigError:
+        except (ConfigError, *HELD_LOOP_FAILURES):
             continue  # that field alone cannot go back (e.g. the grasp would be out of reach)
         tried.append((radius, dotted(path), _get(ours, path), _get(theirs, path)))
     tried.sort(key=lambda entry: entry[0])

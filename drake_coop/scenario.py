@@ -122,8 +122,11 @@ MAX_PATH_CHECKS = 20
 #: 11 days.
 MAX_TIME_S = 1e6
 #: With sensor faults, the noise and drop-out schedule is drawn for every tick and sensor before
-#: the run (57 bytes each): at most this much memory for it.
-MAX_FAULT_SCHEDULE_BYTES = 512 * 2**20
+#: the run: FAULT_SCHEDULE_BYTES each while it is drawn (measured: 49 kept, 96 at the peak), at
+#: most MAX_FAULT_SCHEDULE_BYTES for a run (the loop it checks, without the noise, has a table of
+#: its own when a bias or drift remains).
+FAULT_SCHEDULE_BYTES = 96
+MAX_FAULT_SCHEDULE_BYTES = 256 * 2**20
 
 
 @dc.dataclass
@@ -275,18 +278,17 @@ def validate_scenario(scenario: Scenario) -> None:
             (f"task.{phase}_{end}", getattr(task, f"{phase}_{end}"))
             for phase in ("motion", "squeeze", "contact") for end in ("start", "end")]:
         if isinstance(value, (int, float)) and value > MAX_TIME_S:
-            raise ConfigError(f"{field} = {show(value)}: must be within "
-                              f"[0, {MAX_TIME_S:,.0f}] s")
+            raise ConfigError(f"{field} = {show(value)}: must be at most {MAX_TIME_S:g} s")
     if scenario.faults.sensors.active():
-        ticks = math.ceil(simulation.duration * scenario.controller.rate) + 2
-        size = ticks * len(scenario.plant.arms) * 57
+        arms, rate = len(scenario.plant.arms), scenario.controller.rate
+        size = (math.ceil(simulation.duration * rate) + 2) * arms * FAULT_SCHEDULE_BYTES
         if size > MAX_FAULT_SCHEDULE_BYTES:
-            longest = (MAX_FAULT_SCHEDULE_BYTES / (57 * len(scenario.plant.arms)) - 2) \
-                / scenario.controller.rate
+            longest = math.floor(
+                (MAX_FAULT_SCHEDULE_BYTES // (arms * FAULT_SCHEDULE_BYTES) - 3) / rate)
             raise ConfigError(
                 f"simulation.duration = {show(simulation.duration)}: with sensor faults at most "
-                f"{longest:.0f} s at controller.rate = {scenario.controller.rate:g} Hz (their "
-                f"noise and drop-outs are drawn for every tick and sensor before the run, "
+                f"{longest} s at controller.rate = {rate:g} Hz with {arms} arms (their noise and "
+                f"drop-outs are drawn for every tick and sensor before the run, "
                 f"{size / 2**20:.0f} MiB for this one; at most "
                 f"{MAX_FAULT_SCHEDULE_BYTES / 2**20:.0f} MiB)")
     _require_positive("simulation.log_period", simulation.log_period)

@@ -99,13 +99,13 @@ def test_malformed_files_are_refused(pattern, replacement, match):
     (lambda s: setattr(s.simulation, "duration", 0.4), r"simulation\.duration = 0\.4"),
     # a ramp's quintic overflows to NaN past about 1e30 s (found by the CLI's fuzz test)
     (lambda s: setattr(s.task, "contact_end", 6.619139425470063e30),
-     r"task\.contact_end = 6\.619.*e\+30: must be within \[0, 1,000,000\] s"),
+     r"task\.contact_end = 6\.619.*e\+30: must be at most 1e\+06 s"),
     (lambda s: setattr(s.simulation, "duration", 2e6),
-     r"simulation\.duration = 2000000\.0: must be within \[0, 1,000,000\] s"),
+     r"simulation\.duration = 2000000\.0: must be at most 1e\+06 s"),
     (lambda s: (setattr(s.faults.sensors, "noise_force_N", 0.01),
                 setattr(s.simulation, "duration", 1e5)),
-     r"simulation\.duration = 100000\.0: with sensor faults at most 4709 s at "
-     r"controller\.rate = 1000 Hz .* 10872 MiB for this one"),
+     r"simulation\.duration = 100000\.0: with sensor faults at most 1398 s at "
+     r"controller\.rate = 1000 Hz with 2 arms .* 18311 MiB for this one"),
 ])
 def test_out_of_range_scenarios_are_refused(edit, match):
     scenario = Scenario()

@@ -24,10 +24,10 @@ at no cost per control tick.
 
 A built diagram serves every scenario that differs from its own only in the numbers its systems
 take from their context (:func:`context_fields`: the surface's contact material, the commanded
-squeeze and contact force, :data:`CONTEXT_FIELDS`, and the controller's own, its motion gains
-K_p, K_v): :meth:`ScenarioDiagram.for_scenario` gives it for such a scenario
-and :meth:`ScenarioDiagram.create_context` the contexts that hold them, and a
-:class:`DiagramCache` keeps built diagrams for reuse (a sweep's workers: build once per
+squeeze and contact force, :data:`CONTEXT_FIELDS`, and the controller's own: the motion gains
+K_p, K_v, the object impedance's M_d, D_d, K_d): :meth:`ScenarioDiagram.for_scenario` gives it
+for such a scenario and :meth:`ScenarioDiagram.create_context` the contexts that hold them, and
+a :class:`DiagramCache` keeps built diagrams for reuse (a sweep's workers: build once per
 structure, not per run).
 """
 
