@@ -37,6 +37,9 @@ from drake_coop.errors import ConfigError
 EXPLICIT_SCHEMES = ("semi_explicit_euler", "runge_kutta3")
 #: Fraction of the stability bound the chosen step uses.
 STEP_SAFETY = 0.7
+#: The shortest fixed step a run may need (s): below it a simulated second takes over a million
+#: plant steps (the paper's cell takes 1/6 ms; a 1e7 N/m grasp about 26 µs).
+MIN_STEP_S = 1e-6
 
 
 def stability_bound(eigenvalue: complex, scheme: str = "semi_explicit_euler") -> float:
@@ -80,6 +83,9 @@ def plant_eigenvalues(diagram: Diagram, context: Context | None = None) -> np.nd
         x[j] += step
         context.SetContinuousState(x)
         jacobian[:, j] = (diagram.EvalTimeDerivatives(context).CopyToVector() - f0) / step
+    if not np.all(np.isfinite(jacobian)):
+        raise ConfigError("the plant's dynamics are not finite at the start (a stiffness, damping "
+                          "or mass under plant. so large or so small that they overflow)")
     return np.linalg.eigvals(jacobian)
 
 
@@ -97,6 +103,13 @@ def grasp_simulator_config(
     """
     if integration_scheme in EXPLICIT_SCHEMES:
         limit = STEP_SAFETY * stable_step(plant_eigenvalues(diagram, context), integration_scheme)
+        if limit < MIN_STEP_S:
+            raise ConfigError(
+                f"the plant's fastest mode needs integration steps of {limit:.3g} s, below "
+                f"{MIN_STEP_S:g} s: too stiff, too damped or too light to simulate (the grasp's "
+                f"plant.grasp.translational_stiffness, .rotational_stiffness and .damping_ratio, "
+                f"plant.ball.mass and, in contact, plant.environment.stiffness and .damping set "
+                f"it)")
         substeps = max(1, math.ceil(control_period / limit))
         return SimulatorConfig(
             integration_scheme=integration_scheme, max_step_size=control_period / substeps,

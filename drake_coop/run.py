@@ -112,10 +112,14 @@ def prepare_run(scenario: Scenario, meshcat=None, check_path: bool = True,
     except UnstableLoop as unstable:
         raise ConfigError(f"{unstable}; {stability_causes(checked_built, unstable)}") \
             from unstable
-    except HELD_LOOP_FAILURES as failure:
+    except (*HELD_LOOP_FAILURES, RuntimeError) as failure:
+        if isinstance(failure, RuntimeError) and not isinstance(failure, HELD_LOOP_FAILURES) \
+                and "non-finite" not in str(failure):
+            raise  # a bug, not the design
         # A stage's named error (a non-finite signal, the torque watchdog, the angle/axis
-        # limit) or a linearization of non-finite numbers, in a held loop before any
-        # simulation: the design cannot run as given (a force so large that the laws overflow).
+        # limit), Drake's on a non-finite value, or a linearization of non-finite numbers, in a
+        # held loop before any simulation: the design cannot run as given (a force or a
+        # damping so large that the laws overflow).
         raise ConfigError(f"the sampled closed loop of {controller_name(scenario.controller)} "
                           f"cannot be checked before the run, a held loop fails: "
                           f"{type(failure).__name__}: {' '.join(str(failure).split())}") \

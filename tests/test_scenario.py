@@ -163,3 +163,18 @@ def test_a_held_loop_that_overflows_is_refused_before_the_run():
     with pytest.raises(ConfigError, match=r"cannot be checked before the run, a held loop "
                                           r"fails: LinAlgError"):
         prepare_run(scenario)
+
+
+@pytest.mark.parametrize("key, value, match", [
+    ("plant.grasp.rotational_stiffness", 1e300,
+     r"the plant's fastest mode needs integration steps of .* s, below 1e-06 s"),
+    ("plant.grasp.translational_stiffness", 1e-300, r"the plant's dynamics are not finite"),
+])
+def test_a_plant_that_cannot_be_integrated_is_refused(key, value, match):
+    """Found by setting every number of the scenario to 1e300 and 1e-300: the first hung
+    deriving a step of 1.5e-152 s, the second raised LinAlgError from a non-finite Jacobian."""
+    from drake_coop.run import prepare_run
+    from drake_coop.sweep import set_scenario_key
+
+    with pytest.raises(ConfigError, match=match):
+        prepare_run(set_scenario_key(Scenario(), key, value))
