@@ -121,6 +121,9 @@ MAX_PATH_CHECKS = 20
 #: ramps' quintics overflow (their values turn NaN from about 1e30 s), and no control task lasts
 #: 11 days.
 MAX_TIME_S = 1e6
+#: The shortest phase of the task (s): its ramp's polynomial needs a segment Drake accepts
+#: (a phase of 1e-300 s aborted the process inside PiecewisePolynomial).
+MIN_PHASE_S = 1e-6
 #: With sensor faults, the noise and drop-out schedule is drawn for every tick and sensor before
 #: the run: FAULT_SCHEDULE_BYTES each while it is drawn (measured: 49 kept, 96 at the peak), at
 #: most MAX_FAULT_SCHEDULE_BYTES for a run (the loop it checks, without the noise, has a table of
@@ -333,9 +336,9 @@ def validate_scenario(scenario: Scenario) -> None:
         end = getattr(task, f"{phase}_end")
         _require_nonnegative(f"task.{phase}_start", start)
         _require_nonnegative(f"task.{phase}_end", end)
-        if not end > start:
+        if not end - start >= MIN_PHASE_S:  # Drake's trajectories abort on shorter segments
             raise ConfigError(f"task.{phase}_end = {end}: must be later than "
-                              f"task.{phase}_start = {start}")
+                              f"task.{phase}_start = {start}, by at least {MIN_PHASE_S:g} s")
     motion_end_rate(scenario)
     if task.squeeze_force > 0:
         shares = squeeze_shares([-np.asarray(arm.grasp_point, dtype=float)

@@ -100,6 +100,9 @@ def test_malformed_files_are_refused(pattern, replacement, match):
     # a ramp's quintic overflows to NaN past about 1e30 s (found by the CLI's fuzz test)
     (lambda s: setattr(s.task, "contact_end", 6.619139425470063e30),
      r"task\.contact_end = 6\.619.*e\+30: must be at most 1e\+06 s"),
+    (lambda s: setattr(s.task, "motion_end", 1e-300),  # aborted inside Drake's trajectories
+     r"task\.motion_end = 1e-300: must be later than task\.motion_start = 0\.0, by at least "
+     r"1e-06 s"),
     (lambda s: setattr(s.simulation, "duration", 2e6),
      r"simulation\.duration = 2000000\.0: must be at most 1e\+06 s"),
     (lambda s: (setattr(s.faults.sensors, "noise_force_N", 0.01),
