@@ -42,6 +42,7 @@ from drake_coop.diagrams.controllers import (
 )
 from drake_coop.errors import ConfigError
 from drake_coop.faults import FaultsConfig, validate_faults
+from drake_coop.integration import MIN_STEP_S
 from drake_coop.trajectories import MAX_END_RATE
 
 
@@ -121,6 +122,9 @@ MAX_PATH_CHECKS = 20
 #: ramps' quintics overflow (their values turn NaN from about 1e30 s), and no control task lasts
 #: 11 days.
 MAX_TIME_S = 1e6
+#: The finest accuracy an error-controlled integrator may be asked for: finer, its steps shrink
+#: towards round-off and a run does not end.
+MIN_ACCURACY = 1e-8
 #: The shortest phase of the task (s): its ramp's polynomial needs a segment Drake accepts
 #: (a phase of 1e-300 s aborted the process inside PiecewisePolynomial).
 MIN_PHASE_S = 1e-6
@@ -312,7 +316,14 @@ def validate_scenario(scenario: Scenario) -> None:
         raise ConfigError(f"simulation.simulator.integration_scheme = "
                           f"{show(simulator.integration_scheme)}: must be one of {SCHEMES}")
     _require_nonnegative("simulation.simulator.max_step_size", simulator.max_step_size)
+    if 0.0 < simulator.max_step_size < MIN_STEP_S:
+        raise ConfigError(f"simulation.simulator.max_step_size = {show(simulator.max_step_size)}: "
+                          f"must be 0 (derived from the plant) or at least {MIN_STEP_S:g} s")
     _require_positive("simulation.simulator.accuracy", simulator.accuracy)
+    if not MIN_ACCURACY <= simulator.accuracy <= 1.0:
+        raise ConfigError(f"simulation.simulator.accuracy = {show(simulator.accuracy)}: must be "
+                          f"within [{MIN_ACCURACY:g}, 1] (an error-controlled integrator's "
+                          f"relative accuracy)")
     _require_nonnegative("simulation.simulator.target_realtime_rate",
                          simulator.target_realtime_rate)
     if simulator.start_time != 0.0:

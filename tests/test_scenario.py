@@ -103,6 +103,11 @@ def test_malformed_files_are_refused(pattern, replacement, match):
     (lambda s: setattr(s.task, "motion_end", 1e-300),  # aborted inside Drake's trajectories
      r"task\.motion_end = 1e-300: must be later than task\.motion_start = 0\.0, by at least "
      r"1e-06 s"),
+    (lambda s: setattr(s.simulation.simulator, "max_step_size", 1e-300),  # hung
+     r"simulation\.simulator\.max_step_size = 1e-300: must be 0 \(derived from the plant\) or "
+     r"at least 1e-06 s"),
+    (lambda s: setattr(s.simulation.simulator, "accuracy", 1e-300),
+     r"simulation\.simulator\.accuracy = 1e-300: must be within \[1e-08, 1\]"),
     (lambda s: setattr(s.simulation, "duration", 2e6),
      r"simulation\.duration = 2000000\.0: must be at most 1e\+06 s"),
     (lambda s: (setattr(s.faults.sensors, "noise_force_N", 0.01),
