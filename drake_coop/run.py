@@ -505,8 +505,11 @@ def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
     causes = [entry for entry in tried if entry[0] < 1.0]
     retuned = None
     if unstable.instant == "end of motion" and built.controller.tuning is not None:
-        retuned = rebuilt_end_of_motion_radius(built, end_of_motion_pose(built),
-                                                built.controller.period, retune=True)
+        try:
+            retuned = rebuilt_end_of_motion_radius(built, end_of_motion_pose(built),
+                                                    built.controller.period, retune=True)
+        except (ConfigError, *HELD_LOOP_FAILURES):
+            retuned = None  # re-tuned there, it cannot be checked either: nothing to add
     if causes:
         named = "; ".join(f"{path} = {_show(value)} (with the paper's {_show(default)}: "
                           f"rho = {radius:.4f})" for radius, path, value, default in causes)
