@@ -36,12 +36,10 @@ import math
 
 import numpy as np
 
-from drake_coop.analysis import initial_spectral_radius
 from drake_coop.cooperative_kinematics import object_jacobian
 from drake_coop.diagrams.controllers import controller_name
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.impedance import MAX_ORIENTATION_ERROR_DEG
-from drake_coop.integration import resolve_simulator_config
 from drake_coop.run import (
     acceptable_radius,
     commanded_pose,
@@ -49,6 +47,7 @@ from drake_coop.run import (
     end_of_motion_hold,
     held_radius,
     path_check_times,
+    rest_radius,
 )
 from drake_coop.scenario import Scenario
 from drake_coop.so3 import skew
@@ -346,7 +345,6 @@ def _lemma3(scenario: Scenario, built: ScenarioDiagram, samples: int) -> list[Co
 
 def _sampled_loop(built: ScenarioDiagram, samples: int) -> list[Condition]:
     scenario = built.scenario
-    period = built.controller.period
     parts = built.controller
     bound = 1.0 if parts.asymptotically_stable else 1.001
     rows = []
@@ -356,9 +354,7 @@ def _sampled_loop(built: ScenarioDiagram, samples: int) -> list[Condition]:
                          f"ρ = {radius:.4f}", bound - radius, acceptable_radius(radius, parts),
                          note)
 
-    start = initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-        built.diagram, period, scenario.simulation.simulator, context=built.create_context()),
-        built.create_context())
+    start = rest_radius(built)
     rows.append(row("at the start", start, "the run refuses ρ ≥ 1 here"))
     for t in path_check_times(scenario, samples):
         rows.append(row(f"held at t = {t:.3g} s", held_radius(built, commanded_pose(built, t), t),

@@ -112,9 +112,8 @@ def prepare_run(scenario: Scenario, meshcat=None, check_path: bool = True,
     except UnstableLoop as unstable:
         raise ConfigError(f"{unstable}; {stability_causes(checked_built, unstable)}") \
             from unstable
-    except (*HELD_LOOP_FAILURES, RuntimeError) as failure:
-        if isinstance(failure, RuntimeError) and not isinstance(failure, HELD_LOOP_FAILURES) \
-                and "non-finite" not in str(failure):
+    except (RuntimeError, np.linalg.LinAlgError) as failure:  # HELD_LOOP_FAILURES among them
+        if not isinstance(failure, HELD_LOOP_FAILURES) and "non-finite" not in str(failure):
             raise  # a bug, not the design
         # A stage's named error (a non-finite signal, the torque watchdog, the angle/axis
         # limit), Drake's on a non-finite value, or a linearization of non-finite numbers, in a
@@ -411,12 +410,19 @@ def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0,
     of the surface's push is in its sensor (:func:`pressed_rest`; :func:`end_of_motion_hold`
     says where the controller holds it); the ball is then in contact, where a bare touch puts
     it at the kink of the contact law."""
-    period = built.controller.period
     if built.controller.rest_at is None:
-        return rebuilt_end_of_motion_radius(built, X_WO, period)
-    held = held_context(built, X_WO, time, depth)
+        return rebuilt_end_of_motion_radius(built, X_WO)
+    return rest_radius(built, held_context(built, X_WO, time, depth))
+
+
+def rest_radius(built: ScenarioDiagram, context=None) -> float:
+    """ρ of one tick of ``built`` from ``context``, a state at rest before its initialization
+    events (default: :meth:`ScenarioDiagram.create_context`, the initial hold), with the
+    integrator's step derived there."""
+    context = built.create_context() if context is None else context
+    period = built.controller.period
     return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-        built.diagram, period, built.scenario.simulation.simulator, context=held), held)
+        built.diagram, period, built.scenario.simulation.simulator, context=context), context)
 
 
 def held_context(built: ScenarioDiagram, X_WO, time: float = 0.0, depth: float | None = None):
@@ -507,7 +513,7 @@ def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
     if unstable.instant == "end of motion" and built.controller.tuning is not None:
         try:
             retuned = rebuilt_end_of_motion_radius(built, end_of_motion_pose(built),
-                                                    built.controller.period, retune=True)
+                                                    retune=True)
         except (ConfigError, *HELD_LOOP_FAILURES):
             retuned = None  # re-tuned there, it cannot be checked either: nothing to add
     if causes:
@@ -531,9 +537,7 @@ def _radius_at(scenario: Scenario, unstable: UnstableLoop) -> float:
     built = build_diagram(scenario)
     period = built.controller.period
     if unstable.instant == "initial hold":
-        return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-            built.diagram, period, scenario.simulation.simulator,
-            context=built.create_context()), built.create_context())
+        return rest_radius(built)
     if unstable.instant == "path":
         return held_radius(built, commanded_pose(built, unstable.time), unstable.time)
     try:
@@ -564,8 +568,7 @@ def _bound(built: ScenarioDiagram) -> str:
     return "< 1" if built.controller.asymptotically_stable else f"<= 1 + {MARGINAL:g}"
 
 
-def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float,
-                                  retune: bool = False) -> float:
+def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, retune: bool = False) -> float:
     """ρ of the scenario rebuilt at rest at X_WO with the controller's ``tuning`` (for a
     controller that cannot re-pose a context: no squeeze), or tuned there afresh with
     ``retune`` (held there with the squeeze of the end of the motion, :func:`held_radius`, so
@@ -581,9 +584,7 @@ def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, period: float,
     if hold.controller.rest_at is not None:
         time, depth = end_of_motion_hold(hold)
         return held_radius(hold, X_WO, time, depth=depth)
-    return initial_spectral_radius(hold.diagram, period, resolve_simulator_config(
-        hold.diagram, period, held.simulation.simulator, context=hold.create_context()),
-        hold.create_context())
+    return rest_radius(hold)
 
 
 #: Spectral radii this close to 1 are called marginal, neither stable nor unstable.

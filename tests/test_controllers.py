@@ -222,6 +222,6 @@ def test_the_end_of_motion_check_re_poses_the_built_diagram_as_a_rebuild_would(n
     context = built.task.CreateDefaultContext()
     context.SetTime(scenario.task.motion_end)
     X_WO = motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))
-    rebuilt = rebuilt_end_of_motion_radius(built, X_WO, built.controller.period)
+    rebuilt = rebuilt_end_of_motion_radius(built, X_WO)
     assert check_end_of_motion_stable(built, built.controller.period) == pytest.approx(
         rebuilt, abs=1e-9)
