@@ -55,15 +55,20 @@ def test_the_simulations_settings_are_not_built_into_the_diagram():
     assert structure_key(longer) != structure_key(noisy)  # the noise is drawn for the duration
 
 
-def test_the_surfaces_friction_is_served_from_the_context():
+def _assert_served_as_built(base: Scenario, variant: Scenario) -> None:
+    """``variant`` run on the diagram built for ``base`` logs what a fresh build of it logs,
+    sample for sample (without the path and final-hold checks, to be quick)."""
     cache = DiagramCache()
-    run_scenario(_variant(), diagrams=cache, check_path=False, analyze_final_hold=False)
-    rough = _variant(plant__environment__friction=0.8)
-    reused = run_scenario(rough, diagrams=cache, check_path=False, analyze_final_hold=False)
-    fresh = run_scenario(copy.deepcopy(rough), check_path=False, analyze_final_hold=False)
+    run_scenario(base, diagrams=cache, check_path=False, analyze_final_hold=False)
+    reused = run_scenario(variant, diagrams=cache, check_path=False, analyze_final_hold=False)
+    fresh = run_scenario(copy.deepcopy(variant), check_path=False, analyze_final_hold=False)
     assert cache.hits == 1
     for name in fresh.logs:
         assert np.array_equal(reused.logs[name], fresh.logs[name]), name
+
+
+def test_the_surfaces_friction_is_served_from_the_context():
+    _assert_served_as_built(_variant(), _variant(plant__environment__friction=0.8))
 
 
 def test_the_controllers_motion_gains_are_context_fields_but_not_under_a_monitor():
@@ -126,16 +131,10 @@ def test_a_reused_diagram_runs_as_a_fresh_build():
 
 
 def test_the_object_impedance_is_served_its_gains():
-    cache = DiagramCache()
     impedance = set_scenario_key(_variant(), "controller", "ObjectImpedance")
-    run_scenario(impedance, diagrams=cache, check_path=False, analyze_final_hold=False)
     stiffer = set_scenario_key(impedance, "controller.stiffness", [150.0] * 3 + [120.0] * 3)
     stiffer = set_scenario_key(stiffer, "controller.damping", [8.0] * 6)
-    reused = run_scenario(stiffer, diagrams=cache, check_path=False, analyze_final_hold=False)
-    fresh = run_scenario(copy.deepcopy(stiffer), check_path=False, analyze_final_hold=False)
-    assert cache.hits == 1
-    for name in fresh.logs:
-        assert np.array_equal(reused.logs[name], fresh.logs[name]), name
+    _assert_served_as_built(impedance, stiffer)
 
 
 def test_the_end_of_motion_hold_presses_with_the_served_surface():
