@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/closed_loop_modes.py [--figure docs/figures/closed_loop_modes.png]
 
-The one-period map of the paper's diagram is linearized (:mod:`drake_coop.analysis`) at the
+The one-period map of the paper's diagram is linearized (:mod:`drake_coop.stability.multipliers`) at the
 initial hold (free motion, at rest) and at the end of the paper's task (in contact, 10 N squeeze,
 5 N contact force); its multipliers μ become continuous-time poles s = ln μ / T. For each mode
 the gains design (:func:`drake_coop.diagrams.controllers.heck_cascade.designed_modes`) the
@@ -14,10 +14,10 @@ import argparse
 import numpy as np
 from matplotlib.figure import Figure
 
-from drake_coop.analysis import find_mode
+from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.controllers.heck_cascade import designed_modes
 from drake_coop.run import closed_loop_poles
-from drake_coop.scenario import Scenario
+from drake_coop.stability.multipliers import find_mode
 
 
 def main() -> None:

@@ -9,8 +9,8 @@ commanded), the stiffness estimate at the end, the status, and the one-tick spec
 in contact at the end.
 """
 
+from drake_coop.config.scenario import Scenario
 from drake_coop.run import run_scenario
-from drake_coop.scenario import Scenario
 
 SCALES = (0.3, 0.5, 1.0, 2.0, 3.0)
 

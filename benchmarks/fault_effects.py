@@ -8,9 +8,9 @@ contact phase), each arm's largest internal force error and the contact force ov
 50 ms (the true wrenches: the run is judged by the truth, not by the faulty sensors).
 """
 
+from drake_coop.config.scenario import Scenario
 from drake_coop.errors import ConfigError
 from drake_coop.run import run_scenario
-from drake_coop.scenario import Scenario
 
 #: (label, faults group, field, value)
 CASES = [

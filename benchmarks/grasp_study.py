@@ -8,9 +8,9 @@ reports the acceptance figures of the contact phase (largest over its last 50 ms
 loop's spectral radius at the start, the integrator step and the real-time factor.
 """
 
+from drake_coop.config.scenario import Scenario
 from drake_coop.errors import ConfigError
 from drake_coop.run import run_scenario
-from drake_coop.scenario import Scenario
 
 CASES = [
     # (translational stiffness N/m, rate Hz, compensation)

@@ -20,13 +20,13 @@ import time
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from drake_coop.config import PlantConfig
-from drake_coop.diagrams.controllers import GravityCompensationHold, JointInverseDynamicsHold
+from drake_coop.config.controllers import GravityCompensationHold, JointInverseDynamicsHold
+from drake_coop.config.plant import PlantConfig
+from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.hold import build_hold_diagram
+from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.diagrams.scenario_diagram import build_diagram
-from drake_coop.integration import grasp_simulator_config
 from drake_coop.run import run_scenario
-from drake_coop.scenario import Scenario
 
 
 def hold_real_time_factor(controller, scheme: str, duration: float) -> tuple[float, int]:

@@ -65,16 +65,16 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 import drake_coop
-from drake_coop import analysis
 from drake_coop import run as run_module
-from drake_coop.config import PlantConfig
+from drake_coop.config.controllers import GravityCompensationHold, JointInverseDynamicsHold
+from drake_coop.config.plant import PlantConfig
+from drake_coop.config.scenario import Scenario, ring_scenario, scenario_yaml
 from drake_coop.diagrams import scenario_diagram
 from drake_coop.diagrams.cell import add_cell
-from drake_coop.diagrams.controllers import GravityCompensationHold, JointInverseDynamicsHold
 from drake_coop.diagrams.hold import build_hold_diagram
+from drake_coop.diagrams.integration import grasp_simulator_config, resolve_simulator_config
 from drake_coop.errors import ConfigError
-from drake_coop.integration import grasp_simulator_config, resolve_simulator_config
-from drake_coop.scenario import Scenario, ring_scenario, scenario_yaml
+from drake_coop.stability import multipliers as analysis
 
 cell_module = importlib.import_module("drake_coop.diagrams.cell")
 
@@ -116,7 +116,7 @@ def _log(text: str) -> None:
 
 def cell_scenario(count: int) -> Scenario:
     """The paper's task with ``count`` arms: 2 the paper's own cell, more
-    :func:`drake_coop.scenario.ring_scenario` (3: ``three_arm_scenario``)."""
+    :func:`drake_coop.config.scenario.ring_scenario` (3: ``three_arm_scenario``)."""
     return Scenario() if count == 2 else ring_scenario(count)
 
 
@@ -374,7 +374,7 @@ COLD_PROBE = textwrap.dedent("""
     import json, sys, time
     start = time.perf_counter()
     import drake_coop.cli as cli
-    from drake_coop import outputs
+    from drake_coop.io import folders as outputs
     imported = time.perf_counter()
     spent = dict(run_scenario_s=0.0, simulation_s=0.0, write_s=0.0, run_data_s=0.0,
                  commit_s=0.0)
@@ -419,7 +419,7 @@ def _timed_process(command: list[str], allowed=(0,), env=None) -> float:
 
 
 def _numba_stamp() -> str | None:
-    """The hash of the package's sources its numba cache was kept for (``drake_coop.jit``): it
+    """The hash of the package's sources its numba cache was kept for (``drake_coop.math.jit``): it
     changes when a process finds the sources changed and drops the cache, and that process then
     compiles the kernels again (about 10 s)."""
     stamp = Path(drake_coop.__file__).resolve().parent / "__pycache__" / "numba_sources.sha256"

@@ -5,7 +5,7 @@
 
 A sweep of ``--runs`` short runs of the paper's scenario (``task.squeeze_force`` varied, the
 simulation ``--duration`` s long) runs on a local Dask cluster of 1, then of 2 single-threaded
-worker processes (:func:`drake_coop.sweep.dask_client`), each time into a fresh temporary folder.
+worker processes (:func:`drake_coop.studies.sweep.dask_client`), each time into a fresh temporary folder.
 Before the clock starts, each worker runs one run of its own, so that first-use costs (imports,
 numba's cache, Drake's first build) are not counted; the cluster's start-up is timed apart.
 
@@ -34,7 +34,7 @@ from pathlib import Path
 
 import pandas
 
-from drake_coop import sweep as sweeps
+from drake_coop.studies import sweep as sweeps
 
 
 def _sweep_text(runs: int, duration: float) -> str:
@@ -77,8 +77,8 @@ def measure(sweep: sweeps.Sweep, workers: int, figures: bool) -> dict:
 def build_costs(sweep: sweeps.Sweep, repeats: int = 3) -> dict:
     """The best of ``repeats`` times to build a run's diagram fresh and to serve it from a cache
     holding the diagram of another run, and how many structures the sweep's runs have."""
+    from drake_coop.config.scenario import load_scenario
     from drake_coop.diagrams.scenario_diagram import DiagramCache, build_diagram, structure_key
-    from drake_coop.scenario import load_scenario
 
     scenarios = [load_scenario(run.scenario_text) for run in sweep.runs]
     cache = DiagramCache()

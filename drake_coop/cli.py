@@ -14,7 +14,7 @@
         Runs every combination of a sweep file's axes (dotted scenario keys) on Dask (a local
         cluster, one worker per core, or an existing one), appends each finished run to
         DIR/runs.csv with its run folder in DIR/runs/; the same command resumes an interrupted
-        sweep (:mod:`drake_coop.sweep`).
+        sweep (:mod:`drake_coop.studies.sweep`).
     drake-coop sweep --plot DIR [--metrics COLUMN,...] [--layout auto|lines|heatmap]
         Draws DIR/sweep_<metric>.png: each metric against the sweep's axes.
     drake-coop check [SCENARIO.yaml] [--samples K]
@@ -44,16 +44,16 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from drake_coop.analysis import initial_spectral_radius
-from drake_coop.config import PlantConfig, load_plant_config
-from drake_coop.config_file import read_config_text
-from drake_coop.diagrams.controllers import controller_names, default_config
+from drake_coop.config.controllers import controller_names, default_config
+from drake_coop.config.loader import read_config_text
+from drake_coop.config.plant import PlantConfig, load_plant_config
+from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.diagrams.hold import build_hold_diagram
+from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError, OutputError
-from drake_coop.integration import grasp_simulator_config
-from drake_coop.outputs import cleanup_on_signals, prepare_output
+from drake_coop.io.folders import cleanup_on_signals, prepare_output
 from drake_coop.run import acceptable_radius, run_scenario
-from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.stability.multipliers import initial_spectral_radius
 
 #: The longest ``drake-coop demo`` (simulated s).
 MAX_DEMO_DURATION = 600.0
@@ -71,7 +71,7 @@ def run(args) -> int:
     """``drake-coop run``: simulate, write the results, print the summary."""
     scenario = _load_scenario(args.scenario)
     # The target is checked, locked and probed before anything is simulated; a signal still
-    # cleans up what the run left beside it (drake_coop.outputs).
+    # cleans up what the run left beside it (drake_coop.io.folders).
     with cleanup_on_signals(), prepare_output(args.out, args.overwrite) as target:
         meshcat = None
         if args.meshcat:
@@ -107,7 +107,7 @@ def run(args) -> int:
 
 def compare(args) -> int:
     """``drake-coop compare``: every controller on the scenario's cell and task."""
-    from drake_coop.compare import compare_controllers, comparison_table
+    from drake_coop.studies.compare import compare_controllers, comparison_table
 
     scenario = _load_scenario(args.scenario)
     names = None
@@ -124,7 +124,7 @@ def compare(args) -> int:
 
 def sweep(args) -> int:
     """``drake-coop sweep``: many runs of a scenario with keys varied, on Dask; or ``--plot``."""
-    from drake_coop import sweep as sweeps
+    from drake_coop.studies import sweep as sweeps
 
     if args.plot is not None:
         if args.sweep is not None or args.out is not None:
@@ -154,8 +154,8 @@ def sweep(args) -> int:
 
 def check(args) -> int:
     """``drake-coop check``: the paper's stability conditions for a scenario, as a table; 0 when
-    every condition holds, 1 otherwise (:mod:`drake_coop.check`)."""
-    from drake_coop.check import all_passed, check_scenario, format_table
+    every condition holds, 1 otherwise (:mod:`drake_coop.stability.conditions`)."""
+    from drake_coop.stability.conditions import all_passed, check_scenario, format_table
 
     if args.samples < 0:
         raise ConfigError(f"--samples = {args.samples}: must be >= 0 (poses along the path)")
@@ -245,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
                                 help="replace an existing output folder")
     sweep_parser = commands.add_parser(
         "sweep", help="run a sweep file's runs on Dask into DIR/runs.csv, or --plot DIR")
-    sweep_parser.add_argument("sweep", nargs="?", help="sweep YAML (drake_coop.sweep, sweeps/)")
+    sweep_parser.add_argument("sweep", nargs="?", help="sweep YAML (drake_coop.studies.sweep, sweeps/)")
     sweep_parser.add_argument("--out", help="the sweep folder (the same again resumes it)")
     sweep_parser.add_argument("--scheduler",
                               help="a Dask scheduler, tcp://HOST:PORT or its scheduler file "

@@ -15,13 +15,13 @@ import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 
-from drake_coop import spatial
+from drake_coop.config.controllers import controller_name
+from drake_coop.config.scenario import SUMMARY_WINDOW, Scenario
 from drake_coop.diagrams.cell import surface_normal
-from drake_coop.diagrams.controllers import controller_name
-from drake_coop.scenario import SUMMARY_WINDOW, Scenario
-from drake_coop.signals import POSITION, rotation_matrices
-from drake_coop.so3 import orientation_error
-from drake_coop.spatial import (
+from drake_coop.math import spatial
+from drake_coop.math.signals import POSITION, rotation_matrices
+from drake_coop.math.so3 import orientation_error
+from drake_coop.math.spatial import (
     ANGULAR,
     BALL_POSITION,
     BALL_QUATERNION,
@@ -88,7 +88,7 @@ def object_errors(scenario: Scenario,
 
     Δx_oc,t is measured from :func:`force_commanded_positions`, ξ_oc = ξ(R_o, R_oc) of eq. (8);
     the ball's pose comes from its logged state [quaternion; position; ω; v] (Drake's order,
-    :mod:`drake_coop.spatial`).
+    :mod:`drake_coop.math.spatial`).
     """
     ball = logs["ball_state"]
     position_error = force_commanded_positions(scenario, logs) - ball[:, BALL_POSITION]

@@ -4,11 +4,11 @@
 :mod:`drake_coop.diagrams.scenario_diagram`), refuses a sampled closed loop that is unstable at
 the start, held at ``simulation.path_checks`` poses along the commanded path or held at its end
 (:func:`prepare_run`), simulates it with Drake's ``Simulator``
-(configured from the plant's modes, :mod:`drake_coop.integration`), and returns the logged
+(configured from the plant's modes, :mod:`drake_coop.diagrams.integration`), and returns the logged
 signals with the figures of merit and their verdicts (:mod:`drake_coop.results`). A run that
 fails (a non-finite signal, a torque beyond its limit for too long, a diverging integrator) keeps
 what was logged up to then and is marked ``failed`` with the diagnosis. The same function serves
-the CLI, the notebooks, the tests and ``drake-coop compare``; :mod:`drake_coop.outputs` writes
+the CLI, the notebooks, the tests and ``drake-coop compare``; :mod:`drake_coop.io.folders` writes
 the result files.
 """
 
@@ -24,16 +24,17 @@ from pydrake.common.yaml import yaml_dump
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
-from drake_coop.analysis import (
-    closed_loop_multipliers,
-    continuous_poles,
-    initial_spectral_radius,
-    spectral_radius,
+from drake_coop.config.controllers import controller_name, default_config
+from drake_coop.config.loader import show
+from drake_coop.config.plant import grasp_frame_pose
+from drake_coop.config.scenario import (
+    Scenario,
+    dotted,
+    load_scenario,
+    scenario_tree,
+    tree_differences,
 )
-from drake_coop.config import grasp_frame_pose
-from drake_coop.config_file import show
-from drake_coop.cooperative_kinematics import distribute_object_wrench
-from drake_coop.diagrams.controllers import controller_name, default_config
+from drake_coop.diagrams.integration import resolve_simulator_config
 from drake_coop.diagrams.scenario_diagram import (
     DiagramCache,
     ScenarioDiagram,
@@ -41,16 +42,15 @@ from drake_coop.diagrams.scenario_diagram import (
     derived_signals,
 )
 from drake_coop.errors import ConfigError, NonFiniteSignalError, TorqueLimitError
-from drake_coop.integration import resolve_simulator_config
+from drake_coop.math.signals import motion_pose, pack_motion
 from drake_coop.results import RunResult, missed_commands, summarize
-from drake_coop.scenario import (
-    Scenario,
-    dotted,
-    load_scenario,
-    scenario_tree,
-    tree_differences,
+from drake_coop.robots.cooperative_kinematics import distribute_object_wrench
+from drake_coop.stability.multipliers import (
+    closed_loop_multipliers,
+    continuous_poles,
+    initial_spectral_radius,
+    spectral_radius,
 )
-from drake_coop.signals import motion_pose, pack_motion
 
 #: What a held loop may raise inside a stability check, for a design that cannot run as given:
 #: the stages' named errors and numpy's on a linearization of non-finite numbers
@@ -271,7 +271,7 @@ def check_closed_loop_stable(built: ScenarioDiagram, period: float,
                              simulator_config) -> float:
     """The closed loop's spectral radius at the start; :class:`UnstableLoop` if it is not below 1.
 
-    :mod:`drake_coop.analysis`: the multipliers of one control period at the initial hold. A
+    :mod:`drake_coop.stability.multipliers`: the multipliers of one control period at the initial hold. A
     lightly damped stiff grasp makes the sampled wrench feed-forward of eq. (6) unstable
     (ρ = 1.06 at 1e6 N/m, ζ = 0.05, 1 kHz), which a run would only show as a torque blow-up.
     """
@@ -331,7 +331,7 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     x_oc(motion_end) — the task a hold there (:meth:`CommandedTask.hold_at`), the cell re-posed
     (:meth:`Cell.rest_at`), the controller's state re-posed by its ``rest_at``, its gains and
     tuning as they are, the squeeze commanded then held in the sensors — and computes ρ there
-    (:mod:`drake_coop.analysis`). A controller that gives no ``rest_at`` is rebuilt at that pose
+    (:mod:`drake_coop.stability.multipliers`). A controller that gives no ``rest_at`` is rebuilt at that pose
     instead, with its ``tuning``.
     """
     X_WO = end_of_motion_pose(built)
@@ -376,7 +376,7 @@ def end_of_motion_hold(built: ScenarioDiagram) -> tuple[float, float | None]:
 
 def closed_loop_poles(scenario: Scenario, time: float = 0.0) -> np.ndarray:
     """The sampled loop's modes as continuous-time poles s = ln μ / T (rad/s,
-    :func:`drake_coop.analysis.continuous_poles`), linearized along ``scenario``'s own run at
+    :func:`drake_coop.stability.multipliers.continuous_poles`), linearized along ``scenario``'s own run at
     ``time`` (0: the initial hold)."""
     built = build_diagram(scenario)
     period = built.controller.period

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_coop.config import PlantConfig
+from drake_coop.config.plant import PlantConfig
 from drake_coop.diagrams import add_cell
 
 

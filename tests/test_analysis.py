@@ -1,14 +1,14 @@
-"""The one-period map of :mod:`drake_coop.analysis`: its own semi-explicit Euler steps are
+"""The one-period map of :mod:`drake_coop.stability.multipliers`: its own semi-explicit Euler steps are
 Drake's ``Simulator``'s."""
 
 import numpy as np
 import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from drake_coop import analysis
+from drake_coop.config.scenario import Scenario
+from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.diagrams.scenario_diagram import build_diagram
-from drake_coop.integration import grasp_simulator_config
-from drake_coop.scenario import Scenario
+from drake_coop.stability import multipliers as analysis
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +97,7 @@ def test_a_held_context_keeps_its_time_and_the_pressed_hold_is_a_rest():
     the task commands no contact force and no squeeze), and from it the cell stays at rest:
     over 0.1 s the ball moves by less than 5 µm (measured 1.5 µm) and the contact force stays
     within 1 % of 5 N (measured 5.005–5.020 N, the ball's µm-scale sag under its weight)."""
-    from drake_coop.integration import resolve_simulator_config
+    from drake_coop.diagrams.integration import resolve_simulator_config
     from drake_coop.run import end_of_motion_hold, end_of_motion_pose, held_context
 
     scenario = Scenario()

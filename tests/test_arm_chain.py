@@ -1,10 +1,10 @@
-"""The compiled chain recursions (:mod:`drake_coop.arm_chain`) are Drake's plant to round-off."""
+"""The compiled chain recursions (:mod:`drake_coop.robots.arm_chain`) are Drake's plant to round-off."""
 
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from drake_coop.arm_model import ArmModel
+from drake_coop.robots.arm_model import ArmModel
 
 
 @pytest.mark.parametrize("gravity, scale", [(9.81, 1.0), (20.0, 1.3)])

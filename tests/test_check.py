@@ -1,15 +1,15 @@
-"""``drake-coop check``: the paper's conditions (drake_coop/check.py) and the CLI's exit codes."""
+"""``drake-coop check``: the paper's conditions (drake_coop/stability/conditions.py) and the CLI's exit codes."""
 
 import math
 
 import numpy as np
 import pytest
 
-from drake_coop import check as C
 from drake_coop.cli import main
-from drake_coop.cooperative_kinematics import object_jacobian
-from drake_coop.scenario import Scenario, scenario_yaml, three_arm_scenario
-from drake_coop.so3 import skew
+from drake_coop.config.scenario import Scenario, scenario_yaml, three_arm_scenario
+from drake_coop.math.so3 import skew
+from drake_coop.robots.cooperative_kinematics import object_jacobian
+from drake_coop.stability import conditions as C
 
 
 def _random_spd(rng, size=6):

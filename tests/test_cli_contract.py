@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from drake_coop.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_MET, EXIT_MISSED, main
-from drake_coop.scenario import Scenario, scenario_yaml
+from drake_coop.config.scenario import Scenario, scenario_yaml
 
 DEFAULT = scenario_yaml(Scenario())
 

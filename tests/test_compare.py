@@ -5,7 +5,7 @@ import json
 import numpy as np
 
 from drake_coop.cli import main
-from drake_coop.scenario import Scenario, scenario_yaml
+from drake_coop.config.scenario import Scenario, scenario_yaml
 
 
 def _short_scenario(tmp_path, noise=0.0):
@@ -72,7 +72,7 @@ def _dies_or_reports(text, folder, results):
 
 
 def test_a_worker_that_dies_costs_only_its_own_row(tmp_path):
-    from drake_coop.compare import _run_all
+    from drake_coop.studies.compare import _run_all
 
     texts = {"first": "", "dies": "", "last": ""}
     summaries = _run_all(texts, tmp_path, workers=2, target=_dies_or_reports)
@@ -94,23 +94,21 @@ def test_a_controller_registered_outside_the_package_is_refused_before_anything_
 
     import pytest
 
-    from drake_coop.compare import compare_controllers
-    from drake_coop.diagrams.controllers import REGISTRY, Controller
-    from drake_coop.diagrams.controllers.holds import (
-        add_gravity_compensation_hold,
-        validate_gravity_compensation_hold,
-    )
+    from drake_coop.config.controllers import validate_gravity_compensation_hold
+    from drake_coop.diagrams.controllers import Controller, register, unregister
+    from drake_coop.diagrams.controllers.holds import add_gravity_compensation_hold
     from drake_coop.errors import ConfigError
+    from drake_coop.studies.compare import compare_controllers
 
     @dc.dataclass
     class OutsideHold:
         rate: float = 1000.0
 
-    REGISTRY[OutsideHold] = Controller(add_gravity_compensation_hold,
-                                       validate_gravity_compensation_hold, "a test's hold")
+    register(OutsideHold, validate_gravity_compensation_hold,
+             Controller(add_gravity_compensation_hold, "a test's hold"))
     try:
         with pytest.raises(ConfigError, match="OutsideHold.*outside the package"):
             compare_controllers(Scenario(), tmp_path / "c", ["OutsideHold"])
     finally:
-        del REGISTRY[OutsideHold]
+        unregister(OutsideHold)
     assert not (tmp_path / "c").exists()

@@ -8,13 +8,21 @@ from pydrake.common.yaml import yaml_dump_typed
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_coop.arm_model import ArmModel
 from drake_coop.cli import main
-from drake_coop.config import PlantConfig, load_plant_config, validate_plant_config, world_pose
+from drake_coop.config.plant import (
+    PlantConfig,
+    load_plant_config,
+    validate_plant_config,
+    world_pose,
+)
+from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.diagrams import add_cell
+from drake_coop.diagrams.initial_conditions import (
+    UnreachableGraspError,
+    solve_arm_inverse_kinematics,
+)
 from drake_coop.errors import ConfigError
-from drake_coop.initial_conditions import UnreachableGraspError, solve_arm_inverse_kinematics
-from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.robots.arm_model import ArmModel
 
 
 def _refused(config: PlantConfig, match: str) -> None:

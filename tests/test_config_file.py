@@ -1,5 +1,5 @@
 """A configuration file is read strictly: every bad input is ONE ConfigError line naming the field
-by its dotted path, the value as written and what is allowed (drake_coop.config_file)."""
+by its dotted path, the value as written and what is allowed (drake_coop.config.loader)."""
 
 import os
 import re
@@ -9,8 +9,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import drake_coop.config_file as config_file
-from drake_coop.config_file import (
+import drake_coop.config.loader as config_file
+from drake_coop.config.controllers import controller_names
+from drake_coop.config.loader import (
     MAX_FILE_BYTES,
     MAX_LIST_LENGTH,
     MAX_STRING_LENGTH,
@@ -18,9 +19,8 @@ from drake_coop.config_file import (
     read_config_text,
     show,
 )
-from drake_coop.diagrams.controllers import controller_names
+from drake_coop.config.scenario import Scenario, _schema, scenario_yaml
 from drake_coop.errors import ConfigError
-from drake_coop.scenario import Scenario, _schema, scenario_yaml
 
 DEFAULT = scenario_yaml(Scenario())
 RPY = r"rotation: !Rpy\n        deg: \[0\.0, 0\.0, 0\.0\]"  # arm1's base rotation
@@ -106,7 +106,7 @@ def test_an_unknown_controller_tag_lists_the_registered_controllers():
 
 
 @pytest.mark.parametrize("tag", ["!!python/object/apply:os.system", "!!python/name:os.system",
-                                 "!!python/object:drake_coop.scenario.Scenario", "!Foo",
+                                 "!!python/object:drake_coop.config.scenario.Scenario", "!Foo",
                                  "!!binary", "!HeckCascade"])
 def test_a_tag_where_no_union_is_is_refused(tag):
     message = _refused(_edited(r"^  rate: 1000\.0$", f"  rate: {tag} 1000.0"))

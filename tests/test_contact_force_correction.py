@@ -5,9 +5,9 @@ the controller's model (1e4 N/m)."""
 import numpy as np
 import pytest
 
+from drake_coop.config.scenario import Scenario, validate_scenario
 from drake_coop.errors import ConfigError
 from drake_coop.run import run_scenario
-from drake_coop.scenario import Scenario, validate_scenario
 
 
 def _run(correction: str, scale: float):

@@ -11,21 +11,20 @@ import pytest
 from oracles import ball_rotations, orientation_error_oracle
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from drake_coop.config import PlantConfig
-from drake_coop.diagrams.controllers import (
-    REGISTRY,
-    ControllerParts,
+from drake_coop.config.controllers import (
     HeckCascade,
     controller_name,
     controller_names,
     default_config,
 )
+from drake_coop.config.plant import PlantConfig
+from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.diagrams.controllers import REGISTRY, ControllerParts
 from drake_coop.diagrams.hold import build_hold_diagram
+from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError
-from drake_coop.integration import grasp_simulator_config
 from drake_coop.results import ACCEPTANCE, SUMMARY_WINDOW
 from drake_coop.run import run_scenario
-from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
 
 CONTROLLERS = controller_names()
 #: The holds ignore the task; the ID hold sags under the ball (no wrench feed-forward).
@@ -212,8 +211,8 @@ def test_the_end_of_motion_check_re_poses_the_built_diagram_as_a_rebuild_would(n
     radius of the diagram rebuilt at that pose with the same tuning (held as the run holds it:
     pressing the commanded contact force where the controller presses it)."""
     from drake_coop.diagrams.scenario_diagram import build_diagram
+    from drake_coop.math.signals import motion_pose
     from drake_coop.run import check_end_of_motion_stable, rebuilt_end_of_motion_radius
-    from drake_coop.signals import motion_pose
 
     scenario = Scenario()
     scenario.controller = default_config(name)

@@ -1,9 +1,9 @@
 """Property tests for the rigid-grasp kinematics (Heck et al. Sec. II) and the order conventions.
 
-The package's J_oi (:func:`~drake_coop.cooperative_kinematics.object_jacobian`), its wrench split
-and net wrench (:func:`~drake_coop.cooperative_kinematics.split_wrenches_into`), the
+The package's J_oi (:func:`~drake_coop.robots.cooperative_kinematics.object_jacobian`), its wrench split
+and net wrench (:func:`~drake_coop.robots.cooperative_kinematics.split_wrenches_into`), the
 object-to-end-effector kinematics (the kernel of :class:`~drake_coop.systems.ObjectToEndEffectors`)
-and the order conversions (:mod:`drake_coop.spatial`) against Drake's own rigid-body types, numpy
+and the order conversions (:mod:`drake_coop.math.spatial`) against Drake's own rigid-body types, numpy
 and the literal formulas of ``tests/oracles.py``.
 """
 
@@ -23,14 +23,18 @@ from oracles import (
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialAcceleration, SpatialForce, SpatialVelocity
 
-from drake_coop.cooperative_kinematics import object_jacobian, split_wrenches, split_wrenches_into
-from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
-from drake_coop.spatial import (
+from drake_coop.math.signals import MOTION_SIZE, pack_motion, unpack_motion
+from drake_coop.math.spatial import (
     jacobian_paper_from_drake,
     jacobian_to_paper,
     paper_from_drake,
     to_drake,
     to_paper,
+)
+from drake_coop.robots.cooperative_kinematics import (
+    object_jacobian,
+    split_wrenches,
+    split_wrenches_into,
 )
 from drake_coop.systems.object_kinematics import _end_effector_motions
 from tests.strategies import (
@@ -68,7 +72,7 @@ def vee(skew_matrix):
 @PROPERTY
 @given(vectors(1.0), vectors(2.0))
 def test_conversions_reorder_drake_coefficients_into_paper_order(linear, angular):
-    """The one conversion (:mod:`drake_coop.spatial`) puts the translational half of Drake's
+    """The one conversion (:mod:`drake_coop.math.spatial`) puts the translational half of Drake's
     SpatialVelocity, SpatialAcceleration and SpatialForce first, and back."""
     for drake in (SpatialVelocity(w=angular, v=linear), SpatialAcceleration(alpha=angular,
                                                                             a=linear),

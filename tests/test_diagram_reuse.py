@@ -8,6 +8,7 @@ import copy
 import numpy as np
 import pytest
 
+from drake_coop.config.scenario import Scenario, scenario_yaml
 from drake_coop.diagrams.scenario_diagram import (
     CONTEXT_FIELDS,
     DiagramCache,
@@ -17,8 +18,7 @@ from drake_coop.diagrams.scenario_diagram import (
 )
 from drake_coop.errors import ConfigError
 from drake_coop.run import prepare_run, run_scenario
-from drake_coop.scenario import Scenario, scenario_yaml
-from drake_coop.sweep import run_task, set_scenario_key, worker_diagrams
+from drake_coop.studies.sweep import run_task, set_scenario_key, worker_diagrams
 
 
 def _variant(duration=0.6, **fields) -> Scenario:

@@ -15,10 +15,10 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_coop.config.faults import dropout_table, noise_table
+from drake_coop.config.scenario import Scenario, validate_scenario
 from drake_coop.errors import ConfigError
-from drake_coop.faults import dropout_table, noise_table
 from drake_coop.run import run_scenario
-from drake_coop.scenario import Scenario, validate_scenario
 from drake_coop.systems.drive_faults import TorqueDelay, TorqueRateLimiter
 from drake_coop.systems.sensor_faults import SensorFaultInjector
 
@@ -260,7 +260,7 @@ def test_a_surface_believed_higher_than_it_is_changes_nothing_in_the_cascade():
 def test_the_object_impedance_uses_the_modelled_ball_mass():
     """ObjectImpedance computes the object's wrench from its model of the ball: the model 50 %
     heavier lifts it, the cascade (which needs no object model) does not notice."""
-    from drake_coop.diagrams.controllers import ObjectImpedance
+    from drake_coop.config.controllers import ObjectImpedance
     from drake_coop.diagrams.scenario_diagram import build_diagram
 
     scenario = Scenario(controller=ObjectImpedance())
@@ -301,9 +301,9 @@ def test_the_drives_delay_is_in_the_checked_loop():
     drive passes the torque straight through and the checked loop is the undelayed one (its
     multipliers those of the loop without the delay to 5e-12, measured); filled, the delay
     moves them (by up to 0.34 in |μ| with 3 ticks, measured), with 1 tick as with 3."""
-    from drake_coop import analysis
+    from drake_coop.diagrams.integration import resolve_simulator_config
     from drake_coop.diagrams.scenario_diagram import build_diagram
-    from drake_coop.integration import resolve_simulator_config
+    from drake_coop.stability import multipliers as analysis
 
     def multipliers(ticks, prime=True):
         scenario = Scenario()

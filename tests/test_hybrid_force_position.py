@@ -13,18 +13,19 @@ from pydrake.math import RotationMatrix
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_coop.config import PlantConfig
+from drake_coop.config.controllers import HybridForcePosition
+from drake_coop.config.plant import PlantConfig
+from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml, validate_scenario
 from drake_coop.diagrams.cell import surface_normal
-from drake_coop.diagrams.controllers import REGISTRY, HybridForcePosition
+from drake_coop.diagrams.controllers import REGISTRY
 from drake_coop.diagrams.hold import build_hold_diagram
+from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.diagrams.scenario_diagram import build_diagram
 from drake_coop.errors import ConfigError
-from drake_coop.integration import grasp_simulator_config
+from drake_coop.math.signals import MOTION_SIZE, POSITION, ROTATION, pack_motion
+from drake_coop.math.spatial import commanded_normal_force, normal_contact_force
 from drake_coop.results import contact_normal_force, object_errors
 from drake_coop.run import run_scenario
-from drake_coop.scenario import Scenario, load_scenario, scenario_yaml, validate_scenario
-from drake_coop.signals import MOTION_SIZE, POSITION, ROTATION, pack_motion
-from drake_coop.spatial import commanded_normal_force, normal_contact_force
 from drake_coop.systems.hybrid_force_position import (
     HybridForcePosition as HybridStage,
 )

@@ -1,4 +1,4 @@
-"""Property tests for drake_coop.impedance: the pose-error law D ë + B ė + S e = w of every stage.
+"""Property tests for drake_coop.math.impedance: the pose-error law D ë + B ė + S e = w of every stage.
 
 Heck et al. (2013) impose the same second-order error dynamics three times: the motion controller
 (7), (10), the internal impedance (12)–(15) and the external impedance (16)–(21). These tests check
@@ -15,7 +15,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from oracles import angle_axis_L, angle_axis_L_dot, orientation_error_oracle, pose_error
 
-from drake_coop.impedance import (
+from drake_coop.math.impedance import (
     follower_acceleration,
     integrate_motion,
     rotation_from_rotation_vector,
@@ -359,7 +359,7 @@ def test_solver_refuses_a_90_degree_orientation_error(axis):
 def test_orientation_errors_beyond_the_limit_are_refused_with_the_angle():
     """Past MAX_ORIENTATION_ERROR_DEG the stages stop, long before L becomes singular."""
     from drake_coop.errors import OrientationErrorTooLarge
-    from drake_coop.impedance import MAX_ORIENTATION_ERROR_DEG
+    from drake_coop.math.impedance import MAX_ORIENTATION_ERROR_DEG
 
     R_follower = drake_rotation([0.3, 0.2, -0.1])
     follower = (np.zeros(3), R_follower, np.zeros(6))
@@ -380,7 +380,7 @@ def test_the_singular_L_path_on_its_own():
     """The test above meets the 60° guard first (its message mentions 90° too), so the law's own
     singular-L branch is tested here: the compiled solve of L x = b is exact just below 90°, and
     the error for its status names L at the angle, not the guard."""
-    from drake_coop.impedance import LAW_L_SINGULAR, law_failure
+    from drake_coop.math.impedance import LAW_L_SINGULAR, law_failure
 
     rhs = np.array([0.3, -0.2, 0.1])
     for angle in (89.0, 45.0):

@@ -4,10 +4,9 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
-from drake_coop.config import PlantConfig
+from drake_coop.config.plant import PlantConfig
 from drake_coop.diagrams.hold import build_hold_diagram
-from drake_coop.errors import NonFiniteSignalError
-from drake_coop.integration import (
+from drake_coop.diagrams.integration import (
     STEP_SAFETY,
     check_simulator_config,
     grasp_simulator_config,
@@ -15,6 +14,7 @@ from drake_coop.integration import (
     stability_bound,
     stable_step,
 )
+from drake_coop.errors import NonFiniteSignalError
 
 
 @pytest.fixture(scope="module")
@@ -84,9 +84,9 @@ def test_an_unstable_step_diverges_with_a_named_error():
 def test_the_scenario_simulator_config_auto_step_and_a_given_one(hold):
     """simulation.simulator is Drake's SimulatorConfig: a step of 0 is derived from the plant,
     a given step is used as given, and an unstable given step is refused, naming the field."""
+    from drake_coop.config.scenario import default_simulator_config
+    from drake_coop.diagrams.integration import resolve_simulator_config
     from drake_coop.errors import ConfigError
-    from drake_coop.integration import resolve_simulator_config
-    from drake_coop.scenario import default_simulator_config
 
     requested = default_simulator_config()
     assert requested.max_step_size == 0.0

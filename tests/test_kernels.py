@@ -1,4 +1,4 @@
-"""The stages' compiled kernels (:mod:`drake_coop.jit`) against Drake's own types and numpy.
+"""The stages' compiled kernels (:mod:`drake_coop.math.jit`) against Drake's own types and numpy.
 
 Each stage computes its law in a numba kernel on its port vectors. These tests run the stages (or
 their kernels) on random inputs and compare with the same quantity computed independently: rigid
@@ -17,10 +17,11 @@ from oracles import end_effector_motion, net_object_wrench, twist_of
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialAcceleration
 
-from drake_coop.arm_model import ArmModel
-from drake_coop.cooperative_kinematics import split_wrenches
-from drake_coop.impedance import follower_acceleration
-from drake_coop.signals import pack_motion, unpack_motion
+from drake_coop.math.impedance import follower_acceleration
+from drake_coop.math.signals import pack_motion, unpack_motion
+from drake_coop.math.trajectories import minimum_jerk
+from drake_coop.robots.arm_model import ArmModel
+from drake_coop.robots.cooperative_kinematics import split_wrenches
 from drake_coop.systems.commanded_task import CommandedTask
 from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
 from drake_coop.systems.motion_controller import MotionController, _solve_in_place
@@ -29,7 +30,6 @@ from drake_coop.systems.object_kinematics import (
     ObjectToEndEffectors,
     SqueezeDeflection,
 )
-from drake_coop.trajectories import minimum_jerk
 from tests.strategies import (
     drake_rotation,
     poses,
@@ -220,7 +220,7 @@ def test_motion_controller_torque_is_eq_6(dq, v, dp, dphi, twist_r, acceleration
 def test_arm_model_jacobian_and_bias_are_in_paper_order(dq, v):
     """J_i q̇_i is [v; ω] of Drake's tool-frame spatial velocity and J̇_i q̇_i is [a; α] of its bias
     acceleration, each read through Drake's own accessors (the per-tick kernel converts the same
-    Drake-order arrays with the same kernels, :mod:`drake_coop.spatial`)."""
+    Drake-order arrays with the same kernels, :mod:`drake_coop.math.spatial`)."""
     model = _MODEL
     model.set_state(Q0 + dq, v)
     V_WE = model.tool_frame.CalcSpatialVelocityInWorld(model.context)

@@ -17,14 +17,14 @@ import numpy as np
 import pytest
 from pydrake.math import RollPitchYaw, RotationMatrix
 
-from drake_coop.diagrams.controllers import MotionControlOnly
+from drake_coop.config.controllers import MotionControlOnly
+from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.scenario_diagram import build_diagram
-from drake_coop.figures import LYAPUNOV_FIGURE, figure_lyapunov, has_lyapunov
-from drake_coop.impedance import follower_law
+from drake_coop.io.figures import LYAPUNOV_FIGURE, figure_lyapunov, has_lyapunov
+from drake_coop.math.impedance import follower_law
+from drake_coop.math.signals import pack_motion
+from drake_coop.math.so3 import skew
 from drake_coop.run import run_scenario
-from drake_coop.scenario import Scenario
-from drake_coop.signals import pack_motion
-from drake_coop.so3 import skew
 from drake_coop.systems.lyapunov_monitor import (
     OUTPUTS,
     energy,

@@ -4,10 +4,11 @@ the motion error dynamics (10), the internal impedance (23)–(24), the external
 import numpy as np
 import pytest
 
-from drake_coop.analysis import DesignedMode, find_mode, pole_pairs
+from drake_coop.config.scenario import Scenario
+from drake_coop.diagrams.controllers.base import DesignedMode
 from drake_coop.diagrams.controllers.heck_cascade import designed_modes
 from drake_coop.run import closed_loop_poles
-from drake_coop.scenario import Scenario
+from drake_coop.stability.multipliers import find_mode, pole_pairs
 
 
 def test_pole_pairs_recover_a_pair_and_a_split_double_pole():

@@ -19,18 +19,18 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 import drake_coop.systems.object_impedance as object_impedance_module
-from drake_coop.analysis import initial_spectral_radius
-from drake_coop.config import PlantConfig, world_pose
-from drake_coop.cooperative_kinematics import distribute_object_wrench, split_wrenches
+from drake_coop.config.controllers import ObjectImpedance, validate_controller
+from drake_coop.config.plant import PlantConfig, world_pose
+from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.cell import add_cell
-from drake_coop.diagrams.controllers import ObjectImpedance, validate_controller
 from drake_coop.diagrams.controllers.object_impedance import add_object_impedance
 from drake_coop.diagrams.hold import add_hold_commands, build_hold_diagram
+from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError, NonFiniteSignalError, OrientationErrorTooLarge
-from drake_coop.integration import grasp_simulator_config
+from drake_coop.math.signals import pack_motion
+from drake_coop.robots.cooperative_kinematics import distribute_object_wrench, split_wrenches
 from drake_coop.run import run_scenario
-from drake_coop.scenario import Scenario
-from drake_coop.signals import pack_motion
+from drake_coop.stability.multipliers import initial_spectral_radius
 from drake_coop.systems.object_impedance import (
     object_impedance_acceleration,
     object_wrench,

@@ -23,11 +23,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_coop import compare, figures
+from drake_coop.config.scenario import Scenario
 from drake_coop.errors import ConfigError, OutputError
-from drake_coop.outputs import cleanup_on_signals, prepare_output, write_results
+from drake_coop.io import figures
+from drake_coop.io.folders import cleanup_on_signals, prepare_output, write_results
 from drake_coop.results import RunResult
-from drake_coop.scenario import Scenario
+from drake_coop.studies import compare
 
 PNG = b"\x89PNG\r\n\x1a\n"
 RUN_FILES = ["fig3_object_motion.png", "fig4_forces.png", "log.npz", "scenario.yaml",
@@ -427,7 +428,7 @@ def test_a_comparison_refused_or_not_written_loses_nothing(tmp_path, monkeypatch
 
 _HOLD = textwrap.dedent("""
     import contextlib, sys, time
-    from drake_coop.outputs import cleanup_on_signals, prepare_output
+    from drake_coop.io.folders import cleanup_on_signals, prepare_output
     with {cleanup}, prepare_output(sys.argv[1]) as target:
         print(target.staging, flush=True)
         time.sleep(60)
@@ -485,7 +486,7 @@ def test_a_run_killed_between_the_two_renames_gets_its_old_folder_back(tmp_path)
     write_results(_result("old"), out)
     code = textwrap.dedent("""
         import os, sys
-        from drake_coop.outputs import prepare_output
+        from drake_coop.io.folders import prepare_output
         real_replace, renames = os.replace, []
         def replace(source, destination):
             renames.append(source)

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from drake_coop.cli import main
+from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml, three_arm_scenario
 from drake_coop.diagrams.scenario_diagram import build_diagram
 from drake_coop.errors import ConfigError
 from drake_coop.run import check_end_of_motion_stable, collect_logs, run_scenario
-from drake_coop.scenario import Scenario, load_scenario, scenario_yaml, three_arm_scenario
 
 
 def _assert_meets_acceptance(result, contact_force: float, squeeze: float):
@@ -174,13 +174,13 @@ def test_cli_run_writes_every_result_and_the_scenario(tmp_path):
 
 def test_results_are_written_atomically(paper_run, tmp_path, monkeypatch):
     """A failure while writing leaves neither the output folder nor a staging folder."""
-    import drake_coop.figures
-    from drake_coop.outputs import write_results
+    import drake_coop.io.figures
+    from drake_coop.io.folders import write_results
 
     def broken(*args):
         raise OSError("disk full")
 
-    monkeypatch.setattr(drake_coop.figures, "save_figures", broken)
+    monkeypatch.setattr(drake_coop.io.figures, "save_figures", broken)
     with pytest.raises(OSError, match="disk full"):
         write_results(paper_run, tmp_path / "out")
     assert list(tmp_path.iterdir()) == []
@@ -192,8 +192,8 @@ def test_internal_force_error_sign_is_proved_in_closed_loop(sign, diverges):
     paper's printed Δh_I = h_Id − h_I makes the stiff grasp diverge within tens of ms."""
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
+    from drake_coop.diagrams.integration import grasp_simulator_config
     from drake_coop.diagrams.scenario_diagram import build_diagram
-    from drake_coop.integration import grasp_simulator_config
 
     built = build_diagram(Scenario())
     simulator = Simulator(built.diagram)
@@ -216,9 +216,9 @@ def test_commands_can_come_from_outside_the_diagram():
     """With export_commands the cascade follows commands fixed on the diagram's input ports."""
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
+    from drake_coop.diagrams.integration import grasp_simulator_config
     from drake_coop.diagrams.scenario_diagram import build_diagram
-    from drake_coop.integration import grasp_simulator_config
-    from drake_coop.signals import pack_motion
+    from drake_coop.math.signals import pack_motion
 
     scenario = Scenario()
     built = build_diagram(scenario, export_commands=True)
@@ -291,7 +291,7 @@ def test_result_folders_get_the_users_permissions(paper_run, tmp_path):
     import os
     import stat
 
-    from drake_coop.outputs import write_results
+    from drake_coop.io.folders import write_results
 
     write_results(paper_run, tmp_path / "out")
     umask = os.umask(0)

@@ -8,12 +8,11 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from drake_coop.config import PlantConfig
-from drake_coop.cooperative_kinematics import object_jacobian, split_wrenches
+from drake_coop.config.plant import PlantConfig
 from drake_coop.diagrams.hold import build_hold_diagram
-from drake_coop.integration import grasp_simulator_config
-from drake_coop.signals import MOTION_SIZE, pack_motion, unpack_motion
-from drake_coop.spatial import (
+from drake_coop.diagrams.integration import grasp_simulator_config
+from drake_coop.math.signals import MOTION_SIZE, pack_motion, unpack_motion
+from drake_coop.math.spatial import (
     BALL_ANGULAR_VELOCITY,
     BALL_POSITION,
     BALL_QUATERNION,
@@ -22,6 +21,7 @@ from drake_coop.spatial import (
     DRAKE_ANGULAR,
     DRAKE_LINEAR,
 )
+from drake_coop.robots.cooperative_kinematics import object_jacobian, split_wrenches
 from drake_coop.systems.object_kinematics import ObjectToEndEffectors
 from tests.conftest import build_plant, holding_torques
 
@@ -194,7 +194,7 @@ def test_gravity_compensation_holds_the_ball_still():
 
 def test_ball_signals_have_the_layouts_the_package_names(paper_plant):
     """The ball's state port is [quaternion wxyz; p; ω; v] and its contact wrench port [τ; f]
-    (Drake's order), as :mod:`drake_coop.spatial` names them, against Drake's accessors."""
+    (Drake's order), as :mod:`drake_coop.math.spatial` names them, against Drake's accessors."""
     diagram, cell = paper_plant
     plant, ball = cell.plant, cell.ball
     context = diagram.CreateDefaultContext()
@@ -265,7 +265,7 @@ def test_contact_force_follows_the_spring_damper_model(paper_plant):
 
 def test_three_arms_share_the_weight():
     """n = 3 arms grasping at 120° around the ball's equator."""
-    from drake_coop.config import ArmConfig, world_pose
+    from drake_coop.config.plant import ArmConfig, world_pose
 
     config = PlantConfig()
     ball = np.array(config.ball.initial_pose.translation)

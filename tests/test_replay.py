@@ -8,9 +8,9 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from drake_coop.outputs import write_results
+from drake_coop.config.scenario import Scenario
+from drake_coop.io.folders import write_results
 from drake_coop.run import run_scenario
-from drake_coop.scenario import Scenario
 
 BROWSER = shutil.which("chromium") or shutil.which("chromium-browser")
 #: CI sets this: there the browser test must run, not be skipped.

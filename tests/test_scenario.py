@@ -5,16 +5,16 @@ import re
 import pytest
 
 from drake_coop.cli import main
-from drake_coop.diagrams.scenario_diagram import build_diagram
-from drake_coop.errors import ConfigError
-from drake_coop.initial_conditions import UnreachableGraspError
-from drake_coop.scenario import (
+from drake_coop.config.scenario import (
     Scenario,
     load_scenario,
     motion_end_rate,
     scenario_yaml,
     validate_scenario,
 )
+from drake_coop.diagrams.initial_conditions import UnreachableGraspError
+from drake_coop.diagrams.scenario_diagram import build_diagram
+from drake_coop.errors import ConfigError
 
 
 def _edited_yaml(pattern: str, replacement: str) -> str:
@@ -40,7 +40,7 @@ def test_default_scenario_is_the_papers():
 
 
 def test_the_touchdown_speed_is_refused_outside_the_monotone_range():
-    """The quintic profile is monotone for 0 ≤ v̂ ≤ 2.5 (drake_coop.trajectories): on the paper's
+    """The quintic profile is monotone for 0 ≤ v̂ ≤ 2.5 (drake_coop.math.trajectories): on the paper's
     5 cm in 0.5 s that is 0 to 0.25 m/s. A speed on a path of zero length that turns is refused
     too; a hold (no path, no turn) ignores it."""
     scenario = Scenario()
@@ -182,7 +182,7 @@ def test_a_plant_that_cannot_be_integrated_is_refused(key, value, match):
     """Found by setting every number of the scenario to 1e300 and 1e-300: the first hung
     deriving a step of 1.5e-152 s, the second raised LinAlgError from a non-finite Jacobian."""
     from drake_coop.run import prepare_run
-    from drake_coop.sweep import set_scenario_key
+    from drake_coop.studies.sweep import set_scenario_key
 
     with pytest.raises(ConfigError, match=match):
         prepare_run(set_scenario_key(Scenario(), key, value))

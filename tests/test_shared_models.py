@@ -6,9 +6,9 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_coop.arm_model import shared_arm_model
-from drake_coop.config import PlantConfig
+from drake_coop.config.plant import PlantConfig
 from drake_coop.diagrams.cell import add_cell
+from drake_coop.robots.arm_model import shared_arm_model
 
 
 def test_the_same_arguments_give_the_same_model_and_others_another():

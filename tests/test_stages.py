@@ -22,9 +22,9 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_coop import models
-from drake_coop.arm_model import ArmModel
-from drake_coop.impedance import rotation_from_rotation_vector, tuned_impedance
-from drake_coop.signals import MOTION_SIZE, pack_motion, rotation_matrices
+from drake_coop.math.impedance import rotation_from_rotation_vector, tuned_impedance
+from drake_coop.math.signals import MOTION_SIZE, pack_motion, rotation_matrices
+from drake_coop.robots.arm_model import ArmModel
 from drake_coop.systems.external_impedance import EnvironmentModel, ExternalImpedance
 from drake_coop.systems.impedance_stage import ImpedanceStage
 from drake_coop.systems.internal_impedance import InternalImpedance

@@ -19,10 +19,10 @@ import pandas
 import psutil
 import pytest
 
-from drake_coop import sweep as sweeps
 from drake_coop.cli import main
+from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.errors import ConfigError
-from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.studies import sweep as sweeps
 
 SHORT = "base: paper\nset:\n  simulation.duration: 0.6\n"
 #: Four short runs: two squeezes under two controllers.

@@ -1,10 +1,10 @@
-"""The motion profiles: the quintic s(t) of drake_coop.trajectories, its boundary values and where
+"""The motion profiles: the quintic s(t) of drake_coop.math.trajectories, its boundary values and where
 it is monotone (plain functions, no diagram)."""
 
 import numpy as np
 import pytest
 
-from drake_coop.trajectories import (
+from drake_coop.math.trajectories import (
     MAX_END_RATE,
     minimum_jerk,
     quintic_coefficients,

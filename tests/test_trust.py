@@ -7,12 +7,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydrake.math import RigidTransform
 
-from drake_coop.arm_model import ArmModel
-from drake_coop.cooperative_kinematics import squeeze_shares
+from drake_coop.config.scenario import Scenario, validate_scenario
+from drake_coop.diagrams.initial_conditions import UnreachableGraspError
 from drake_coop.errors import ConfigError
-from drake_coop.initial_conditions import UnreachableGraspError
+from drake_coop.robots.arm_model import ArmModel
+from drake_coop.robots.cooperative_kinematics import squeeze_shares
 from drake_coop.run import UnstableLoop, prepare_run, run_scenario
-from drake_coop.scenario import Scenario, validate_scenario
 
 # ---------------------------------------------------------------------------------------------
 # A stability refusal names the field that makes the loop unstable

@@ -5,7 +5,7 @@ contact force it makes follow (21) through the ramp."""
 import numpy as np
 from oracles import net_object_wrench
 
-from drake_coop.signals import pack_motion
+from drake_coop.math.signals import pack_motion
 from drake_coop.systems.external_impedance import _object_wrench_rate
 from drake_coop.systems.object_kinematics import WrenchRateShares
 
@@ -86,8 +86,8 @@ def test_landing_at_rest_the_contact_force_follows_21_within_a_tenth_of_a_newton
     ramp. Eq. (6) as printed (``wrench_rate_feedforward: false``) trails it by up to 0.14 N at
     0.70 s (the held J_iᵀ h_i short by ḣ T / 2 per hand); with the feed-forward, 0.048 N
     (measured)."""
+    from drake_coop.config.scenario import Scenario
     from drake_coop.run import run_scenario
-    from drake_coop.scenario import Scenario
 
     gaps = {}
     for feedforward in (True, False):

@@ -16,7 +16,7 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 
 from drake_coop.errors import NonFiniteSignalError
-from drake_coop.spatial import to_paper
+from drake_coop.math.spatial import to_paper
 from drake_coop.systems.wrench_sensor import (
     GIMBAL_LOCK_COS_PITCH,
     SENSOR_GIMBAL_LOCK,

@@ -13,17 +13,17 @@ controller config, :mod:`drake_coop.diagrams.controllers`). :func:`add_cell` add
 * :class:`~drake_coop.systems.ForceTorqueSensors`, whose ``<arm>_measured_wrench`` outputs are
   each h_i, the wrench the hand exerts on the ball ([f; μ], world, about the tool frame origin);
 * compliant point contact between ball and surface, a spring–damper in the normal like model (19)
-  (see :class:`~drake_coop.config.EnvironmentConfig` for how Drake's contact parameters are set).
+  (see :class:`~drake_coop.config.plant.EnvironmentConfig` for how Drake's contact parameters are set).
 
 Why continuous time: a stiff bushing is integrated explicitly by Drake's discrete solvers (stable
 only up to about 1e3–1e4 N/m at 1 ms), while a rigid weld constraint reports its wrench on no port
 and diverged with the full J_iᵀ h_i feed-forward of eq. (6). A continuous plant is stable from 1e3
 to at least 1e7 N/m with that feed-forward (the README's "Integrating the stiff grasp";
 ``tests/test_plant.py`` holds the cell with it). Which integrator, and why:
-:mod:`drake_coop.integration`.
+:mod:`drake_coop.diagrams.integration`.
 
 The plant's default context is the consistent initial state (see
-:mod:`drake_coop.initial_conditions`): joint positions that hold the ball at its configured pose,
+:mod:`drake_coop.diagrams.initial_conditions`): joint positions that hold the ball at its configured pose,
 all at rest, the ball already hanging in its sensors. The configuration is validated and the
 inverse kinematics solved before anything is added to the builder.
 """
@@ -52,9 +52,7 @@ from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 from pydrake.systems.primitives import Saturation
 
 from drake_coop import models
-from drake_coop.arm_model import ArmModel, shared_arm_model
-from drake_coop.config import PlantConfig, grasp_damping, grasp_frame_pose, validate_plant_config
-from drake_coop.faults import (
+from drake_coop.config.faults import (
     ActuationFaults,
     FaultsConfig,
     ModelErrors,
@@ -63,7 +61,14 @@ from drake_coop.faults import (
     noise_table,
     validate_faults,
 )
-from drake_coop.initial_conditions import InitialState, solve_initial_state
+from drake_coop.config.plant import (
+    PlantConfig,
+    grasp_damping,
+    grasp_frame_pose,
+    validate_plant_config,
+)
+from drake_coop.diagrams.initial_conditions import InitialState, solve_initial_state
+from drake_coop.robots.arm_model import ArmModel, shared_arm_model
 from drake_coop.systems.drive_faults import TorqueDelay, TorqueRateLimiter
 from drake_coop.systems.sensor_faults import SensorFaultInjector
 from drake_coop.systems.wrench_sensor import ForceTorqueSensors
@@ -96,7 +101,7 @@ class ArmBelief:
 @dc.dataclass
 class CellModel:
     """The cell as a controller models it: the truth, unless the scenario's model errors
-    (:class:`~drake_coop.faults.ModelErrors`) say otherwise. Controllers take every model
+    (:class:`~drake_coop.config.faults.ModelErrors`) say otherwise. Controllers take every model
     quantity from here and every signal from the cell's ports."""
 
     config: PlantConfig      #: the plant as believed (ball mass, grasp points, surface height)
@@ -169,7 +174,7 @@ class Cell:
         positions from the inverse kinematics of every grasp, the ball preloaded by its weight
         (as the default context is at ``ball.initial_pose``), and with ``grasp_wrenches`` (h_i
         per arm, [f; μ] world) the sensors loaded by those too
-        (:func:`~drake_coop.initial_conditions.loaded_grasp_pose`); returns that state."""
+        (:func:`~drake_coop.diagrams.initial_conditions.loaded_grasp_pose`); returns that state."""
         state = solve_initial_state(self.config, [arm.model for arm in self.arms], X_WO,
                                     grasp_wrenches)
         for arm, q in zip(self.arms, state.arm_positions, strict=True):
@@ -235,10 +240,10 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
              period: float | None = None, duration: float | None = None) -> Cell:
     """Add the cell of ``config`` to ``builder``; see the module docstring.
 
-    ``faults`` (:mod:`drake_coop.faults`; none by default) are applied in the sensors, the
+    ``faults`` (:mod:`drake_coop.config.faults`; none by default) are applied in the sensors, the
     drives and the controllers' model; sensor and drive faults tick every ``period`` (the
     control period, s) and random ones are drawn for ``duration`` s.
-    Raises :class:`~drake_coop.config.ConfigError` (before touching ``builder``) if the
+    Raises :class:`~drake_coop.config.plant.ConfigError` (before touching ``builder``) if the
     configuration is invalid or an arm cannot hold its grasp.
     """
     validate_plant_config(config)

@@ -16,16 +16,11 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
-from drake_coop.config import PlantConfig
+from drake_coop.config.controllers import GravityCompensationHold, validate_controller
+from drake_coop.config.plant import PlantConfig
 from drake_coop.diagrams.cell import Cell, add_cell
-from drake_coop.diagrams.controllers import (
-    Commands,
-    ControllerParts,
-    GravityCompensationHold,
-    lookup,
-    validate_controller,
-)
-from drake_coop.signals import pack_motion
+from drake_coop.diagrams.controllers import Commands, ControllerParts, lookup
+from drake_coop.math.signals import pack_motion
 
 
 @dc.dataclass

@@ -42,17 +42,9 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, PassThrough, VectorLogSink
 
-from drake_coop.diagrams.cell import Cell, add_cell
-from drake_coop.diagrams.controllers import (
-    Commands,
-    ControllerParts,
-    HeckCascade,
-    controller_name,
-    lookup,
-)
-from drake_coop.faults import believed_plant
-from drake_coop.initial_conditions import solve_arm_inverse_kinematics
-from drake_coop.scenario import (
+from drake_coop.config.controllers import HeckCascade, controller_name
+from drake_coop.config.faults import believed_plant
+from drake_coop.config.scenario import (
     Scenario,
     dotted,
     motion_end_rate,
@@ -61,12 +53,15 @@ from drake_coop.scenario import (
     tree_differences,
     validate_scenario,
 )
-from drake_coop.signals import MOTION_SIZE, motion_pose
+from drake_coop.diagrams.cell import Cell, add_cell
+from drake_coop.diagrams.controllers import Commands, ControllerParts, lookup
+from drake_coop.diagrams.initial_conditions import solve_arm_inverse_kinematics
+from drake_coop.math.signals import MOTION_SIZE, motion_pose
+from drake_coop.math.trajectories import minimum_jerk, quintic_profile
 from drake_coop.systems.commanded_task import CommandedTask
 from drake_coop.systems.internal_wrench_estimator import internal_wrenches_of
 from drake_coop.systems.lyapunov_monitor import OUTPUTS as LYAPUNOV_OUTPUTS
 from drake_coop.systems.lyapunov_monitor import add_lyapunov_monitor
-from drake_coop.trajectories import minimum_jerk, quintic_profile
 
 #: Number of poses along the commanded path checked for reach before building.
 FEASIBILITY_SAMPLES = 11
@@ -236,7 +231,7 @@ class DiagramCache:
 def make_commanded_task(scenario: Scenario, grasps: dict[str, RigidTransform],
                         surface_normal) -> CommandedTask:
     """The paper's commanded task from ``scenario.task``: the motion on the quintic profile that
-    arrives at ``task.touchdown_speed`` (:func:`~drake_coop.scenario.motion_end_rate`), the
+    arrives at ``task.touchdown_speed`` (:func:`~drake_coop.config.scenario.motion_end_rate`), the
     squeeze and the contact force on minimum-jerk ramps."""
     task = scenario.task
     return CommandedTask(
@@ -259,7 +254,7 @@ def check_task_feasible(scenario: Scenario, cell: Cell, task: CommandedTask) -> 
     """Every arm reaches its grasp, away from singularities, all along the commanded path.
 
     Solves the IK at FEASIBILITY_SAMPLES poses of x_oc(t) over the motion, each from the
-    previous solution; raises :class:`~drake_coop.initial_conditions.UnreachableGraspError`
+    previous solution; raises :class:`~drake_coop.diagrams.initial_conditions.UnreachableGraspError`
     naming the arm and the time.
     """
     context = task.CreateDefaultContext()
@@ -290,12 +285,12 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
     """Validate ``scenario``, check the task is feasible, and build the whole diagram.
 
     With ``export_commands`` the diagram has no CommandedTask: its input ports
-    ``commanded_motion`` (x_oc, 24, :mod:`drake_coop.signals`), ``commanded_contact_wrench``
+    ``commanded_motion`` (x_oc, 24, :mod:`drake_coop.math.signals`), ``commanded_contact_wrench``
     (h_ext,c, 6) and ``desired_internal_wrenches`` (h_Iid of every arm, 6n) take the commands
     from outside (a user's own trajectory sources, a planner, ...); their values at t = 0 must
     agree with the initial state (the ball at rest at ``plant.ball.initial_pose``, no squeeze).
     With a ``meshcat`` (``pydrake.geometry.Meshcat``) the cell and its contact force are drawn
-    there (:mod:`drake_coop.visualization`). ``tuning`` is handed to the controller's builder
+    there (:mod:`drake_coop.diagrams.visualization`). ``tuning`` is handed to the controller's builder
     (the ``tuning`` of an earlier build's parts: the same gains at another pose).
     With ``monitor`` and the HeckCascade controller a
     :class:`~drake_coop.systems.lyapunov_monitor.LyapunovMonitor` is added and its outputs logged
@@ -348,7 +343,7 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
     loggers = add_signal_loggers(builder, logged, scenario.simulation.log_period)
     visualizer = None
     if meshcat is not None:
-        from drake_coop.visualization import add_meshcat
+        from drake_coop.diagrams.visualization import add_meshcat
 
         visualizer = add_meshcat(builder, cell, meshcat)
     return ScenarioDiagram(scenario, builder.Build(), cell, parts, task, loggers, visualizer,

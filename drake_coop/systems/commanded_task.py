@@ -2,7 +2,7 @@
 
 The object moves from its initial pose X_WO,0 along a straight line to its final position and
 turns about a fixed world axis k by θ, both on one motion profile s(t) (any trajectory from 0 to
-1; the scenario's is the quintic of :func:`drake_coop.trajectories.quintic_profile`, arriving at
+1; the scenario's is the quintic of :func:`drake_coop.math.trajectories.quintic_profile`, arriving at
 ``task.touchdown_speed``, minimum jerk when that is 0):
 
     p(t) = p_0 + s (p_1 − p_0),   R(t) = exp(s θ Λ(k)) R_0,
@@ -20,10 +20,9 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_coop.cooperative_kinematics import split_wrenches_into
-from drake_coop.impedance import turn_rotation
-from drake_coop.jit import kernel
-from drake_coop.signals import (
+from drake_coop.math.impedance import turn_rotation
+from drake_coop.math.jit import kernel
+from drake_coop.math.signals import (
     MOTION_A,
     MOTION_ALPHA,
     MOTION_P,
@@ -32,8 +31,9 @@ from drake_coop.signals import (
     MOTION_W,
     ROTATION,
 )
-from drake_coop.so3 import rotate_by_motion
-from drake_coop.spatial import ANG, LIN, LINEAR, SPATIAL_SIZE
+from drake_coop.math.so3 import rotate_by_motion
+from drake_coop.math.spatial import ANG, LIN, LINEAR, SPATIAL_SIZE
+from drake_coop.robots.cooperative_kinematics import split_wrenches_into
 
 #: The task's numeric parameter: p_0 (3), R_0 (9, row-major), Δp (3), θk (3), the squeeze per
 #: hand (N), the contact force (N).
@@ -57,7 +57,7 @@ class CommandedTask(LeafSystem):
     ``grasps`` maps arm names to X_OE (grasp in the object frame). ``motion_profile``,
     ``squeeze_profile``, ``contact_profile``: s(t) trajectories from 0 to 1 (their first and
     second derivatives are the commanded rates: a profile must hold 1 at rest after its end, as
-    :func:`drake_coop.trajectories.quintic_profile` does).
+    :func:`drake_coop.math.trajectories.quintic_profile` does).
     """
 
     def __init__(self, X_WO_start: RigidTransform, final_position, rotation_axis,

@@ -45,9 +45,16 @@ import dataclasses as dc
 import numpy as np
 from pydrake.systems.framework import BasicVector
 
-from drake_coop.jit import kernel
-from drake_coop.signals import ACCELERATION, MOTION_A, MOTION_P, MOTION_SIZE, MOTION_V, POSITION
-from drake_coop.spatial import (
+from drake_coop.math.jit import kernel
+from drake_coop.math.signals import (
+    ACCELERATION,
+    MOTION_A,
+    MOTION_P,
+    MOTION_SIZE,
+    MOTION_V,
+    POSITION,
+)
+from drake_coop.math.spatial import (
     BALL_POSITION,
     BALL_STATE_SIZE,
     LIN,

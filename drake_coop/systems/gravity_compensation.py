@@ -9,7 +9,7 @@ position, so a disturbance is not corrected: for holding against disturbances us
 
 from pydrake.systems.framework import LeafSystem
 
-from drake_coop.arm_model import ArmModel
+from drake_coop.robots.arm_model import ArmModel
 
 
 class GravityCompensation(LeafSystem):

@@ -56,8 +56,8 @@ algebraic loop). The law is in the plain numpy functions below, testable without
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.signals import LINEAR_ACCELERATION, MOTION_SIZE, POSITION, VELOCITY
-from drake_coop.spatial import SPATIAL_SIZE, commanded_normal_force, normal_contact_force
+from drake_coop.math.signals import LINEAR_ACCELERATION, MOTION_SIZE, POSITION, VELOCITY
+from drake_coop.math.spatial import SPATIAL_SIZE, commanded_normal_force, normal_contact_force
 
 #: The stage's state, the offset along −n: [δ (m); δ̇ (m/s); the rate for the next tick (m/s)].
 STATE_SIZE = 3
@@ -122,7 +122,7 @@ class HybridForcePosition(LeafSystem):
         output_ports:
         - desired_motion
 
-    ``commanded_motion`` x_oc (24, :mod:`drake_coop.signals`, on or above the surface),
+    ``commanded_motion`` x_oc (24, :mod:`drake_coop.math.signals`, on or above the surface),
     ``commanded_contact_wrench`` h_ext,c (6, [f; μ] the object shall exert on the environment,
     world), ``contact_wrench`` the measured contact wrench on the ball (6, [τ; f], Drake's order,
     about its centre), ``desired_motion`` x_od (24). ``normal`` n (3, out of the surface),

@@ -1,7 +1,7 @@
 """The shared machinery of the two impedance stages: a frame that follows a leader.
 
 Both impedances of the paper integrate a *follower* motion (x_ir behind x_id, eq. (12); x_od
-behind x_oc, eq. (16)) under D ë + B ė + S e = w (:mod:`drake_coop.impedance`). ``ImpedanceStage``
+behind x_oc, eq. (16)) under D ë + B ė + S e = w (:mod:`drake_coop.math.impedance`). ``ImpedanceStage``
 holds the follower's pose and twist as discrete state, outputs them with the acceleration the law
 gives at the current inputs (direct feed-through, so the next stage sees no extra tick of delay),
 and advances them once per period by a semi-implicit Euler step. A subclass says what leads
@@ -21,15 +21,15 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from drake_coop.impedance import (
+from drake_coop.math.impedance import (
     ERRORS_SIZE,
     LAW_OK,
     follower_law,
     integrate_follower,
     law_failure,
 )
-from drake_coop.jit import kernel
-from drake_coop.signals import (
+from drake_coop.math.jit import kernel
+from drake_coop.math.signals import (
     ACCELERATION,
     FOLLOWER_STATE_SIZE,
     MOTION_R,
@@ -48,7 +48,7 @@ class ImpedanceStage(LeafSystem):
     """A follower motion integrated under D ë + B ė + S e = w behind a leader (a base class).
 
     The state is [p (3); R (9, row-major); twist (6)]; the output port ``output_name`` carries the
-    follower's motion (24, :mod:`drake_coop.signals`) with its acceleration. A subclass defines
+    follower's motion (24, :mod:`drake_coop.math.signals`) with its acceleration. A subclass defines
     ``leader_vector(context)`` -> the leader's motion 24-vector and
     ``wrench(context, leader, state)`` -> w (6), given that vector and the follower state.
     """
@@ -71,7 +71,7 @@ class ImpedanceStage(LeafSystem):
 
     def rotation_states(self) -> list[tuple]:
         """Where the state holds a rotation matrix: [(discrete state group, first entry)], R
-        (9, row-major); :func:`drake_coop.analysis.closed_loop_multipliers` perturbs it on
+        (9, row-major); :func:`drake_coop.stability.multipliers.closed_loop_multipliers` perturbs it on
         SO(3)."""
         return [(self._state_index, MOTION_R)]
 
@@ -165,7 +165,7 @@ def _pack(inertia, damping, stiffness) -> np.ndarray:
 
 @kernel
 def follower_motion(leader, state, inverse_inertia, damping, stiffness, wrench, out, errors):
-    """:func:`~drake_coop.impedance.follower_law` on a follower state (18): writes the follower's
+    """:func:`~drake_coop.math.impedance.follower_law` on a follower state (18): writes the follower's
     motion (24: the state, then its acceleration) into ``out``; returns the law's status."""
     rotation = np.empty((3, 3))
     for i in range(3):

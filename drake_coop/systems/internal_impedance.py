@@ -4,7 +4,7 @@
 
 integrates the arm's reference trajectory x_ir (for the motion controller) from its desired
 trajectory x_id (from the object's desired motion through the rigid grasp) and the internal-wrench
-error. The law is :func:`drake_coop.impedance.follower_law` with leader x_id and follower
+error. The law is :func:`drake_coop.math.impedance.follower_law` with leader x_id and follower
 x_ir; ξ̃ and L̃ of (13)–(15) are ξ and L of (8)–(9) with R_ir in place of R_i. Eqs. (12) and (13)
 as printed drop the tildes of Δẍ̃ and Δẋ̃; they are meant.
 
@@ -30,7 +30,7 @@ motion controller sees no extra delay (:mod:`drake_coop.systems.impedance_stage`
 import numpy as np
 from pydrake.systems.framework import BasicVector
 
-from drake_coop.signals import MOTION_SIZE
+from drake_coop.math.signals import MOTION_SIZE
 from drake_coop.systems.impedance_stage import ImpedanceStage
 
 

@@ -1,7 +1,7 @@
 """The paper's Lyapunov functions V₁ (11), V₂ (25), V₃ (Proposition 2) along a run of the cascade.
 
 Per arm i, with the errors defined exactly as the stages define them (the law of
-:mod:`drake_coop.impedance`: e = [p_leader − p_follower; ξ(R_follower, R_leader)] of eqs. (8),
+:mod:`drake_coop.math.impedance`: e = [p_leader − p_follower; ξ(R_follower, R_leader)] of eqs. (8),
 (13), (17), and its rate ė = [v_l − v_f; Lᵀω_l − L ω_f], which really is de/dt):
 
 * Δx_i, Δẋ_i: leader x_ir (the internal impedance's ``reference_motion``, the motion
@@ -50,15 +50,15 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from drake_coop.impedance import (
+from drake_coop.math.impedance import (
     ERROR,
     ERROR_RATE,
     ERRORS_SIZE,
     follower_errors_into,
     rotation_error_matrix,
 )
-from drake_coop.jit import kernel
-from drake_coop.signals import (
+from drake_coop.math.jit import kernel
+from drake_coop.math.signals import (
     MOTION_P,
     MOTION_R,
     MOTION_SIZE,
@@ -67,7 +67,7 @@ from drake_coop.signals import (
     ROTATION,
     TWIST,
 )
-from drake_coop.spatial import ANGULAR, LINEAR, SPATIAL_SIZE
+from drake_coop.math.spatial import ANGULAR, LINEAR, SPATIAL_SIZE
 
 #: The monitor's outputs, by log name: per arm (n entries) or one scalar.
 PER_ARM_OUTPUTS = ("V1", "V1_dot", "V2", "V2_dot", "V2_dot_26")
@@ -78,7 +78,7 @@ OUTPUTS = PER_ARM_OUTPUTS + SCALAR_OUTPUTS
 def pose_errors(leader: np.ndarray, p_f, R_f, twist_f) -> tuple[np.ndarray, np.ndarray]:
     """(e, ė) of a follower (p_f, R_f (3 x 3), twist_f [v; ω]) behind a ``leader`` motion (24):
     e = [p_l − p_f; ξ(R_f, R_l)], ė = [v_l − v_f; Lᵀω_l − L ω_f], L = ½(tr Q I − Qᵀ),
-    Q = R_l R_fᵀ: the errors the law :func:`drake_coop.impedance.follower_law` drives."""
+    Q = R_l R_fᵀ: the errors the law :func:`drake_coop.math.impedance.follower_law` drives."""
     leader = np.asarray(leader, dtype=float)
     R_l = leader[ROTATION].reshape(3, 3)
     Q = R_l @ np.asarray(R_f, dtype=float).T
@@ -187,7 +187,7 @@ class LyapunovMonitor(LeafSystem):
     V2_dot_26 have one entry per arm, V3 and V3_dot one (the module docstring gives each).
     Stateless: every output is computed from the inputs when evaluated (by the loggers).
 
-    ``arms``: (name, :class:`~drake_coop.arm_model.ArmModel`) per arm; ``kp``, ``kv``: per arm
+    ``arms``: (name, :class:`~drake_coop.robots.arm_model.ArmModel`) per arm; ``kp``, ``kv``: per arm
     K_p, K_v (diagonals or 6 x 6); ``impedances``: per arm (D_i, B_i, S_i);
     ``external_impedance``: (D_o, B_o − ΣB_env, S_o − ΣS_env).
     """
@@ -307,7 +307,7 @@ def _paper_twist(J, qdot, twist):
 @kernel
 def _errors_into(leader, p_f, R_f, twist_f, errors):
     """:func:`pose_errors` of a follower (p_f, R_f, twist_f [v; ω]) behind ``leader`` (24) into
-    ``errors`` ([e; ė], 12): the law's own errors (:func:`~drake_coop.impedance.follower_law`)."""
+    ``errors`` ([e; ė], 12): the law's own errors (:func:`~drake_coop.math.impedance.follower_law`)."""
     Q = np.empty((3, 3))
     follower_errors_into(leader, p_f, twist_f, Q, rotation_error_matrix(leader, R_f, Q), errors)
 

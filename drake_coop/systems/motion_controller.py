@@ -3,14 +3,14 @@
     τ_i = C_i q̇_i + g_i + J_iᵀ h_i + M_i J_i⁻¹ (u_i − J̇_i q̇_i)                        (6)
 
 with the task-space input u_i of eq. (7) computed by
-:func:`drake_coop.impedance.follower_law` (leader x_ir, follower x_i, D = I, B = K_v,
+:func:`drake_coop.math.impedance.follower_law` (leader x_ir, follower x_i, D = I, B = K_v,
 S = K_p). Deviation from the paper as printed: (7) writes K_v,α ξ_i; the error dynamics (10)
 need K_v,α ξ̇_i with ξ̇_i = L_iᵀ ω_ir − L_i ω_i (``tests/test_so3.py`` checks that identity;
 ``tests/test_stages.py`` fits (10) to a closed-loop step response).
 
-The controller uses its own model of its arm (:class:`~drake_coop.arm_model.ArmModel`); each
+The controller uses its own model of its arm (:class:`~drake_coop.robots.arm_model.ArmModel`); each
 tick it takes the tool pose, J_i, J̇_i q̇_i and M_i q̈_i + C_i q̇_i + g_i from that model's chain
-(:class:`~drake_coop.arm_chain.ArmChain`, two compiled passes; Drake's plant queries cost 50 µs a
+(:class:`~drake_coop.robots.arm_chain.ArmChain`, two compiled passes; Drake's plant queries cost 50 µs a
 tick). K_p and K_v are numeric parameters of its context (:meth:`MotionController.set_gains`
 re-tunes a built diagram). It runs every ``period`` seconds and holds its torque in between
 (discrete state). It clips the torque to the arm's torque limits, as the drives would; a demand
@@ -28,12 +28,11 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from drake_coop.arm_model import ArmModel
 from drake_coop.errors import NonFiniteSignalError, TorqueLimitError
-from drake_coop.impedance import ERRORS_SIZE, LAW_OK, follower_law, law_failure
-from drake_coop.jit import kernel
-from drake_coop.signals import MOTION_A, MOTION_SIZE, ROTATION
-from drake_coop.spatial import (
+from drake_coop.math.impedance import ERRORS_SIZE, LAW_OK, follower_law, law_failure
+from drake_coop.math.jit import kernel
+from drake_coop.math.signals import MOTION_A, MOTION_SIZE, ROTATION
+from drake_coop.math.spatial import (
     ANG,
     DRAKE_ANG,
     DRAKE_LIN,
@@ -42,6 +41,7 @@ from drake_coop.spatial import (
     jacobian_paper_from_drake,
     paper_from_drake,
 )
+from drake_coop.robots.arm_model import ArmModel
 
 
 class MotionController(LeafSystem):
@@ -60,7 +60,7 @@ class MotionController(LeafSystem):
         - joint_torque
 
     ``arm_state`` [q_i; q̇_i] (12); ``measured_wrench`` h_i (6, [f; μ], world);
-    ``reference_motion`` x_ir with its twist and acceleration (24, see :mod:`drake_coop.signals`);
+    ``reference_motion`` x_ir with its twist and acceleration (24, see :mod:`drake_coop.math.signals`);
     ``joint_torque`` τ_i (6), held between updates.
 
     With ``wrench_rate_lead`` (s) the feed-forward of eq. (6) is J_iᵀ (h_i + lead ḣ_i), ḣ_i
@@ -228,7 +228,7 @@ def _lead_into(wrench, rate, desired, reference, lead, gain, previous, led_wrenc
         previous[i] = desired[MOTION_A + i]
 
 
-#: :func:`task_space_acceleration`'s status beyond the law's (:mod:`drake_coop.impedance`).
+#: :func:`task_space_acceleration`'s status beyond the law's (:mod:`drake_coop.math.impedance`).
 JACOBIAN_SINGULAR = 4
 
 
@@ -238,7 +238,7 @@ def task_space_acceleration(reference, X, J, qdot, bias, kv, kp, u, errors, join
     q̈ = J_i⁻¹(u_i − J̇_i q̇_i) into ``joint_acceleration``; returns a status.
 
     ``reference`` x_ir (motion 24-vector), ``X`` the tool pose [R | p] (3 x 4), ``J`` and
-    ``bias`` (J̇q̇) in Drake's order [ω; v] (converted here by :mod:`drake_coop.spatial`),
+    ``bias`` (J̇q̇) in Drake's order [ω; v] (converted here by :mod:`drake_coop.math.spatial`),
     ``qdot`` q̇_i, ``kv``, ``kp`` 6 x 6. The follower of the law is the end-effector, with D = I,
     B = K_v, S = K_p, w = 0.
     """

@@ -12,7 +12,7 @@ object_impedance`).
 Notation (world frame, paper order): x_o = (p_o, R_o) the actual object pose and [v_o; ω_o] its
 twist, from the ball's state; x_oc the commanded motion (pose, twist, acceleration a_oc = [a_c;
 α_c]); Δx = [p_c − p_o; ξ(R_o, R_c)] with ξ the angle/axis error of eq. (8)
-(:func:`drake_coop.so3.orientation_error`: the rotation carrying R_o onto R_c is Rot(k, θ),
+(:func:`drake_coop.math.so3.orientation_error`: the rotation carrying R_o onto R_c is Rot(k, θ),
 ξ = sin θ k), Δv = [v_c − v_o; ω_c − ω_o] (ξ̇ ≈ ω_c − ω_o, exact to first order in ξ);
 h_e = [f_e; μ_e] the wrench the object exerts on the environment about its centre, the negative
 of the measured contact wrench on the ball (``contact_wrench``, Drake's [τ; f], reordered).
@@ -92,8 +92,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_coop.cooperative_kinematics import distribute_object_wrench_into
-from drake_coop.impedance import (
+from drake_coop.math.impedance import (
     ERROR,
     ERROR_RATE,
     ERRORS_SIZE,
@@ -104,8 +103,8 @@ from drake_coop.impedance import (
     all_finite,
     law_failure,
 )
-from drake_coop.jit import as_matrix, as_vector, kernel
-from drake_coop.signals import (
+from drake_coop.math.jit import as_matrix, as_vector, kernel
+from drake_coop.math.signals import (
     ANGULAR_ACCELERATION,
     ANGULAR_VELOCITY,
     MOTION_A,
@@ -116,8 +115,8 @@ from drake_coop.signals import (
     MOTION_W,
     ROTATION,
 )
-from drake_coop.so3 import cross3, rotate
-from drake_coop.spatial import (
+from drake_coop.math.so3 import cross3, rotate
+from drake_coop.math.spatial import (
     ANG,
     BALL_P,
     BALL_QUATERNION,
@@ -128,10 +127,11 @@ from drake_coop.spatial import (
     SPATIAL_SIZE,
     paper_from_drake,
 )
+from drake_coop.robots.cooperative_kinematics import distribute_object_wrench_into
 from drake_coop.systems.impedance_stage import ImpedanceParameter
 
 #: The ball's free-body state in Drake's order: [quaternion wxyz (4); p (3); ω (3); v (3)]
-#: (:mod:`drake_coop.spatial`).
+#: (:mod:`drake_coop.math.spatial`).
 OBJECT_STATE_SIZE = BALL_STATE_SIZE
 
 
@@ -150,7 +150,7 @@ class ObjectImpedanceController(LeafSystem):
         - object_motion
         - desired_wrenches
 
-    ``commanded_motion`` x_oc (24, :mod:`drake_coop.signals`); ``object_state`` the ball's
+    ``commanded_motion`` x_oc (24, :mod:`drake_coop.math.signals`); ``object_state`` the ball's
     free-body state (13, Drake's [quaternion wxyz; p; ω; v], world); ``contact_wrench`` the
     contact wrench on the ball (6, Drake's [τ; f], world, about its centre);
     ``desired_internal_wrenches`` h_Id of every arm (6n, [f; μ], world).
@@ -243,7 +243,7 @@ def object_impedance_acceleration(commanded, object_state, contact_wrench, imped
 
     ``commanded`` x_oc (24), ``object_state`` Drake's ball state (13), ``contact_wrench`` the
     contact wrench on the ball (Drake's [τ; f]); M_d, D_d, K_d 6 x 6. Raises the named error
-    (:func:`drake_coop.impedance.law_failure`) beyond the orientation limit or on NaN.
+    (:func:`drake_coop.math.impedance.law_failure`) beyond the orientation limit or on NaN.
     """
     commanded, state = as_vector(commanded), as_vector(object_state)
     motion, errors = np.empty(MOTION_SIZE), np.empty(ERRORS_SIZE)

@@ -34,10 +34,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from drake_coop.cooperative_kinematics import object_wrench_shares_into
-from drake_coop.impedance import rotation_from_rotation_vector_into, turn_rotation
-from drake_coop.jit import kernel
-from drake_coop.signals import (
+from drake_coop.math.impedance import rotation_from_rotation_vector_into, turn_rotation
+from drake_coop.math.jit import kernel
+from drake_coop.math.signals import (
     ANGULAR_ACCELERATION,
     ANGULAR_VELOCITY,
     MOTION_A,
@@ -47,8 +46,9 @@ from drake_coop.signals import (
     MOTION_V,
     ROTATION,
 )
-from drake_coop.so3 import cross3, rotate, rotate_by_motion, rotate_transposed
-from drake_coop.spatial import ANG, ANGULAR, LIN, LINEAR, SPATIAL_SIZE
+from drake_coop.math.so3 import cross3, rotate, rotate_by_motion, rotate_transposed
+from drake_coop.math.spatial import ANG, ANGULAR, LIN, LINEAR, SPATIAL_SIZE
+from drake_coop.robots.cooperative_kinematics import object_wrench_shares_into
 
 
 class ObjectToEndEffectors(LeafSystem):
@@ -62,7 +62,7 @@ class ObjectToEndEffectors(LeafSystem):
         output_ports:
         - desired_motions
 
-    All motions are 24-vectors (:mod:`drake_coop.signals`). ``grasps`` maps each arm's name to its
+    All motions are 24-vectors (:mod:`drake_coop.math.signals`). ``grasps`` maps each arm's name to its
     X_OE; ``desired_motions`` stacks every arm's x_id (24n), in the order of ``grasps``.
     """
 
@@ -268,7 +268,7 @@ def _deflect(motions, wrenches, compliance, out):
 class WrenchRateShares(LeafSystem):
     """Every arm's share of the object's wrench rate ḣ_o: the motion-inducing split of
     section II-C, (J_oᵀ)⁺ ḣ_o, with the sticks of x_od's pose
-    (:func:`~drake_coop.cooperative_kinematics.object_wrench_shares_into`).
+    (:func:`~drake_coop.robots.cooperative_kinematics.object_wrench_shares_into`).
 
     .. pydrake_system::
 

@@ -9,7 +9,7 @@ sensor's electronics work), at control tick k (time t_k = k T):
     reported h_i = R_WA h_A                   (back into world, as the controllers expect)
 
 and during a drop-out the sensor repeats its last good report. The noise and the drop-out
-schedule are drawn once from the scenario's seed (:mod:`drake_coop.faults`), so a run is
+schedule are drawn once from the scenario's seed (:mod:`drake_coop.config.faults`), so a run is
 reproducible and two contexts of one diagram see the same faults.
 
 The report is a direct function of the true wrench at the tick (no extra delay): the last good
@@ -19,7 +19,7 @@ report, which a drop-out repeats, is this system's discrete state, updated every
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from drake_coop.spatial import ANGULAR, LINEAR, SPATIAL_SIZE
+from drake_coop.math.spatial import ANGULAR, LINEAR, SPATIAL_SIZE
 
 
 class SensorFaultInjector(LeafSystem):

@@ -15,7 +15,7 @@ puts on the arm.
 How it is computed. Asking Drake (``CalcBushingSpatialForceOnFrameA`` on a plant context set
 from the state) cost 30–55 µs per arm and tick; :func:`sensor_readings` evaluates the same law in
 one compiled call for all arms, from the hands' poses and twists (the arms' compiled forward
-kinematics, :class:`~drake_coop.arm_chain.ArmChain`) and the ball's free-body state. The law
+kinematics, :class:`~drake_coop.robots.arm_chain.ArmChain`) and the ball's free-body state. The law
 (Drake's documentation of ``LinearBushingRollPitchYaw``; A = E the hand's tool frame, C = G the
 grasp frame, both fixed in their bodies), in :func:`bushing_wrench`:
 
@@ -38,11 +38,9 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import LinearBushingRollPitchYaw
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from drake_coop.arm_chain import chain_kinematics
-from drake_coop.arm_model import ArmModel
 from drake_coop.errors import NonFiniteSignalError
-from drake_coop.jit import kernel
-from drake_coop.spatial import (
+from drake_coop.math.jit import kernel
+from drake_coop.math.spatial import (
     ANG,
     BALL_P,
     BALL_Q,
@@ -53,6 +51,8 @@ from drake_coop.spatial import (
     LIN,
     SPATIAL_SIZE,
 )
+from drake_coop.robots.arm_chain import chain_kinematics
+from drake_coop.robots.arm_model import ArmModel
 
 #: One arm's row of :func:`sensor_readings`: h_i (6, paper order), then R_WA (9, row-major).
 READING_SIZE = SPATIAL_SIZE + 9
@@ -87,7 +87,7 @@ class ForceTorqueSensors(LeafSystem):
     its sensor's bushing, frame A the arm's tool frame, frame C fixed to a free body);
     ``<arm>_sensor_rotation`` is R_WA of the sensor's frame (the hand's tool frame; 9,
     row-major), for faults that act in the sensor's frame. ``models`` maps the same names to the
-    arms' :class:`~drake_coop.arm_model.ArmModel` (their compiled forward kinematics give the
+    arms' :class:`~drake_coop.robots.arm_model.ArmModel` (their compiled forward kinematics give the
     hands' poses and twists). Every arm's reading at the input state is one cache entry of this
     system's context (its prerequisite: the input), computed in one compiled call, so nothing is
     kept outside Drake's ``Context``. The bushings' law uses the plant's *default* parameters,

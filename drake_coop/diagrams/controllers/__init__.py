@@ -1,73 +1,50 @@
-"""The controllers a scenario can choose, each by its YAML tag, and the registry that adds them.
+"""The controllers a scenario can choose, and the registry that builds them.
 
-A scenario's ``controller`` is one of the config dataclasses below, written in YAML with its type
-as a tag (Drake's yaml reads a ``typing.Union`` of dataclasses that way)::
-
-    controller: !HeckCascade
-      rate: 1000.0
-      ...
-    controller: !MotionControlOnly {rate: 1000.0}
-
-:data:`REGISTRY` maps each config type to its :class:`Controller`: the function that adds it to a
-builder around the cell (:mod:`drake_coop.diagrams.controllers.base`) and the function that
-validates its config, naming the field. Adding a controller is one module (a config dataclass,
-its validation, its ``add`` function) and one line in :data:`REGISTRY`.
+:data:`REGISTRY` maps each controller's config type (:mod:`drake_coop.config.controllers`, its
+YAML tag in a scenario) to its :class:`Controller`: the function that adds it to a builder around
+the cell (:mod:`drake_coop.diagrams.controllers.base`), a one-line summary, and the config's
+fields its systems take from their context. Adding a controller is a config dataclass with its
+validation (:mod:`drake_coop.config.controllers`), one module here with its ``add`` function, and
+one line in :data:`REGISTRY`; from outside the package, :func:`register`.
 """
 
 import dataclasses as dc
-import typing
 from collections.abc import Callable
 
-from drake_coop.diagrams.controllers.base import (
-    MOTION_GAINS,
-    Commands,
-    ControllerParts,
-    MotionControlConfig,
-)
-from drake_coop.diagrams.controllers.heck_cascade import (
-    EnvironmentModelConfig,
-    ExternalImpedanceConfig,
+from drake_coop.config.controllers import (
+    CONFIGS,
+    GravityCompensationHold,
     HeckCascade,
-    InternalImpedanceConfig,
+    HybridForcePosition,
     InternalImpedanceOnly,
+    JointInverseDynamicsHold,
+    MotionControlOnly,
+    ObjectImpedance,
+    controller_names,
+)
+from drake_coop.diagrams.controllers.base import MOTION_GAINS, Commands, ControllerParts
+from drake_coop.diagrams.controllers.heck_cascade import (
     add_heck_cascade,
     add_internal_impedance_only,
-    validate_heck_cascade,
-    validate_internal_impedance_only,
 )
 from drake_coop.diagrams.controllers.holds import (
-    GravityCompensationHold,
-    JointInverseDynamicsHold,
     add_gravity_compensation_hold,
     add_joint_inverse_dynamics_hold,
-    validate_gravity_compensation_hold,
-    validate_joint_inverse_dynamics_hold,
 )
-from drake_coop.diagrams.controllers.hybrid_force_position import (
-    HybridForcePosition,
-    add_hybrid_force_position,
-    validate_hybrid_force_position,
-)
-from drake_coop.diagrams.controllers.motion_only import (
-    MotionControlOnly,
-    add_motion_control_only,
-    validate_motion_control_only,
-)
+from drake_coop.diagrams.controllers.hybrid_force_position import add_hybrid_force_position
+from drake_coop.diagrams.controllers.motion_only import add_motion_control_only
 from drake_coop.diagrams.controllers.object_impedance import (
     IMPEDANCE_GAINS,
-    ObjectImpedance,
     add_object_impedance,
-    validate_object_impedance,
 )
 from drake_coop.errors import ConfigError
 
 
 @dc.dataclass(frozen=True)
 class Controller:
-    """A registered controller: how to add it, how to validate its config, what it is."""
+    """A registered controller: how to add it, what it is."""
 
     add: Callable[..., ControllerParts]
-    validate: Callable[[object, str], None]
     summary: str  #: one line, for tables
     #: the config's fields (dotted, below ``controller.``) that its systems take from their
     #: context, set by its parts' ``configure``: a built diagram serves configs that differ
@@ -75,52 +52,42 @@ class Controller:
     context_fields: tuple[str, ...] = ()
 
 
-#: Config type -> controller. The first entry is the default (the paper's).
+#: Config type -> controller, in the order of :data:`drake_coop.config.controllers.CONFIGS`.
 REGISTRY: dict[type, Controller] = {
-    HeckCascade: Controller(add_heck_cascade, validate_heck_cascade,
+    HeckCascade: Controller(add_heck_cascade,
                             "the paper's cascade: motion, internal and external impedance",
                             MOTION_GAINS),
-    MotionControlOnly: Controller(add_motion_control_only, validate_motion_control_only,
+    MotionControlOnly: Controller(add_motion_control_only,
                                   "motion control (6)-(10) of the rigidly mapped command",
                                   MOTION_GAINS),
     InternalImpedanceOnly: Controller(add_internal_impedance_only,
-                                      validate_internal_impedance_only,
                                       "internal impedance only (Bonitz & Hsia 1996)",
                                       MOTION_GAINS),
-    HybridForcePosition: Controller(add_hybrid_force_position, validate_hybrid_force_position,
+    HybridForcePosition: Controller(add_hybrid_force_position,
                                     "hybrid position/force at object level (Raibert & Craig 1981)",
                                     MOTION_GAINS),
-    ObjectImpedance: Controller(add_object_impedance, validate_object_impedance,
+    ObjectImpedance: Controller(add_object_impedance,
                                 "object impedance (Schneider & Cannon 1992)", IMPEDANCE_GAINS),
     GravityCompensationHold: Controller(add_gravity_compensation_hold,
-                                        validate_gravity_compensation_hold,
                                         "gravity compensation, no feedback (holds still)"),
     JointInverseDynamicsHold: Controller(add_joint_inverse_dynamics_hold,
-                                         validate_joint_inverse_dynamics_hold,
                                          "Drake's C++ joint inverse dynamics (holds still)"),
 }
-
-#: The type of ``Scenario.controller``: any registered config, chosen by its YAML tag.
-ControllerConfig = typing.Union[tuple(REGISTRY)]  # noqa: UP007 (Drake's yaml needs a Union)
+assert list(REGISTRY) == list(CONFIGS), "every controller config has one registry entry"
 
 
-def controller_name(config) -> str:
-    """The controller's name: its config's type name, the YAML tag (``"HeckCascade"``)."""
-    return type(config).__name__
+def register(config_type: type, validate: Callable[[object, str], None],
+             controller: Controller) -> None:
+    """Register a controller from outside the package: its config type (its YAML tag from then
+    on), the validation of its config (raising ConfigError naming the field) and its entry."""
+    CONFIGS[config_type] = validate
+    REGISTRY[config_type] = controller
 
 
-def controller_names() -> list[str]:
-    """Every registered controller's name, the default first."""
-    return [config_type.__name__ for config_type in REGISTRY]
-
-
-def default_config(name: str):
-    """A registered controller's default config, by name; ConfigError naming the choices."""
-    for config_type in REGISTRY:
-        if config_type.__name__ == name:
-            return config_type()
-    raise ConfigError(f"controller {name!r}: not a registered controller; one of "
-                      f"{', '.join(controller_names())}")
+def unregister(config_type: type) -> None:
+    """Undo :func:`register`."""
+    del CONFIGS[config_type]
+    del REGISTRY[config_type]
 
 
 def lookup(config) -> Controller:
@@ -132,31 +99,5 @@ def lookup(config) -> Controller:
                           f"one of {', '.join(controller_names())}") from None
 
 
-def validate_controller(config, field: str = "controller") -> None:
-    """Raise ConfigError, naming the field by its dotted path, if ``config`` cannot be built."""
-    lookup(config).validate(config, field)
-
-
-__all__ = [
-    "REGISTRY",
-    "Commands",
-    "Controller",
-    "ControllerConfig",
-    "ControllerParts",
-    "EnvironmentModelConfig",
-    "ExternalImpedanceConfig",
-    "GravityCompensationHold",
-    "HeckCascade",
-    "HybridForcePosition",
-    "InternalImpedanceConfig",
-    "InternalImpedanceOnly",
-    "JointInverseDynamicsHold",
-    "MotionControlConfig",
-    "MotionControlOnly",
-    "ObjectImpedance",
-    "controller_name",
-    "controller_names",
-    "default_config",
-    "lookup",
-    "validate_controller",
-]
+__all__ = ["REGISTRY", "Commands", "Controller", "ControllerParts", "lookup", "register",
+           "unregister"]

@@ -20,18 +20,14 @@ through the :class:`ControllerParts` it returns.
 import dataclasses as dc
 from collections.abc import Callable
 
-import numpy as np
 from pydrake.systems.framework import Context, OutputPort, System
-
-from drake_coop.config import _require_positive, _require_vector
-from drake_coop.errors import ConfigError
 
 
 @dc.dataclass
 class Commands:
     """The task's command signals (output ports in the builder), shared by every controller.
 
-    ``commanded_motion`` x_oc (24, :mod:`drake_coop.signals`; on or above the surface),
+    ``commanded_motion`` x_oc (24, :mod:`drake_coop.math.signals`; on or above the surface),
     ``commanded_contact_wrench`` h_ext,c (6, [f; μ] the object shall exert on the environment),
     ``desired_internal_wrenches`` h_Iid of every arm (6n, [f; μ], world).
     """
@@ -77,6 +73,15 @@ class ControllerParts:
     configure: Callable[[Context, object], None] | None = None
 
 
+@dc.dataclass(frozen=True)
+class DesignedMode:
+    """A mode the gains design: natural frequency ω (rad/s) and damping ratio ζ."""
+
+    name: str
+    frequency: float
+    damping_ratio: float
+
+
 #: The context fields (below ``controller.``) of a controller whose MotionControllers run its
 #: ``motion`` gains: K_p and K_v are the MotionControllers' numeric parameters, and nothing else
 #: is built from them (the internal impedance's tuning (22)–(24) is not).
@@ -94,48 +99,3 @@ def configure_motion_gains(controllers: list) -> Callable[[Context, object], Non
     return configure
 
 
-def diagonal_field(value: float):
-    """A config field holding the 6 entries of a diagonal gain, each ``value`` by default."""
-    return dc.field(default_factory=lambda: [value] * 6)
-
-
-@dc.dataclass
-class MotionControlConfig:
-    """Gains of the motion controller (7): diagonals of K_p = diag(K_p,t, K_p,α) and K_v."""
-
-    kp: list[float] = diagonal_field(700.0)
-    kv: list[float] = diagonal_field(30.0)
-
-
-def require_positive_diagonal(field: str, value) -> np.ndarray:
-    """The 6 entries of a positive definite diagonal; ConfigError naming ``field`` otherwise."""
-    vector = _require_vector(field, value, 6)
-    if np.any(vector <= 0):
-        raise ConfigError(
-            f"{field} = {[float(v) for v in vector]}: every entry must be > 0 "
-            f"(a positive definite diagonal)")
-    return vector
-
-
-#: The controller rates (Hz) a scenario may ask for: below, the stability check alone would take
-#: minutes (it simulates one period per state component) and no arm is run that slowly; above,
-#: a simulated second takes minutes of Python ticks. Real arms run their loops at 0.5–2 kHz.
-RATE_RANGE_HZ = (10.0, 20_000.0)
-
-
-def validate_rate(field: str, config) -> None:
-    """``config.rate`` (Hz, within RATE_RANGE_HZ) and ``config.max_saturation_time`` (s), where
-    the config has them."""
-    _require_positive(f"{field}.rate", config.rate)
-    low, high = RATE_RANGE_HZ
-    if not low <= config.rate <= high:
-        raise ConfigError(f"{field}.rate = {float(config.rate):g}: must be within "
-                          f"[{low:g}, {high:g}] Hz (a control rate, in Hz)")
-    if hasattr(config, "max_saturation_time"):
-        _require_positive(f"{field}.max_saturation_time", config.max_saturation_time)
-
-
-def validate_motion_gains(field: str, motion: MotionControlConfig) -> None:
-    """Proposition 1's K_p, K_v positive definite."""
-    require_positive_diagonal(f"{field}.kp", motion.kp)
-    require_positive_diagonal(f"{field}.kv", motion.kv)

@@ -19,31 +19,23 @@ object pose is sent straight to the object (x_od = x_oc), with no external imped
 commanded contact force therefore has no way into the loop.
 """
 
-import dataclasses as dc
 import math
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
-from drake_coop.analysis import DesignedMode
-from drake_coop.config import _require_nonnegative, _require_positive
-from drake_coop.config_file import show
+from drake_coop.config.controllers import HeckCascade, InternalImpedanceOnly
 from drake_coop.diagrams.cell import Cell
 from drake_coop.diagrams.controllers.base import (
     Commands,
     ControllerParts,
-    MotionControlConfig,
+    DesignedMode,
     configure_motion_gains,
-    diagonal_field,
-    require_positive_diagonal,
-    validate_motion_gains,
-    validate_rate,
 )
-from drake_coop.errors import ConfigError
-from drake_coop.impedance import tuned_impedance
-from drake_coop.initial_conditions import grasp_stiffness_on_object
-from drake_coop.signals import MOTION_SIZE, pack_motion
+from drake_coop.diagrams.initial_conditions import grasp_stiffness_on_object
+from drake_coop.math.impedance import tuned_impedance
+from drake_coop.math.signals import MOTION_SIZE, pack_motion
 from drake_coop.systems.external_impedance import (
     ContactForceCorrection,
     EnvironmentModel,
@@ -58,106 +50,6 @@ from drake_coop.systems.object_kinematics import (
     SqueezeDeflection,
     WrenchRateShares,
 )
-
-
-@dc.dataclass
-class InternalImpedanceConfig:
-    """Tuning (22)–(24) of the internal impedance: diagonals of S_i0 (1/s²) and B_i0 (ratio)."""
-
-    stiffness: list[float] = diagonal_field(100.0)
-    damping: list[float] = diagonal_field(1.0)
-
-
-@dc.dataclass
-class ExternalImpedanceConfig:
-    """The external impedance (16) as the paper gives it: diagonals of D_o, B_o − ΣB_env and
-    S_o − ΣS_env (Proposition 2 needs all three positive definite)."""
-
-    inertia: list[float] = diagonal_field(0.1)
-    damping: list[float] = diagonal_field(6.28)
-    stiffness: list[float] = diagonal_field(98.70)
-
-
-@dc.dataclass
-class EnvironmentModelConfig:
-    """What the controller assumes of the environment, model (19): S_env (N/m), B_env (N s/m).
-
-    The contact direction is the surface normal and x_env the ball touching the surface, both
-    from the cell's environment. Remark 2: over-estimates keep Proposition 2 satisfied.
-    """
-
-    stiffness: float = 1.0e4
-    damping: float = 1.0
-
-
-@dc.dataclass
-class HeckCascade:
-    """The paper's cascade (YAML tag ``!HeckCascade``): rate (Hz), gains, the environment model,
-    the grasp compliance compensation (:mod:`drake_coop.systems.object_kinematics`; uses the
-    sensors' stiffness from ``plant.grasp``), the torque-limit watchdog (s beyond a limit
-    before the run stops), and ``contact_force_correction``: ``none`` (the paper's: f_c is
-    reached only if ``environment_model`` is the surface) or ``adaptive`` (the surface's
-    stiffness estimated in contact from the F/T sensors,
-    :class:`~drake_coop.systems.external_impedance.ContactForceCorrection`), and
-    ``wrench_rate_feedforward``: the torque of eq. (6) aimed at the middle of its tick, the
-    model's contact-force rate fed forward over half a tick and the reference acceleration
-    advanced by half the last tick's change of x_id's, in free motion too
-    (:class:`~drake_coop.systems.motion_controller.MotionController`'s ``wrench_rate_lead``,
-    a deviation from the paper's continuous law for its sampled implementation; ``false`` runs
-    eq. (6) as printed, its held J_iᵀ h_i a tick's half-change behind a ramping force)."""
-
-    rate: float = 1000.0
-    motion: MotionControlConfig = dc.field(default_factory=MotionControlConfig)
-    internal_impedance: InternalImpedanceConfig = dc.field(
-        default_factory=InternalImpedanceConfig)
-    external_impedance: ExternalImpedanceConfig = dc.field(
-        default_factory=ExternalImpedanceConfig)
-    environment_model: EnvironmentModelConfig = dc.field(default_factory=EnvironmentModelConfig)
-    compensate_grasp_compliance: bool = True
-    max_saturation_time: float = 0.01
-    contact_force_correction: str = "none"
-    wrench_rate_feedforward: bool = True
-
-
-#: The values of ``HeckCascade.contact_force_correction``.
-CONTACT_FORCE_CORRECTIONS = ("none", "adaptive")
-
-
-@dc.dataclass
-class InternalImpedanceOnly:
-    """Bonitz & Hsia (1996) (YAML tag ``!InternalImpedanceOnly``): the cascade's internal
-    impedance and motion controllers with the commanded object motion as the desired one."""
-
-    rate: float = 1000.0
-    motion: MotionControlConfig = dc.field(default_factory=MotionControlConfig)
-    internal_impedance: InternalImpedanceConfig = dc.field(
-        default_factory=InternalImpedanceConfig)
-    compensate_grasp_compliance: bool = True
-    max_saturation_time: float = 0.01
-
-
-def validate_internal_impedance_only(config: InternalImpedanceOnly, field: str) -> None:
-    """Proposition 1: K_p, K_v, S_i0, B_i0 positive definite (D_i is by construction)."""
-    validate_rate(field, config)
-    validate_motion_gains(f"{field}.motion", config.motion)
-    require_positive_diagonal(f"{field}.internal_impedance.stiffness",
-                              config.internal_impedance.stiffness)
-    require_positive_diagonal(f"{field}.internal_impedance.damping",
-                              config.internal_impedance.damping)
-
-
-def validate_heck_cascade(config: HeckCascade, field: str) -> None:
-    """Propositions 1–2: the gains positive definite, and D_o, B_o − ΣB_env, S_o − ΣS_env too."""
-    validate_internal_impedance_only(config, field)
-    for name in ("inertia", "damping", "stiffness"):
-        require_positive_diagonal(f"{field}.external_impedance.{name}",
-                                  getattr(config.external_impedance, name))
-    _require_positive(f"{field}.environment_model.stiffness", config.environment_model.stiffness)
-    _require_nonnegative(f"{field}.environment_model.damping", config.environment_model.damping)
-    if config.contact_force_correction not in CONTACT_FORCE_CORRECTIONS:
-        raise ConfigError(f"{field}.contact_force_correction = "
-                          f"{show(config.contact_force_correction)}: must be one of "
-                          f"{', '.join(CONTACT_FORCE_CORRECTIONS)}")
 
 
 def designed_modes(config: HeckCascade) -> list[DesignedMode]:

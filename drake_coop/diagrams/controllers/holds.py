@@ -11,30 +11,16 @@
   cost of a controller that needs no Python per tick.
 """
 
-import dataclasses as dc
 
 import numpy as np
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from drake_coop.config import _require_positive
+from drake_coop.config.controllers import GravityCompensationHold, JointInverseDynamicsHold
 from drake_coop.diagrams.cell import Cell
-from drake_coop.diagrams.controllers.base import Commands, ControllerParts, validate_rate
+from drake_coop.diagrams.controllers.base import Commands, ControllerParts
 from drake_coop.systems.gravity_compensation import GravityCompensation
-
-
-@dc.dataclass
-class GravityCompensationHold:
-    """Gravity compensation with the wrench feed-forward (YAML tag ``!GravityCompensationHold``),
-    at ``rate`` (Hz)."""
-
-    rate: float = 1000.0
-
-
-def validate_gravity_compensation_hold(config: GravityCompensationHold, field: str) -> None:
-    """A positive rate."""
-    validate_rate(field, config)
 
 
 def add_gravity_compensation_hold(builder: DiagramBuilder, cell: Cell, commands: Commands,
@@ -54,22 +40,6 @@ def add_gravity_compensation_hold(builder: DiagramBuilder, cell: Cell, commands:
     return ControllerParts(period=period, signals={}, stages=stages,
                            asymptotically_stable=False,
                            rest_at=lambda context, X_WO, arm_positions: None)
-
-
-@dc.dataclass
-class JointInverseDynamicsHold:
-    """Drake's InverseDynamicsController holding the initial joints (YAML tag
-    ``!JointInverseDynamicsHold``): joint stiffness ``kp`` (1/s²; K_d = 2√K_p, K_i = 0).
-    ``rate`` (Hz) is only the period the stability analysis samples this continuous loop at."""
-
-    kp: float = 700.0
-    rate: float = 1000.0
-
-
-def validate_joint_inverse_dynamics_hold(config: JointInverseDynamicsHold, field: str) -> None:
-    """A positive joint stiffness and rate."""
-    _require_positive(f"{field}.kp", config.kp)
-    validate_rate(field, config)
 
 
 def add_joint_inverse_dynamics_hold(builder: DiagramBuilder, cell: Cell, commands: Commands,

@@ -17,7 +17,7 @@ with x_od = x_oc − δ n, δ̇ = k_i (f_c − f); orientation and the tangentia
 position controlled on x_oc. Downstream everything is the paper's cascade without its external
 stage (exactly :func:`~drake_coop.diagrams.controllers.heck_cascade.add_internal_impedance_only`
 with x_od in place of x_oc): the internal impedance and the motion controllers are kept so that a
-comparison with :class:`~drake_coop.diagrams.controllers.heck_cascade.HeckCascade` isolates the
+comparison with :class:`~drake_coop.config.controllers.HeckCascade` isolates the
 object–environment part, the external impedance on a model (16)–(21) against a measured-force
 loop with a selection.
 
@@ -35,59 +35,14 @@ surface it reached 5.01 N where the cascade, which trusts its model (19), presse
 (the stage's docstring says why).
 """
 
-import dataclasses as dc
 
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_coop.config import _require_positive
+from drake_coop.config.controllers import HybridForcePosition
 from drake_coop.diagrams.cell import Cell
-from drake_coop.diagrams.controllers.base import (
-    Commands,
-    ControllerParts,
-    MotionControlConfig,
-)
-from drake_coop.diagrams.controllers.heck_cascade import (
-    InternalImpedanceConfig,
-    _add_cascade,
-    validate_internal_impedance_only,
-)
+from drake_coop.diagrams.controllers.base import Commands, ControllerParts
+from drake_coop.diagrams.controllers.heck_cascade import _add_cascade
 from drake_coop.systems.hybrid_force_position import HybridForcePosition as HybridStage
-
-
-@dc.dataclass
-class HybridForcePosition:
-    """Hybrid position/force control at object level (YAML tag ``!HybridForcePosition``).
-
-    ``rate`` (Hz), the motion controller's and the internal impedance's gains, the grasp
-    compliance compensation and the torque-limit watchdog (s) as in
-    :class:`~drake_coop.diagrams.controllers.heck_cascade.InternalImpedanceOnly`; the force loop:
-    ``environment_stiffness`` the model s_env (N/m) the integral gain is designed for,
-    ``force_bandwidth`` the loop's pole k_i s_env (rad/s), so k_i = force_bandwidth /
-    environment_stiffness (m/(N s)); ``max_depth`` (m) the clamp of δ against windup.
-    """
-
-    rate: float = 1000.0
-    motion: MotionControlConfig = dc.field(default_factory=MotionControlConfig)
-    internal_impedance: InternalImpedanceConfig = dc.field(
-        default_factory=InternalImpedanceConfig)
-    compensate_grasp_compliance: bool = True
-    max_saturation_time: float = 0.01
-    environment_stiffness: float = 1.0e4
-    force_bandwidth: float = 31.4
-    max_depth: float = 0.005
-
-    @property
-    def integral_gain(self) -> float:
-        """k_i (m/(N s)) = force_bandwidth / environment_stiffness."""
-        return self.force_bandwidth / self.environment_stiffness
-
-
-def validate_hybrid_force_position(config: HybridForcePosition, field: str) -> None:
-    """K_p, K_v, S_i0, B_i0 positive definite; the model stiffness, the force bandwidth and the
-    depth clamp positive."""
-    validate_internal_impedance_only(config, field)
-    for name in ("environment_stiffness", "force_bandwidth", "max_depth"):
-        _require_positive(f"{field}.{name}", getattr(config, name))
 
 
 def add_hybrid_force_position(builder: DiagramBuilder, cell: Cell, commands: Commands,

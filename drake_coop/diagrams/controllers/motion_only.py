@@ -10,39 +10,16 @@ commanded pose lies on the surface). This is cooperative control as a pure posit
 Springer Handbook of Robotics, 2008).
 """
 
-import dataclasses as dc
 
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer
 
+from drake_coop.config.controllers import MotionControlOnly
 from drake_coop.diagrams.cell import Cell
-from drake_coop.diagrams.controllers.base import (
-    Commands,
-    ControllerParts,
-    MotionControlConfig,
-    configure_motion_gains,
-    validate_motion_gains,
-    validate_rate,
-)
-from drake_coop.signals import MOTION_SIZE
+from drake_coop.diagrams.controllers.base import Commands, ControllerParts, configure_motion_gains
+from drake_coop.math.signals import MOTION_SIZE
 from drake_coop.systems.motion_controller import MotionController
 from drake_coop.systems.object_kinematics import ObjectToEndEffectors
-
-
-@dc.dataclass
-class MotionControlOnly:
-    """The motion controller alone (YAML tag ``!MotionControlOnly``): rate (Hz), K_p, K_v, and
-    the torque-limit watchdog (s)."""
-
-    rate: float = 1000.0
-    motion: MotionControlConfig = dc.field(default_factory=MotionControlConfig)
-    max_saturation_time: float = 0.01
-
-
-def validate_motion_control_only(config: MotionControlOnly, field: str) -> None:
-    """K_p, K_v positive definite (Proposition 1's part for (10))."""
-    validate_rate(field, config)
-    validate_motion_gains(f"{field}.motion", config.motion)
 
 
 def add_motion_control_only(builder: DiagramBuilder, cell: Cell, commands: Commands,

@@ -39,50 +39,23 @@ of 2e4 N/m is unstable at 1 kHz (ρ = 1.010; 4e4 N/m: 1.055), while with h_e lef
 paper's external impedance takes its contact wrenches from a model instead (its Remark 1).
 """
 
-import dataclasses as dc
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer
 
+from drake_coop.config.controllers import ObjectImpedance
 from drake_coop.diagrams.cell import Cell
-from drake_coop.diagrams.controllers.base import (
-    Commands,
-    ControllerParts,
-    diagonal_field,
-    require_positive_diagonal,
-    validate_rate,
-)
-from drake_coop.signals import MOTION_SIZE
+from drake_coop.diagrams.controllers.base import Commands, ControllerParts
+from drake_coop.math.signals import MOTION_SIZE
 from drake_coop.systems.motion_controller import MotionController
 from drake_coop.systems.object_impedance import ObjectImpedanceController
 from drake_coop.systems.object_kinematics import ObjectToEndEffectors
-
-
-@dc.dataclass
-class ObjectImpedance:
-    """Object impedance control (YAML tag ``!ObjectImpedance``): rate (Hz), the diagonals of the
-    object impedance M_d (``inertia``: kg, kg m²), D_d (``damping``) and K_d (``stiffness``),
-    translation then rotation, and the torque-limit watchdog (s)."""
-
-    rate: float = 1000.0
-    inertia: list[float] = diagonal_field(0.1)
-    damping: list[float] = diagonal_field(6.28)
-    stiffness: list[float] = diagonal_field(98.70)
-    max_saturation_time: float = 0.01
-
 
 #: ObjectImpedance's context fields (below ``controller.``): M_d, D_d, K_d are the controller's
 #: numeric parameter (:meth:`ObjectImpedanceController.set_impedance`), nothing else is built
 #: from them.
 IMPEDANCE_GAINS = ("inertia", "damping", "stiffness")
-
-
-def validate_object_impedance(config: ObjectImpedance, field: str) -> None:
-    """A positive rate and watchdog; M_d, D_d, K_d positive definite diagonals."""
-    validate_rate(field, config)
-    for name in ("inertia", "damping", "stiffness"):
-        require_positive_diagonal(f"{field}.{name}", getattr(config, name))
 
 
 def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands,

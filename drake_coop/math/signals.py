@@ -16,7 +16,7 @@ Kernels index these vectors with the start constants :data:`MOTION_P`, :data:`MO
 :data:`MOTION_V`, :data:`MOTION_W`, :data:`MOTION_A`, :data:`MOTION_ALPHA` (ints, which numba
 freezes as compile-time constants: ``motion[MOTION_W + i]`` is ω_i, ``motion[MOTION_R + 3 * i + j]``
 is R_ij); numpy code uses the slices. (The halves of a six-vector and the conversion from Drake's
-order are :mod:`drake_coop.spatial`'s.)
+order are :mod:`drake_coop.math.spatial`'s.)
 """
 
 import numpy as np

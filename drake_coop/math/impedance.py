@@ -5,7 +5,7 @@ error dynamics, the orientation error being the angle/axis error ξ of eq. (8):
 
     D ë + B ė + S e = w,     e = [p_l − p_f; ξ(R_f, R_l)],     ė = [v_l − v_f; Lᵀω_l − L ω_f],
 
-with L = L(R_f, R_l) of eq. (9) (so that ė really is de/dt, see :mod:`drake_coop.so3`), and
+with L = L(R_f, R_l) of eq. (9) (so that ė really is de/dt, see :mod:`drake_coop.math.so3`), and
 
 * the motion controller, eqs. (7), (10): leader x_ir, follower the end-effector x_i,
   D = I, B = K_v, S = K_p, w = 0;
@@ -17,8 +17,8 @@ with L = L(R_f, R_l) of eq. (9) (so that ė really is de/dt, see :mod:`drake_coo
 returns [e; ė], laid out as :data:`ERROR`, :data:`ERROR_RATE` say); :func:`integrate_motion`
 advances a follower state by one controller period; :func:`tuned_impedance` is the tuning
 guideline of eqs. (22)–(24). The stages run the first two as the compiled kernels
-:func:`follower_law` and :func:`integrate_follower` (:mod:`drake_coop.jit`), on their port vectors
-(:mod:`drake_coop.signals`); :func:`rotation_from_rotation_vector` is the exponential map that
+:func:`follower_law` and :func:`integrate_follower` (:mod:`drake_coop.math.jit`), on their port vectors
+(:mod:`drake_coop.math.signals`); :func:`rotation_from_rotation_vector` is the exponential map that
 :func:`integrate_follower` turns with.
 """
 
@@ -27,8 +27,8 @@ import math
 import numpy as np
 
 from drake_coop.errors import NonFiniteSignalError, OrientationErrorTooLarge
-from drake_coop.jit import as_matrix, as_vector, kernel
-from drake_coop.signals import (
+from drake_coop.math.jit import as_matrix, as_vector, kernel
+from drake_coop.math.signals import (
     ANGULAR_ACCELERATION,
     ANGULAR_VELOCITY,
     FOLLOWER_STATE_SIZE,
@@ -41,8 +41,8 @@ from drake_coop.signals import (
     TWIST,
     pack_motion,
 )
-from drake_coop.so3 import cross3, rotate, rotate_transposed
-from drake_coop.spatial import ANG, ANGULAR, LIN, SPATIAL_SIZE
+from drake_coop.math.so3 import cross3, rotate, rotate_transposed
+from drake_coop.math.spatial import ANG, ANGULAR, LIN, SPATIAL_SIZE
 
 #: The law's errors [e (6); ė (6)], e = [p_l − p_f; ξ(R_f, R_l)] of eqs. (8), (13), (17) and its
 #: rate, both in the paper's order: where e and ė start, and the size.
@@ -107,7 +107,7 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
                  acceleration, errors):
     """The law's kernel: writes [a_f; α_f] into ``acceleration`` (6) and [e; ė] into ``errors``.
 
-    ``leader`` is a motion 24-vector (:mod:`drake_coop.signals`), the follower p_f (3),
+    ``leader`` is a motion 24-vector (:mod:`drake_coop.math.signals`), the follower p_f (3),
     R_f (3 x 3), twist_f (6); D⁻¹, B, S are 6 x 6, w is 6. Returns LAW_OK, or
     LAW_ORIENTATION_TOO_LARGE (then nothing is written), LAW_L_SINGULAR (unreachable behind the
     60° limit, where det L ≥ 3/8; kept in case the limit is raised) or LAW_NOT_FINITE (a NaN or
@@ -115,7 +115,7 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
 
     Derivation: ë = [a_l − a_f; L̇ᵀω_l + Lᵀα_l − L̇ω_f − L α_f]. With y = D⁻¹(w − B ė − S e) the
     required ë, a_f = a_l − y_t and α_f = L⁻¹(L̇ᵀω_l + Lᵀα_l − L̇ω_f − y_α). The 3-vector algebra
-    is written out in the closed forms of :mod:`drake_coop.so3` in Q = R_l R_fᵀ:
+    is written out in the closed forms of :mod:`drake_coop.math.so3` in Q = R_l R_fᵀ:
     L = ½(tr Q I − Qᵀ), Lᵀω_l − Lω_f = ½(tr Q (ω_l − ω_f) − Q ω_l + Qᵀ ω_f),
     Q̇ = Λ(ω_l)Q − QΛ(ω_f), tr Q̇ = −2 (ω_l − ω_f)·ξ; ``tests/test_impedance.py`` checks it
     against the literal L and L̇ of ``tests/oracles.py``.
@@ -268,7 +268,7 @@ def rotation_from_rotation_vector(rotation_vector) -> np.ndarray:
 @kernel
 def integrate_follower(state, acceleration, dt, out):
     """One semi-implicit Euler step on SE(3) of a follower state [p (3); R (9, row-major); twist]
-    (:mod:`drake_coop.signals`): twist += dt·acc, then p += dt·v, R ← exp(dt ω) R, written into
+    (:mod:`drake_coop.math.signals`): twist += dt·acc, then p += dt·v, R ← exp(dt ω) R, written into
     ``out`` (18, not ``state``).
 
     World-frame angular velocity, so the rotation increment multiplies from the left.

@@ -9,7 +9,7 @@ A result folder holds the files drake_coop wrote and, written last, ``manifest.j
 (the package version, the UTC time, every other file as a sorted relative path). A run folder
 holds ``log.npz``, ``summary.json``, ``scenario.yaml``, ``fig3_object_motion.png``,
 ``fig4_forces.png`` and ``replay.html`` when the run was recorded; a comparison folder is
-:mod:`drake_coop.compare`'s, with a run folder (and its own manifest) per controller.
+:mod:`drake_coop.studies.compare`'s, with a run folder (and its own manifest) per controller.
 
 :func:`prepare_output` is called before anything is simulated, and refuses with a one-line
 :class:`~drake_coop.errors.ConfigError` ``--out PATH: ...`` (what is wrong, what to do) every
@@ -76,9 +76,9 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
+from drake_coop.config.scenario import scenario_yaml
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.results import RunResult
-from drake_coop.scenario import scenario_yaml
 
 MANIFEST = "manifest.json"
 KINDS = ("run", "comparison", "sweep")
@@ -159,7 +159,7 @@ class OutputTarget:
         def write_run(folder: Path) -> None:
             # matplotlib only when drawing: it is most of the import time of the commands that
             # write no figure (check, config, a sweep's workers with --no-figures).
-            from drake_coop import figures
+            from drake_coop.io import figures
 
             write_run_data(result, folder)
             figures.save_figures(result, folder)
@@ -580,7 +580,7 @@ def _same_file(descriptor: int, path: Path) -> bool:
 
 class FolderLock:
     """An exclusive ``flock`` on ``PARENT/.NAME.drake-coop.lock``, which holds the pid: the
-    lock of a result folder (a run's, a comparison's, a sweep's, :mod:`drake_coop.sweep`).
+    lock of a result folder (a run's, a comparison's, a sweep's, :mod:`drake_coop.studies.sweep`).
 
     The file is removed on release, while still locked; so whoever acquires it checks that the
     path still names the file it locked, and starts over if not.

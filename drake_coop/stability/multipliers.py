@@ -46,6 +46,8 @@ from pydrake.systems.analysis import (
 )
 from pydrake.systems.framework import Context, Diagram
 
+from drake_coop.diagrams.controllers.base import DesignedMode
+
 #: Multipliers this close to exactly 1 are taken for redundant coordinates.
 REDUNDANT_TOLERANCE = 1e-6
 
@@ -353,15 +355,6 @@ def initial_multipliers(diagram: Diagram, period: float, simulator_config: Simul
 
 # ---------------------------------------------------------------------------------------------
 # The closed-loop modes against the designed ones
-
-
-@dc.dataclass(frozen=True)
-class DesignedMode:
-    """A mode the gains design: natural frequency ω (rad/s) and damping ratio ζ."""
-
-    name: str
-    frequency: float
-    damping_ratio: float
 
 
 @dc.dataclass(frozen=True)

@@ -6,8 +6,8 @@ along the commanded path checked) and evaluates, for its controller,
 1. **Proposition 1**: K_p, K_v positive definite (smallest eigenvalue); D_i, S_i, B_i of the
    internal impedance as tuned at the start, eqs. (22)–(24), positive definite; and the
    orientation errors "sufficiently small": L of eq. (9) has singular values cos θ, cos(θ/2),
-   cos(θ/2) (:mod:`drake_coop.so3`), so it is singular at θ = 90°; the stages stop at
-   θ = 60° (:data:`drake_coop.impedance.MAX_ORIENTATION_ERROR_DEG`), where σ_min(L) = 1/2,
+   cos(θ/2) (:mod:`drake_coop.math.so3`), so it is singular at θ = 90°; the stages stop at
+   θ = 60° (:data:`drake_coop.math.impedance.MAX_ORIENTATION_ERROR_DEG`), where σ_min(L) = 1/2,
    cond(L) = √3 and det L = 3/8 — L⁻¹ amplifies the commanded angular acceleration at most
    twofold. The task's whole rotation is compared with that guard (the error a follower that
    stood still while its leader made the whole turn would see).
@@ -20,7 +20,7 @@ along the commanded path checked) and evaluates, for its controller,
    of the commanded path; and, for any number of arms, its linearization: with the tight grasp
    (34)–(35) every Δx̃_i = J_oi ε for one object error ε, so (32) is K ε = 0 with
    K = Σ J_oiᵀ S_i J_oi, which must be regular (:func:`linearized_grasp_stiffness`).
-4. **The sampled-data loop**: the one-tick spectral radius ρ (:mod:`drake_coop.analysis`) at the
+4. **The sampled-data loop**: the one-tick spectral radius ρ (:mod:`drake_coop.stability.multipliers`) at the
    start, held at ``samples`` poses along the commanded path with the run's own tuning, and held
    at the end of the motion (on the surface; pressing the commanded contact force for a
    controller that presses it, :func:`drake_coop.run.end_of_motion_hold`), each hold with the
@@ -36,10 +36,13 @@ import math
 
 import numpy as np
 
-from drake_coop.cooperative_kinematics import object_jacobian
-from drake_coop.diagrams.controllers import controller_name
+from drake_coop.config.controllers import controller_name
+from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
-from drake_coop.impedance import MAX_ORIENTATION_ERROR_DEG
+from drake_coop.math.impedance import MAX_ORIENTATION_ERROR_DEG
+from drake_coop.math.so3 import skew
+from drake_coop.math.spatial import ANGULAR, LINEAR
+from drake_coop.robots.cooperative_kinematics import object_jacobian
 from drake_coop.run import (
     acceptable_radius,
     commanded_pose,
@@ -49,9 +52,6 @@ from drake_coop.run import (
     path_check_times,
     rest_radius,
 )
-from drake_coop.scenario import Scenario
-from drake_coop.so3 import skew
-from drake_coop.spatial import ANGULAR, LINEAR
 
 #: The default number of poses along the commanded path where the sampled loop is checked.
 DEFAULT_SAMPLES = 4

@@ -20,7 +20,7 @@ import numpy as np
 from pydrake.common import schema
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_coop.config_file import load_typed, show
+from drake_coop.config.loader import load_typed, show
 from drake_coop.errors import ConfigError
 
 
@@ -150,7 +150,7 @@ class PlantConfig:
 
 def load_plant_config(text: str, source: str = "plant configuration") -> PlantConfig:
     """Parse YAML text into a validated :class:`PlantConfig`; a key left out takes its default
-    (every other problem is refused as in a scenario, :func:`drake_coop.config_file.load_typed`).
+    (every other problem is refused as in a scenario, :func:`drake_coop.config.loader.load_typed`).
     """
     if not text.strip():
         raise ConfigError(f"{source}: the plant configuration file is empty (drake-coop config "
@@ -245,7 +245,7 @@ def validate_plant_config(config: PlantConfig, prefix: str = "plant.") -> None:
 
     Checks ranges, shapes and the grasp's geometry; whether each arm can reach its grasp is
     checked when the initial configuration is solved
-    (:func:`drake_coop.initial_conditions.solve_initial_state`).
+    (:func:`drake_coop.diagrams.initial_conditions.solve_initial_state`).
     """
     p = prefix
     if len(config.arms) < 2:

@@ -9,11 +9,11 @@ this machine's cores, and writes into one output folder:
   ``"status": "refused"`` and its reason, and ``scenario.yaml``);
 * ``comparison.json``: controller name -> its summary;
 * ``comparison.png``: the object's motion error, each arm's internal force error and the contact
-  force against its command, every controller overlaid (:func:`drake_coop.figures.comparison`).
+  force against its command, every controller overlaid (:func:`drake_coop.io.figures.comparison`).
 
 A controller whose run fails or is refused is a row with its diagnosis, never a crashed
 comparison. The output folder is checked and locked before any run starts, then staged and
-swapped into place like a run folder (:mod:`drake_coop.outputs`): its ``manifest.json``, of kind
+swapped into place like a run folder (:mod:`drake_coop.io.folders`): its ``manifest.json``, of kind
 ``"comparison"``, lists every file, those of the run folders (each with its own manifest)
 included. If the comparison cannot be written, the run folders and ``comparison.json`` are saved
 in a rescue folder, which the error names.
@@ -33,11 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_coop.diagrams.controllers import controller_name, controller_names, default_config
+from drake_coop.config.controllers import controller_name, controller_names, default_config
+from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.errors import ConfigError
-from drake_coop.figures import comparison
-from drake_coop.outputs import prepare_output
-from drake_coop.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.io.figures import comparison
+from drake_coop.io.folders import prepare_output
 
 #: The logged signals the comparison figure reads back from each run folder.
 COMPARED_SIGNALS = ("time", "commanded_motion", "commanded_contact_wrench", "ball_state",
@@ -58,7 +58,7 @@ def _run_one(scenario_text: str, folder: str, results) -> None:
     folder, and put its summary (or the failure's traceback) on ``results``. Runs in a worker
     process of its own."""
     try:
-        from drake_coop.outputs import write_results
+        from drake_coop.io.folders import write_results
         from drake_coop.run import run_scenario
 
         scenario = load_scenario(scenario_text)
@@ -125,7 +125,7 @@ def _run_all(texts: dict[str, str], staging: Path, workers: int,
     """Every run in a spawned process of its own, at most ``workers`` at a time. A run that
     raises is a row with ``"status": "failed"`` and its traceback; a process that dies (a crash
     in compiled code, the OOM killer) costs only its own row. An exception here (a signal, under
-    :func:`drake_coop.outputs.cleanup_on_signals`) stops the runs still going before it
+    :func:`drake_coop.io.folders.cleanup_on_signals`) stops the runs still going before it
     propagates, so that they write nothing into a staging folder being removed."""
     context = multiprocessing.get_context("spawn")  # no fork of a process that holds Drake
     pending = list(texts.items())

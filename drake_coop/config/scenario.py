@@ -1,7 +1,7 @@
 """The whole experiment in one YAML file: the cell, the controller, the task, the simulation.
 
 ``controller`` is any registered controller's config, written with its YAML tag
-(``controller: !HeckCascade {...}``, :mod:`drake_coop.diagrams.controllers`); ``simulation``
+(``controller: !HeckCascade {...}``, :mod:`drake_coop.config.controllers`); ``simulation``
 holds Drake's own ``SimulatorConfig``.
 
 :class:`Scenario`'s defaults are the paper's simulation study (section VI): two human-sized arms
@@ -24,26 +24,29 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_data
 from pydrake.systems.analysis import SimulatorConfig
 
-from drake_coop.config import (
+from drake_coop.config.controllers import (
+    CONFIGS,
+    ControllerConfig,
+    HeckCascade,
+    controller_name,
+    validate_controller,
+)
+from drake_coop.config.faults import FaultsConfig, validate_faults
+from drake_coop.config.loader import load_typed, show
+from drake_coop.config.plant import (
     PlantConfig,
     _require_nonnegative,
     _require_positive,
     _require_vector,
     validate_plant_config,
 )
-from drake_coop.config_file import load_typed, show
-from drake_coop.cooperative_kinematics import squeeze_shares
-from drake_coop.diagrams.controllers import (
-    REGISTRY,
-    ControllerConfig,
-    HeckCascade,
-    controller_name,
-    validate_controller,
-)
 from drake_coop.errors import ConfigError
-from drake_coop.faults import FaultsConfig, validate_faults
-from drake_coop.integration import MIN_STEP_S
-from drake_coop.trajectories import MAX_END_RATE
+from drake_coop.math.trajectories import MAX_END_RATE
+from drake_coop.robots.cooperative_kinematics import squeeze_shares
+
+#: The shortest fixed step a run may need (s): below it a simulated second takes over a million
+#: plant steps (the paper's cell takes 1/6 ms; a 1e7 N/m grasp about 26 µs).
+MIN_STEP_S = 1e-6
 
 
 @dc.dataclass
@@ -57,7 +60,7 @@ class TaskConfig:
 
     ``touchdown_speed`` (m/s): the object origin's speed along the path as the motion ends (at
     ``motion_end``, where the path meets the surface), after which the command holds still. The
-    motion follows the quintic s(t) of :func:`drake_coop.trajectories.quintic_profile` with the
+    motion follows the quintic s(t) of :func:`drake_coop.math.trajectories.quintic_profile` with the
     end rate v̂ = touchdown_speed · (motion_end − motion_start) / path length (the rotation on
     the same s); 0 is the minimum-jerk profile, landing at rest. s is monotone only for
     0 ≤ v̂ ≤ 2.5, so the speed is at most 2.5 times the path's average speed
@@ -89,7 +92,7 @@ class TaskConfig:
 
 def default_simulator_config() -> SimulatorConfig:
     """The plant's integrator: semi-explicit Euler at a fixed step derived from the plant's
-    fastest mode (``max_step_size: 0``, :func:`drake_coop.integration.resolve_simulator_config`)."""
+    fastest mode (``max_step_size: 0``, :func:`drake_coop.diagrams.integration.resolve_simulator_config`)."""
     return SimulatorConfig(integration_scheme="semi_explicit_euler", max_step_size=0.0,
                            accuracy=1e-3, use_error_control=False, target_realtime_rate=0.0,
                            publish_every_time_step=False)
@@ -154,7 +157,7 @@ def scenario_yaml(scenario: Scenario) -> str:
     first type out (and reads an untagged mapping as that type), so it is added here.
     """
     text = yaml_dump_typed(scenario, schema=_schema())
-    if type(scenario.controller) is next(iter(REGISTRY)):
+    if type(scenario.controller) is next(iter(CONFIGS)):
         tag = controller_name(scenario.controller)
         text = text.replace("\ncontroller:\n", f"\ncontroller: !{tag}\n", 1)
     return text
@@ -192,7 +195,7 @@ def tree_differences(ours, theirs, path: tuple = ()) -> list[tuple]:
 def load_scenario(text: str, source: str = "scenario") -> Scenario:
     """Parse YAML text strictly into a validated :class:`Scenario`: every key present, no
     unknown or repeated key, every value of its type and finite
-    (:func:`drake_coop.config_file.load_typed`), then :func:`validate_scenario`."""
+    (:func:`drake_coop.config.loader.load_typed`), then :func:`validate_scenario`."""
     if not text.strip():
         raise ConfigError(f"{source}: the scenario file is empty (drake-coop config prints one)")
     loaded = load_typed(text, _schema(), source)
@@ -206,7 +209,7 @@ def _schema() -> type:
     """The YAML schema of a scenario: :class:`Scenario`, its ``controller`` any controller
     registered *now* (a controller registered after this module was imported, e.g. in a
     notebook, is read and written with its tag too)."""
-    registered = tuple(REGISTRY)
+    registered = tuple(CONFIGS)
     if registered == typing.get_args(ControllerConfig):
         return Scenario
     fields = []
@@ -221,7 +224,7 @@ def _schema() -> type:
 #: SUMMARY_WINDOW, duration] (:func:`drake_coop.results.summarize`).
 SUMMARY_WINDOW = 0.05
 #: The least share of its push towards the centre that each hand must be able to exert as
-#: internal force when a squeeze is commanded (:func:`~drake_coop.cooperative_kinematics.
+#: internal force when a squeeze is commanded (:func:`~drake_coop.robots.cooperative_kinematics.
 #: squeeze_shares`: 1 for opposed hands, 0 for two hands at one point).
 MIN_SQUEEZE_SHARE = 0.5
 #: Each judged window holds at least this many logged samples.
@@ -231,7 +234,7 @@ def motion_end_rate(scenario: Scenario) -> float:
     """v̂ of the motion profile: ``task.touchdown_speed`` times the motion's duration over the
     path's length (from ``plant.ball.initial_pose`` to ``task.final_position``); 0 when the
     speed is 0. ConfigError, naming ``task.touchdown_speed`` and its allowed range, when v̂ is
-    outside [0, :data:`~drake_coop.trajectories.MAX_END_RATE`] (s would not be monotone) or a
+    outside [0, :data:`~drake_coop.math.trajectories.MAX_END_RATE`] (s would not be monotone) or a
     speed is asked of a path of zero length that turns (a turn in place has no path speed).
 
     A task that neither moves nor turns (a hold: zero path, ``rotation_deg`` 0) has no motion to
@@ -394,7 +397,7 @@ def ring_scenario(count: int) -> Scenario:
 
     Each base stands 0.45 m from the ball's start, 0.25 m above it, facing it.
     """
-    from drake_coop.config import ArmConfig, world_pose
+    from drake_coop.config.plant import ArmConfig, world_pose
 
     scenario = Scenario()
     ball = np.asarray(scenario.plant.ball.initial_pose.translation, dtype=float)

@@ -17,7 +17,7 @@ Conventions: every vector is expressed in the world frame W. Six-vectors
 use the PAPER ORDER: a twist is [v; ω] (translational velocity of a frame's
 origin, then angular velocity) and a wrench is [f; μ] (force, then moment).
 Drake's SpatialVelocity and SpatialForce use the opposite order, [ω; v] and
-[τ; f]; :mod:`drake_coop.spatial` names both and converts. h_i is the
+[τ; f]; :mod:`drake_coop.math.spatial` names both and converts. h_i is the
 wrench that end-effector i exerts on the object, applied at the origin of
 the end-effector frame E_i (the grasp point), and h = [h_1; ...; h_n]. The
 virtual stick p_i is the vector from E_i's origin to the object frame O's
@@ -30,9 +30,9 @@ spatial velocity and acceleration of frame B in W, expressed in W.
 
 import numpy as np
 
-from drake_coop.jit import as_vector, kernel
-from drake_coop.so3 import cross3, rotate_by_motion, skew
-from drake_coop.spatial import ANG, ANGULAR, LIN, LINEAR, SPATIAL_SIZE
+from drake_coop.math.jit import as_vector, kernel
+from drake_coop.math.so3 import cross3, rotate_by_motion, skew
+from drake_coop.math.spatial import ANG, ANGULAR, LIN, LINEAR, SPATIAL_SIZE
 
 
 def object_jacobian(stick):

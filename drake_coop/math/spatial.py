@@ -8,7 +8,7 @@ coefficients of ``CalcBiasSpatialAcceleration`` [ω; v]. So do the plant's gener
 free body (the ball's contact wrench, [τ; f]) and the velocity half of its state.
 
 This module names the halves of both orders and the layout of a free body's state, and converts
-between the orders, in compiled kernels (:mod:`drake_coop.jit`) that the per-tick kernels call and
+between the orders, in compiled kernels (:mod:`drake_coop.math.jit`) that the per-tick kernels call and
 the Python code around them uses too. Every other module indexes a six-vector with these
 constants, or converts with these kernels, never with literal ``[0:3]`` / ``[3:6]``.
 
@@ -29,7 +29,7 @@ world-frame pose then the world-frame spatial velocity, rotational part first:
 
 import numpy as np
 
-from drake_coop.jit import kernel
+from drake_coop.math.jit import kernel
 
 #: The size of a spatial vector (twist, acceleration, wrench), in either order.
 SPATIAL_SIZE = 6

@@ -15,7 +15,7 @@ take steps longer than the control period. Two schemes were measured on the hold
   mode ẍ + 2ζω ẋ + ω² x = 0 its step matrix has determinant 1 − 2ζωh and trace
   2 − 2ζωh − ω²h², so it is stable exactly while ωh < 2(√(1 + ζ²) − ζ): h |λ| < 2 undamped, but
   only < 1.24 at ζ = 0.5 (a real, overdamped λ: h |λ| < 1). The damped sensor modes are such
-  modes: a step that kept only h |λ| ≤ 1 diverged at ζ = 0.3–0.35 (``drake_coop.analysis`` found
+  modes: a step that kept only h |λ| ≤ 1 diverged at ζ = 0.3–0.35 (``drake_coop.stability.multipliers`` found
   one-tick multipliers of 2.3 and 31 that halving the step removed).
 
 :func:`plant_eigenvalues` linearizes the plant's continuous dynamics (finite differences of Drake's
@@ -31,15 +31,13 @@ import numpy as np
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.framework import Context, Diagram
 
+from drake_coop.config.scenario import MIN_STEP_S
 from drake_coop.errors import ConfigError
 
 #: The fixed-step explicit schemes supported for the grasp.
 EXPLICIT_SCHEMES = ("semi_explicit_euler", "runge_kutta3")
 #: Fraction of the stability bound the chosen step uses.
 STEP_SAFETY = 0.7
-#: The shortest fixed step a run may need (s): below it a simulated second takes over a million
-#: plant steps (the paper's cell takes 1/6 ms; a 1e7 N/m grasp about 26 µs).
-MIN_STEP_S = 1e-6
 
 
 def stability_bound(eigenvalue: complex, scheme: str = "semi_explicit_euler") -> float:

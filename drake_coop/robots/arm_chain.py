@@ -1,6 +1,6 @@
 """An arm's kinematics and dynamics for the control tick: compiled recursions over its chain.
 
-:class:`~drake_coop.arm_model.ArmModel` answers every question about an arm with Drake's
+:class:`~drake_coop.robots.arm_model.ArmModel` answers every question about an arm with Drake's
 ``MultibodyPlant``. A control tick asks five of them per arm (the tool pose, J_i, J̇_i q̇_i,
 M_i q̈_i + C_i q̇_i and g_i), and each answer costs a call into Drake from Python and a refresh of
 the arm context's caches: about 50 µs per arm and tick, more than the laws themselves (measured
@@ -26,7 +26,7 @@ what :class:`ArmChain` accepts.
 import numpy as np
 from pydrake.multibody.tree import RevoluteJoint
 
-from drake_coop.jit import kernel
+from drake_coop.math.jit import kernel
 
 
 class ArmChain:
@@ -41,7 +41,7 @@ class ArmChain:
     """
 
     def __init__(self, model, context):
-        """``model``: the :class:`~drake_coop.arm_model.ArmModel`; ``context``: a context of its
+        """``model``: the :class:`~drake_coop.robots.arm_model.ArmModel`; ``context``: a context of its
         plant holding its parameters (use :attr:`ArmModel.chain`)."""
         plant = model.plant
         joints = [plant.get_joint(index) for index in plant.GetJointIndices()

@@ -8,10 +8,10 @@ eq. (8), L of eq. (9) and dL/dt. This module holds
 * ``orientation_error``    ξ, eq. (8) (and ξ̃ of eq. (13)), on numpy arrays: the metrics of
   a run's logs (:mod:`drake_coop.results`) use it;
 * ``cross3``, ``rotate``, ``rotate_transposed``, ``rotate_by_motion``: the compiled 3-vector
-  algebra the per-tick kernels are written in (:mod:`drake_coop.jit`).
+  algebra the per-tick kernels are written in (:mod:`drake_coop.math.jit`).
 
 L and dL/dt exist only inside the one kernel that uses them,
-:func:`drake_coop.impedance.follower_law`, in the closed forms below (the literal forms of
+:func:`drake_coop.math.impedance.follower_law`, in the closed forms below (the literal forms of
 eqs. (8), (9) are the tests' oracles, ``tests/oracles.py``).
 
 Conventions: every vector is expressed in the world frame, and a rotation
@@ -34,13 +34,13 @@ singular values are cos θ, cos(θ/2), cos(θ/2); det(L) = ½ cos θ (1 + cos θ
 so L is regular exactly for θ < π/2, cos θ = (tr(Q) − 1) / 2. (The paper's
 condition nᵀn_r, sᵀs_r, aᵀa_r > 0 after eq. (9) follows from θ < π/2 but does
 not imply it: for θ = π/2 about (1, 1, 1)/√3 all three products are 1/3 while
-L is singular; the stages test θ itself, :data:`drake_coop.impedance.MAX_ORIENTATION_ERROR_DEG`.)
+L is singular; the stages test θ itself, :data:`drake_coop.math.impedance.MAX_ORIENTATION_ERROR_DEG`.)
 """
 
 import numpy as np
 
-from drake_coop.jit import kernel
-from drake_coop.signals import MOTION_R
+from drake_coop.math.jit import kernel
+from drake_coop.math.signals import MOTION_R
 
 
 def skew(z):
@@ -116,7 +116,7 @@ def rotate_transposed(R, v):
 
 @kernel
 def rotate_by_motion(motion, v):
-    """R v for the rotation R of a motion 24-vector (:mod:`drake_coop.signals`; compiled)."""
+    """R v for the rotation R of a motion 24-vector (:mod:`drake_coop.math.signals`; compiled)."""
     out = np.empty(3)
     for i in range(3):
         row = MOTION_R + 3 * i  # R is row-major

@@ -8,7 +8,7 @@ so every quantity is expressed in the world frame like the paper's.
 
 Order convention: the paper orders twists [v; ω] and wrenches [f; μ]; Drake orders spatial vectors
 [ω; v]. :meth:`ArmModel.jacobian` and :meth:`ArmModel.bias_acceleration` return the paper order
-(converted by :mod:`drake_coop.spatial`), :meth:`ArmModel.spatial_jacobian` and
+(converted by :mod:`drake_coop.math.spatial`), :meth:`ArmModel.spatial_jacobian` and
 :meth:`ArmModel.spatial_bias_acceleration` Drake's (for the per-tick kernels, which convert
 themselves).
 
@@ -33,7 +33,7 @@ from pydrake.systems.framework import CacheEntry, InputPort, LeafSystem, ValuePr
 
 from drake_coop import models
 from drake_coop.errors import NonFiniteSignalError
-from drake_coop.spatial import jacobian_to_paper, to_paper
+from drake_coop.math.spatial import jacobian_to_paper, to_paper
 
 
 class ArmModel:
@@ -48,7 +48,7 @@ class ArmModel:
                  link_mass_scale: float = 1.0):
         """``torque_limits`` (6, N m) replace the model file's; ``link_mass_scale`` multiplies
         every link's mass and inertia (a model that is wrong about the arm, for
-        :mod:`drake_coop.faults`)."""
+        :mod:`drake_coop.config.faults`)."""
         self.plant = MultibodyPlant(time_step=0.0)
         # The cell's gravity, not Drake's default: g_i(q_i) of a model under 9.81 m/s² left the
         # arms 17 mm low under 20 m/s².
@@ -86,10 +86,10 @@ class ArmModel:
 
     @functools.cached_property
     def chain(self):
-        """This arm as a :class:`~drake_coop.arm_chain.ArmChain` (its parameters, link-mass
+        """This arm as a :class:`~drake_coop.robots.arm_chain.ArmChain` (its parameters, link-mass
         errors included: the compiled recursions the control tick uses); one per model, shared by
         the stages (its kernels keep nothing between calls)."""
-        from drake_coop.arm_chain import ArmChain
+        from drake_coop.robots.arm_chain import ArmChain
 
         return ArmChain(self, self._pristine)
 

@@ -24,8 +24,8 @@ import math
 
 import numpy as np
 
-from drake_coop.config import PlantConfig
-from drake_coop.config_file import show
+from drake_coop.config.loader import show
+from drake_coop.config.plant import PlantConfig
 from drake_coop.errors import ConfigError
 
 
@@ -79,7 +79,7 @@ class ModelErrors:
     ``ball_mass_scale`` and ``ball_inertia_scale``: the model's ball mass and rotational inertia
     as multiples of the true ones. ``grasp_point_offset_mm``: added to every hand's grasp point
     in the model (ball frame, mm); the believed grasp frame points at the ball's centre from
-    there (:func:`~drake_coop.config.grasp_frame_pose`), so the offset also tilts it (2 mm on
+    there (:func:`~drake_coop.config.plant.grasp_frame_pose`), so the offset also tilts it (2 mm on
     the 0.1 m ball: 20 mrad), and the tilt is what costs the internal wrench (README, "Faults
     and model errors"). ``link_mass_scale``: every link of the model's arms, mass and
     inertia, times this. ``environment_stiffness_scale`` / ``environment_damping_scale``: the

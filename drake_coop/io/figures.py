@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from drake_coop.math.signals import rotation_matrices
+from drake_coop.math.spatial import ANG, LINEAR, SPATIAL_SIZE
 from drake_coop.results import (
     RunResult,
     commanded_normal_force,
@@ -22,8 +24,6 @@ from drake_coop.results import (
     internal_wrench_errors,
     object_errors,
 )
-from drake_coop.signals import rotation_matrices
-from drake_coop.spatial import ANG, LINEAR, SPATIAL_SIZE
 
 _AXES = ("x", "y", "z")
 
@@ -114,7 +114,7 @@ def save_figures(result: RunResult, folder: Path) -> list[Path]:
     return paths
 
 
-#: The file :func:`figure_lyapunov` is saved as (by :mod:`drake_coop.outputs`, when the logs
+#: The file :func:`figure_lyapunov` is saved as (by :mod:`drake_coop.io.folders`, when the logs
 #: hold the Lyapunov monitor's signals).
 LYAPUNOV_FIGURE = "fig_lyapunov.png"
 

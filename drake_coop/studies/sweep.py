@@ -31,7 +31,7 @@ written in a flow mapping must be quoted (``{key: 'controller.motion.kp[2]', val
 A ``controller`` axis (or ``set`` key) selects the controller by name: the base's own config if
 it is of that type (as ``drake-coop compare`` does), else that controller's defaults; keys below
 ``controller.`` are then set in it. A run's scenario is the base's YAML tree with the keys set,
-validated as a scenario file is (:func:`drake_coop.scenario.load_scenario`); a run that is not
+validated as a scenario file is (:func:`drake_coop.config.scenario.load_scenario`); a run that is not
 valid refuses the whole sweep up front (exit 2), naming the run, its axis values and the field.
 Runs that resolve to the same scenario are run once. A run is identified by its **run id**, the
 first 16 hex digits of the SHA-256 of its resolved scenario's YAML.
@@ -52,9 +52,9 @@ The sweep folder ``DIR``:
 * ``runs/<run id>/``: the run's folder as ``drake-coop run`` writes it (with its own manifest;
   without the two figures with ``--no-figures``; a refused or crashed run: ``summary.json`` with
   the diagnosis and ``scenario.yaml``), its files made in the worker and written by the client
-  through :func:`drake_coop.outputs.prepare_output`, so workers need no shared disk;
+  through :func:`drake_coop.io.folders.prepare_output`, so workers need no shared disk;
 * ``sweep.yaml``: the sweep file as given; ``sweep_<metric>.png``: what ``--plot`` drew;
-* ``manifest.json``: as :mod:`drake_coop.outputs` writes it, of kind ``"sweep"``, listing every
+* ``manifest.json``: as :mod:`drake_coop.io.folders` writes it, of kind ``"sweep"``, listing every
   file (rewritten as runs finish, each run's files listed before they are written), and under
   ``"sweep"`` the run count, the axes and their values, and a fingerprint of the resolved runs.
 
@@ -62,7 +62,7 @@ Like a result folder, ``DIR`` must be new, empty, or one drake-coop wrote: an ex
 the same runs (same fingerprint) is **resumed** (the runs already in ``runs.csv`` are skipped,
 those that failed or were refused included, a half-written last row dropped), another sweep or
 a run folder is replaced only with ``--overwrite`` (only the files its manifest lists are
-removed), anything else is refused; the folder's lock (the same as :mod:`drake_coop.outputs`')
+removed), anything else is refused; the folder's lock (the same as :mod:`drake_coop.io.folders`')
 keeps a second sweep or run out. A sweep folder is written in place, not staged and swapped: it
 must survive an interruption to be resumed.
 
@@ -106,17 +106,17 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump
 
-from drake_coop.config_file import read_config_text, show
-from drake_coop.diagrams.controllers import controller_name, controller_names, default_config
+from drake_coop.config.controllers import controller_name, controller_names, default_config
+from drake_coop.config.loader import read_config_text, show
+from drake_coop.config.scenario import Scenario, dotted, load_scenario, scenario_tree, scenario_yaml
 from drake_coop.errors import ConfigError, OutputError
-from drake_coop.outputs import (
+from drake_coop.io.folders import (
     FolderLock,
     package_version,
     prepare_output,
     read_manifest,
     write_run_data,
 )
-from drake_coop.scenario import Scenario, dotted, load_scenario, scenario_tree, scenario_yaml
 
 RUNS_CSV = "runs.csv"
 RUNS_FOLDER = "runs"
@@ -156,7 +156,7 @@ _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*|\[[0-9]+\
 _KEY_PART = re.compile(r"\.?([A-Za-z_][A-Za-z0-9_]*)|\[([0-9]+)\]")
 _STANDARD_TAGS = {f"tag:yaml.org,2002:{kind}" for kind in
                   ("null", "bool", "int", "float", "str", "map", "seq")}
-#: What drake_coop.outputs leaves beside a run folder while it writes one (its lock, staging and
+#: What drake_coop.io.folders leaves beside a run folder while it writes one (its lock, staging and
 #: aside folders): transient names tolerated in ``runs/``.
 _TRANSIENT = re.compile(r"^\..+\.(?:drake-coop\.lock|(?:staging|old)-[0-9]+-[a-z0-9_]{8})$")
 _UNSTABLE = re.compile(r"unstable (?P<instant>at the initial hold|held on the commanded path|"
@@ -685,7 +685,7 @@ def run_task(scenario_text: str, figures: bool = True, die_marker: str | None = 
         Path(die_marker).write_text(f"{os.getpid()}\n")
         os._exit(70)
     start = time.perf_counter()
-    from drake_coop import figures as run_figures
+    from drake_coop.io import figures as run_figures
     from drake_coop.run import run_scenario
 
     def diagnosis(summary: dict) -> dict:
@@ -781,7 +781,7 @@ class SweepFolder:
     @classmethod
     def open(cls, out_dir: Path | str, sweep: Sweep | None, overwrite: bool = False
              ) -> "SweepFolder":
-        """Check ``out_dir`` (refusing what :mod:`drake_coop.outputs` refuses), take its lock,
+        """Check ``out_dir`` (refusing what :mod:`drake_coop.io.folders` refuses), take its lock,
         and resume, replace or start the sweep there (``sweep`` None: open an existing sweep
         folder, for ``--plot``). ConfigError ``--out DIR: ...`` having changed nothing."""
         given = str(out_dir)
@@ -861,7 +861,7 @@ class SweepFolder:
     # --- writing
 
     def write_manifest(self) -> None:
-        """``manifest.json`` (drake_coop.outputs' format, kind "sweep"), listing every file."""
+        """``manifest.json`` (drake_coop.io.folders' format, kind "sweep"), listing every file."""
         manifest = {"drake_coop": package_version(), "kind": KIND, "created": self.created,
                     "files": sorted(self.files), "sweep": self.record}
         _replace_text(self.path / MANIFEST, json.dumps(manifest, indent=2) + "\n")
@@ -872,7 +872,7 @@ class SweepFolder:
 
     def record_run(self, run: Run, row: dict, files: dict[str, bytes]) -> str | None:
         """Record a finished run: its files listed in the manifest, its run folder written
-        (drake_coop.outputs), then its row appended to runs.csv and synced. Returns what went
+        (drake_coop.io.folders), then its row appended to runs.csv and synced. Returns what went
         wrong writing the run folder (then also in the row's error), else None."""
 
         folder = f"{RUNS_FOLDER}/{run.run_id}"
@@ -982,7 +982,7 @@ def _resolve_target(out_dir: Path | str, option: str) -> Path:
 
 def _inspect(path: Path, option: str) -> tuple[str, dict | None]:
     """What ``path`` is: "new" (missing or empty), "sweep" (a sweep folder: its manifest) or
-    "result" (a run or comparison folder of drake_coop.outputs: its manifest); refuses anything
+    "result" (a run or comparison folder of drake_coop.io.folders: its manifest); refuses anything
     else, and a drake-coop folder holding what drake-coop did not write."""
 
     if path.is_symlink():
@@ -1087,8 +1087,8 @@ def _preload_plugin(ignore_interrupt: bool):
         name = "drake-coop-preload"
 
         def setup(self, worker) -> None:
-            import drake_coop.figures  # noqa: F401
-            import drake_coop.outputs  # noqa: F401
+            import drake_coop.io.figures  # noqa: F401
+            import drake_coop.io.folders  # noqa: F401
             import drake_coop.run  # noqa: F401
 
             if ignore_interrupt and threading.current_thread() is threading.main_thread():

@@ -36,7 +36,7 @@ def _drop_stale_cache() -> None:
     numba's cache in the package's ``__pycache__`` folders, where it goes whenever they are
     writable, as in a virtual environment.)
     """
-    package = Path(__file__).resolve().parent
+    package = Path(__file__).resolve().parents[1]  # drake_coop/
     digest = hashlib.sha256()
     for source in sorted(package.rglob("*.py")):
         digest.update(source.relative_to(package).as_posix().encode())

@@ -1,0 +1,1 @@
+"""Result folders written so that no data is lost, and the figures drawn from a run."""

@@ -1,0 +1,1 @@
+"""The arms: kinematic chains, each arm's controller model, and the cooperative (grasp) kinematics."""

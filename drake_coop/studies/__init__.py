@@ -1,0 +1,1 @@
+"""Studies of many runs: controllers compared, and parameter sweeps on Dask."""
