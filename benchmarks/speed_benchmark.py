@@ -312,7 +312,7 @@ def instrumented(timer: PhaseTimer):
     patches = [
         (run_module, "prepare_run", "prepare_run"),
         (run_module, "build_diagram", "build_diagram"),
-        (scenario_diagram, "validate_scenario", "validate_scenario"),
+        (run_module, "validate_scenario", "validate_scenario"),
         (scenario_diagram, "add_cell", "add_cell (plant)"),
         (cell_module, "solve_initial_state", "initial-state IK"),
         (cell_module, "ArmModel", "controllers' arm models (ArmModel)"),

@@ -33,6 +33,7 @@ from drake_coop.config.scenario import (
     load_scenario,
     scenario_tree,
     tree_differences,
+    validate_scenario,
 )
 from drake_coop.diagrams.integration import resolve_simulator_config
 from drake_coop.diagrams.scenario_diagram import (
@@ -95,6 +96,7 @@ def prepare_run(scenario: Scenario, meshcat=None, check_path: bool = True,
     With ``diagrams`` (and no ``meshcat``) the diagrams come from that cache, built once per
     structure (:class:`~drake_coop.diagrams.scenario_diagram.DiagramCache`).
     """
+    validate_scenario(scenario)
     cached = diagrams is not None and meshcat is None
     built = (diagrams.build(scenario, monitor=monitor) if cached
              else build_diagram(scenario, meshcat=meshcat, monitor=monitor))

@@ -26,9 +26,11 @@ from drake_coop.robots.arm_model import ArmModel
 
 
 def _refused(config: PlantConfig, match: str) -> None:
-    """``config`` is refused naming ``match``, and the builder is left untouched."""
+    """``config`` is refused naming ``match`` by its validation, or else by the cell's builder,
+    and the builder is left untouched."""
     builder = DiagramBuilder()
     with pytest.raises(ConfigError, match=match):
+        validate_plant_config(config)
         add_cell(builder, config)
     assert len(builder.GetSystems()) == 0
 

@@ -95,8 +95,10 @@ def test_a_diagram_refuses_a_scenario_of_another_structure():
         built.for_scenario(_variant(controller__rate=2000))
     invalid = _variant()
     invalid.plant.environment.stiffness = -1.0
+    cache = DiagramCache()
     with pytest.raises(ConfigError, match=r"plant\.environment\.stiffness"):
-        built.for_scenario(invalid)
+        prepare_run(invalid, diagrams=cache)  # the entry point validates, the cache trusts
+    assert (cache.builds, cache.hits) == (0, 0)
     served = built.for_scenario(_variant(plant__environment__stiffness=2e4))
     assert served.diagram is built.diagram
     assert served.scenario.plant.environment.stiffness == 2e4

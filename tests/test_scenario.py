@@ -15,6 +15,7 @@ from drake_coop.config.scenario import (
 from drake_coop.diagrams.initial_conditions import UnreachableGraspError
 from drake_coop.diagrams.scenario_diagram import build_diagram
 from drake_coop.errors import ConfigError
+from drake_coop.run import prepare_run
 
 
 def _edited_yaml(pattern: str, replacement: str) -> str:
@@ -119,7 +120,7 @@ def test_out_of_range_scenarios_are_refused(edit, match):
     scenario = Scenario()
     edit(scenario)
     with pytest.raises(ConfigError, match=match):
-        build_diagram(scenario)
+        prepare_run(scenario)
 
 
 def test_a_task_out_of_reach_names_the_arm_and_the_time():
@@ -164,7 +165,6 @@ def test_yaml_syntax_errors_and_empty_files_are_one_message(tmp_path, capsys, te
 def test_a_held_loop_that_overflows_is_refused_before_the_run():
     """A squeeze of 1e300 N overflows the held loop's linearization (found by fuzzing the CLI):
     a refusal naming the failure, not a traceback."""
-    from drake_coop.run import prepare_run
 
     scenario = Scenario()
     scenario.task.squeeze_force = 1e300
@@ -181,7 +181,6 @@ def test_a_held_loop_that_overflows_is_refused_before_the_run():
 def test_a_plant_that_cannot_be_integrated_is_refused(key, value, match):
     """Found by setting every number of the scenario to 1e300 and 1e-300: the first hung
     deriving a step of 1.5e-152 s, the second raised LinAlgError from a non-finite Jacobian."""
-    from drake_coop.run import prepare_run
     from drake_coop.studies.sweep import set_scenario_key
 
     with pytest.raises(ConfigError, match=match):

@@ -20,7 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from drake_coop.config.loader import show
-from drake_coop.config.plant import _require_nonnegative, _require_positive, _require_vector
+from drake_coop.config.validation import require_nonnegative, require_positive, require_vector
 from drake_coop.errors import ConfigError
 
 
@@ -39,7 +39,7 @@ class MotionControlConfig:
 
 def require_positive_diagonal(field: str, value) -> np.ndarray:
     """The 6 entries of a positive definite diagonal; ConfigError naming ``field`` otherwise."""
-    vector = _require_vector(field, value, 6)
+    vector = require_vector(field, value, 6)
     if np.any(vector <= 0):
         raise ConfigError(
             f"{field} = {[float(v) for v in vector]}: every entry must be > 0 "
@@ -56,13 +56,13 @@ RATE_RANGE_HZ = (10.0, 20_000.0)
 def validate_rate(field: str, config) -> None:
     """``config.rate`` (Hz, within RATE_RANGE_HZ) and ``config.max_saturation_time`` (s), where
     the config has them."""
-    _require_positive(f"{field}.rate", config.rate)
+    require_positive(f"{field}.rate", config.rate)
     low, high = RATE_RANGE_HZ
     if not low <= config.rate <= high:
         raise ConfigError(f"{field}.rate = {float(config.rate):g}: must be within "
                           f"[{low:g}, {high:g}] Hz (a control rate, in Hz)")
     if hasattr(config, "max_saturation_time"):
-        _require_positive(f"{field}.max_saturation_time", config.max_saturation_time)
+        require_positive(f"{field}.max_saturation_time", config.max_saturation_time)
 
 
 def validate_motion_gains(field: str, motion: MotionControlConfig) -> None:
@@ -163,8 +163,8 @@ def validate_heck_cascade(config: HeckCascade, field: str) -> None:
     for name in ("inertia", "damping", "stiffness"):
         require_positive_diagonal(f"{field}.external_impedance.{name}",
                                   getattr(config.external_impedance, name))
-    _require_positive(f"{field}.environment_model.stiffness", config.environment_model.stiffness)
-    _require_nonnegative(f"{field}.environment_model.damping", config.environment_model.damping)
+    require_positive(f"{field}.environment_model.stiffness", config.environment_model.stiffness)
+    require_nonnegative(f"{field}.environment_model.damping", config.environment_model.damping)
     if config.contact_force_correction not in CONTACT_FORCE_CORRECTIONS:
         raise ConfigError(f"{field}.contact_force_correction = "
                           f"{show(config.contact_force_correction)}: must be one of "
@@ -220,7 +220,7 @@ def validate_hybrid_force_position(config: HybridForcePosition, field: str) -> N
     depth clamp positive."""
     validate_internal_impedance_only(config, field)
     for name in ("environment_stiffness", "force_bandwidth", "max_depth"):
-        _require_positive(f"{field}.{name}", getattr(config, name))
+        require_positive(f"{field}.{name}", getattr(config, name))
 
 
 @dc.dataclass
@@ -268,7 +268,7 @@ class JointInverseDynamicsHold:
 
 def validate_joint_inverse_dynamics_hold(config: JointInverseDynamicsHold, field: str) -> None:
     """A positive joint stiffness and rate."""
-    _require_positive(f"{field}.kp", config.kp)
+    require_positive(f"{field}.kp", config.kp)
     validate_rate(field, config)
 
 

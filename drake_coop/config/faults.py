@@ -26,6 +26,12 @@ import numpy as np
 
 from drake_coop.config.loader import show
 from drake_coop.config.plant import PlantConfig
+from drake_coop.config.validation import (
+    is_finite_number,
+    require_count,
+    require_nonnegative,
+    require_vector,
+)
 from drake_coop.errors import ConfigError
 
 
@@ -119,36 +125,36 @@ def validate_faults(faults: FaultsConfig, field: str = "faults") -> None:
     sensors = faults.sensors
     for name in ("noise_force_N", "noise_moment_Nm", "quantization_force_N",
                  "quantization_moment_Nm", "dropout_rate_hz"):
-        _nonnegative(f"{field}.sensors.{name}", getattr(sensors, name))
+        require_nonnegative(f"{field}.sensors.{name}", getattr(sensors, name))
     for name in ("bias_force_N", "bias_moment_Nm", "drift_force_N_per_s",
                  "drift_moment_Nm_per_s"):
-        _vector(f"{field}.sensors.{name}", getattr(sensors, name))
-    _count(f"{field}.sensors.dropout_ticks", sensors.dropout_ticks, 0, 1000)
+        require_vector(f"{field}.sensors.{name}", getattr(sensors, name), 3)
+    require_count(f"{field}.sensors.dropout_ticks", sensors.dropout_ticks, 0, 1000)
     if (sensors.dropout_rate_hz > 0) != (sensors.dropout_ticks > 0):
         raise ConfigError(f"{field}.sensors.dropout_rate_hz = {show(sensors.dropout_rate_hz)} "
                           f"and {field}.sensors.dropout_ticks = {sensors.dropout_ticks}: give "
                           f"both (a drop-out needs a rate and a length) or neither")
     actuation = faults.actuation
-    _count(f"{field}.actuation.delay_ticks", actuation.delay_ticks, 0, MAX_DELAY_TICKS)
-    _nonnegative(f"{field}.actuation.torque_rate_limit_Nm_per_s",
+    require_count(f"{field}.actuation.delay_ticks", actuation.delay_ticks, 0, MAX_DELAY_TICKS)
+    require_nonnegative(f"{field}.actuation.torque_rate_limit_Nm_per_s",
                  actuation.torque_rate_limit_Nm_per_s)
     model = faults.model
     low, high = SCALE_RANGE
     for name in ("ball_mass_scale", "ball_inertia_scale", "link_mass_scale"):
         value = getattr(model, name)
-        if not (_finite(value) and low <= value <= high):
+        if not (is_finite_number(value) and low <= value <= high):
             raise ConfigError(f"{field}.model.{name} = {show(value)}: must be within "
                               f"[{low:g}, {high:g}] (a multiple of the true value)")
-    offset = _vector(f"{field}.model.grasp_point_offset_mm", model.grasp_point_offset_mm)
+    offset = require_vector(f"{field}.model.grasp_point_offset_mm", model.grasp_point_offset_mm, 3)
     if np.linalg.norm(offset) > MAX_GRASP_OFFSET_MM:
         raise ConfigError(f"{field}.model.grasp_point_offset_mm = {show(offset)}: must be at "
                           f"most {MAX_GRASP_OFFSET_MM:g} mm long")
-    if not (_finite(model.surface_height_offset_m)
+    if not (is_finite_number(model.surface_height_offset_m)
             and abs(model.surface_height_offset_m) <= MAX_SURFACE_OFFSET_M):
         raise ConfigError(f"{field}.model.surface_height_offset_m = "
                           f"{show(model.surface_height_offset_m)}: must be within "
                           f"[-{MAX_SURFACE_OFFSET_M:g}, {MAX_SURFACE_OFFSET_M:g}] m")
-    _count(f"{field}.seed", faults.seed, 0, 2**63 - 1)
+    require_count(f"{field}.seed", faults.seed, 0, 2**63 - 1)
 
 
 def believed_plant(plant: PlantConfig, model: ModelErrors) -> PlantConfig:
@@ -189,23 +195,3 @@ def dropout_table(rate_hz: float, length: int, ticks: int, arms: int, period: fl
     return dropped
 
 
-def _finite(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _nonnegative(field: str, value) -> None:
-    if not (_finite(value) and value >= 0):
-        raise ConfigError(f"{field} = {show(value)}: must be a finite number >= 0")
-
-
-def _vector(field: str, value) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if array.shape != (3,) or not np.isfinite(array).all():
-        raise ConfigError(f"{field} = {show(value)}: must be 3 finite numbers")
-    return array
-
-
-def _count(field: str, value, low: int, high: int) -> None:
-    if not (isinstance(value, int) and not isinstance(value, bool) and low <= value <= high):
-        raise ConfigError(f"{field} = {show(value)}: must be a whole number within "
-                          f"[{low}, {high}]")

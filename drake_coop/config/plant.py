@@ -21,6 +21,12 @@ from pydrake.common import schema
 from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_coop.config.loader import load_typed, show
+from drake_coop.config.validation import (
+    require_nonnegative,
+    require_positive,
+    require_vector,
+    require_world_pose,
+)
 from drake_coop.errors import ConfigError
 
 
@@ -173,54 +179,6 @@ MIN_BASE_SEPARATION = 0.1
 SURFACE_TOLERANCE = 1e-9
 
 
-def _require_positive(field: str, value) -> None:
-    if not _is_number(value) or not math.isfinite(value) or value <= 0:
-        raise ConfigError(f"{field} = {show(value)}: must be a finite number > 0")
-
-
-def _require_nonnegative(field: str, value) -> None:
-    if not _is_number(value) or not math.isfinite(value) or value < 0:
-        raise ConfigError(f"{field} = {show(value)}: must be a finite number >= 0")
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-
-
-def _require_vector(field: str, value, size: int) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        array = None
-    if array is None or array.shape != (size,) or not np.all(np.isfinite(array)):
-        raise ConfigError(f"{field} = {show(value)}: must be {size} finite numbers")
-    return array
-
-
-def _require_world_pose(field: str, pose: schema.Transform) -> RigidTransform:
-    if pose.base_frame not in (None, "", "world"):
-        raise ConfigError(f"{field}.base_frame = {show(pose.base_frame)}: only 'world' is "
-                          f"supported")
-    try:
-        if not pose.IsDeterministic():
-            raise ConfigError(f"{field}: must be a fixed pose, not a random distribution")
-        _require_vector(f"{field}.translation", pose.translation, 3)
-        rotation = pose.rotation.value
-        for name, size in (("deg", 3), ("angle_deg", None), ("axis", 3)):
-            if hasattr(rotation, name):  # Rpy: deg; AngleAxis: angle_deg, axis
-                value = getattr(rotation, name)
-                if size is None:
-                    _require_vector(f"{field}.rotation.{name}", [value], 1)
-                else:
-                    _require_vector(f"{field}.rotation.{name}", value, size)
-        X = pose.GetDeterministicValue()
-    except RuntimeError as error:
-        raise ConfigError(f"{field}: {error}") from error
-    if not np.all(np.isfinite(X.GetAsMatrix4())):
-        raise ConfigError(f"{field}: translation and rotation must be finite")
-    return X
-
-
 def _require_apart(config: PlantConfig, field: str, minimum: float, where, what: str,
                    p: str) -> None:
     """Every two arms' ``where(arm)`` at least ``minimum`` m apart (two hands cannot hold the
@@ -261,12 +219,12 @@ def validate_plant_config(config: PlantConfig, prefix: str = "plant.") -> None:
         if arm.name in names[:i]:
             raise ConfigError(f"{p}arms[{i}].name = {arm.name!r}: arm names must be unique")
     ball = config.ball
-    _require_positive(f"{p}ball.radius", ball.radius)
-    _require_positive(f"{p}ball.mass", ball.mass)
-    _require_world_pose(f"{p}ball.initial_pose", ball.initial_pose)
+    require_positive(f"{p}ball.radius", ball.radius)
+    require_positive(f"{p}ball.mass", ball.mass)
+    require_world_pose(f"{p}ball.initial_pose", ball.initial_pose)
     for i, arm in enumerate(config.arms):
-        _require_world_pose(f"{p}arms[{i}].base_pose", arm.base_pose)
-        point = _require_vector(f"{p}arms[{i}].grasp_point", arm.grasp_point, 3)
+        require_world_pose(f"{p}arms[{i}].base_pose", arm.base_pose)
+        point = require_vector(f"{p}arms[{i}].grasp_point", arm.grasp_point, 3)
         distance = float(np.linalg.norm(point))
         if abs(distance - ball.radius) > GRASP_SURFACE_TOLERANCE:
             raise ConfigError(
@@ -278,8 +236,8 @@ def validate_plant_config(config: PlantConfig, prefix: str = "plant.") -> None:
                 and math.isfinite(arm.grasp_roll_deg)):
             raise ConfigError(f"{p}arms[{i}].grasp_roll_deg = {show(arm.grasp_roll_deg)}: "
                               f"must be a finite angle (deg)")
-        _require_vector(f"{p}arms[{i}].initial_guess_deg", arm.initial_guess_deg, 6)
-        limits = _require_vector(f"{p}arms[{i}].torque_limits_Nm", arm.torque_limits_Nm, 6)
+        require_vector(f"{p}arms[{i}].initial_guess_deg", arm.initial_guess_deg, 6)
+        limits = require_vector(f"{p}arms[{i}].torque_limits_Nm", arm.torque_limits_Nm, 6)
         if not (limits > 0).all():
             raise ConfigError(f"{p}arms[{i}].torque_limits_Nm = {show(limits)}: every limit must "
                               f"be > 0 N m")
@@ -289,18 +247,18 @@ def validate_plant_config(config: PlantConfig, prefix: str = "plant.") -> None:
                    lambda arm: arm.base_pose.GetDeterministicValue().translation(),
                    "bases must stand", p)
     grasp = config.grasp
-    _require_positive(f"{p}grasp.translational_stiffness", grasp.translational_stiffness)
-    _require_positive(f"{p}grasp.rotational_stiffness", grasp.rotational_stiffness)
-    _require_nonnegative(f"{p}grasp.damping_ratio", grasp.damping_ratio)
+    require_positive(f"{p}grasp.translational_stiffness", grasp.translational_stiffness)
+    require_positive(f"{p}grasp.rotational_stiffness", grasp.rotational_stiffness)
+    require_nonnegative(f"{p}grasp.damping_ratio", grasp.damping_ratio)
     env = config.environment
     if not isinstance(env.height, (int, float)) or not math.isfinite(env.height):
         raise ConfigError(f"{p}environment.height = {show(env.height)}: must be a finite "
                           f"number (m)")
-    _require_positive(f"{p}environment.stiffness", env.stiffness)
-    _require_nonnegative(f"{p}environment.damping", env.damping)
-    _require_positive(f"{p}environment.damping_reference_force", env.damping_reference_force)
-    _require_nonnegative(f"{p}environment.friction", env.friction)
-    _require_nonnegative(f"{p}gravity", config.gravity)
+    require_positive(f"{p}environment.stiffness", env.stiffness)
+    require_nonnegative(f"{p}environment.damping", env.damping)
+    require_positive(f"{p}environment.damping_reference_force", env.damping_reference_force)
+    require_nonnegative(f"{p}environment.friction", env.friction)
+    require_nonnegative(f"{p}gravity", config.gravity)
     X_WO = config.ball.initial_pose.GetDeterministicValue()
     bottom = X_WO.translation()[2] - ball.radius
     if bottom < env.height - SURFACE_TOLERANCE:

@@ -33,13 +33,8 @@ from drake_coop.config.controllers import (
 )
 from drake_coop.config.faults import FaultsConfig, validate_faults
 from drake_coop.config.loader import load_typed, show
-from drake_coop.config.plant import (
-    PlantConfig,
-    _require_nonnegative,
-    _require_positive,
-    _require_vector,
-    validate_plant_config,
-)
+from drake_coop.config.plant import PlantConfig, validate_plant_config
+from drake_coop.config.validation import require_nonnegative, require_positive, require_vector
 from drake_coop.errors import ConfigError
 from drake_coop.math.trajectories import MAX_END_RATE
 from drake_coop.robots.cooperative_kinematics import squeeze_shares
@@ -283,7 +278,7 @@ def validate_scenario(scenario: Scenario) -> None:
     validate_faults(scenario.faults)
 
     task, simulation = scenario.task, scenario.simulation
-    _require_positive("simulation.duration", simulation.duration)
+    require_positive("simulation.duration", simulation.duration)
     for field, value in [("simulation.duration", simulation.duration)] + [
             (f"task.{phase}_{end}", getattr(task, f"{phase}_{end}"))
             for phase in ("motion", "squeeze", "contact") for end in ("start", "end")]:
@@ -301,7 +296,7 @@ def validate_scenario(scenario: Scenario) -> None:
                 f"drop-outs are drawn for every tick and sensor before the run, "
                 f"{size / 2**20:.0f} MiB for this one; at most "
                 f"{MAX_FAULT_SCHEDULE_BYTES / 2**20:.0f} MiB)")
-    _require_positive("simulation.log_period", simulation.log_period)
+    require_positive("simulation.log_period", simulation.log_period)
     period, longest = 1.0 / scenario.controller.rate, SUMMARY_WINDOW / MIN_WINDOW_SAMPLES
     if not period - 1e-12 <= simulation.log_period <= longest + 1e-12:
         # Finer than a control tick logs the discrete signals twice; coarser leaves the judged
@@ -318,22 +313,22 @@ def validate_scenario(scenario: Scenario) -> None:
     if simulator.integration_scheme not in SCHEMES:
         raise ConfigError(f"simulation.simulator.integration_scheme = "
                           f"{show(simulator.integration_scheme)}: must be one of {SCHEMES}")
-    _require_nonnegative("simulation.simulator.max_step_size", simulator.max_step_size)
+    require_nonnegative("simulation.simulator.max_step_size", simulator.max_step_size)
     if 0.0 < simulator.max_step_size < MIN_STEP_S:
         raise ConfigError(f"simulation.simulator.max_step_size = {show(simulator.max_step_size)}: "
                           f"must be 0 (derived from the plant) or at least {MIN_STEP_S:g} s")
-    _require_positive("simulation.simulator.accuracy", simulator.accuracy)
+    require_positive("simulation.simulator.accuracy", simulator.accuracy)
     if not MIN_ACCURACY <= simulator.accuracy <= 1.0:
         raise ConfigError(f"simulation.simulator.accuracy = {show(simulator.accuracy)}: must be "
                           f"within [{MIN_ACCURACY:g}, 1] (an error-controlled integrator's "
                           f"relative accuracy)")
-    _require_nonnegative("simulation.simulator.target_realtime_rate",
+    require_nonnegative("simulation.simulator.target_realtime_rate",
                          simulator.target_realtime_rate)
     if simulator.start_time != 0.0:
         raise ConfigError(f"simulation.simulator.start_time = {show(simulator.start_time)}: "
                           f"must be 0 (the task's times count from the start of the run)")
-    _require_vector("task.final_position", task.final_position, 3)
-    axis = _require_vector("task.rotation_axis", task.rotation_axis, 3)
+    require_vector("task.final_position", task.final_position, 3)
+    axis = require_vector("task.rotation_axis", task.rotation_axis, 3)
     if np.linalg.norm(axis) < 1e-9:
         raise ConfigError("task.rotation_axis: must not be zero")
     if not math.isfinite(task.rotation_deg) or abs(task.rotation_deg) >= 90.0:
@@ -348,8 +343,8 @@ def validate_scenario(scenario: Scenario) -> None:
     for phase in ("motion", "squeeze", "contact"):
         start = getattr(task, f"{phase}_start")
         end = getattr(task, f"{phase}_end")
-        _require_nonnegative(f"task.{phase}_start", start)
-        _require_nonnegative(f"task.{phase}_end", end)
+        require_nonnegative(f"task.{phase}_start", start)
+        require_nonnegative(f"task.{phase}_end", end)
         if not end - start >= MIN_PHASE_S:  # Drake's trajectories abort on shorter segments
             raise ConfigError(f"task.{phase}_end = {end}: must be later than "
                               f"task.{phase}_start = {start}, by at least {MIN_PHASE_S:g} s")

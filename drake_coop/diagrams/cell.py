@@ -59,13 +59,11 @@ from drake_coop.config.faults import (
     believed_plant,
     dropout_table,
     noise_table,
-    validate_faults,
 )
 from drake_coop.config.plant import (
     PlantConfig,
     grasp_damping,
     grasp_frame_pose,
-    validate_plant_config,
 )
 from drake_coop.diagrams.initial_conditions import InitialState, solve_initial_state
 from drake_coop.robots.arm_model import ArmModel, shared_arm_model
@@ -243,12 +241,13 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
     ``faults`` (:mod:`drake_coop.config.faults`; none by default) are applied in the sensors, the
     drives and the controllers' model; sensor and drive faults tick every ``period`` (the
     control period, s) and random ones are drawn for ``duration`` s.
-    Raises :class:`~drake_coop.config.plant.ConfigError` (before touching ``builder``) if the
-    configuration is invalid or an arm cannot hold its grasp.
+    ``config`` and ``faults`` are trusted to be valid (:func:`~drake_coop.config.plant.
+    validate_plant_config`, :func:`~drake_coop.config.faults.validate_faults`; a scenario's
+    entry points validate it once, :func:`~drake_coop.config.scenario.validate_scenario`).
+    Raises :class:`~drake_coop.diagrams.initial_conditions.UnreachableGraspError` (before touching
+    ``builder``) if an arm cannot hold its grasp.
     """
-    validate_plant_config(config)
     faults = FaultsConfig() if faults is None else faults
-    validate_faults(faults)
     timed = faults.sensors.active() or faults.actuation.active()
     if timed and (period is None or duration is None):
         raise ValueError("add_cell: sensor and drive faults need the control period and the "

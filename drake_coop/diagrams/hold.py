@@ -17,7 +17,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
 from drake_coop.config.controllers import GravityCompensationHold, validate_controller
-from drake_coop.config.plant import PlantConfig
+from drake_coop.config.plant import PlantConfig, validate_plant_config
 from drake_coop.diagrams.cell import Cell, add_cell
 from drake_coop.diagrams.controllers import Commands, ControllerParts, lookup
 from drake_coop.math.signals import pack_motion
@@ -53,8 +53,10 @@ def add_hold_commands(builder: DiagramBuilder, cell: Cell, X_WO: RigidTransform)
 def build_hold_diagram(config: PlantConfig, controller=None,
                        log_period: float = 1e-3) -> HoldDiagram:
     """The cell of ``config`` held at its initial pose by ``controller`` (a registered config;
-    default :class:`GravityCompensationHold`)."""
+    default :class:`GravityCompensationHold`), both validated here (ConfigError naming the
+    field)."""
     controller = GravityCompensationHold() if controller is None else controller
+    validate_plant_config(config)
     validate_controller(controller)
     builder = DiagramBuilder()
     cell = add_cell(builder, config)

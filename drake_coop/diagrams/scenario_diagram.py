@@ -51,7 +51,6 @@ from drake_coop.config.scenario import (
     scenario_tree,
     scenario_yaml,
     tree_differences,
-    validate_scenario,
 )
 from drake_coop.diagrams.cell import Cell, add_cell
 from drake_coop.diagrams.controllers import Commands, ControllerParts, lookup
@@ -126,10 +125,10 @@ class ScenarioDiagram:
 
     def for_scenario(self, scenario: Scenario) -> "ScenarioDiagram":
         """This diagram serving ``scenario``: the same systems, ``scenario`` in every context
-        :meth:`create_context` makes. ``scenario`` is validated (ConfigError) and may differ
-        from the one the diagram was built for only in :func:`context_fields` and
-        :data:`RUN_SETTINGS` (ValueError naming the fields that differ otherwise)."""
-        validate_scenario(scenario)
+        :meth:`create_context` makes. ``scenario`` (trusted to be valid, as for
+        :func:`build_diagram`) may differ from the one the diagram was built for only in
+        :func:`context_fields` and :data:`RUN_SETTINGS` (ValueError naming the fields that
+        differ otherwise)."""
         monitor = self.monitor is not None
         if structure_key(scenario, monitor) != structure_key(self.scenario, monitor):
             differing = [dotted(path) for path in tree_differences(
@@ -213,7 +212,6 @@ class DiagramCache:
 
     def build(self, scenario: Scenario, monitor: bool = False) -> ScenarioDiagram:
         """The diagram of ``scenario`` (as :func:`build_diagram` builds it, with ``monitor``)."""
-        validate_scenario(scenario)
         kept = self._kept()
         key = (structure_key(scenario, monitor), monitor)
         if key in kept:
@@ -282,7 +280,12 @@ def command_sizes(count: int) -> dict[str, int]:
 
 def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=None,
                   tuning=None, monitor: bool = False) -> ScenarioDiagram:
-    """Validate ``scenario``, check the task is feasible, and build the whole diagram.
+    """Check the task is feasible and build the whole diagram of ``scenario``.
+
+    ``scenario`` is trusted to be valid, as Drake's builders trust their configs: it comes from
+    :func:`~drake_coop.config.scenario.load_scenario`, or an entry point
+    (:func:`~drake_coop.run.prepare_run`, :func:`~drake_coop.stability.conditions.check_scenario`)
+    has called :func:`~drake_coop.config.scenario.validate_scenario` on it.
 
     With ``export_commands`` the diagram has no CommandedTask: its input ports
     ``commanded_motion`` (x_oc, 24, :mod:`drake_coop.math.signals`), ``commanded_contact_wrench``
@@ -298,7 +301,6 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
     ``V3_dot``; under any other controller (the paper's functions are the cascade's) no monitor
     is added and nothing more is logged (:attr:`ScenarioDiagram.monitor` is None).
     """
-    validate_scenario(scenario)
     builder = DiagramBuilder()
     cell = add_cell(builder, scenario.plant, scenario.faults, period=1.0 / scenario.controller.rate,
                     duration=scenario.simulation.duration)

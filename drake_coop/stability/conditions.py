@@ -37,7 +37,7 @@ import math
 import numpy as np
 
 from drake_coop.config.controllers import controller_name
-from drake_coop.config.scenario import Scenario
+from drake_coop.config.scenario import Scenario, validate_scenario
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.math.impedance import MAX_ORIENTATION_ERROR_DEG
 from drake_coop.math.so3 import skew
@@ -209,6 +209,7 @@ def check_scenario(scenario: Scenario, samples: int = DEFAULT_SAMPLES) -> list[C
     Raises :class:`~drake_coop.errors.ConfigError` on bad input (as a run would, before it
     simulates: a grasp out of reach along the path, ...).
     """
+    validate_scenario(scenario)
     checked = deterministic(scenario)
     built = build_diagram(checked)
     config = scenario.controller
