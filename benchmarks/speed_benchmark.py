@@ -1,4 +1,4 @@
-"""Benchmarks: every speed figure of issue 12 (real time, cost per arm and per stage, the work
+"""Benchmarks: every speed figure the README states (real time, cost per arm and per stage, the work
 around a run, cold starts), measured in one run and printed next to the goals.
 
     .venv/bin/python benchmarks/speed_benchmark.py [--repeats 3] [--json] [--quick]
@@ -41,7 +41,7 @@ machine's drift (its speed changes by up to 2× within minutes) is not in their 
 ``--table-from`` prints the table of such a JSON again. ``--quick`` (for the test) shortens
 everything: 0.05 s simulated per cell, a five times faster task for the phases and the cold
 run, one repetition, no plain ``drake-coop run`` beside the instrumented one; its figures are
-not the issue's. The machine's timing varies from run to run: compare the figures of one run.
+not the stated ones. The machine's timing varies from run to run: compare the figures of one run.
 """
 
 import argparse
@@ -78,7 +78,7 @@ from drake_coop.stability import multipliers as analysis
 
 cell_module = importlib.import_module("drake_coop.diagrams.cell")
 
-#: The goals of issue 12.
+#: The speed goals the README states.
 GOAL_PAPER_RTF = 5.0          #: the paper scenario, real-time factor, at least
 GOAL_THREE_ARMS_RTF = 3.5     #: three arms, real-time factor, at least
 GOAL_RATIO_TO_CXX_HOLD = 1.3  #: the cascade's cost / the C++ hold's, at most
@@ -446,7 +446,7 @@ def _best_cold(measure, repeats: int) -> tuple[object, int]:
 def cold_runs(scenario_text: str | None, repeats: int, instrumented_only: bool = False) -> dict:
     """Best of ``repeats`` of each cold process (see the module docstring, 5.).
 
-    A repetition during which numba's cache was dropped (another engineer's or session's change
+    A repetition during which numba's cache was dropped (a change
     to the package's sources, :func:`_numba_stamp`) pays the kernels' compilation: it is left
     out of the best unless every repetition was, and ``recompiled_numba`` counts them.
 
@@ -623,9 +623,9 @@ def _row(label: str, value, unit: str = "", width: int = 58) -> str:
 
 def print_table(m: dict) -> None:
     config = m["config"]
-    print(f"Speed benchmark (issue 12): best of {config['repeats']}, {config['simulated_s']:g} s "
+    print(f"Speed benchmark: best of {config['repeats']}, {config['simulated_s']:g} s "
           f"simulated per cell, {config['control_rate_hz']:g} Hz control"
-          f"{', QUICK (not the issue figures)' if config['quick'] else ''}")
+          f"{', QUICK (not the stated figures)' if config['quick'] else ''}")
     if "load_average" in config:
         start, end = config["load_average"]
         print(f"(load average {start:.2f} at the start, {end:.2f} at the end, "
@@ -705,7 +705,7 @@ def print_table(m: dict) -> None:
         print(f"  repetitions during which numba's cache was dropped (sources changed) and that "
               f"recompiled, left out: {recompiled}")
 
-    print("\nGoals (issue 12):")
+    print("\nGoals:")
     names = {"paper_real_time_factor": "paper scenario real-time factor",
              "three_arms_real_time_factor": "three arms real-time factor",
              "ratio_cascade_to_cxx_hold": "cascade / C++ hold cost",
@@ -736,7 +736,7 @@ def main() -> None:
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object on stdout, nothing else")
     parser.add_argument("--quick", action="store_true",
-                        help="a tiny configuration for tests (its figures are not the issue's)")
+                        help="a tiny configuration for tests (its figures are not the stated ones)")
     parser.add_argument("--table-from", metavar="JSON",
                         help="print the table of a JSON saved from --json (nothing measured)")
     args = parser.parse_args()

@@ -38,10 +38,10 @@ class Acceptance:
     the contact force reaches its command. As numbers: the object within ``position_m`` and
     ``orientation_rad`` of its commanded pose in both phases; each arm's internal force within
     ``internal_force_fraction`` of *its own* commanded share of the squeeze (at least
-    ``internal_force_floor_N``; it used to be a fraction of the total squeeze, 2 % of each
-    arm's share with two arms, 3 % with three), and each arm's internal moment within the same
+    ``internal_force_floor_N``; a fraction of the total squeeze would allow each arm 2 % of its
+    share with two arms and 3 % with three), and each arm's internal moment within the same
     fraction of its share times the ball's radius, the moment the share makes at the grasp's
-    lever (at least ``internal_moment_floor_Nm``; it was not bounded); in the contact phase the
+    lever (at least ``internal_moment_floor_Nm``); in the contact phase the
     contact force within ``contact_force_fraction`` of its command (at least
     ``contact_force_floor_N``), sample by sample over the whole window.
     """

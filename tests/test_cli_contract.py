@@ -124,7 +124,7 @@ def test_exit_status_met_missed_failed(tmp_path, capsys):
 
 def test_out_refusals_come_before_the_simulation(tmp_path, capsys, monkeypatch):
     """--out . and a folder that is not a result are refused, with --overwrite too, and nothing
-    in them is touched (they used to be emptied)."""
+    in them is touched (none is emptied)."""
     thesis = tmp_path / "my_thesis"
     thesis.mkdir()
     (thesis / "chapter1.tex").write_text("precious")

@@ -212,7 +212,7 @@ def valid_edits(draw):
 @given(valid_edits())
 def test_valid_edits_of_the_paper_scenario_are_accepted_or_refused_for_a_physical_reason(
         scenario):
-    """Changing task.motion_end used to be refused by round-off ("lowest point (z = 0.4 m) must
+    """Changing task.motion_end is not refused by round-off ("lowest point (z = 0.4 m) must
     not be below the surface" at z = 0.4999999999999999). Every valid edit passes validation; the
     build and the stability checks either accept it or name a physical reason (an arm cannot
     reach, the sampled loop is unstable) and a field."""

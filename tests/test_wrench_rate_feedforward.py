@@ -82,7 +82,7 @@ def _designed_contact_force(logs, start=0.45, step=1e-4, damping=1.0, stiffness=
 
 
 def test_landing_at_rest_the_contact_force_follows_21_within_a_tenth_of_a_newton():
-    """Issue 11: the contact force follows (21)'s designed response within 0.1 N through the
+    """The contact force follows (21)'s designed response within 0.1 N through the
     ramp. Eq. (6) as printed (``wrench_rate_feedforward: false``) trails it by up to 0.14 N at
     0.70 s (the held J_iᵀ h_i short by ḣ T / 2 per hand); with the feed-forward, 0.048 N
     (measured)."""

@@ -15,10 +15,10 @@ The state lives on a manifold, and the Jacobian is taken on it. The ball's unit 
 numbers, 3 degrees of freedom) and each impedance stage's rotation matrix (9 numbers, 3 degrees
 of freedom; a stage names them by ``rotation_states()``) are perturbed along SO(3), x ⊕ δθ, and
 the period's change is read back as a rotation vector (:func:`_charts`). Their redundant
-directions, off SO(3), used to be differenced too: each added a multiplier of 1 that carries no
-dynamics, a Jordan block of them per stage. With the sensors loaded (a squeeze held in them) the
-finite differences' round-off coupled those blocks with the dynamics and split them into rings
-of |μ| = 1 + 3e-8 about 1 (|μ − 1| = 2.5e-6), a false "marginal" radius. On the manifold the
+directions, off SO(3), are not differenced: each would add a multiplier of 1 that carries no
+dynamics, a Jordan block of them per stage, and with the sensors loaded (a squeeze held in them)
+the finite differences' round-off would couple those blocks with the dynamics and split them
+into rings of |μ| = 1 + 3e-8 about 1 (|μ − 1| = 2.5e-6), a false "marginal" radius. On the manifold the
 paper's scenario has 98 coordinates instead of 117, and the multipliers that carry dynamics are
 the same. States that persist unchanged (a saturation clock) still give multipliers of exactly
 1; :func:`spectral_radius` leaves those out.

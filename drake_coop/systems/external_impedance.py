@@ -22,9 +22,9 @@ hand, is a surface's push: :meth:`EnvironmentModel.wrench` gives it one-sided, z
 contact and never pulling (applied as a force the linear (19) would pull the ball down from far
 above the surface: 500 N at 5 cm). That is the model's prediction of the contact force at a pose
 (the stage tests and the ``controller_stages`` notebook read it at the set point), and
-:class:`ContactForceCorrection` measures the penetration from the same x_env. (Until
-2026-12-17 the stage differenced the one-sided h_ext: the same (20) while x_oc and x_od are both
-in contact, but out of contact the normal direction of (16) then ran with the full
+:class:`ContactForceCorrection` measures the penetration from the same x_env. (The stage does
+not difference the one-sided h_ext: that is the same (20) while x_oc and x_od are both in
+contact, but out of contact the normal direction of (16) would run with the full
 S_o = 1e4 + 98.7 N/m against D_o = 0.1, a 318 rad/s, ζ ≈ 0.11 mode instead of (21).)
 
 How x_oc and the commanded contact force relate. With (20), (16) is (21): x_od → x_oc, and the

@@ -70,8 +70,8 @@ class MotionController(LeafSystem):
     N/s per hand in the paper's task) then leaves the hands tens of µm behind. A lead of T / 2
     takes the tick's mean. The reference acceleration is advanced alike, by lead / T of the last
     tick's change of x_id's (``desired_motion``, 24: the rigid grasp's motion, not x_ir, whose
-    acceleration carries the measured internal wrench: a difference of a measurement made the
-    loop unstable, ρ = 1.112, in the study that led here).
+    acceleration carries the measured internal wrench: advanced by a difference of that
+    measurement, the paper's loop is unstable, ρ = 1.112).
     """
 
     def __init__(self, arm: ArmModel, kp, kv, period: float = 1e-3,
