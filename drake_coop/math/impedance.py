@@ -117,7 +117,7 @@ def follower_law(leader, p_f, R_f, twist_f, inverse_inertia, damping, stiffness,
     required ë, a_f = a_l − y_t and α_f = L⁻¹(L̇ᵀω_l + Lᵀα_l − L̇ω_f − y_α). The 3-vector algebra
     is written out in the closed forms of :mod:`drake_coop.math.so3` in Q = R_l R_fᵀ:
     L = ½(tr Q I − Qᵀ), Lᵀω_l − Lω_f = ½(tr Q (ω_l − ω_f) − Q ω_l + Qᵀ ω_f),
-    Q̇ = Λ(ω_l)Q − QΛ(ω_f), tr Q̇ = −2 (ω_l − ω_f)·ξ; ``tests/test_impedance.py`` checks it
+    Q̇ = Λ(ω_l)Q − QΛ(ω_f), tr Q̇ = −2 (ω_l − ω_f)·ξ; ``tests/math/test_impedance.py`` checks it
     against the literal L and L̇ of ``tests/oracles.py``.
     """
     Q = np.empty((3, 3))

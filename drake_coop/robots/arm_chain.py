@@ -18,7 +18,7 @@ kernels answer the five questions in two passes over the chain:
 * :func:`chain_inverse_dynamics`: τ = M_i(q) q̈ + C_i(q, q̇) q̇ + g_i(q), the recursive
   Newton–Euler algorithm in world coordinates with gravity as an upward acceleration of the base.
 
-They are Drake's numbers to round-off (``tests/test_arm_chain.py`` compares them with
+They are Drake's numbers to round-off (``tests/robots/test_arm_chain.py`` compares them with
 :class:`ArmModel` at random states to 1e-12), for a chain of revolute joints only, which is
 what :class:`ArmChain` accepts.
 """

@@ -43,7 +43,7 @@ context re-tuned after the build (``set_gains``, ``set_impedance``) is not follo
 The functions below are plain numpy: the definitions, which the tests check by hand. The system
 gathers its inputs and computes the same with one compiled kernel (:func:`_monitor_values`; the
 numpy functions cost it about 0.3 ms a tick, more than the whole cascade's stages), which
-``tests/test_lyapunov.py`` checks against them.
+``tests/systems/test_lyapunov.py`` checks against them.
 """
 
 import numpy as np

@@ -5,8 +5,8 @@
 with the task-space input u_i of eq. (7) computed by
 :func:`drake_coop.math.impedance.follower_law` (leader x_ir, follower x_i, D = I, B = K_v,
 S = K_p). Deviation from the paper as printed: (7) writes K_v,α ξ_i; the error dynamics (10)
-need K_v,α ξ̇_i with ξ̇_i = L_iᵀ ω_ir − L_i ω_i (``tests/test_so3.py`` checks that identity;
-``tests/test_stages.py`` fits (10) to a closed-loop step response).
+need K_v,α ξ̇_i with ξ̇_i = L_iᵀ ω_ir − L_i ω_i (``tests/math/test_so3.py`` checks that identity;
+``tests/systems/test_stages.py`` fits (10) to a closed-loop step response).
 
 The controller uses its own model of its arm (:class:`~drake_coop.robots.arm_model.ArmModel`); each
 tick it takes the tool pose, J_i, J̇_i q̇_i and M_i q̈_i + C_i q̇_i + g_i from that model's chain

@@ -3,8 +3,8 @@
 Through the rigid grasp (section II-A, eq. (2)) every end-effector frame E_i is fixed to the
 object at X_OE_i, so its desired pose, twist and acceleration follow from the object's:
 X_WE = X_WO X_OE, v_E = v_O + ω × r, a_E = a_O + α × r + ω × (ω × r) with r = p_WE − p_WO
-(the kernel :func:`_end_effector_motions`; ``tests/test_kernels.py`` and
-``tests/test_cooperative_kinematics.py`` check it against Drake's rigid-body kinematics and finite
+(the kernel :func:`_end_effector_motions`; ``tests/math/test_kernels.py`` and
+``tests/robots/test_cooperative_kinematics.py`` check it against Drake's rigid-body kinematics and finite
 differences).
 
 Compensation of the known grasp compliance (a deviation from the paper, which assumes a rigid

@@ -28,7 +28,7 @@ grasp frame, both fixed in their bodies), in :func:`bushing_wrench`:
 * so the bushing's wrench on C about Ao, which is h_i, is [f; t + ½ p_AoCo × f].
 
 It gives Drake's numbers to round-off: within 1e-10 N, the rounding of positions about 1 m from
-the origin times the grasp's 2.5e5 N/m (``tests/test_wrench_sensor_kernel.py``).
+the origin times the grasp's 2.5e5 N/m (``tests/systems/test_wrench_sensor_kernel.py``).
 """
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parents[1] / "drake_coop"
+PACKAGE = Path(__file__).resolve().parents[2] / "drake_coop"
 
 #: The layers from the ground up: a module may import its own layer and those before it.
 LAYERS = (

@@ -10,7 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "speed_benchmark.py"
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "speed_benchmark.py"
 
 ARMS = ("cascade_2_arms", "cascade_3_arms", "cascade_4_arms")
 HOLDS = ("cxx_inverse_dynamics_hold", "python_gravity_compensation_hold", "plant_alone")

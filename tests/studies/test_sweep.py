@@ -393,7 +393,7 @@ def test_an_interrupted_sweep_resumes_and_failures_are_rows(tmp_path, capsys):
 
 
 def test_the_shipped_sweeps_are_valid():
-    folder = Path(__file__).resolve().parent.parent / "sweeps"
+    folder = Path(__file__).resolve().parents[2] / "sweeps"
     shipped = sorted(folder.glob("*.yaml"))
     assert {path.name for path in shipped} >= {"stiffness_mismatch.yaml", "controller_rate.yaml",
                                               "ball_mass_error.yaml"}

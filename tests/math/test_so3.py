@@ -5,7 +5,7 @@ the stages' kernels per tick) and L, dL/dt only inside :func:`drake_coop.math.im
 in the closed forms of :mod:`drake_coop.math.so3`. These tests check the closed forms against the
 literal eqs. (8), (9) of ``tests/oracles.py``, and the facts about L that the law relies on
 (regular exactly below 90°, ξ̇ = Lᵀω_ref − Lω, dL/dt) on those literal forms;
-``tests/test_impedance.py`` checks the kernel against them.
+``tests/math/test_impedance.py`` checks the kernel against them.
 """
 
 import numpy as np

@@ -1,6 +1,6 @@
 """Faults and model errors: each acts where it happens on real hardware, by the amount it should,
 and a faulty run either stays within its stated bound or says what missed and which faults acted.
-All off by default: the paper's scenario is unchanged (tests/test_paper_scenario.py)."""
+All off by default: the paper's scenario is unchanged (tests/run/test_paper_scenario.py)."""
 
 import numpy as np
 import pytest
