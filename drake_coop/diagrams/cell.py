@@ -67,9 +67,16 @@ from drake_coop.config.plant import (
 )
 from drake_coop.diagrams.initial_conditions import InitialState, solve_initial_state
 from drake_coop.robots.arm_model import ArmModel, shared_arm_model
+from drake_coop.robots.descriptions import add_arm
 from drake_coop.systems.drive_faults import TorqueDelay, TorqueRateLimiter
 from drake_coop.systems.sensor_faults import SensorFaultInjector
 from drake_coop.systems.wrench_sensor import ForceTorqueSensors
+
+
+#: How the cell's plant is formulated, in Drake's own terms: continuous time (the module
+#: docstring says why; :mod:`drake_coop.diagrams.integration` chooses its integrator), point
+#: contact with Hunt–Crossley dissipation.
+PLANT_FORMULATION = MultibodyPlantConfig(time_step=0.0, contact_model="point")
 
 
 @dc.dataclass
@@ -256,17 +263,12 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
                                    arm.torque_limits_Nm) for arm in config.arms]
     initial_state = solve_initial_state(config, arm_models)
 
-    plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=0.0, contact_model="point"), builder
-    )
+    plant, scene_graph = AddMultibodyPlant(PLANT_FORMULATION, builder)
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -config.gravity])
 
     instances = []
     for arm, model in zip(config.arms, arm_models, strict=True):
-        (instance,) = models.make_parser(plant, arm.name).AddModels(url=models.ARM_URL)
-        plant.WeldFrames(
-            plant.world_frame(), plant.GetFrameByName(models.BASE_LINK, instance), model.X_WB
-        )
+        instance = add_arm(plant, model.description, model.X_WB, scope=arm.name)
         actuators = [plant.get_mutable_joint_actuator(JointActuatorIndex(k))
                      for k in range(plant.num_actuators())]
         for actuator, limit in zip([a for a in actuators if a.model_instance() == instance],
@@ -291,11 +293,11 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
     grasp = config.grasp
     translational_damping, rotational_damping = grasp_damping(config)
     grasp_frames, bushings, X_OGs = [], [], []
-    for arm, instance in zip(config.arms, instances, strict=True):
+    for arm, model, instance in zip(config.arms, arm_models, instances, strict=True):
         X_OG = grasp_frame_pose(arm)
         grasp_frame = plant.AddFrame(FixedOffsetFrame(f"{arm.name}_grasp", ball.body_frame(), X_OG))
         bushing = plant.AddForceElement(LinearBushingRollPitchYaw(
-            plant.GetFrameByName(models.TOOL_FRAME, instance), grasp_frame,
+            plant.GetFrameByName(model.description.tool_frame, instance), grasp_frame,
             np.full(3, grasp.rotational_stiffness), np.full(3, rotational_damping),
             np.full(3, grasp.translational_stiffness), np.full(3, translational_damping),
         ))
@@ -316,7 +318,8 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
     for i, arm in enumerate(config.arms):
         arms.append(ArmHandles(
             name=arm.name, model_instance=instances[i],
-            tool_frame=plant.GetFrameByName(models.TOOL_FRAME, instances[i]),
+            tool_frame=plant.GetFrameByName(arm_models[i].description.tool_frame,
+                                            instances[i]),
             grasp_frame=grasp_frames[i], X_OG=X_OGs[i], bushing=bushings[i],
             model=arm_models[i], initial_positions=initial_state.arm_positions[i],
         ))

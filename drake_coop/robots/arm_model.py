@@ -31,9 +31,14 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces, SpatialInertia
 from pydrake.systems.framework import CacheEntry, InputPort, LeafSystem, ValueProducer
 
-from drake_coop import models
 from drake_coop.errors import NonFiniteSignalError
 from drake_coop.math.spatial import jacobian_to_paper, to_paper
+from drake_coop.robots.descriptions import (
+    ARM_DESCRIPTIONS,
+    DEFAULT_ARM,
+    ArmDescription,
+    add_arm,
+)
 
 
 class ArmModel:
@@ -45,21 +50,21 @@ class ArmModel:
     """
 
     def __init__(self, X_WB: RigidTransform, gravity: float = 9.81, torque_limits=None,
-                 link_mass_scale: float = 1.0):
-        """``torque_limits`` (6, N m) replace the model file's; ``link_mass_scale`` multiplies
-        every link's mass and inertia (a model that is wrong about the arm, for
-        :mod:`drake_coop.config.faults`)."""
+                 link_mass_scale: float = 1.0, description: ArmDescription | None = None):
+        """``torque_limits`` (N m, one per joint) replace the model file's; ``link_mass_scale``
+        multiplies every link's mass and inertia (a model that is wrong about the arm, for
+        :mod:`drake_coop.config.faults`); ``description`` is the arm's model file and frames
+        (:mod:`drake_coop.robots.descriptions`; the default arm if None)."""
+        description = ARM_DESCRIPTIONS[DEFAULT_ARM] if description is None else description
+        self.description = description
         self.plant = MultibodyPlant(time_step=0.0)
         # The cell's gravity, not Drake's default: g_i(q_i) of a model under 9.81 m/s² left the
         # arms 17 mm low under 20 m/s².
         self.plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -gravity])
-        (instance,) = models.make_parser(self.plant).AddModels(url=models.ARM_URL)
-        self.plant.WeldFrames(
-            self.plant.world_frame(), self.plant.GetFrameByName(models.BASE_LINK, instance), X_WB
-        )
+        instance = add_arm(self.plant, description, X_WB)
         self.plant.Finalize()
         self.X_WB = RigidTransform(X_WB)
-        self.tool_frame = self.plant.GetFrameByName(models.TOOL_FRAME, instance)
+        self.tool_frame = self.plant.GetFrameByName(description.tool_frame, instance)
         #: A context with the model's parameters that nothing changes: what every context of
         #: this model starts as (the link masses are parameters of a context, not defaults).
         self._pristine = self.plant.CreateDefaultContext()
@@ -205,7 +210,8 @@ _built = threading.local()
 
 
 def shared_arm_model(X_WB: RigidTransform, gravity: float = 9.81, torque_limits=None,
-                     link_mass_scale: float = 1.0) -> ArmModel:
+                     link_mass_scale: float = 1.0,
+                     description: ArmDescription | None = None) -> ArmModel:
     """The :class:`ArmModel` of these arguments, built once per thread and then shared.
 
     Parsing the arm's model file costs about 50 ms, twice per cell (the truth and, with model
@@ -215,11 +221,13 @@ def shared_arm_model(X_WB: RigidTransform, gravity: float = 9.81, torque_limits=
     contexts. One cache per thread, so that no two threads share an offline context.
     """
     limits = None if torque_limits is None else tuple(float(x) for x in torque_limits)
+    description = ARM_DESCRIPTIONS[DEFAULT_ARM] if description is None else description
     key = (tuple(RigidTransform(X_WB).GetAsMatrix34().ravel()), float(gravity), limits,
-           float(link_mass_scale))
+           float(link_mass_scale), description)
     cache = getattr(_built, "models", None)
     if cache is None:
         cache = _built.models = {}
     if key not in cache:
-        cache[key] = ArmModel(RigidTransform(X_WB), gravity, torque_limits, link_mass_scale)
+        cache[key] = ArmModel(RigidTransform(X_WB), gravity, torque_limits, link_mass_scale,
+                              description)
     return cache[key]

@@ -21,10 +21,10 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from drake_coop import models
 from drake_coop.math.impedance import rotation_from_rotation_vector, tuned_impedance
 from drake_coop.math.signals import MOTION_SIZE, pack_motion, rotation_matrices
 from drake_coop.robots.arm_model import ArmModel
+from drake_coop.robots.descriptions import ARM_DESCRIPTIONS, DEFAULT_ARM, add_arm
 from drake_coop.systems.external_impedance import EnvironmentModel, ExternalImpedance
 from drake_coop.systems.impedance_stage import ImpedanceStage
 from drake_coop.systems.internal_impedance import InternalImpedance
@@ -69,8 +69,7 @@ def _motion_controller_step_response(period):
     R_ref = RotationMatrix.MakeZRotation(STEP_ANGLE).matrix() @ X0.rotation().matrix()
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(time_step=0.0))
-    (instance,) = models.make_parser(plant, "arm").AddModels(url=models.ARM_URL)
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(models.BASE_LINK, instance), X_WB)
+    add_arm(plant, ARM_DESCRIPTIONS[DEFAULT_ARM], X_WB, scope="arm")
     plant.Finalize()
     plant.SetDefaultPositions(Q0)
     controller = builder.AddSystem(
