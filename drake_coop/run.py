@@ -25,15 +25,10 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
 from drake_coop.config.controllers import controller_name, default_config
+from drake_coop.config.keys import dotted, scenario_tree, tree_differences
 from drake_coop.config.loader import show
 from drake_coop.config.plant import grasp_frame_pose
-from drake_coop.config.scenario import (
-    Scenario,
-    dotted,
-    load_scenario,
-    scenario_tree,
-    tree_differences,
-)
+from drake_coop.config.scenario import Scenario, load_scenario
 from drake_coop.diagrams.integration import resolve_simulator_config
 from drake_coop.diagrams.scenario_diagram import (
     DiagramCache,

@@ -8,6 +8,7 @@ import copy
 import numpy as np
 import pytest
 
+from drake_coop.config.keys import set_scenario_key
 from drake_coop.config.scenario import Scenario, scenario_yaml
 from drake_coop.diagrams.scenario_diagram import (
     CONTEXT_FIELDS,
@@ -18,7 +19,7 @@ from drake_coop.diagrams.scenario_diagram import (
 )
 from drake_coop.errors import ConfigError
 from drake_coop.run import prepare_run, run_scenario
-from drake_coop.studies.sweep import run_task, set_scenario_key, worker_diagrams
+from drake_coop.studies.sweep import run_task, worker_diagrams
 
 
 def _variant(duration=0.6, **fields) -> Scenario:

@@ -181,8 +181,8 @@ def test_a_held_loop_that_overflows_is_refused_before_the_run():
 def test_a_plant_that_cannot_be_integrated_is_refused(key, value, match):
     """Found by setting every number of the scenario to 1e300 and 1e-300: the first hung
     deriving a step of 1.5e-152 s, the second raised LinAlgError from a non-finite Jacobian."""
+    from drake_coop.config.keys import set_scenario_key
     from drake_coop.run import prepare_run
-    from drake_coop.studies.sweep import set_scenario_key
 
     with pytest.raises(ConfigError, match=match):
         prepare_run(set_scenario_key(Scenario(), key, value))

@@ -20,6 +20,7 @@ import psutil
 import pytest
 
 from drake_coop.cli import main
+from drake_coop.config.keys import set_scenario_key
 from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.errors import ConfigError
 from drake_coop.studies import sweep as sweeps
@@ -124,7 +125,7 @@ axes:
     assert all(500 <= gains[2] < 900 and gains[0] == 700.0 for gains in kp)
     assert load_scenario(first.runs[1].scenario_text).controller.motion.kv[0] == 20.0
     # a base scenario file, relative to the sweep file; the public dotted-key helper
-    base = sweeps.set_scenario_key(Scenario(), "simulation.duration", 0.6)
+    base = set_scenario_key(Scenario(), "simulation.duration", 0.6)
     (tmp_path / "cell").mkdir()
     (tmp_path / "cell" / "short.yaml").write_text(scenario_yaml(base))
     from_file = sweeps.read_sweep(_write(tmp_path, "base: cell/short.yaml\naxes:\n"
@@ -404,11 +405,11 @@ def test_the_shipped_sweeps_are_valid():
 
 
 def test_a_key_set_on_a_scenario_is_validated():
-    assert sweeps.set_scenario_key(Scenario(), "controller.motion.kp[2]", 500).controller \
+    assert set_scenario_key(Scenario(), "controller.motion.kp[2]", 500).controller \
         .motion.kp[2] == 500.0
-    assert type(sweeps.set_scenario_key(Scenario(), "controller", "ObjectImpedance")
+    assert type(set_scenario_key(Scenario(), "controller", "ObjectImpedance")
                 .controller).__name__ == "ObjectImpedance"
     with pytest.raises(ConfigError, match="task has no key 'nope'"):
-        sweeps.set_scenario_key(Scenario(), "task.nope", 1)
+        set_scenario_key(Scenario(), "task.nope", 1)
     with pytest.raises(ConfigError, match="must be"):
-        sweeps.set_scenario_key(Scenario(), "task.squeeze_force", "much")
+        set_scenario_key(Scenario(), "task.squeeze_force", "much")

@@ -21,7 +21,7 @@ import math
 import typing
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_data
+from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import SimulatorConfig
 
 from drake_coop.config.controllers import (
@@ -161,35 +161,6 @@ def scenario_yaml(scenario: Scenario) -> str:
         tag = controller_name(scenario.controller)
         text = text.replace("\ncontroller:\n", f"\ncontroller: !{tag}\n", 1)
     return text
-
-
-def scenario_tree(scenario: Scenario) -> dict:
-    """The plain YAML tree of ``scenario`` (tags as ``_tag`` keys, as Drake's yaml_load_data
-    reads them); ``yaml_dump`` writes it back."""
-    return yaml_load_data(scenario_yaml(scenario))
-
-
-def dotted(path: tuple[str | int, ...]) -> str:
-    """A path into a scenario's tree as its dotted key: ``("controller", "motion", "kp", 2)``
-    -> ``"controller.motion.kp[2]"``."""
-    return "".join(f"[{part}]" if isinstance(part, int) else f".{part}"
-                   for part in path).lstrip(".")
-
-
-def tree_differences(ours, theirs, path: tuple = ()) -> list[tuple]:
-    """The paths of the leaves where two scenario trees (:func:`scenario_tree`) differ (a list
-    of numbers is a leaf; lists of mappings of the same length are compared item by item, and
-    of different lengths, another number of arms, not at all)."""
-    if isinstance(ours, dict) and isinstance(theirs, dict) and \
-            ours.get("_tag") == theirs.get("_tag"):
-        return [found for key in ours if key in theirs and key != "_tag"
-                for found in tree_differences(ours[key], theirs[key], path + (key,))]
-    if isinstance(ours, list) and any(isinstance(item, dict) for item in ours):
-        if not isinstance(theirs, list) or len(ours) != len(theirs):
-            return []
-        return [found for i, (a, b) in enumerate(zip(ours, theirs, strict=True))
-                for found in tree_differences(a, b, path + (i,))]
-    return [] if ours == theirs else [path]
 
 
 def load_scenario(text: str, source: str = "scenario") -> Scenario:

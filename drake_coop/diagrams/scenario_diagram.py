@@ -44,13 +44,11 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer, PassThrough
 
 from drake_coop.config.controllers import HeckCascade, controller_name
 from drake_coop.config.faults import believed_plant
+from drake_coop.config.keys import dotted, scenario_tree, tree_differences
 from drake_coop.config.scenario import (
     Scenario,
-    dotted,
     motion_end_rate,
-    scenario_tree,
     scenario_yaml,
-    tree_differences,
     validate_scenario,
 )
 from drake_coop.diagrams.cell import Cell, add_cell

@@ -712,6 +712,20 @@ def _fsync_folder(folder: Path) -> None:
             os.close(descriptor)
 
 
+def replace_text(path: Path, text: str) -> None:
+    """Write ``path`` atomically (a temporary name beside it, synced, renamed)."""
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(temporary, "w", encoding="utf-8") as file:
+            file.write(text)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(temporary, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            temporary.unlink()
+
+
 def package_version() -> str:
     try:
         return importlib.metadata.version("drake_coop")
