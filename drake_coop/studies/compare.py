@@ -22,7 +22,6 @@ The scenario's own controller config is used for its type (so a tuned cascade is
 tuned); every other controller runs with its defaults.
 """
 
-import copy
 import json
 import multiprocessing
 import os
@@ -34,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_coop.config.controllers import controller_name, controller_names, default_config
+from drake_coop.config.keys import scenario_for
 from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.errors import ConfigError
 from drake_coop.io.figures import comparison
@@ -42,15 +42,6 @@ from drake_coop.io.folders import prepare_output
 #: The logged signals the comparison figure reads back from each run folder.
 COMPARED_SIGNALS = ("time", "commanded_motion", "commanded_contact_wrench", "ball_state",
                     "ball_contact_wrench", "internal_wrenches", "desired_internal_wrenches")
-
-
-def scenario_for(scenario: Scenario, name: str) -> Scenario:
-    """``scenario`` with the controller ``name``: its own config if it is of that type, else that
-    controller's defaults."""
-    variant = copy.deepcopy(scenario)
-    if controller_name(scenario.controller) != name:
-        variant.controller = default_config(name)
-    return variant
 
 
 def _run_one(scenario_text: str, folder: str, results) -> None:
