@@ -5,7 +5,8 @@
 
 A sweep of ``--runs`` short runs of the paper's scenario (``task.squeeze_force`` varied, the
 simulation ``--duration`` s long) runs on a local Dask cluster of 1, then of 2 single-threaded
-worker processes (:func:`drake_coop.studies.sweep.dask_client`), each time into a fresh temporary folder.
+worker processes (:func:`drake_coop.studies.sweep.dask_client`), each time into a fresh
+temporary folder.
 Before the clock starts, each worker runs one run of its own, so that first-use costs (imports,
 numba's cache, Drake's first build) are not counted; the cluster's start-up is timed apart.
 

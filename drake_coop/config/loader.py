@@ -84,10 +84,16 @@ _CONSTRUCTOR = yaml.constructor.SafeConstructor()
 # Formatting values for messages
 
 
-def _one_line(text: str) -> str:
-    """``text`` with every non-printable character (newlines, tabs, ...) escaped."""
-    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
-                   for c in text)
+def one_line(text: str | BaseException, escape: bool = False) -> str:
+    """``text`` as one line of a message: its runs of whitespace (newlines, tabs, spaces) as one
+    space, an exception as ``Type: message``; with ``escape``, every non-printable character
+    (newlines, tabs, ...) escaped instead and the rest kept as it is (a value as written)."""
+    if isinstance(text, BaseException):
+        text = f"{type(text).__name__}: {text}"
+    if escape:
+        return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                       for c in text)
+    return " ".join(text.split())
 
 
 def _cut(text: str, limit: int = SHOWN_LENGTH) -> str:
@@ -109,7 +115,7 @@ def show(value: object) -> str:
     """``value`` for a one-line message: ``-700.0`` and ``[700.0, 700.0]`` for NumPy values,
     strings quoted, anything longer than about 40 characters cut with an ellipsis (a cut string
     says how long it is). Use it instead of ``{value!r}``."""
-    text = _one_line(repr(_plain(value)))
+    text = one_line(repr(_plain(value)), escape=True)
     if len(text) <= SHOWN_LENGTH:
         return text
     if isinstance(value, str):
@@ -132,7 +138,7 @@ def _is_blank(text: str) -> bool:
 
 def _empty_message(name: str, what: str) -> str:
     hint = " (drake-coop config prints a full one)" if what == "scenario" else ""
-    return _one_line(f"{name}: the {what} file is empty{hint}")
+    return one_line(f"{name}: the {what} file is empty{hint}", escape=True)
 
 
 def _decode(data: bytes, name: str) -> str:
@@ -140,9 +146,9 @@ def _decode(data: bytes, name: str) -> str:
         return data.decode("utf-8")
     except UnicodeDecodeError as error:
         line = data.count(b"\n", 0, error.start) + 1
-        raise ConfigError(_one_line(
+        raise ConfigError(one_line(
             f"{name} line {line}: not UTF-8 text (byte 0x{data[error.start]:02x} at offset "
-            f"{error.start}); save the file as UTF-8")) from None
+            f"{error.start}); save the file as UTF-8", escape=True)) from None
 
 
 def read_config_text(path: str | Path, what: str = "scenario") -> str:
@@ -151,7 +157,7 @@ def read_config_text(path: str | Path, what: str = "scenario") -> str:
     larger than :data:`MAX_FILE_BYTES`, not UTF-8 (the byte offset and line are named) or empty
     (only whitespace and comments). ``what`` names the kind of file in messages."""
     path = Path(path)
-    name = _one_line(str(path))
+    name = one_line(str(path), escape=True)
     try:
         info = path.stat()
     except (FileNotFoundError, NotADirectoryError):
@@ -336,7 +342,7 @@ class _Walk:
         if isinstance(node, yaml.CollectionNode) and not node.flow_style:
             return "(a mapping)" if isinstance(node, yaml.MappingNode) else "(a list)"
         raw = self.text[node.start_mark.index:node.end_mark.index][:4 * SHOWN_LENGTH]
-        return _cut(_one_line(" ".join(raw.split()))) or "(empty)"
+        return _cut(one_line(" ".join(raw.split()), escape=True)) or "(empty)"
 
     def fail(self, node: yaml.Node, path: str, detail: str, value: bool | str = True
              ) -> typing.NoReturn:
@@ -344,7 +350,8 @@ class _Walk:
         that string, False shows no value."""
         shown = self.shown(node) if value is True else value
         where = f"{path} = {shown}" if shown else path
-        raise ConfigError(_one_line(f"{self.source} line {_line(node)}: {where}: {detail}"))
+        raise ConfigError(one_line(f"{self.source} line {_line(node)}: {where}: {detail}",
+                                   escape=True))
 
     # --- dispatch
 
@@ -428,7 +435,7 @@ class _Walk:
         control = next((c for c in node.value if unicodedata.category(c) == "Cc"), None)
         if control is not None:
             self.fail(node, path, f"must not contain control characters (it holds "
-                      f"{_one_line(control)})")
+                      f"{one_line(control, escape=True)})")
 
     # --- sequences
 
@@ -623,12 +630,13 @@ def _compose(text: str, source: str) -> yaml.Node:
     except ConfigError:
         raise
     except yaml.YAMLError as error:
-        raise ConfigError(_one_line(_syntax_message(error, text, source))) from None
+        raise ConfigError(one_line(_syntax_message(error, text, source), escape=True)) from None
     except RecursionError:
         raise ConfigError(f"{source}: nested too deeply") from None
     except Exception as error:  # PyYAML failing on input it should have refused
-        raise ConfigError(_one_line(f"{source}: invalid YAML ({type(error).__name__}: "
-                                    f"{_cut(' '.join(str(error).split()), 200)})")) from None
+        raise ConfigError(one_line(f"{source}: invalid YAML ({type(error).__name__}: "
+                                   f"{_cut(' '.join(str(error).split()), 200)})",
+                                   escape=True)) from None
     if not documents or (_is_null(documents[0]) and not documents[0].value):
         raise ConfigError(f"{source}: no YAML content (the text is empty or only comments)")
     return documents[0]
@@ -641,7 +649,7 @@ def load_typed(text: str, schema: type, source: str = "scenario",
     ``allow_missing`` a key left out keeps its default); every problem is a one-line
     :class:`ConfigError` naming ``source``, the line, the dotted path and what is allowed (see
     the module docstring)."""
-    source = _one_line(str(source))
+    source = one_line(str(source), escape=True)
     size = len(text.encode("utf-8", "surrogatepass"))
     if size > MAX_FILE_BYTES:
         raise ConfigError(f"{source}: {_size_text(size)}; at most {MAX_FILE_BYTES >> 20} MiB")
@@ -656,7 +664,8 @@ def load_typed(text: str, schema: type, source: str = "scenario",
                                allow_schema_with_no_yaml=allow_missing)
     except Exception as error:
         detail = _cut(" ".join(str(error).split()), 300)
-        raise ConfigError(_one_line(f"{source}: {type(error).__name__}: {detail}")) from error
+        raise ConfigError(one_line(f"{source}: {type(error).__name__}: {detail}",
+                                   escape=True)) from error
 
 
 __all__ = [

@@ -76,6 +76,7 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
+from drake_coop.config.loader import one_line
 from drake_coop.config.scenario import scenario_yaml
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.results import RunResult
@@ -89,6 +90,8 @@ HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
 _MARKERS = {"staging": ".drake-coop-staging", "old": ".drake-coop-old"}
 _TEMPORARY = re.compile(r"^\.(?P<name>.+)\.(?P<role>staging|old)-(?P<pid>[0-9]+)-[a-z0-9_]{8}$")
 _LOCK = re.compile(r"^\..+\.drake-coop\.lock$")
+#: The temporary name :func:`replace_text` writes beside a file.
+_REPLACING = re.compile(r"^\..+\.[0-9]+\.tmp$")
 _PROBE = ".drake-coop-probe"
 
 
@@ -183,7 +186,7 @@ class OutputTarget:
         except Exception as error:
             if self._written:
                 raise
-            cause = _one_line(f"{type(error).__name__}: {error}")
+            cause = one_line(error)
             folder, failures = _rescue(rescue, self.kind)
             if folder is None:
                 raise OutputError(
@@ -243,7 +246,7 @@ class OutputTarget:
                     self._written = True
                 finally:  # (the new folder in place, nothing here may fail the write)
                     if self._written:
-                        _remove_listed(aside / self.path.name, old_files)
+                        remove_listed(aside / self.path.name, old_files)
                     _remove_temporary(aside)
         _fsync_folder(self.path.parent)
         _remove_temporary(self._wrapper)
@@ -378,20 +381,27 @@ def _inspect(path: Path, given: str, overwrite: bool) -> list[str] | None:
                "folders)")
         raise ConfigError(f"--out {given}: is a folder that drake-coop did not write (it has "
                           f"no {MANIFEST}); {why}")
-    extra = _unlisted(path, manifest["files"])
-    if extra:
-        shown = ", ".join(extra[:5]) + (f" and {len(extra) - 5} more" if len(extra) > 5 else "")
-        raise ConfigError(f"--out {given}: is a drake-coop result folder but holds what "
-                          f"drake-coop did not write ({shown}); move that out, or name another "
-                          f"folder")
+    refuse_unlisted(path, manifest["files"], f"--out {given}")
     if not overwrite:
         raise ConfigError(f"--out {given}: exists (pass --overwrite to replace it)")
     return manifest["files"]
 
 
-def _unlisted(folder: Path, files: list[str]) -> list[str]:
+def refuse_unlisted(folder: Path, files: list[str], label: str, transient: bool = False) -> None:
+    """ConfigError, starting with ``label``, naming (the first five of) what ``folder`` holds
+    beyond the listed files (:func:`unlisted`)."""
+    extra = unlisted(folder, files, transient)
+    if extra:
+        shown = ", ".join(extra[:5]) + (f" and {len(extra) - 5} more" if len(extra) > 5 else "")
+        raise ConfigError(f"{label}: is a drake-coop result folder but holds what drake-coop did "
+                          f"not write ({shown}); move that out, or name another folder")
+
+
+def unlisted(folder: Path, files: list[str], transient: bool = False) -> list[str]:
     """The entries of ``folder`` that neither are listed files (or the manifest) nor lead to
-    one, as relative paths (a folder with a trailing ``/``); symbolic links are not followed."""
+    one, as relative paths (a folder with a trailing ``/``); symbolic links are not followed.
+    With ``transient``, less the names drake_coop leaves while it writes (a lock, a staging or
+    aside folder, a file being replaced; a killed writer's included)."""
     listed = set(files) | {MANIFEST}
     folders = {parent.as_posix() for name in files for parent in PurePosixPath(name).parents}
     extra = []
@@ -400,6 +410,9 @@ def _unlisted(folder: Path, files: list[str]) -> list[str]:
         for entry in sorted(os.scandir(directory), key=lambda entry: entry.name):
             relative = prefix + entry.name
             is_folder = entry.is_dir(follow_symlinks=False)
+            if transient and any(pattern.match(entry.name)
+                                 for pattern in (_TEMPORARY, _LOCK, _REPLACING)):
+                continue
             if is_folder and relative in folders:
                 walk(Path(entry.path), relative + "/")
             elif is_folder or relative not in listed:
@@ -409,9 +422,10 @@ def _unlisted(folder: Path, files: list[str]) -> list[str]:
     return extra
 
 
-def _remove_listed(folder: Path, files: list[str]) -> None:
-    """Remove ``files`` (and the manifest) from ``folder``, then the folders left empty; what
-    is not listed stays. Never follows a symbolic link; never raises."""
+def remove_listed(folder: Path, files: list[str], keep_folder: bool = False) -> None:
+    """Remove ``files`` (and the manifest) from ``folder``, then the folders left empty
+    (``folder`` itself too, unless ``keep_folder``); what is not listed stays. Never follows a
+    symbolic link; never raises."""
     listed = set(files) | {MANIFEST}
     folders = {parent.as_posix() for name in files for parent in PurePosixPath(name).parents}
 
@@ -428,7 +442,8 @@ def _remove_listed(folder: Path, files: list[str]) -> None:
 
     with contextlib.suppress(OSError):
         walk(folder, "")
-        os.rmdir(folder)
+        if not keep_folder:
+            os.rmdir(folder)
 
 
 def _make_parents(parent: Path, given: str) -> list[Path]:
@@ -550,7 +565,7 @@ def _put_back(aside: Path, target: Path) -> None:
             os.replace(old, target)
         else:
             manifest = read_manifest(old)
-            _remove_listed(old, manifest["files"] if manifest else [])
+            remove_listed(old, manifest["files"] if manifest else [])
     _remove_temporary(aside)
 
 
@@ -681,7 +696,7 @@ def _rescue(rescue: Callable[[Path], None], kind: str) -> tuple[Path | None, lis
             _sync_tree(folder)
             return folder, failures
         except Exception as error:
-            failures.append(_one_line(f"{root}: {type(error).__name__}: {error}"))
+            failures.append(one_line(f"{root}: {type(error).__name__}: {error}"))
             if folder is not None:
                 shutil.rmtree(folder, ignore_errors=True)
     return None, failures
@@ -731,7 +746,3 @@ def package_version() -> str:
         return importlib.metadata.version("drake_coop")
     except importlib.metadata.PackageNotFoundError:
         return "unknown"
-
-
-def _one_line(text: str) -> str:
-    return " ".join(text.split())

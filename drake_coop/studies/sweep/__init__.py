@@ -73,8 +73,9 @@ the worker and the scheduler gives the run to a worker again, up to
 ``distributed.scheduler.allowed-failures`` times (:data:`WORKER_DEATHS_ALLOWED` on the local
 cluster), after which the run is a failed row; ``retries=`` (:data:`RETRIES`) covers an exception
 that escapes the task. Each worker imports the package once, when it starts (a worker plugin);
-the numba kernels come from their disk cache. Each run builds its own diagram (nothing is reused
-between the runs of a worker). Worker processes are spawned: a script that calls
+the numba kernels come from their disk cache. A worker keeps the diagrams it built
+(:func:`worker_diagrams`): its runs that differ only in what a diagram takes from its context
+share one. Worker processes are spawned: a script that calls
 :func:`run_sweep` needs the ``if __name__ == "__main__":`` guard.
 
 The package's modules, one concern each: :mod:`~drake_coop.studies.sweep.spec` (the sweep file

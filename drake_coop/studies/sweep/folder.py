@@ -10,7 +10,6 @@ The folder is written in place, not staged and swapped, so that an interrupted s
 import contextlib
 import json
 import os
-import re
 from datetime import UTC, datetime
 from pathlib import Path, PurePosixPath
 
@@ -21,6 +20,8 @@ from drake_coop.io.folders import (
     package_version,
     prepare_output,
     read_manifest,
+    refuse_unlisted,
+    remove_listed,
     replace_text,
 )
 from drake_coop.studies.sweep.spec import Run, Sweep
@@ -35,9 +36,6 @@ from drake_coop.studies.sweep.table import (
 RUNS_FOLDER = "runs"
 SWEEP_FILE = "sweep.yaml"
 KIND = "sweep"
-#: What drake_coop.io.folders leaves beside a run folder while it writes one (its lock, staging and
-#: aside folders): transient names tolerated in ``runs/``.
-_TRANSIENT = re.compile(r"^\..+\.(?:drake-coop\.lock|(?:staging|old)-[0-9]+-[a-z0-9_]{8})$")
 
 
 class SweepFolder:
@@ -116,7 +114,7 @@ class SweepFolder:
             return
         (sweep, old_files), self._start = self._start, None
         self._created = []
-        _remove_listed(self.path, old_files)
+        remove_listed(self.path, old_files, keep_folder=True)
         self.path.mkdir(exist_ok=True)
         self.record = sweep.record()
         self.columns = columns(sweep.axes)
@@ -245,11 +243,7 @@ def _inspect(path: Path, option: str) -> tuple[str, dict | None]:
         raise ConfigError(f"{option}: is a folder that drake-coop did not write (it has no "
                           f"{MANIFEST}); name a new or empty folder (--overwrite replaces "
                           f"only drake-coop result folders)")
-    extra = _unlisted(path, manifest["files"])
-    if extra:
-        shown = ", ".join(extra[:5]) + (f" and {len(extra) - 5} more" if len(extra) > 5 else "")
-        raise ConfigError(f"{option}: is a drake-coop result folder but holds what drake-coop "
-                          f"did not write ({shown}); move that out, or name another folder")
+    refuse_unlisted(path, manifest["files"], option, transient=True)
     return state, manifest
 
 
@@ -272,39 +266,3 @@ def _read_sweep_manifest(folder: Path) -> dict | None:
                 and ".." not in PurePosixPath(name).parts and name != MANIFEST):
             return None
     return manifest
-
-
-def _unlisted(folder: Path, files: list[str]) -> list[str]:
-    """What ``folder`` holds beyond the listed files (symbolic links not followed), less the
-    transient names drake_coop leaves while writing (a killed writer's included)."""
-    listed = set(files) | {MANIFEST}
-    folders = {parent.as_posix() for name in files for parent in PurePosixPath(name).parents}
-    extra = []
-
-    def walk(directory: Path, prefix: str) -> None:
-        for entry in sorted(os.scandir(directory), key=lambda entry: entry.name):
-            relative = prefix + entry.name
-            is_folder = entry.is_dir(follow_symlinks=False)
-            if _TRANSIENT.match(entry.name) or re.match(r"^\..+\.[0-9]+\.tmp$", entry.name):
-                continue
-            if is_folder and relative in folders:
-                walk(Path(entry.path), relative + "/")
-            elif is_folder or relative not in listed:
-                extra.append(relative + ("/" if is_folder else ""))
-
-    walk(folder, "")
-    return extra
-
-
-def _remove_listed(folder: Path, files: list[str]) -> None:
-    """Remove the listed files and the manifest, then the folders left empty."""
-    for name in files:
-        with contextlib.suppress(OSError):
-            (folder / name).unlink()
-    with contextlib.suppress(OSError):
-        (folder / MANIFEST).unlink()
-    parents = {parent for name in files for parent in PurePosixPath(name).parents
-               if parent != PurePosixPath(".")}
-    for parent in sorted(parents, key=lambda parent: len(parent.parts), reverse=True):
-        with contextlib.suppress(OSError):
-            (folder / parent).rmdir()

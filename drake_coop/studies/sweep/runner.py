@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from drake_coop.config.controllers import controller_name
+from drake_coop.config.loader import one_line
 from drake_coop.config.scenario import load_scenario
 from drake_coop.errors import ConfigError
 from drake_coop.io.folders import write_run_data
@@ -90,11 +91,11 @@ def run_task(scenario_text: str, figures: bool = True, die_marker: str | None = 
                 try:
                     run_figures.save_figures(result, Path(folder))
                 except Exception as error:  # the run's data are kept; the row says so
-                    summary = summary | {"figures_error": _one_line(error)}
+                    summary = summary | {"figures_error": one_line(error)}
             files = {path.name: path.read_bytes() for path in sorted(Path(folder).iterdir())}
         return {"summary": summary, "files": files, "run_wall_s": time.perf_counter() - start}
     except Exception as error:  # a crash in the run itself: the row says where
-        return diagnosis({"status": "failed", "commands_met": False, "error": _one_line(error),
+        return diagnosis({"status": "failed", "commands_met": False, "error": one_line(error),
                           "traceback": traceback.format_exception(error)[-6:]})
 
 
@@ -102,13 +103,9 @@ def _json_bytes(data: dict) -> bytes:
     return (json.dumps(data, indent=2) + "\n").encode()
 
 
-def _one_line(error: BaseException) -> str:
-    return " ".join(f"{type(error).__name__}: {error}".split())
-
-
 def _killed_summary(error: BaseException) -> dict:
     return {"status": "failed", "commands_met": False,
-            "error": f"the run's worker died each time it ran it ({_one_line(error)})"}
+            "error": f"the run's worker died each time it ran it ({one_line(error)})"}
 
 
 def _preload_plugin(ignore_interrupt: bool):
@@ -160,7 +157,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None
                 else:
                     client = Client(scheduler, timeout=CONNECT_TIMEOUT)
             except (OSError, TimeoutError, ValueError) as error:
-                raise ConfigError(f"{option}: cannot connect ({_one_line(error)}); give the "
+                raise ConfigError(f"{option}: cannot connect ({one_line(error)}); give the "
                                   f"address of a running Dask scheduler, tcp://HOST:PORT, or "
                                   f"its scheduler file") from None
             stack.enter_context(client)
@@ -168,13 +165,13 @@ def dask_client(scheduler: str | None = None, workers: int | None = None
                 client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
             except (TimeoutError, OSError) as error:
                 raise ConfigError(f"{option}: no worker joined the cluster within "
-                                  f"{CONNECT_TIMEOUT:g} s ({_one_line(error)})") from None
+                                  f"{CONNECT_TIMEOUT:g} s ({one_line(error)})") from None
             count = len(client.scheduler_info()["workers"])
             where = f"the cluster at {client.scheduler.address} ({count} workers)"
         try:
             client.register_plugin(_preload_plugin(ignore_interrupt=scheduler is None))
         except Exception as error:
-            raise ConfigError(f"the workers cannot import drake_coop ({_one_line(error)}); "
+            raise ConfigError(f"the workers cannot import drake_coop ({one_line(error)}); "
                               f"start them from this package's environment") from None
         yield client, where
 
@@ -323,7 +320,7 @@ def _row(sweep: Sweep, run: Run, future, deaths: int | None, folder: SweepFolder
         error = future.exception() if future.status == "error" else None
         summary = _killed_summary(error) if type(error).__name__ == "KilledWorker" else {
             "status": "failed", "commands_met": False,
-            "error": _one_line(error) if error is not None
+            "error": one_line(error) if error is not None
             else f"the run was {future.status} by the cluster"}
         outcome = {"summary": summary, "run_wall_s": None,
                    "files": {"summary.json": _json_bytes(summary),
