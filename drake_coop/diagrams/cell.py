@@ -72,7 +72,6 @@ from drake_coop.systems.drive_faults import TorqueDelay, TorqueRateLimiter
 from drake_coop.systems.sensor_faults import SensorFaultInjector
 from drake_coop.systems.wrench_sensor import ForceTorqueSensors
 
-
 #: How the cell's plant is formulated, in Drake's own terms: continuous time (the module
 #: docstring says why; :mod:`drake_coop.diagrams.integration` chooses its integrator), point
 #: contact with Hunt–Crossley dissipation.

@@ -1,0 +1,127 @@
+"""Parameter sweeps: many runs of one scenario with some keys varied, on a Dask cluster.
+
+``drake-coop sweep SWEEP.yaml --out DIR`` resolves every run of a sweep file, validates each
+before any starts, runs them on Dask distributed (a ``LocalCluster`` of one single-threaded worker
+process per core, or the cluster of ``--scheduler``), and records each run as soon as it finishes;
+``drake-coop sweep --plot DIR`` draws the recorded metrics against the axes.
+
+The sweep file (YAML, read strictly: an unknown, missing or repeated key, a value of the wrong
+kind, a tag is one line ``SWEEP line N: DOTTED.PATH = VALUE: what is allowed``)::
+
+    # What the sweep shows (a comment).
+    base: paper               # the paper's scenario; or a scenario file, relative to this one;
+                              # or a whole scenario mapping, inline (as drake-coop config prints)
+    set:                      # optional: keys set in every run, before the axes
+      simulation.duration: 0.6
+    axes:                     # one or more
+    - key: plant.environment.stiffness        # a dotted key of the scenario ...
+      values: [3000, 10000, 30000]
+    - key: controller.motion.kp[2]            # ... list items by index; a whole list as a value
+      random: {low: 500, high: 900, count: 4} # uniform, rounded to 6 significant digits
+    - key: task.squeeze_force
+      random: {choices: [5, 10, 20], count: 2}
+    - key: controller                         # controller names (drake-coop config --controller)
+      values: [HeckCascade, HybridForcePosition]
+    seed: 0                   # the random axes' seed; required when there is one
+    mode: grid                # optional: grid (every combination, the default) or zip (the
+                              # axes' i-th values together; every axis as long)
+
+Numbers are read as YAML 1.2 and Drake read them (``1e4`` is a number); a key with a list index
+written in a flow mapping must be quoted (``{key: 'controller.motion.kp[2]', values: [...]}``).
+A ``controller`` axis (or ``set`` key) selects the controller by name: the base's own config if
+it is of that type (as ``drake-coop compare`` does), else that controller's defaults; keys below
+``controller.`` are then set in it. A run's scenario is the base's YAML tree with the keys set,
+validated as a scenario file is (:func:`drake_coop.config.scenario.load_scenario`); a run that is
+not valid refuses the whole sweep up front (exit 2), naming the run, its axis values and the field.
+Runs that resolve to the same scenario are run once. A run is identified by its **run id**, the
+first 16 hex digits of the SHA-256 of its resolved scenario's YAML.
+
+The sweep folder ``DIR``:
+
+* ``runs.csv``: one row per finished run, appended and flushed (by the client) as each finishes:
+  ``run`` (its index in the sweep), ``run_id``, one column per axis named by its dotted key,
+  ``status`` (met, missed, failed or refused), ``commands_met``, ``missed`` (``; ``-separated),
+  ``error`` (the diagnosis), the summary's figures per phase flattened (``free.`` and
+  ``contact.`` + ``object_position_error_m``, ..., per-arm lists as their largest, ``.met`` the
+  phase verdict), ``internal_force_error_N`` (the largest of both phases and every arm), the
+  spectral radii (for a design refused as unstable, the radius its refusal names), the
+  simulated and wall times (``wall_time_s`` the simulation's own, ``run_wall_s`` the whole task
+  in the worker: build, checks, simulation, files), ``seed`` (the sweep's) and ``worker_deaths``
+  (how often the worker running it died); ``pandas.read_csv(DIR / "runs.csv")`` reads it
+  (:data:`COLUMNS` lists the columns after the axes);
+* ``runs/<run id>/``: the run's folder as ``drake-coop run`` writes it (with its own manifest;
+  without the two figures with ``--no-figures``; a refused or crashed run: ``summary.json`` with
+  the diagnosis and ``scenario.yaml``), its files made in the worker and written by the client
+  through :func:`drake_coop.io.folders.prepare_output`, so workers need no shared disk;
+* ``sweep.yaml``: the sweep file as given; ``sweep_<metric>.png``: what ``--plot`` drew;
+* ``manifest.json``: as :mod:`drake_coop.io.folders` writes it, of kind ``"sweep"``, listing every
+  file (rewritten as runs finish, each run's files listed before they are written), and under
+  ``"sweep"`` the run count, the axes and their values, and a fingerprint of the resolved runs.
+
+Like a result folder, ``DIR`` must be new, empty, or one drake-coop wrote: an existing sweep of
+the same runs (same fingerprint) is **resumed** (the runs already in ``runs.csv`` are skipped,
+those that failed or were refused included, a half-written last row dropped), another sweep or
+a run folder is replaced only with ``--overwrite`` (only the files its manifest lists are
+removed), anything else is refused; the folder's lock (the same as :mod:`drake_coop.io.folders`')
+keeps a second sweep or run out. A sweep folder is written in place, not staged and swapped: it
+must survive an interruption to be resumed.
+
+The client submits as many runs at a time as the cluster has worker threads, so a worker holds
+only the run it runs. A run that raises or is refused is a row with its diagnosis. A worker that
+dies mid-run (a crash in compiled code, the OOM killer) costs that run a retry: its nanny restarts
+the worker and the scheduler gives the run to a worker again, up to
+``distributed.scheduler.allowed-failures`` times (:data:`WORKER_DEATHS_ALLOWED` on the local
+cluster), after which the run is a failed row; ``retries=`` (:data:`RETRIES`) covers an exception
+that escapes the task. Each worker imports the package once, when it starts (a worker plugin);
+the numba kernels come from their disk cache. A worker keeps the diagrams it built
+(:func:`worker_diagrams`): its runs that differ only in what a diagram takes from its context
+share one. Worker processes are spawned: a script that calls
+:func:`run_sweep` needs the ``if __name__ == "__main__":`` guard.
+
+The package's modules, one concern each: :mod:`~drake_coop.studies.sweep.spec` (the sweep file
+and its runs), :mod:`~drake_coop.studies.sweep.table` (``runs.csv``),
+:mod:`~drake_coop.studies.sweep.folder` (the sweep folder and its resumption),
+:mod:`~drake_coop.studies.sweep.runner` (Dask: the cluster, the workers' task, retries) and
+:mod:`~drake_coop.studies.sweep.plots` (``--plot``); the names below are theirs. The dotted
+scenario keys are :mod:`drake_coop.config.keys`'.
+"""
+
+from drake_coop.io.folders import MANIFEST
+from drake_coop.studies.sweep.folder import KIND, RUNS_FOLDER, SWEEP_FILE, SweepFolder
+from drake_coop.studies.sweep.plots import DEFAULT_PLOT_METRICS, plot_sweep, sweep_figure
+from drake_coop.studies.sweep.runner import (
+    CONNECT_TIMEOUT,
+    RETRIES,
+    WORKER_DEATHS_ALLOWED,
+    SweepOutcome,
+    dask_client,
+    describe,
+    run_sweep,
+    run_task,
+    worker_diagrams,
+)
+from drake_coop.studies.sweep.spec import (
+    MAX_RUNS,
+    Axis,
+    Run,
+    Sweep,
+    load_sweep,
+    read_sweep,
+    run_id,
+)
+from drake_coop.studies.sweep.table import (
+    COLUMNS,
+    PHASE_FIGURES,
+    RUN_FIGURES,
+    RUNS_CSV,
+    STATUSES,
+    summary_row,
+)
+
+__all__ = [
+    "COLUMNS", "CONNECT_TIMEOUT", "DEFAULT_PLOT_METRICS", "KIND", "MANIFEST", "MAX_RUNS",
+    "PHASE_FIGURES", "RETRIES", "RUNS_CSV", "RUNS_FOLDER", "RUN_FIGURES", "STATUSES",
+    "SWEEP_FILE", "WORKER_DEATHS_ALLOWED", "Axis", "Run", "Sweep", "SweepFolder", "SweepOutcome",
+    "dask_client", "describe", "load_sweep", "plot_sweep", "read_sweep", "run_id", "run_sweep",
+    "run_task", "summary_row", "sweep_figure", "worker_diagrams",
+]
