@@ -2,11 +2,11 @@
 
     .venv/bin/python benchmarks/closed_loop_modes.py [--figure docs/figures/closed_loop_modes.png]
 
-The one-period map of the paper's diagram is linearized (:mod:`drake_coop.stability.multipliers`) at the
-initial hold (free motion, at rest) and at the end of the paper's task (in contact, 10 N squeeze,
-5 N contact force); its multipliers μ become continuous-time poles s = ln μ / T. For each mode
-the gains design (:func:`drake_coop.diagrams.controllers.heck_cascade.designed_modes`) the
-nearest pole pair is reported, and the slowest poles at each instant.
+The one-period map of the paper's diagram is linearized (:mod:`drake_coop.stability.multipliers`)
+at the initial hold (free motion, at rest) and at the end of the paper's task (in contact, 10 N
+squeeze, 5 N contact force); its multipliers μ become continuous-time poles s = ln μ / T. For
+each mode the gains design (:func:`drake_coop.diagrams.controllers.heck_cascade.designed_modes`)
+the nearest pole pair is reported, and the slowest poles at each instant.
 """
 
 import argparse
@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.controllers.heck_cascade import designed_modes
-from drake_coop.run import closed_loop_poles
+from drake_coop.stability.holds import closed_loop_poles
 from drake_coop.stability.multipliers import find_mode
 
 

@@ -74,6 +74,7 @@ from drake_coop.diagrams.cell import add_cell
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config, resolve_simulator_config
 from drake_coop.errors import ConfigError
+from drake_coop.stability import holds as holds_module
 from drake_coop.stability import multipliers as analysis
 
 cell_module = importlib.import_module("drake_coop.diagrams.cell")
@@ -298,7 +299,8 @@ LINEARIZATION = "one-tick map by finite differences"
 
 @contextlib.contextmanager
 def instrumented(timer: PhaseTimer):
-    """run.py's and build_diagram's callees wrapped with ``timer`` (restored on exit)."""
+    """The callees of run.py, of the holds and of build_diagram wrapped with ``timer`` (restored
+    on exit)."""
     def controller_lookup(original):
         def lookup(config):
             controller = original(config)
@@ -312,6 +314,7 @@ def instrumented(timer: PhaseTimer):
     patches = [
         (run_module, "prepare_run", "prepare_run"),
         (run_module, "build_diagram", "build_diagram"),
+        (holds_module, "build_diagram", "build_diagram"),
         (scenario_diagram, "validate_scenario", "validate_scenario"),
         (scenario_diagram, "add_cell", "add_cell (plant)"),
         (cell_module, "solve_initial_state", "initial-state IK"),
@@ -319,10 +322,11 @@ def instrumented(timer: PhaseTimer):
         (cell_module, "ForceTorqueSensors", "ForceTorqueSensors"),
         (scenario_diagram, "check_task_feasible", "feasibility IK (task path)"),
         (run_module, "resolve_simulator_config", "integrator step derivation"),
+        (holds_module, "resolve_simulator_config", "integrator step derivation"),
         (run_module, "check_closed_loop_stable", "initial rho check"),
         (run_module, "check_path_stable", "path rho checks"),
         (run_module, "check_end_of_motion_stable", "end-of-motion rho check"),
-        (run_module, "initial_spectral_radius", LINEARIZATION),
+        (holds_module, "initial_spectral_radius", LINEARIZATION),
         (run_module, "closed_loop_multipliers", "final hold rho check"),
         (run_module, "collect_logs", "collect logs (+ derived signals)"),
         (run_module, "summarize", "summary (figures of merit)"),

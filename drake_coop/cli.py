@@ -52,7 +52,8 @@ from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.io.folders import cleanup_on_signals, prepare_output
-from drake_coop.run import acceptable_radius, run_scenario
+from drake_coop.run import run_scenario
+from drake_coop.stability.holds import acceptable_radius
 from drake_coop.stability.multipliers import initial_spectral_radius
 
 #: The longest ``drake-coop demo`` (simulated s).

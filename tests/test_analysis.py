@@ -83,7 +83,7 @@ def test_loaded_sensors_give_no_false_marginal_radius():
     of rotation matrices, differenced as plain numbers, made Jordan blocks at 1 that the
     finite differences' round-off split into rings of |μ| = 1 + 3e-8 there: a false marginal
     radius (1.0000000, measured before this was fixed)."""
-    from drake_coop.run import held_radius
+    from drake_coop.stability.holds import held_radius
 
     built = build_diagram(Scenario())
     X_WO = built.scenario.plant.ball.initial_pose.GetDeterministicValue()
@@ -98,7 +98,7 @@ def test_a_held_context_keeps_its_time_and_the_pressed_hold_is_a_rest():
     over 0.1 s the ball moves by less than 5 µm (measured 1.5 µm) and the contact force stays
     within 1 % of 5 N (measured 5.005–5.020 N, the ball's µm-scale sag under its weight)."""
     from drake_coop.diagrams.integration import resolve_simulator_config
-    from drake_coop.run import end_of_motion_hold, end_of_motion_pose, held_context
+    from drake_coop.stability.holds import end_of_motion_hold, end_of_motion_pose, held_context
 
     scenario = Scenario()
     built = build_diagram(scenario)

@@ -212,7 +212,10 @@ def test_the_end_of_motion_check_re_poses_the_built_diagram_as_a_rebuild_would(n
     pressing the commanded contact force where the controller presses it)."""
     from drake_coop.diagrams.scenario_diagram import build_diagram
     from drake_coop.math.signals import motion_pose
-    from drake_coop.run import check_end_of_motion_stable, rebuilt_end_of_motion_radius
+    from drake_coop.stability.holds import (
+        check_end_of_motion_stable,
+        rebuilt_end_of_motion_radius,
+    )
 
     scenario = Scenario()
     scenario.controller = default_config(name)

@@ -7,7 +7,7 @@ import pytest
 from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.controllers.base import DesignedMode
 from drake_coop.diagrams.controllers.heck_cascade import designed_modes
-from drake_coop.run import closed_loop_poles
+from drake_coop.stability.holds import closed_loop_poles
 from drake_coop.stability.multipliers import find_mode, pole_pairs
 
 

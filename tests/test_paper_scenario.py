@@ -16,7 +16,8 @@ from drake_coop.cli import main
 from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml, three_arm_scenario
 from drake_coop.diagrams.scenario_diagram import build_diagram
 from drake_coop.errors import ConfigError
-from drake_coop.run import check_end_of_motion_stable, collect_logs, run_scenario
+from drake_coop.run import collect_logs, run_scenario
+from drake_coop.stability.holds import check_end_of_motion_stable
 
 
 def _assert_meets_acceptance(result, contact_force: float, squeeze: float):

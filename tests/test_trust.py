@@ -12,7 +12,8 @@ from drake_coop.diagrams.initial_conditions import UnreachableGraspError
 from drake_coop.errors import ConfigError
 from drake_coop.robots.arm_model import ArmModel
 from drake_coop.robots.cooperative_kinematics import squeeze_shares
-from drake_coop.run import UnstableLoop, prepare_run, run_scenario
+from drake_coop.run import prepare_run, run_scenario
+from drake_coop.stability.holds import UnstableLoop
 
 # ---------------------------------------------------------------------------------------------
 # A stability refusal names the field that makes the loop unstable

@@ -1,1 +1,2 @@
-"""Stability of the sampled closed loop: Floquet multipliers, held checks, the paper's conditions."""
+"""Stability of the sampled closed loop: Floquet multipliers, holds, causes, the paper's
+conditions."""

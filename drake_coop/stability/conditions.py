@@ -20,12 +20,13 @@ along the commanded path checked) and evaluates, for its controller,
    of the commanded path; and, for any number of arms, its linearization: with the tight grasp
    (34)–(35) every Δx̃_i = J_oi ε for one object error ε, so (32) is K ε = 0 with
    K = Σ J_oiᵀ S_i J_oi, which must be regular (:func:`linearized_grasp_stiffness`).
-4. **The sampled-data loop**: the one-tick spectral radius ρ (:mod:`drake_coop.stability.multipliers`) at the
-   start, held at ``samples`` poses along the commanded path with the run's own tuning, and held
-   at the end of the motion (on the surface; pressing the commanded contact force for a
-   controller that presses it, :func:`drake_coop.run.end_of_motion_hold`), each hold with the
-   squeeze commanded then in the sensors (:func:`drake_coop.run.held_radius`), as a run does
-   before simulating at its ``simulation.path_checks`` poses. Each costs ~0.15 s.
+4. **The sampled-data loop**: the one-tick spectral radius ρ
+   (:mod:`drake_coop.stability.multipliers`) at the start, held at ``samples`` poses along the
+   commanded path with the run's own tuning, and held at the end of the motion (on the surface;
+   pressing the commanded contact force for a controller that presses it,
+   :func:`drake_coop.stability.holds.end_of_motion_hold`), each hold with the squeeze commanded
+   then in the sensors (:func:`drake_coop.stability.holds.held_radius`), as a run does before
+   simulating at its ``simulation.path_checks`` poses. Each costs ~0.15 s.
 
 Conditions that do not apply to the scenario's controller are listed as ``n/a``.
 """
@@ -43,7 +44,7 @@ from drake_coop.math.impedance import MAX_ORIENTATION_ERROR_DEG
 from drake_coop.math.so3 import skew
 from drake_coop.math.spatial import ANGULAR, LINEAR
 from drake_coop.robots.cooperative_kinematics import object_jacobian
-from drake_coop.run import (
+from drake_coop.stability.holds import (
     acceptable_radius,
     commanded_pose,
     deterministic,

@@ -1,0 +1,123 @@
+"""Why a sampled closed loop is unstable: the scenario's fields that make it stable again.
+
+:func:`stability_causes` puts each field where a refused scenario differs from the paper's back
+to the paper's value, one at a time, checks the loop again where it was unstable
+(:mod:`drake_coop.stability.holds`) and names the fields that make it stable; for a controller
+tuned at the start it also checks the end of the motion with the tuning made there.
+:func:`tree_value` and :func:`show_value` read and word a scenario's fields.
+"""
+
+import copy
+
+from pydrake.common.yaml import yaml_dump
+
+from drake_coop.config.controllers import controller_name, default_config
+from drake_coop.config.loader import show
+from drake_coop.config.scenario import (
+    Scenario,
+    dotted,
+    load_scenario,
+    scenario_tree,
+    tree_differences,
+)
+from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
+from drake_coop.errors import ConfigError
+from drake_coop.stability.holds import (
+    HELD_LOOP_FAILURES,
+    UnstableLoop,
+    check_end_of_motion_stable,
+    commanded_pose,
+    end_of_motion_pose,
+    held_radius,
+    rebuilt_end_of_motion_radius,
+    rest_radius,
+)
+
+#: How many fields :func:`stability_causes` tries, at most (each costs a build and a check).
+MAX_CAUSE_CANDIDATES = 12
+
+
+
+def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
+    """Why the loop of ``built`` is unstable where ``unstable`` says, in words.
+
+    Each field in which the scenario differs from the paper's (with the same controller's
+    defaults) is put back to the paper's value on its own, and the loop checked again at the same
+    instant; the fields whose paper value makes it stable are the cause. For a controller tuned
+    at the start (the cascade's eq. (22)) the end of the motion is also checked with the
+    impedance re-tuned there. Costs a build and a check per field tried (only on refusal).
+    """
+    scenario = built.scenario
+    paper = Scenario()
+    paper.controller = default_config(controller_name(scenario.controller))
+    ours, theirs = (scenario_tree(s) for s in (scenario, paper))
+    tried = []
+    for path in tree_differences(ours, theirs)[:MAX_CAUSE_CANDIDATES]:
+        variant = copy.deepcopy(ours)
+        _put(variant, path, tree_value(theirs, path))
+        try:
+            radius = _radius_at(load_scenario(yaml_dump(variant)), unstable)
+        except (ConfigError, *HELD_LOOP_FAILURES):
+            continue  # that field alone cannot go back (e.g. the grasp would be out of reach)
+        tried.append((radius, dotted(path), tree_value(ours, path), tree_value(theirs, path)))
+    tried.sort(key=lambda entry: entry[0])
+    causes = [entry for entry in tried if entry[0] < 1.0]
+    retuned = None
+    if unstable.instant == "end of motion" and built.controller.tuning is not None:
+        try:
+            retuned = rebuilt_end_of_motion_radius(built, end_of_motion_pose(built),
+                                                    retune=True)
+        except (ConfigError, *HELD_LOOP_FAILURES):
+            retuned = None  # re-tuned there, it cannot be checked either: nothing to add
+    if causes:
+        named = "; ".join(f"{path} = {show_value(value)} (with the paper's {show_value(default)}: "
+                          f"rho = {radius:.4f})" for radius, path, value, default in causes)
+        text = f"cause: {named}"
+    elif tried:
+        text = ("no single field put back to the paper's value makes it stable: " + "; ".join(
+            f"{path} = {show_value(value)} -> {show_value(default)} gives rho = {radius:.4f}"
+            for radius, path, value, default in tried[:4]))
+    else:
+        text = ("the paper's scenario with this controller is itself unstable here; a softer or "
+                "better damped grasp, a faster controller or other gains are needed")
+    if retuned is not None and retuned < 1.0:
+        text += (f"; the internal impedance tuned at the start (eq. (22)) no longer fits the "
+                 f"arms there: re-tuned at that pose, rho = {retuned:.4f}")
+    return text
+
+
+
+def _radius_at(scenario: Scenario, unstable: UnstableLoop) -> float:
+    built = build_diagram(scenario)
+    period = built.controller.period
+    if unstable.instant == "initial hold":
+        return rest_radius(built)
+    if unstable.instant == "path":
+        return held_radius(built, commanded_pose(built, unstable.time), unstable.time)
+    try:
+        return check_end_of_motion_stable(built, period)
+    except UnstableLoop as unstable:
+        return unstable.radius
+
+
+
+def tree_value(tree, path):
+    """The value at ``path`` (a tuple of keys) of a scenario's tree (:func:`scenario_tree`)."""
+    for key in path:
+        tree = tree[key]
+    return tree
+
+
+
+def _put(tree, path, value) -> None:
+    tree_value(tree, path[:-1])[path[-1]] = copy.deepcopy(value)
+
+
+
+def show_value(value) -> str:
+    """A field's value in words: numbers as ``%g``, lists of numbers in brackets."""
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, list) and all(isinstance(item, (int, float)) for item in value):
+        return "[" + ", ".join(f"{item:g}" for item in value) + "]"
+    return show(value)
