@@ -5,7 +5,7 @@
 The one-period map of the paper's diagram is linearized (:mod:`drake_coop.stability.multipliers`)
 at the initial hold (free motion, at rest) and at the end of the paper's task (in contact, 10 N
 squeeze, 5 N contact force); its multipliers μ become continuous-time poles s = ln μ / T. For
-each mode the gains design (:func:`drake_coop.diagrams.controllers.heck_cascade.designed_modes`)
+each mode the gains design (the registry entry's ``designed_modes``)
 the nearest pole pair is reported, and the slowest poles at each instant.
 """
 
@@ -15,9 +15,15 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from drake_coop.config.scenario import Scenario
-from drake_coop.diagrams.controllers.heck_cascade import designed_modes
+from drake_coop.diagrams.controllers import lookup
 from drake_coop.stability.holds import closed_loop_poles
 from drake_coop.stability.multipliers import find_mode
+
+
+def _designed_modes():
+    """The modes the paper's cascade designs (its registry entry's ``designed_modes``)."""
+    config = Scenario().controller
+    return lookup(config).designed_modes(config)
 
 
 def main() -> None:
@@ -29,7 +35,7 @@ def main() -> None:
     print("| mode | designed ω (rad/s), ζ | " + " | ".join(
         f"{name}: ω, ζ" for name in instants) + " |")
     print("| --- | --- | " + " | ".join("---" for _ in instants) + " |")
-    for designed in designed_modes(Scenario().controller):
+    for designed in _designed_modes():
         cells = []
         for poles in instants.values():
             mode = find_mode(poles, designed)
@@ -51,7 +57,7 @@ def main() -> None:
                              facecolors="none", edgecolors=color)
             else:
                 axes.scatter(shown.real, shown.imag, marker=marker, label=name, color=color)
-        for designed in designed_modes(Scenario().controller):
+        for designed in _designed_modes():
             w, z = designed.frequency, designed.damping_ratio
             s = -z * w + 1j * w * np.sqrt(max(0.0, 1.0 - z**2))
             axes.scatter([s.real], [s.imag], marker="*", s=160, color="k")

@@ -48,6 +48,7 @@ from drake_coop.config.controllers import controller_names, default_config
 from drake_coop.config.loader import read_config_text
 from drake_coop.config.plant import PlantConfig, load_plant_config
 from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError, OutputError
@@ -177,7 +178,7 @@ def demo(config: PlantConfig, duration: float, controller: str) -> None:
     hold = build_hold_diagram(config, default_config(controller))
     simulator_config = grasp_simulator_config(hold.diagram, hold.controller.period)
     radius = initial_spectral_radius(hold.diagram, hold.controller.period, simulator_config)
-    if not acceptable_radius(radius, hold.controller):
+    if not acceptable_radius(radius, lookup(default_config(controller))):
         raise ConfigError(f"the sampled closed loop of {controller} holding the ball is unstable: "
                           f"one-tick spectral radius {radius:.4f}, must be below 1; a softer or "
                           f"better damped grasp, or a lighter ball, is needed")

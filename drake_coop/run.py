@@ -22,6 +22,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 
 from drake_coop.config.controllers import controller_name
 from drake_coop.config.scenario import Scenario, dotted, scenario_tree, tree_differences
+from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.integration import resolve_simulator_config
 from drake_coop.diagrams.scenario_diagram import (
     DiagramCache,
@@ -204,7 +205,8 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     summary = summarize(scenario, logs)
     reached = float(context.get_time())
     missed = missed_commands(summary)
-    if final_radius is not None and not final_hold_stable(final_radius, built.controller):
+    controller = lookup(scenario.controller)
+    if final_radius is not None and not final_hold_stable(final_radius, controller):
         # The commands may be met at the end, but a loop that is unstable there will not keep
         # them (a 60 N squeeze: ρ = 1.00075 in contact, the tilt about x_w grows at 0.75 rad/s
         # once noise excites it): not "met".

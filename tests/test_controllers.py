@@ -220,7 +220,7 @@ def test_the_end_of_motion_check_re_poses_the_built_diagram_as_a_rebuild_would(n
     scenario = Scenario()
     scenario.controller = default_config(name)
     built = build_diagram(scenario)
-    assert built.controller.rest_at is not None  # every built-in controller re-poses
+    assert REGISTRY[type(scenario.controller)].rest_at is not None  # every built-in re-poses
     context = built.task.CreateDefaultContext()
     context.SetTime(scenario.task.motion_end)
     X_WO = motion_pose(built.task.GetOutputPort("commanded_motion").Eval(context))

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from drake_coop.config.scenario import Scenario
+from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.controllers.base import DesignedMode
-from drake_coop.diagrams.controllers.heck_cascade import designed_modes
 from drake_coop.stability.holds import closed_loop_poles
 from drake_coop.stability.multipliers import find_mode, pole_pairs
 
@@ -32,7 +32,8 @@ def test_every_designed_mode_is_found_within_5_percent(initial_poles):
     for √700 = 26.46, 0.567; the internal impedance two real poles 9.08 and 11.12 rad/s (ω 10.05,
     ζ 1.005 for 10, 1); the external impedance 26.75 and 38.11 rad/s (ω 31.93, ζ 1.016 for
     31.42, 1.00: the sampled semi-implicit step of (16) splits its double pole)."""
-    modes = designed_modes(Scenario().controller)
+    config = Scenario().controller
+    modes = lookup(config).designed_modes(config)
     assert {mode.name for mode in modes} == {"motion error (10)",
                                              "internal impedance (23)-(24)",
                                              "external impedance (21)"}

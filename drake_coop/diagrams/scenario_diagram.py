@@ -42,7 +42,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, PassThrough, VectorLogSink
 
-from drake_coop.config.controllers import HeckCascade, controller_name
+from drake_coop.config.controllers import controller_name
 from drake_coop.config.faults import believed_plant
 from drake_coop.config.scenario import (
     Scenario,
@@ -96,7 +96,8 @@ class ScenarioDiagram:
     loggers: dict[str, "SignalLogger"]  #: by signal name (one Drake logger for them all)
     visualizer: object = None  #: the MeshcatVisualizer, when built with a Meshcat
     #: the :class:`~drake_coop.systems.lyapunov_monitor.LyapunovMonitor`, when built with
-    #: ``monitor`` under the HeckCascade (None otherwise)
+    #: ``monitor`` under a controller that carries it (its registry entry's
+    #: ``lyapunov_stages``: the HeckCascade); None otherwise
     monitor: object = None
 
     def create_context(self) -> Context:
@@ -151,10 +152,11 @@ class ScenarioDiagram:
 def context_fields(scenario: Scenario, monitor: bool = False) -> tuple[str, ...]:
     """The dotted fields of ``scenario`` that its built diagram takes from its context:
     :data:`CONTEXT_FIELDS` and its controller's (the registry's ``context_fields``, set by its
-    parts' ``configure``), the latter not under a Lyapunov monitor (``monitor``: it takes the
-    cascade's gains when it is built)."""
-    own = () if monitor and isinstance(scenario.controller, HeckCascade) else tuple(
-        f"controller.{field}" for field in lookup(scenario.controller).context_fields)
+    parts' ``configure``), the latter not under a Lyapunov monitor (``monitor``, for a controller
+    that carries it: it takes the controller's gains when it is built)."""
+    controller = lookup(scenario.controller)
+    own = () if monitor and controller.lyapunov_stages is not None else tuple(
+        f"controller.{field}" for field in controller.context_fields)
     return CONTEXT_FIELDS + own
 
 
@@ -290,9 +292,11 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
     from outside (a user's own trajectory sources, a planner, ...); their values at t = 0 must
     agree with the initial state (the ball at rest at ``plant.ball.initial_pose``, no squeeze).
     With a ``meshcat`` (``pydrake.geometry.Meshcat``) the cell and its contact force are drawn
-    there (:mod:`drake_coop.diagrams.visualization`). ``tuning`` is handed to the controller's builder
-    (the ``tuning`` of an earlier build's parts: the same gains at another pose).
-    With ``monitor`` and the HeckCascade controller a
+    there (:mod:`drake_coop.diagrams.visualization`). ``tuning`` (what the controller's registry
+    entry's ``tuning`` gave of an earlier build) builds the controller with it, through the
+    entry's ``add_tuned``: the same gains at another pose.
+    With ``monitor`` and a controller that carries the paper's Lyapunov monitor (its registry
+    entry's ``lyapunov_stages``: the HeckCascade) a
     :class:`~drake_coop.systems.lyapunov_monitor.LyapunovMonitor` is added and its outputs logged
     as ``V1``, ``V1_dot``, ``V2``, ``V2_dot``, ``V2_dot_26`` (one entry per arm), ``V3``,
     ``V3_dot``; under any other controller (the paper's functions are the cascade's) no monitor
@@ -317,7 +321,12 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
             builder.Connect(task.GetOutputPort(name), system.get_input_port())
     commands = Commands(**{name: system.get_output_port() for name, system in passes.items()})
     controller = lookup(scenario.controller)
-    parts = controller.add(builder, cell, commands, scenario.controller, tuning=tuning)
+    if tuning is None:
+        parts = controller.add(builder, cell, commands, scenario.controller)
+    elif controller.add_tuned is None:
+        raise ValueError(f"{controller_name(scenario.controller)} has no tuning to build with")
+    else:
+        parts = controller.add_tuned(builder, cell, commands, scenario.controller, tuning)
     if controller.context_fields and parts.configure is None:
         raise ValueError(f"{controller_name(scenario.controller)} names context fields "
                          f"{controller.context_fields} but its parts have no configure")
@@ -336,8 +345,9 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
             raise ValueError(f"controller signal {name!r} clashes with a cell or task signal")
         logged[name] = port
     lyapunov = None
-    if monitor and isinstance(scenario.controller, HeckCascade):
-        lyapunov = add_lyapunov_monitor(builder, cell, parts, commands)
+    if monitor and controller.lyapunov_stages is not None:
+        lyapunov = add_lyapunov_monitor(builder, cell, controller.lyapunov_stages(parts),
+                                        commands)
         for name in LYAPUNOV_OUTPUTS:
             logged[name] = lyapunov.GetOutputPort(name)
     loggers = add_signal_loggers(builder, logged, scenario.simulation.log_period)

@@ -20,6 +20,7 @@ from drake_coop.config.scenario import (
     scenario_tree,
     tree_differences,
 )
+from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.errors import ConfigError
 from drake_coop.stability.holds import (
@@ -63,7 +64,8 @@ def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
     tried.sort(key=lambda entry: entry[0])
     causes = [entry for entry in tried if entry[0] < 1.0]
     retuned = None
-    if unstable.instant == "end of motion" and built.controller.tuning is not None:
+    tuned = lookup(scenario.controller).tuning is not None
+    if unstable.instant == "end of motion" and tuned:
         try:
             retuned = rebuilt_end_of_motion_radius(built, end_of_motion_pose(built),
                                                     retune=True)

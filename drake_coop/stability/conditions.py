@@ -28,7 +28,10 @@ along the commanded path checked) and evaluates, for its controller,
    then in the sensors (:func:`drake_coop.stability.holds.held_radius`), as a run does before
    simulating at its ``simulation.path_checks`` poses. Each costs ~0.15 s.
 
-Conditions that do not apply to the scenario's controller are listed as ``n/a``.
+What applies to a controller is what its registry entry gives
+(:class:`drake_coop.diagrams.controllers.Controller`): ``motion_gains``, ``tuning``,
+``external_impedance`` and ``asymptotically_stable``; conditions that do not apply to the
+scenario's controller are listed as ``n/a``.
 """
 
 import dataclasses as dc
@@ -39,6 +42,7 @@ import numpy as np
 
 from drake_coop.config.controllers import controller_name
 from drake_coop.config.scenario import Scenario
+from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.math.impedance import MAX_ORIENTATION_ERROR_DEG
 from drake_coop.math.so3 import skew
@@ -225,18 +229,26 @@ def check_scenario(scenario: Scenario, samples: int = DEFAULT_SAMPLES) -> list[C
     return conditions
 
 
+def _tuning(built: ScenarioDiagram):
+    """Each arm's (D_i, S_i, B_i) as tuned at the start, for a controller whose registry entry
+    gives them (``tuning``); None otherwise."""
+    hook = lookup(built.scenario.controller).tuning
+    return None if hook is None else hook(built.controller)
+
+
 def _proposition1(scenario: Scenario, built: ScenarioDiagram) -> list[Condition]:
     config = scenario.controller
     name = controller_name(config)
     rows = []
-    motion = getattr(config, "motion", None)
-    if motion is not None:
-        rows.append(_pd("K_p positive definite", "Prop. 1, (7)", [np.diag(motion.kp)]))
-        rows.append(_pd("K_v positive definite", "Prop. 1, (7)", [np.diag(motion.kv)]))
+    controller = lookup(config)
+    if controller.motion_gains is not None:
+        kp, kv = controller.motion_gains(config)
+        rows.append(_pd("K_p positive definite", "Prop. 1, (7)", [np.diag(kp)]))
+        rows.append(_pd("K_v positive definite", "Prop. 1, (7)", [np.diag(kv)]))
     else:
         rows.append(_na("K_p, K_v positive definite", "Prop. 1, (7)",
                         f"{name} has no motion controller (7)"))
-    tuning = built.controller.tuning if hasattr(config, "internal_impedance") else None
+    tuning = _tuning(built)
     if tuning:
         for label, index in (("D_i", 0), ("S_i", 1), ("B_i", 2)):
             rows.append(_pd(f"{label} positive definite (every arm)", "Prop. 1, (22)-(24)",
@@ -263,11 +275,11 @@ def _proposition1(scenario: Scenario, built: ScenarioDiagram) -> list[Condition]
 
 def _proposition2(scenario: Scenario) -> list[Condition]:
     config = scenario.controller
-    external = getattr(config, "external_impedance", None)
-    if external is None:
+    hook = lookup(config).external_impedance
+    if hook is None:
         return [_na("D_o, B_o − ΣB_env, S_o − ΣS_env positive definite", "Prop. 2, (21)",
                     f"{controller_name(config)} has no external impedance (16)")]
-    model = config.environment_model
+    external, model = hook(config)
     real = scenario.plant.environment
     normal = np.array([0.0, 0.0, 1.0])  # the surface is horizontal (plant.environment)
     selection = np.zeros((6, 6))
@@ -292,7 +304,7 @@ def _proposition2(scenario: Scenario) -> list[Condition]:
 
 def _lemma3(scenario: Scenario, built: ScenarioDiagram, samples: int) -> list[Condition]:
     config = scenario.controller
-    tuning = built.controller.tuning if hasattr(config, "internal_impedance") else None
+    tuning = _tuning(built)
     if not tuning:
         return [_na("Γ, Ψ full rank, det W ≠ 0", "Lemma 3, (44)-(48)",
                     f"{controller_name(config)} has no internal impedance (12)")]
@@ -346,13 +358,13 @@ def _lemma3(scenario: Scenario, built: ScenarioDiagram, samples: int) -> list[Co
 
 def _sampled_loop(built: ScenarioDiagram, samples: int) -> list[Condition]:
     scenario = built.scenario
-    parts = built.controller
-    bound = 1.0 if parts.asymptotically_stable else 1.001
+    controller = lookup(scenario.controller)
+    bound = 1.0 if controller.asymptotically_stable else 1.001
     rows = []
 
     def row(label: str, radius: float, note: str) -> Condition:
         return Condition(f"sampled loop stable {label}", "one-tick ρ (analysis.py)",
-                         f"ρ = {radius:.4f}", bound - radius, acceptable_radius(radius, parts),
+                         f"ρ = {radius:.4f}", bound - radius, acceptable_radius(radius, controller),
                          note)
 
     start = rest_radius(built)

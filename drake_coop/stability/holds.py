@@ -24,6 +24,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from drake_coop.config.controllers import controller_name
 from drake_coop.config.plant import grasp_frame_pose
 from drake_coop.config.scenario import Scenario
+from drake_coop.diagrams.controllers import Controller, lookup
 from drake_coop.diagrams.integration import resolve_simulator_config
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.errors import ConfigError, NonFiniteSignalError, TorqueLimitError
@@ -142,10 +143,10 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
     arms on 1e6 N/m sensors after the paper's 20° turn: ρ = 1.131 with the tuning of the start,
     0.991 re-tuned at that pose.) This puts a context of the run's own diagram at rest at
     x_oc(motion_end) — the task a hold there (:meth:`CommandedTask.hold_at`), the cell re-posed
-    (:meth:`Cell.rest_at`), the controller's state re-posed by its ``rest_at``, its gains and
-    tuning as they are, the squeeze commanded then held in the sensors — and computes ρ there
-    (:mod:`drake_coop.stability.multipliers`). A controller that gives no ``rest_at`` is rebuilt
-    at that pose instead, with its ``tuning``.
+    (:meth:`Cell.rest_at`), the controller's state re-posed by its registry entry's ``rest_at``,
+    its gains and tuning as they are, the squeeze commanded then held in the sensors — and
+    computes ρ there (:mod:`drake_coop.stability.multipliers`). A controller that gives no
+    ``rest_at`` is rebuilt at that pose instead (:func:`rebuilt_end_of_motion_radius`).
     """
     X_WO = end_of_motion_pose(built)
     scenario = built.scenario
@@ -168,16 +169,16 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
 
 def end_of_motion_hold(built: ScenarioDiagram) -> tuple[float, float | None]:
     """(time, depth) of the hold at the end of the commanded motion. A controller that presses
-    a commanded contact force by design (``ControllerParts.presses``) is held pressing the force
-    the task commands at the end of its ramp (``task.contact_end``, or the run's end if that
+    a commanded contact force by design (its registry entry's ``presses``) is held pressing the
+    force the task commands at the end of its ramp (``task.contact_end``, or the run's end if that
     comes first), the ball ``depth`` = f / k_env into the surface, where the plant's surface
     gives it (:func:`pressed_rest`; with a wrong environment model that is not where the
     controller settles, which the run's final hold measures); otherwise (no contact force
     commanded, or a controller that does not press) at ``task.motion_end`` at a bare touch,
     ``depth`` None."""
-    scenario, parts = built.scenario, built.controller
+    scenario, controller = built.scenario, lookup(built.scenario.controller)
     task = scenario.task
-    if task.contact_force > 0 and parts.presses and parts.rest_at is not None:
+    if task.contact_force > 0 and controller.presses and controller.rest_at is not None:
         time = max(task.motion_end, min(task.contact_end, scenario.simulation.duration))
         context = built.create_task_context()
         context.SetTime(time)
@@ -214,8 +215,9 @@ def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0,
     there — the task a hold with the squeeze it commands at ``time``
     (:meth:`CommandedTask.hold_at`), the cell at rest with its sensors carrying that squeeze
     (:meth:`Cell.rest_at`; both only for a controller that ``squeezes``), the controller's state
-    re-posed by its ``rest_at`` — or, for a controller that gives no ``rest_at``, the scenario
-    rebuilt there (no squeeze).
+    re-posed by its ``rest_at`` (the hooks of its registry entry,
+    :class:`~drake_coop.diagrams.controllers.Controller`) — or, for a controller that gives no
+    ``rest_at``, the scenario rebuilt there (no squeeze).
 
     The squeeze must be in the sensors: the measured split turns with the hands while the
     commanded h_Iid does not, a negative rotational stiffness that grows with the squeeze
@@ -226,7 +228,7 @@ def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0,
     of the surface's push is in its sensor (:func:`pressed_rest`; :func:`end_of_motion_hold`
     says where the controller holds it); the ball is then in contact, where a bare touch puts
     it at the kink of the contact law."""
-    if built.controller.rest_at is None:
+    if lookup(built.scenario.controller).rest_at is None:
         return rebuilt_end_of_motion_radius(built, X_WO)
     return rest_radius(built, held_context(built, X_WO, time, depth))
 
@@ -251,14 +253,15 @@ def held_context(built: ScenarioDiagram, X_WO, time: float = 0.0, depth: float |
     held = built.create_context()
     held.SetTime(period * round(time / period))
     task = built.task.GetMyMutableContextFromRoot(held)
-    squeezes = built.controller.squeezes
+    controller = lookup(built.scenario.controller)
+    squeezes = controller.squeezes
     built.task.hold_at(task, X_WO, squeeze=squeezes, contact=depth is not None)
     loads = (np.reshape(built.task.GetOutputPort("desired_internal_wrenches").Eval(task),
                         (-1, 6)) if squeezes else None)
     if depth is not None:
         X_WO, loads = pressed_rest(built, X_WO, depth, loads)
     rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO, loads)
-    built.controller.rest_at(held, X_WO, rest.arm_positions)
+    controller.rest_at(built.controller, held, X_WO, rest.arm_positions)
     return held
 
 
@@ -304,51 +307,56 @@ def commanded_pose(built: ScenarioDiagram, t: float):
 
 
 def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, retune: bool = False) -> float:
-    """ρ of the scenario rebuilt at rest at X_WO with the controller's ``tuning`` (for a
-    controller that cannot re-pose a context: no squeeze), or tuned there afresh with
-    ``retune`` (held there with the squeeze of the end of the motion, :func:`held_radius`, so
-    that a squeeze too strong for the loop is not taken for a tuning that no longer fits)."""
+    """ρ of the scenario rebuilt at rest at X_WO with the controller's tuning of the start (its
+    registry entry's ``tuning``, for a controller that has one; for a controller that cannot
+    re-pose a context, no squeeze), or tuned there afresh with ``retune`` (held there with the
+    squeeze of the end of the motion, :func:`held_radius`, so that a squeeze too strong for the
+    loop is not taken for a tuning that no longer fits)."""
     held = copy.deepcopy(built.scenario)
     held.plant.ball.initial_pose = Transform(X_WO)
     held.task.final_position = list(X_WO.translation())
     held.task.rotation_deg = 0.0
-    if built.controller.rest_at is None:
+    controller = lookup(built.scenario.controller)
+    if controller.rest_at is None:
         held.task.squeeze_force = 0.0
         held.task.contact_force = 0.0
-    hold = build_diagram(held, tuning=None if retune else built.controller.tuning)
-    if hold.controller.rest_at is not None:
+    tuning = (None if retune or controller.tuning is None
+              else controller.tuning(built.controller))
+    hold = build_diagram(held, tuning=tuning)
+    if controller.rest_at is not None:
         time, depth = end_of_motion_hold(hold)
         return held_radius(hold, X_WO, time, depth=depth)
     return rest_radius(hold)
 
 
-
-def final_hold_stable(radius: float, parts) -> bool:
+def final_hold_stable(radius: float, controller: Controller) -> bool:
     """The loop held at the end of the run, in contact with the commands constant, is stable
     enough to keep what the run met: ρ <= 1 + FINAL_HOLD_TOLERANCE (1 + MARGINAL for a
-    controller that leaves motions without feedback by design)."""
-    if not parts.asymptotically_stable:
+    controller that leaves motions without feedback by design: ``controller``, its registry
+    entry, not ``asymptotically_stable``)."""
+    if not controller.asymptotically_stable:
         return radius <= 1.0 + MARGINAL
     return radius <= 1.0 + FINAL_HOLD_TOLERANCE
 
 
 
 def _acceptable(radius: float, built: ScenarioDiagram) -> bool:
-    return acceptable_radius(radius, built.controller)
+    return acceptable_radius(radius, lookup(built.scenario.controller))
 
 
 
-def acceptable_radius(radius: float, parts) -> bool:
-    """ρ < 1; or, for a controller that leaves motions without feedback by design (a hold:
-    ``parts.asymptotically_stable`` false), ρ <= 1 + MARGINAL."""
-    if parts.asymptotically_stable:
+def acceptable_radius(radius: float, controller: Controller) -> bool:
+    """ρ < 1; or, for a controller that leaves motions without feedback by design (a hold: its
+    registry entry ``controller`` not ``asymptotically_stable``), ρ <= 1 + MARGINAL."""
+    if controller.asymptotically_stable:
         return radius < 1.0
     return radius <= 1.0 + MARGINAL
 
 
 
 def _bound(built: ScenarioDiagram) -> str:
-    return "< 1" if built.controller.asymptotically_stable else f"<= 1 + {MARGINAL:g}"
+    asymptotic = lookup(built.scenario.controller).asymptotically_stable
+    return "< 1" if asymptotic else f"<= 1 + {MARGINAL:g}"
 
 
 

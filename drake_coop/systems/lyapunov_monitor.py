@@ -46,9 +46,11 @@ numpy functions cost it about 0.3 ms a tick, more than the whole cascade's stage
 ``tests/test_lyapunov.py`` checks against them.
 """
 
+import dataclasses as dc
+
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem, OutputPort, ValueProducer
 
 from drake_coop.math.impedance import (
     ERROR,
@@ -187,8 +189,8 @@ class LyapunovMonitor(LeafSystem):
     V2_dot_26 have one entry per arm, V3 and V3_dot one (the module docstring gives each).
     Stateless: every output is computed from the inputs when evaluated (by the loggers).
 
-    ``arms``: (name, :class:`~drake_coop.robots.arm_model.ArmModel`) per arm; ``kp``, ``kv``: per arm
-    K_p, K_v (diagonals or 6 x 6); ``impedances``: per arm (D_i, B_i, S_i);
+    ``arms``: (name, :class:`~drake_coop.robots.arm_model.ArmModel`) per arm; ``kp``, ``kv``:
+    per arm K_p, K_v (diagonals or 6 x 6); ``impedances``: per arm (D_i, B_i, S_i);
     ``external_impedance``: (D_o, B_o − ΣB_env, S_o − ΣS_env).
     """
 
@@ -307,7 +309,8 @@ def _paper_twist(J, qdot, twist):
 @kernel
 def _errors_into(leader, p_f, R_f, twist_f, errors):
     """:func:`pose_errors` of a follower (p_f, R_f, twist_f [v; ω]) behind ``leader`` (24) into
-    ``errors`` ([e; ė], 12): the law's own errors (:func:`~drake_coop.math.impedance.follower_law`)."""
+    ``errors`` ([e; ė], 12): the law's own errors
+    (:func:`~drake_coop.math.impedance.follower_law`)."""
     Q = np.empty((3, 3))
     follower_errors_into(leader, p_f, twist_f, Q, rotation_error_matrix(leader, R_f, Q), errors)
 
@@ -376,48 +379,56 @@ def _monitor_values(poses, twists, references, desired, split, desired_internal,
     values[5 * count + 1] = v2_dot_sum - _quadratic(e_dot, external[1], e_dot)
 
 
-def add_lyapunov_monitor(builder, cell, parts, commands, name: str = "lyapunov_monitor"):
-    """Add a :class:`LyapunovMonitor` to ``builder``, wired to the HeckCascade ``parts`` (a
-    :class:`~drake_coop.diagrams.controllers.ControllerParts`) on ``cell``; returns it.
+@dc.dataclass
+class MonitoredStages:
+    """What the monitor reads of a controller's build (the paper's cascade gives it, its registry
+    entry's ``lyapunov_stages``): per arm (in the cell's order) its MotionController, its
+    InternalImpedance and the ports of its reference motion x_ir and desired motion x_id; the
+    ExternalImpedance; the internal wrench estimator's ``wrench_split`` port; and the ports of
+    the force-commanded and the desired object motion."""
 
-    The parameters come from the stages' default contexts: K_p, K_v of each
-    ``<arm>/motion_controller``, (D_i, B_i, S_i) of each ``<arm>/internal_impedance``,
-    (D_o, B_o − ΣB_env, S_o − ΣS_env) of ``external_impedance``. ValueError if ``parts`` lack
-    any of those stages (a controller other than the paper's cascade).
+    motion_controllers: list
+    internal_impedances: list
+    reference_motions: list[OutputPort]
+    desired_motions: list[OutputPort]
+    external_impedance: object
+    wrench_split: OutputPort
+    force_commanded_motion: OutputPort
+    desired_object_motion: OutputPort
+
+
+def add_lyapunov_monitor(builder, cell, stages: MonitoredStages, commands,
+                         name: str = "lyapunov_monitor"):
+    """Add a :class:`LyapunovMonitor` to ``builder``, wired to the ``stages`` of a controller
+    on ``cell`` (:class:`MonitoredStages`); returns it.
+
+    The parameters come from the stages' default contexts: K_p, K_v of each motion controller,
+    (D_i, B_i, S_i) of each internal impedance, (D_o, B_o − ΣB_env, S_o − ΣS_env) of the
+    external impedance.
     """
-    stages, signals = parts.stages, parts.signals
     arms = cell.model.arms
-    needed = ["external_impedance", "estimator"] + [
-        f"{arm.name}/{role}" for arm in arms
-        for role in ("motion_controller", "internal_impedance")]
-    missing = [role for role in needed if role not in stages]
-    if missing:
-        raise ValueError(f"the Lyapunov monitor needs the paper's cascade; these stages are "
-                         f"missing: {missing}")
     kp, kv, impedances = [], [], []
-    for arm in arms:
-        controller = stages[f"{arm.name}/motion_controller"]
+    for controller, stage in zip(stages.motion_controllers, stages.internal_impedances,
+                                 strict=True):
         gains = controller.gains(controller.CreateDefaultContext())
         kp.append(gains[0])
         kv.append(gains[1])
-        stage = stages[f"{arm.name}/internal_impedance"]
         impedances.append(stage.impedance(stage.CreateDefaultContext()))
-    external = stages["external_impedance"]
+    external = stages.external_impedance
     monitor = builder.AddSystem(LyapunovMonitor(
         [(arm.name, arm.model) for arm in arms], kp=kp, kv=kv, impedances=impedances,
         external_impedance=external.impedance(external.CreateDefaultContext()), name=name))
     for i, arm in enumerate(arms):
         builder.Connect(cell.arm_state_output_port(i), monitor.GetInputPort(f"{arm.name}_state"))
-        builder.Connect(signals[f"{arm.name}/reference_motion"],
+        builder.Connect(stages.reference_motions[i],
                         monitor.GetInputPort(f"{arm.name}_reference_motion"))
-        builder.Connect(signals[f"{arm.name}/desired_motion"],
+        builder.Connect(stages.desired_motions[i],
                         monitor.GetInputPort(f"{arm.name}_desired_motion"))
-    builder.Connect(stages["estimator"].GetOutputPort("wrench_split"),
-                    monitor.GetInputPort("wrench_split"))
+    builder.Connect(stages.wrench_split, monitor.GetInputPort("wrench_split"))
     builder.Connect(commands.desired_internal_wrenches,
                     monitor.GetInputPort("desired_internal_wrenches"))
-    builder.Connect(signals["force_commanded_motion"],
+    builder.Connect(stages.force_commanded_motion,
                     monitor.GetInputPort("force_commanded_motion"))
-    builder.Connect(signals["desired_object_motion"],
+    builder.Connect(stages.desired_object_motion,
                     monitor.GetInputPort("desired_object_motion"))
     return monitor

@@ -12,6 +12,13 @@ impedances, the motion controllers) update once per tick; the stateless ones (ki
 estimator) are output computations evaluated on demand at the ticks. The impedance matrices are
 tuned once from each arm's initial configuration, eq. (22).
 
+What the cascades give the stability checks through their registry entries: :func:`rest_at`
+(the impedances' followers re-posed), :func:`start_tuning` (each arm's D_i, S_i, B_i as tuned at the
+start; the builders take it back to rebuild with the same gains), :func:`external_impedance_of`,
+:func:`designed_modes` and, for the paper's cascade, :func:`lyapunov_stages` (what the paper's
+Lyapunov monitor reads). A build keeps what they read in its parts' ``own``
+(:class:`CascadeBuild`).
+
 :func:`add_internal_impedance_only` is the baseline of Bonitz & Hsia, "Internal force-based
 impedance control for cooperating manipulators", IEEE Trans. Robotics and Automation 12(1), 1996
 (the paper's reference [5]): the same internal impedance and motion controllers, but the commanded
@@ -19,6 +26,7 @@ object pose is sent straight to the object (x_od = x_oc), with no external imped
 commanded contact force therefore has no way into the loop.
 """
 
+import dataclasses as dc
 import math
 
 import numpy as np
@@ -43,6 +51,7 @@ from drake_coop.systems.external_impedance import (
 )
 from drake_coop.systems.internal_impedance import InternalImpedance
 from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
+from drake_coop.systems.lyapunov_monitor import MonitoredStages
 from drake_coop.systems.motion_controller import MotionController
 from drake_coop.systems.object_kinematics import (
     GraspComplianceCompensation,
@@ -50,6 +59,60 @@ from drake_coop.systems.object_kinematics import (
     SqueezeDeflection,
     WrenchRateShares,
 )
+
+
+@dc.dataclass
+class CascadeBuild:
+    """What a cascade's registry hooks read of one build (its parts' ``own``)."""
+
+    tuning: list[tuple]                 #: each arm's (D_i, S_i, B_i), eq. (22)
+    grasps: list                        #: each arm's X_OG, in the cell's order
+    internal_impedances: list           #: each arm's InternalImpedance
+    motion_controllers: list            #: each arm's MotionController
+    reference_motions: list             #: each arm's x_ir port (the motion controller's input)
+    desired_motions: list               #: each arm's x_id port
+    estimator: object                   #: the InternalWrenchEstimator
+    desired_object_motion: object       #: the x_od port
+    external_impedance: object = None   #: the ExternalImpedance (None without the stage)
+    force_commanded_motion: object = None  #: its x_oc moved f_c / S_env into the surface
+
+
+def rest_at(parts: ControllerParts, context, X_WO, arm_positions) -> None:
+    """The registry's ``rest_at``: the impedances' followers at rest at the held pose X_WO (the
+    motion controllers' torques are set by their initialization events)."""
+    own, at_rest = parts.own, np.zeros(6)
+    if own.external_impedance is not None:
+        stage = own.external_impedance
+        stage.set_follower(stage.GetMyMutableContextFromRoot(context), pack_motion(
+            X_WO.translation(), X_WO.rotation().matrix(), at_rest, at_rest))
+    for X_OG, stage in zip(own.grasps, own.internal_impedances, strict=True):
+        X_WE = X_WO @ X_OG
+        stage.set_follower(stage.GetMyMutableContextFromRoot(context), pack_motion(
+            X_WE.translation(), X_WE.rotation().matrix(), at_rest, at_rest))
+
+
+def start_tuning(parts: ControllerParts) -> list[tuple]:
+    """The registry's ``tuning``: each arm's (D_i, S_i, B_i) as tuned at the start, eq. (22)."""
+    return parts.own.tuning
+
+
+def external_impedance_of(config: HeckCascade) -> tuple:
+    """The registry's ``external_impedance``: the cascade's gains of (16) and its environment
+    model."""
+    return config.external_impedance, config.environment_model
+
+
+def lyapunov_stages(parts: ControllerParts) -> MonitoredStages:
+    """The registry's ``lyapunov_stages``: the stages of the paper's cascade the Lyapunov monitor
+    reads."""
+    own = parts.own
+    return MonitoredStages(
+        motion_controllers=own.motion_controllers, internal_impedances=own.internal_impedances,
+        reference_motions=own.reference_motions, desired_motions=own.desired_motions,
+        external_impedance=own.external_impedance,
+        wrench_split=own.estimator.GetOutputPort("wrench_split"),
+        force_commanded_motion=own.force_commanded_motion,
+        desired_object_motion=own.desired_object_motion)
 
 
 def designed_modes(config: HeckCascade) -> list[DesignedMode]:
@@ -74,7 +137,8 @@ def add_heck_cascade(builder: DiagramBuilder, cell: Cell, commands: Commands,
     """The paper's cascade around ``cell`` (see the module docstring).
 
     ``tuning`` gives each arm's (D_i, S_i, B_i) instead of tuning them at the cell's initial
-    configuration (the parts' ``tuning`` of an earlier build).
+    configuration (what :func:`start_tuning` gave of an earlier build; the registry's
+    ``add_tuned``).
     """
     return _add_cascade(builder, cell, commands, config, tuning, external=True)
 
@@ -82,7 +146,8 @@ def add_heck_cascade(builder: DiagramBuilder, cell: Cell, commands: Commands,
 def add_internal_impedance_only(builder: DiagramBuilder, cell: Cell, commands: Commands,
                                 config: InternalImpedanceOnly,
                                 tuning: list[tuple] | None = None) -> ControllerParts:
-    """Bonitz & Hsia's internal impedance: the cascade with x_od = x_oc."""
+    """Bonitz & Hsia's internal impedance: the cascade with x_od = x_oc (``tuning`` as for
+    :func:`add_heck_cascade`)."""
     return _add_cascade(builder, cell, commands, config, tuning, external=False)
 
 
@@ -246,20 +311,16 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
         stages[f"{arm.name}/motion_controller"] = controller
         signals[f"{arm.name}/desired_motion"] = desired
         signals[f"{arm.name}/reference_motion"] = reference
-    def rest_at(context, X_WO_rest, arm_positions):
-        """The impedances' followers at rest at the held pose (the motion controllers' torques
-        are set by their initialization events)."""
-        if external:
-            stage = stages["external_impedance"]
-            stage.set_follower(stage.GetMyMutableContextFromRoot(context), pack_motion(
-                X_WO_rest.translation(), X_WO_rest.rotation().matrix(), at_rest, at_rest))
-        for arm in cell.model.arms:
-            stage = stages[f"{arm.name}/internal_impedance"]
-            X_WE = X_WO_rest @ arm.X_OG
-            stage.set_follower(stage.GetMyMutableContextFromRoot(context), pack_motion(
-                X_WE.translation(), X_WE.rotation().matrix(), at_rest, at_rest))
-
-    motion_controllers = [stages[f"{arm.name}/motion_controller"] for arm in cell.model.arms]
-    return ControllerParts(period=period, signals=signals, stages=stages, tuning=tunings,
-                           rest_at=rest_at, squeezes=True, presses=external,
-                           configure=configure_motion_gains(motion_controllers))
+    arms = cell.model.arms
+    motion_controllers = [stages[f"{arm.name}/motion_controller"] for arm in arms]
+    own = CascadeBuild(
+        tuning=tunings, grasps=[arm.X_OG for arm in arms],
+        internal_impedances=[stages[f"{arm.name}/internal_impedance"] for arm in arms],
+        motion_controllers=motion_controllers,
+        reference_motions=[signals[f"{arm.name}/reference_motion"] for arm in arms],
+        desired_motions=[signals[f"{arm.name}/desired_motion"] for arm in arms],
+        estimator=estimator, desired_object_motion=desired_object_motion,
+        external_impedance=stages.get("external_impedance"),
+        force_commanded_motion=signals.get("force_commanded_motion"))
+    return ControllerParts(period=period, signals=signals, stages=stages,
+                           configure=configure_motion_gains(motion_controllers), own=own)

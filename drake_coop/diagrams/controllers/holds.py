@@ -24,8 +24,7 @@ from drake_coop.systems.gravity_compensation import GravityCompensation
 
 
 def add_gravity_compensation_hold(builder: DiagramBuilder, cell: Cell, commands: Commands,
-                                  config: GravityCompensationHold,
-                                  tuning=None) -> ControllerParts:
+                                  config: GravityCompensationHold) -> ControllerParts:
     """One GravityCompensation per arm; the commands are left unconnected to anything."""
     period = 1.0 / config.rate
     stages = {}
@@ -37,14 +36,11 @@ def add_gravity_compensation_hold(builder: DiagramBuilder, cell: Cell, commands:
                         system.GetInputPort("measured_wrench"))
         builder.Connect(system.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
         stages[f"{arm.name}/gravity_compensation"] = system
-    return ControllerParts(period=period, signals={}, stages=stages,
-                           asymptotically_stable=False,
-                           rest_at=lambda context, X_WO, arm_positions: None)
+    return ControllerParts(period=period, signals={}, stages=stages)
 
 
 def add_joint_inverse_dynamics_hold(builder: DiagramBuilder, cell: Cell, commands: Commands,
-                                    config: JointInverseDynamicsHold,
-                                    tuning=None) -> ControllerParts:
+                                    config: JointInverseDynamicsHold) -> ControllerParts:
     """One C++ InverseDynamicsController per arm, its desired state the initial one."""
     stages = {}
     for i, arm in enumerate(cell.model.arms):
@@ -60,13 +56,13 @@ def add_joint_inverse_dynamics_hold(builder: DiagramBuilder, cell: Cell, command
         builder.Connect(system.get_output_port_control(), cell.actuation_input_port(i))
         stages[f"{arm.name}/inverse_dynamics"] = system
         stages[f"{arm.name}/held_state"] = desired
-
-    def rest_at(context, X_WO, arm_positions):
-        """Hold the joints where the re-posed arms are."""
-        for arm, q in zip(cell.model.arms, arm_positions, strict=True):
-            source = stages[f"{arm.name}/held_state"]
-            source.get_mutable_source_value(source.GetMyMutableContextFromRoot(context)
-                                            ).SetFromVector(np.concatenate((q, np.zeros(len(q)))))
-
     return ControllerParts(period=1.0 / config.rate, signals={}, stages=stages,
-                           rest_at=rest_at)
+                           own=[stages[f"{arm.name}/held_state"] for arm in cell.model.arms])
+
+
+def rest_joint_hold(parts: ControllerParts, context, X_WO, arm_positions) -> None:
+    """The registry's ``rest_at`` of the joint inverse-dynamics hold: hold the joints where the
+    re-posed arms are (its parts' ``own``: each arm's held-state source)."""
+    for source, q in zip(parts.own, arm_positions, strict=True):
+        source.get_mutable_source_value(source.GetMyMutableContextFromRoot(context)
+                                        ).SetFromVector(np.concatenate((q, np.zeros(len(q)))))

@@ -51,8 +51,9 @@ def add_hybrid_force_position(builder: DiagramBuilder, cell: Cell, commands: Com
     """The hybrid stage on x_oc, h_ext,c and the cell's measured contact wrench, then the
     cascade's internal impedance and motion controllers on its x_od (see the module docstring).
 
-    ``tuning`` gives each arm's (D_i, S_i, B_i), as for the cascade (the parts' ``tuning`` of an
-    earlier build; the end-of-motion stability check rebuilds with it).
+    ``tuning`` gives each arm's (D_i, S_i, B_i), as for the cascade
+    (:func:`~drake_coop.diagrams.controllers.heck_cascade.add_heck_cascade`; the registry's
+    ``add_tuned``).
     """
     stage = builder.AddSystem(HybridStage(
         normal=cell.surface_normal, integral_gain=config.integral_gain,

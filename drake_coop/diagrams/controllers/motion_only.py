@@ -23,7 +23,7 @@ from drake_coop.systems.object_kinematics import ObjectToEndEffectors
 
 
 def add_motion_control_only(builder: DiagramBuilder, cell: Cell, commands: Commands,
-                            config: MotionControlOnly, tuning=None) -> ControllerParts:
+                            config: MotionControlOnly) -> ControllerParts:
     """x_oc -> x_id (rigid grasp) -> MotionController_i -> τ_i, for every arm."""
     period = 1.0 / config.rate
     kinematics = builder.AddSystem(ObjectToEndEffectors(
@@ -44,9 +44,7 @@ def add_motion_control_only(builder: DiagramBuilder, cell: Cell, commands: Comma
         builder.Connect(controller.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
         stages[f"{arm.name}/motion_controller"] = controller
         signals[f"{arm.name}/reference_motion"] = references.get_output_port(i)
-    # No state depends on the pose: nothing to re-pose.
     return ControllerParts(period=period, signals=signals, stages=stages,
-                           rest_at=lambda context, X_WO, arm_positions: None,
                            configure=configure_motion_gains(
                                [stages[f"{arm.name}/motion_controller"]
                                 for arm in cell.model.arms]))

@@ -60,9 +60,8 @@ IMPEDANCE_GAINS = ("inertia", "damping", "stiffness")
 
 
 def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands,
-                         config: ObjectImpedance, tuning=None) -> ControllerParts:
-    """The object impedance around ``cell`` (see the module docstring); ``tuning`` is unused
-    (the gains do not depend on the pose)."""
+                         config: ObjectImpedance) -> ControllerParts:
+    """The object impedance around ``cell`` (see the module docstring)."""
     period = 1.0 / config.rate
     plant_config = cell.model.config
     ball = plant_config.ball
@@ -106,7 +105,4 @@ def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands
                                 inertia=np.diag(config.inertia), damping=np.diag(config.damping),
                                 stiffness=np.diag(config.stiffness))
 
-    # No state depends on the pose: nothing to re-pose.
-    return ControllerParts(period=period, signals=signals, stages=stages,
-                           rest_at=lambda context, X_WO, arm_positions: None, squeezes=True,
-                           configure=configure)
+    return ControllerParts(period=period, signals=signals, stages=stages, configure=configure)
