@@ -48,11 +48,13 @@ from drake_coop.config.controllers import controller_names, default_config
 from drake_coop.config.loader import read_config_text
 from drake_coop.config.plant import PlantConfig, load_plant_config
 from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.io.folders import cleanup_on_signals, prepare_output
-from drake_coop.run import acceptable_radius, run_scenario
+from drake_coop.run import run_scenario
+from drake_coop.stability.holds import acceptable_radius
 from drake_coop.stability.multipliers import initial_spectral_radius
 
 #: The longest ``drake-coop demo`` (simulated s).
@@ -176,7 +178,7 @@ def demo(config: PlantConfig, duration: float, controller: str) -> None:
     hold = build_hold_diagram(config, default_config(controller))
     simulator_config = grasp_simulator_config(hold.diagram, hold.controller.period)
     radius = initial_spectral_radius(hold.diagram, hold.controller.period, simulator_config)
-    if not acceptable_radius(radius, hold.controller):
+    if not acceptable_radius(radius, lookup(default_config(controller))):
         raise ConfigError(f"the sampled closed loop of {controller} holding the ball is unstable: "
                           f"one-tick spectral radius {radius:.4f}, must be below 1; a softer or "
                           f"better damped grasp, or a lighter ball, is needed")

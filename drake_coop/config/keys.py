@@ -84,6 +84,22 @@ def check_path(tree: dict, path: tuple[str | int, ...]) -> None:
         node = node[part]
 
 
+def value_at(tree, path: tuple[str | int, ...]):
+    """The value at ``path`` (a tuple of keys) of a scenario's tree (:func:`scenario_tree`)."""
+    for key in path:
+        tree = tree[key]
+    return tree
+
+
+def show_value(value) -> str:
+    """A field's value in words: numbers as ``%g``, lists of numbers in brackets."""
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, list) and all(isinstance(item, (int, float)) for item in value):
+        return "[" + ", ".join(f"{item:g}" for item in value) + "]"
+    return show(value)
+
+
 def put(tree: dict, path: tuple[str | int, ...], value: Any) -> None:
     """Set the value at ``path`` (which must exist, :func:`check_path`) in ``tree``."""
     check_path(tree, path)

@@ -35,8 +35,9 @@ of the damping of the contact mode (√((K_d + S_env) / M_d) = 318 rad/s on the 
 surface): it decays at 11 rad/s instead of D_d / (2 M_d) = 31 rad/s (ρ = 0.989), and a surface
 of 2e4 N/m is unstable at 1 kHz (ρ = 1.010; 4e4 N/m: 1.055), while with h_e left out of the law
 ρ stays 0.972 for all three (``tests/diagrams/test_object_impedance.py``). The run's end-of-motion check
-(:func:`drake_coop.run.check_end_of_motion_stable`) refuses such a cell before simulating. The
-paper's external impedance takes its contact wrenches from a model instead (its Remark 1).
+(:func:`drake_coop.stability.holds.check_end_of_motion_stable`) refuses such a cell before
+simulating. The paper's external impedance takes its contact wrenches from a model instead (its
+Remark 1).
 """
 
 
@@ -59,9 +60,8 @@ IMPEDANCE_GAINS = ("inertia", "damping", "stiffness")
 
 
 def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands,
-                         config: ObjectImpedance, tuning=None) -> ControllerParts:
-    """The object impedance around ``cell`` (see the module docstring); ``tuning`` is unused
-    (the gains do not depend on the pose)."""
+                         config: ObjectImpedance) -> ControllerParts:
+    """The object impedance around ``cell`` (see the module docstring)."""
     period = 1.0 / config.rate
     plant_config = cell.model.config
     ball = plant_config.ball
@@ -105,7 +105,4 @@ def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands
                                 inertia=np.diag(config.inertia), damping=np.diag(config.damping),
                                 stiffness=np.diag(config.stiffness))
 
-    # No state depends on the pose: nothing to re-pose.
-    return ControllerParts(period=period, signals=signals, stages=stages,
-                           rest_at=lambda context, X_WO, arm_positions: None, squeezes=True,
-                           configure=configure)
+    return ControllerParts(period=period, signals=signals, stages=stages, configure=configure)
