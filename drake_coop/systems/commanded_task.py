@@ -102,7 +102,7 @@ class CommandedTask(LeafSystem):
                 contact: bool = False) -> None:
         """Make this task, in ``context``, a hold at X_WO: no motion, and no squeeze and no
         contact force, or with ``squeeze`` and ``contact`` the task's own (on their profiles, at
-        the context's time); for :func:`drake_coop.run.held_radius`."""
+        the context's time); for :func:`drake_coop.stability.holds.held_radius`."""
         parameter = context.get_mutable_numeric_parameter(self._task)
         task = np.zeros(TASK_SIZE)
         task[TASK_P0] = X_WO.translation()
