@@ -74,6 +74,7 @@ from drake_coop.diagrams.cell import add_cell
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config, resolve_simulator_config
 from drake_coop.errors import ConfigError
+from drake_coop.stability import checks as checks_module
 from drake_coop.stability import holds as holds_module
 from drake_coop.stability import multipliers as analysis
 
@@ -323,9 +324,9 @@ def instrumented(timer: PhaseTimer):
         (scenario_diagram, "check_task_feasible", "feasibility IK (task path)"),
         (run_module, "resolve_simulator_config", "integrator step derivation"),
         (holds_module, "resolve_simulator_config", "integrator step derivation"),
-        (run_module, "check_closed_loop_stable", "initial rho check"),
-        (run_module, "check_path_stable", "path rho checks"),
-        (run_module, "check_end_of_motion_stable", "end-of-motion rho check"),
+        (checks_module, "check_closed_loop_stable", "initial rho check"),
+        (checks_module, "check_path_stable", "path rho checks"),
+        (checks_module, "check_end_of_motion_stable", "end-of-motion rho check"),
         (holds_module, "initial_spectral_radius", LINEARIZATION),
         (run_module, "closed_loop_multipliers", "final hold rho check"),
         (run_module, "collect_logs", "collect logs (+ derived signals)"),

@@ -20,10 +20,8 @@ import time
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
-from drake_coop.config.controllers import controller_name
 from drake_coop.config.keys import dotted, scenario_tree, show_value, tree_differences, value_at
 from drake_coop.config.scenario import Scenario, validate_scenario
-from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.integration import resolve_simulator_config
 from drake_coop.diagrams.scenario_diagram import (
     DiagramCache,
@@ -31,16 +29,10 @@ from drake_coop.diagrams.scenario_diagram import (
     build_diagram,
     derived_signals,
 )
-from drake_coop.errors import ConfigError
 from drake_coop.results import RunResult, missed_commands, summarize
-from drake_coop.stability.causes import stability_causes
+from drake_coop.stability.checks import check_before_run
 from drake_coop.stability.holds import (
     FINAL_HOLD_TOLERANCE,
-    HELD_LOOP_FAILURES,
-    UnstableLoop,
-    check_closed_loop_stable,
-    check_end_of_motion_stable,
-    check_path_stable,
     deterministic,
     diagnose_loop,
     final_hold_stable,
@@ -97,24 +89,8 @@ def prepare_run(scenario: Scenario, meshcat=None, check_path: bool = True,
     checked = deterministic(scenario)
     checked_built = built if checked is scenario else (
         diagrams.build(checked) if cached else build_diagram(checked))
-    try:
-        radius = check_closed_loop_stable(checked_built, period, simulator_config)
-        path_radii = check_path_stable(checked_built) if check_path else []
-        end_radius = check_end_of_motion_stable(checked_built, period) if check_path else None
-    except UnstableLoop as unstable:
-        raise ConfigError(f"{unstable}; {stability_causes(checked_built, unstable)}") \
-            from unstable
-    except (RuntimeError, np.linalg.LinAlgError) as failure:  # HELD_LOOP_FAILURES among them
-        if not isinstance(failure, HELD_LOOP_FAILURES) and "non-finite" not in str(failure):
-            raise  # a bug, not the design
-        # A stage's named error (a non-finite signal, the torque watchdog, the angle/axis
-        # limit), Drake's on a non-finite value, or a linearization of non-finite numbers, in a
-        # held loop before any simulation: the design cannot run as given (a force or a
-        # damping so large that the laws overflow).
-        raise ConfigError(f"the sampled closed loop of {controller_name(scenario.controller)} "
-                          f"cannot be checked before the run, a held loop fails: "
-                          f"{type(failure).__name__}: {' '.join(str(failure).split())}") \
-            from failure
+    radius, path_radii, end_radius = check_before_run(checked_built, simulator_config,
+                                                      check_path)
     return PreparedRun(built, simulator_config, radius, end_radius, path_radii)
 
 
@@ -207,8 +183,7 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     summary = summarize(scenario, logs)
     reached = float(context.get_time())
     missed = missed_commands(summary)
-    controller = lookup(scenario.controller)
-    if final_radius is not None and not final_hold_stable(final_radius, controller):
+    if final_radius is not None and not final_hold_stable(final_radius, built.entry):
         # The commands may be met at the end, but a loop that is unstable there will not keep
         # them (a 60 N squeeze: ρ = 1.00075 in contact, the tilt about x_w grows at 0.75 rad/s
         # once noise excites it): not "met".

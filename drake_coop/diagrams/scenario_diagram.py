@@ -51,7 +51,7 @@ from drake_coop.config.scenario import (
     scenario_yaml,
 )
 from drake_coop.diagrams.cell import Cell, add_cell
-from drake_coop.diagrams.controllers import Commands, ControllerParts, lookup
+from drake_coop.diagrams.controllers import Commands, Controller, ControllerParts, lookup
 from drake_coop.diagrams.initial_conditions import solve_arm_inverse_kinematics
 from drake_coop.math.signals import MOTION_SIZE, motion_pose
 from drake_coop.math.trajectories import minimum_jerk, quintic_profile
@@ -89,6 +89,9 @@ class ScenarioDiagram:
     diagram: Diagram
     cell: Cell
     controller: ControllerParts
+    #: the controller's registry entry (:class:`~drake_coop.diagrams.controllers.Controller`):
+    #: what the stability checks ask of it, looked up once, when the diagram is built
+    entry: Controller
     task: CommandedTask | None  #: None when the commands are exported input ports
     loggers: dict[str, "SignalLogger"]  #: by signal name (one Drake logger for them all)
     visualizer: object = None  #: the MeshcatVisualizer, when built with a Meshcat
@@ -356,8 +359,8 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
         from drake_coop.diagrams.visualization import add_meshcat
 
         visualizer = add_meshcat(builder, cell, meshcat)
-    return ScenarioDiagram(scenario, builder.Build(), cell, parts, task, loggers, visualizer,
-                           lyapunov)
+    return ScenarioDiagram(scenario, builder.Build(), cell, parts, controller, task, loggers,
+                           visualizer, lyapunov)
 
 
 

@@ -233,7 +233,7 @@ def check_scenario(scenario: Scenario, samples: int = DEFAULT_SAMPLES) -> list[C
 def _tuning(built: ScenarioDiagram):
     """Each arm's (D_i, S_i, B_i) as tuned at the start, for a controller whose registry entry
     gives them (``tuning``); None otherwise."""
-    hook = lookup(built.scenario.controller).tuning
+    hook = built.entry.tuning
     return None if hook is None else hook(built.controller)
 
 
@@ -359,7 +359,7 @@ def _lemma3(scenario: Scenario, built: ScenarioDiagram, samples: int) -> list[Co
 
 def _sampled_loop(built: ScenarioDiagram, samples: int) -> list[Condition]:
     scenario = built.scenario
-    controller = lookup(scenario.controller)
+    controller = built.entry
     bound = 1.0 if controller.asymptotically_stable else 1.001
     rows = []
 

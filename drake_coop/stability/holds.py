@@ -24,7 +24,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from drake_coop.config.controllers import controller_name
 from drake_coop.config.plant import grasp_frame_pose
 from drake_coop.config.scenario import Scenario
-from drake_coop.diagrams.controllers import Controller, lookup
+from drake_coop.diagrams.controllers import Controller
 from drake_coop.diagrams.integration import resolve_simulator_config
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.errors import ConfigError, NonFiniteSignalError, TorqueLimitError
@@ -176,7 +176,7 @@ def end_of_motion_hold(built: ScenarioDiagram) -> tuple[float, float | None]:
     controller settles, which the run's final hold measures); otherwise (no contact force
     commanded, or a controller that does not press) at ``task.motion_end`` at a bare touch,
     ``depth`` None."""
-    scenario, controller = built.scenario, lookup(built.scenario.controller)
+    scenario, controller = built.scenario, built.entry
     task = scenario.task
     if task.contact_force > 0 and controller.presses and controller.rest_at is not None:
         time = max(task.motion_end, min(task.contact_end, scenario.simulation.duration))
@@ -228,7 +228,7 @@ def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0,
     of the surface's push is in its sensor (:func:`pressed_rest`; :func:`end_of_motion_hold`
     says where the controller holds it); the ball is then in contact, where a bare touch puts
     it at the kink of the contact law."""
-    if lookup(built.scenario.controller).rest_at is None:
+    if built.entry.rest_at is None:
         return rebuilt_end_of_motion_radius(built, X_WO)
     return rest_radius(built, held_context(built, X_WO, time, depth))
 
@@ -253,7 +253,7 @@ def held_context(built: ScenarioDiagram, X_WO, time: float = 0.0, depth: float |
     held = built.create_context()
     held.SetTime(period * round(time / period))
     task = built.task.GetMyMutableContextFromRoot(held)
-    controller = lookup(built.scenario.controller)
+    controller = built.entry
     squeezes = controller.squeezes
     built.task.hold_at(task, X_WO, squeeze=squeezes, contact=depth is not None)
     loads = (np.reshape(built.task.GetOutputPort("desired_internal_wrenches").Eval(task),
@@ -316,7 +316,7 @@ def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, retune: bool = Fa
     held.plant.ball.initial_pose = Transform(X_WO)
     held.task.final_position = list(X_WO.translation())
     held.task.rotation_deg = 0.0
-    controller = lookup(built.scenario.controller)
+    controller = built.entry
     if controller.rest_at is None:
         held.task.squeeze_force = 0.0
         held.task.contact_force = 0.0
@@ -341,7 +341,7 @@ def final_hold_stable(radius: float, controller: Controller) -> bool:
 
 
 def _acceptable(radius: float, built: ScenarioDiagram) -> bool:
-    return acceptable_radius(radius, lookup(built.scenario.controller))
+    return acceptable_radius(radius, built.entry)
 
 
 
@@ -355,7 +355,7 @@ def acceptable_radius(radius: float, controller: Controller) -> bool:
 
 
 def _bound(built: ScenarioDiagram) -> str:
-    asymptotic = lookup(built.scenario.controller).asymptotically_stable
+    asymptotic = built.entry.asymptotically_stable
     return "< 1" if asymptotic else f"<= 1 + {MARGINAL:g}"
 
 
