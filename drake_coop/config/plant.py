@@ -203,7 +203,7 @@ def validate_plant_config(config: PlantConfig, prefix: str = "plant.") -> None:
 
     Checks ranges, shapes and the grasp's geometry; whether each arm can reach its grasp is
     checked when the initial configuration is solved
-    (:func:`drake_coop.diagrams.initial_conditions.solve_initial_state`).
+    (:func:`drake_coop.robots.initial_conditions.solve_initial_state`).
     """
     p = prefix
     if len(config.arms) < 2:

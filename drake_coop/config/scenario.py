@@ -36,8 +36,8 @@ from drake_coop.config.loader import load_typed, show
 from drake_coop.config.plant import PlantConfig, validate_plant_config
 from drake_coop.config.validation import require_nonnegative, require_positive, require_vector
 from drake_coop.errors import ConfigError
+from drake_coop.math.cooperative_kinematics import squeeze_shares
 from drake_coop.math.trajectories import MAX_END_RATE
-from drake_coop.robots.cooperative_kinematics import squeeze_shares
 
 #: The shortest fixed step a run may need (s): below it a simulated second takes over a million
 #: plant steps (the paper's cell takes 1/6 ms; a 1e7 N/m grasp about 26 µs).
@@ -190,7 +190,7 @@ def _schema() -> type:
 #: SUMMARY_WINDOW, duration] (:func:`drake_coop.results.summarize`).
 SUMMARY_WINDOW = 0.05
 #: The least share of its push towards the centre that each hand must be able to exert as
-#: internal force when a squeeze is commanded (:func:`~drake_coop.robots.cooperative_kinematics.
+#: internal force when a squeeze is commanded (:func:`~drake_coop.math.cooperative_kinematics.
 #: squeeze_shares`: 1 for opposed hands, 0 for two hands at one point).
 MIN_SQUEEZE_SHARE = 0.5
 #: Each judged window holds at least this many logged samples.

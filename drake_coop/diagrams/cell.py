@@ -23,7 +23,7 @@ to at least 1e7 N/m with that feed-forward (the README's "Integrating the stiff 
 :mod:`drake_coop.diagrams.integration`.
 
 The plant's default context is the consistent initial state (see
-:mod:`drake_coop.diagrams.initial_conditions`): joint positions that hold the ball at its configured pose,
+:mod:`drake_coop.robots.initial_conditions`): joint positions that hold the ball at its configured pose,
 all at rest, the ball already hanging in its sensors. The configuration is validated and the
 inverse kinematics solved before anything is added to the builder.
 """
@@ -65,9 +65,9 @@ from drake_coop.config.plant import (
     grasp_damping,
     grasp_frame_pose,
 )
-from drake_coop.diagrams.initial_conditions import InitialState, solve_initial_state
 from drake_coop.robots.arm_model import ArmModel, shared_arm_model
 from drake_coop.robots.descriptions import add_arm
+from drake_coop.robots.initial_conditions import InitialState, solve_initial_state
 from drake_coop.systems.drive_faults import TorqueDelay, TorqueRateLimiter
 from drake_coop.systems.sensor_faults import SensorFaultInjector
 from drake_coop.systems.wrench_sensor import ForceTorqueSensors
@@ -178,7 +178,7 @@ class Cell:
         positions from the inverse kinematics of every grasp, the ball preloaded by its weight
         (as the default context is at ``ball.initial_pose``), and with ``grasp_wrenches`` (h_i
         per arm, [f; μ] world) the sensors loaded by those too
-        (:func:`~drake_coop.diagrams.initial_conditions.loaded_grasp_pose`); returns that state."""
+        (:func:`~drake_coop.robots.initial_conditions.loaded_grasp_pose`); returns that state."""
         state = solve_initial_state(self.config, [arm.model for arm in self.arms], X_WO,
                                     grasp_wrenches)
         for arm, q in zip(self.arms, state.arm_positions, strict=True):
@@ -250,7 +250,7 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
     ``config`` and ``faults`` are trusted to be valid (:func:`~drake_coop.config.plant.
     validate_plant_config`, :func:`~drake_coop.config.faults.validate_faults`; a scenario's
     entry points validate it once, :func:`~drake_coop.config.scenario.validate_scenario`).
-    Raises :class:`~drake_coop.diagrams.initial_conditions.UnreachableGraspError` (before touching
+    Raises :class:`~drake_coop.robots.initial_conditions.UnreachableGraspError` (before touching
     ``builder``) if an arm cannot hold its grasp.
     """
     faults = FaultsConfig() if faults is None else faults

@@ -52,9 +52,9 @@ from drake_coop.config.scenario import (
 )
 from drake_coop.diagrams.cell import Cell, add_cell
 from drake_coop.diagrams.controllers import Commands, Controller, ControllerParts, lookup
-from drake_coop.diagrams.initial_conditions import solve_arm_inverse_kinematics
 from drake_coop.math.signals import MOTION_SIZE, motion_pose
 from drake_coop.math.trajectories import minimum_jerk, quintic_profile
+from drake_coop.robots.initial_conditions import solve_arm_inverse_kinematics
 from drake_coop.systems.commanded_task import CommandedTask
 from drake_coop.systems.internal_wrench_estimator import internal_wrenches_of
 from drake_coop.systems.lyapunov_monitor import OUTPUTS as LYAPUNOV_OUTPUTS
@@ -255,7 +255,7 @@ def check_task_feasible(scenario: Scenario, cell: Cell, task: CommandedTask) -> 
     """Every arm reaches its grasp, away from singularities, all along the commanded path.
 
     Solves the IK at FEASIBILITY_SAMPLES poses of x_oc(t) over the motion, each from the
-    previous solution; raises :class:`~drake_coop.diagrams.initial_conditions.UnreachableGraspError`
+    previous solution; raises :class:`~drake_coop.robots.initial_conditions.UnreachableGraspError`
     naming the arm and the time.
     """
     context = task.CreateDefaultContext()

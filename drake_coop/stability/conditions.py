@@ -44,10 +44,10 @@ from drake_coop.config.controllers import controller_name
 from drake_coop.config.scenario import Scenario, validate_scenario
 from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
+from drake_coop.math.cooperative_kinematics import object_jacobian
 from drake_coop.math.impedance import MAX_ORIENTATION_ERROR_DEG
 from drake_coop.math.so3 import skew
 from drake_coop.math.spatial import ANGULAR, LINEAR
-from drake_coop.robots.cooperative_kinematics import object_jacobian
 from drake_coop.stability.holds import (
     acceptable_radius,
     commanded_pose,

@@ -28,8 +28,8 @@ from drake_coop.diagrams.controllers import Controller
 from drake_coop.diagrams.integration import resolve_simulator_config
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.errors import ConfigError, NonFiniteSignalError, TorqueLimitError
+from drake_coop.math.cooperative_kinematics import distribute_object_wrench
 from drake_coop.math.signals import motion_pose, pack_motion
-from drake_coop.robots.cooperative_kinematics import distribute_object_wrench
 from drake_coop.stability.multipliers import (
     closed_loop_multipliers,
     continuous_poles,

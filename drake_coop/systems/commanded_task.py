@@ -20,6 +20,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_coop.math.cooperative_kinematics import split_wrenches_into
 from drake_coop.math.impedance import turn_rotation
 from drake_coop.math.jit import kernel
 from drake_coop.math.signals import (
@@ -33,7 +34,6 @@ from drake_coop.math.signals import (
 )
 from drake_coop.math.so3 import rotate_by_motion
 from drake_coop.math.spatial import ANG, LIN, LINEAR, SPATIAL_SIZE
-from drake_coop.robots.cooperative_kinematics import split_wrenches_into
 
 #: The task's numeric parameter: p_0 (3), R_0 (9, row-major), Δp (3), θk (3), the squeeze per
 #: hand (N), the contact force (N).

@@ -4,7 +4,7 @@ h_I = (I − (J_oᵀ)^# J_oᵀ) h with the object Jacobian J_o(p) of the *actual
 virtual sticks p_i = R_i p_i^E from each end-effector's actual orientation R_i (forward
 kinematics of the arm's own model, :meth:`~drake_coop.robots.arm_chain.ArmChain.tool_pose`) and the
 constant stick p_i^E from the end-effector to the object's centre in the end-effector frame
-(:func:`drake_coop.robots.cooperative_kinematics.split_wrenches`).
+(:func:`drake_coop.math.cooperative_kinematics.split_wrenches`).
 It also reports h_o = J_oᵀ h, the net wrench the grasp exerts on the object.
 """
 
@@ -13,11 +13,11 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_coop.errors import NonFiniteSignalError
+from drake_coop.math.cooperative_kinematics import split_wrenches_into
 from drake_coop.math.jit import kernel
 from drake_coop.math.so3 import rotate
 from drake_coop.math.spatial import SPATIAL_SIZE
 from drake_coop.robots.arm_model import ArmModel
-from drake_coop.robots.cooperative_kinematics import split_wrenches_into
 
 
 class InternalWrenchEstimator(LeafSystem):

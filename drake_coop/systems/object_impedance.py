@@ -92,6 +92,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_coop.math.cooperative_kinematics import distribute_object_wrench_into
 from drake_coop.math.impedance import (
     ERROR,
     ERROR_RATE,
@@ -127,7 +128,6 @@ from drake_coop.math.spatial import (
     SPATIAL_SIZE,
     paper_from_drake,
 )
-from drake_coop.robots.cooperative_kinematics import distribute_object_wrench_into
 from drake_coop.systems.impedance_stage import ImpedanceParameter
 
 #: The ball's free-body state in Drake's order: [quaternion wxyz (4); p (3); ω (3); v (3)]

@@ -4,7 +4,7 @@ Through the rigid grasp (section II-A, eq. (2)) every end-effector frame E_i is 
 object at X_OE_i, so its desired pose, twist and acceleration follow from the object's:
 X_WE = X_WO X_OE, v_E = v_O + ω × r, a_E = a_O + α × r + ω × (ω × r) with r = p_WE − p_WO
 (the kernel :func:`_end_effector_motions`; ``tests/math/test_kernels.py`` and
-``tests/robots/test_cooperative_kinematics.py`` check it against Drake's rigid-body kinematics and finite
+``tests/math/test_cooperative_kinematics.py`` check it against Drake's rigid-body kinematics and finite
 differences).
 
 Compensation of the known grasp compliance (a deviation from the paper, which assumes a rigid
@@ -34,6 +34,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from drake_coop.math.cooperative_kinematics import object_wrench_shares_into
 from drake_coop.math.impedance import rotation_from_rotation_vector_into, turn_rotation
 from drake_coop.math.jit import kernel
 from drake_coop.math.signals import (
@@ -48,7 +49,6 @@ from drake_coop.math.signals import (
 )
 from drake_coop.math.so3 import cross3, rotate, rotate_by_motion, rotate_transposed
 from drake_coop.math.spatial import ANG, ANGULAR, LIN, LINEAR, SPATIAL_SIZE
-from drake_coop.robots.cooperative_kinematics import object_wrench_shares_into
 
 
 class ObjectToEndEffectors(LeafSystem):
@@ -268,7 +268,7 @@ def _deflect(motions, wrenches, compliance, out):
 class WrenchRateShares(LeafSystem):
     """Every arm's share of the object's wrench rate ḣ_o: the motion-inducing split of
     section II-C, (J_oᵀ)⁺ ḣ_o, with the sticks of x_od's pose
-    (:func:`~drake_coop.robots.cooperative_kinematics.object_wrench_shares_into`).
+    (:func:`~drake_coop.math.cooperative_kinematics.object_wrench_shares_into`).
 
     .. pydrake_system::
 

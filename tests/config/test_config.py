@@ -17,12 +17,12 @@ from drake_coop.config.plant import (
 )
 from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.diagrams import add_cell
-from drake_coop.diagrams.initial_conditions import (
+from drake_coop.errors import ConfigError
+from drake_coop.robots.arm_model import ArmModel
+from drake_coop.robots.initial_conditions import (
     UnreachableGraspError,
     solve_arm_inverse_kinematics,
 )
-from drake_coop.errors import ConfigError
-from drake_coop.robots.arm_model import ArmModel
 
 
 def _refused(config: PlantConfig, match: str) -> None:

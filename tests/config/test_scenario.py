@@ -12,9 +12,9 @@ from drake_coop.config.scenario import (
     scenario_yaml,
     validate_scenario,
 )
-from drake_coop.diagrams.initial_conditions import UnreachableGraspError
 from drake_coop.diagrams.scenario_diagram import build_diagram
 from drake_coop.errors import ConfigError
+from drake_coop.robots.initial_conditions import UnreachableGraspError
 from drake_coop.run import prepare_run
 
 

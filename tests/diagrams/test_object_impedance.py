@@ -27,8 +27,8 @@ from drake_coop.diagrams.controllers.object_impedance import add_object_impedanc
 from drake_coop.diagrams.hold import add_hold_commands, build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError, NonFiniteSignalError, OrientationErrorTooLarge
+from drake_coop.math.cooperative_kinematics import distribute_object_wrench, split_wrenches
 from drake_coop.math.signals import pack_motion
-from drake_coop.robots.cooperative_kinematics import distribute_object_wrench, split_wrenches
 from drake_coop.run import run_scenario
 from drake_coop.stability.multipliers import initial_spectral_radius
 from drake_coop.systems.object_impedance import (

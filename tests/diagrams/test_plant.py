@@ -11,6 +11,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from drake_coop.config.plant import PlantConfig
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config
+from drake_coop.math.cooperative_kinematics import object_jacobian, split_wrenches
 from drake_coop.math.signals import MOTION_SIZE, pack_motion, unpack_motion
 from drake_coop.math.spatial import (
     BALL_ANGULAR_VELOCITY,
@@ -21,7 +22,6 @@ from drake_coop.math.spatial import (
     DRAKE_ANGULAR,
     DRAKE_LINEAR,
 )
-from drake_coop.robots.cooperative_kinematics import object_jacobian, split_wrenches
 from drake_coop.systems.object_kinematics import ObjectToEndEffectors
 from tests.conftest import build_plant, holding_torques
 

@@ -17,11 +17,11 @@ from oracles import end_effector_motion, net_object_wrench, twist_of
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialAcceleration
 
+from drake_coop.math.cooperative_kinematics import split_wrenches
 from drake_coop.math.impedance import follower_acceleration
 from drake_coop.math.signals import pack_motion, unpack_motion
 from drake_coop.math.trajectories import minimum_jerk
 from drake_coop.robots.arm_model import ArmModel
-from drake_coop.robots.cooperative_kinematics import split_wrenches
 from drake_coop.systems.commanded_task import CommandedTask
 from drake_coop.systems.internal_wrench_estimator import InternalWrenchEstimator
 from drake_coop.systems.motion_controller import MotionController, _solve_in_place

@@ -12,8 +12,8 @@ PACKAGE = Path(__file__).resolve().parents[2] / "drake_coop"
 LAYERS = (
     ("errors", "models"),
     ("math",),
-    ("robots",),
     ("config",),
+    ("robots",),
     ("systems",),
     ("diagrams",),
     ("stability",),

@@ -8,10 +8,10 @@ from hypothesis import strategies as st
 from pydrake.math import RigidTransform
 
 from drake_coop.config.scenario import Scenario, validate_scenario
-from drake_coop.diagrams.initial_conditions import UnreachableGraspError
 from drake_coop.errors import ConfigError
+from drake_coop.math.cooperative_kinematics import squeeze_shares
 from drake_coop.robots.arm_model import ArmModel
-from drake_coop.robots.cooperative_kinematics import squeeze_shares
+from drake_coop.robots.initial_conditions import UnreachableGraspError
 from drake_coop.run import prepare_run, run_scenario
 from drake_coop.stability.holds import UnstableLoop
 

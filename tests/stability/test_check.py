@@ -7,8 +7,8 @@ import pytest
 
 from drake_coop.cli import main
 from drake_coop.config.scenario import Scenario, scenario_yaml, three_arm_scenario
+from drake_coop.math.cooperative_kinematics import object_jacobian
 from drake_coop.math.so3 import skew
-from drake_coop.robots.cooperative_kinematics import object_jacobian
 from drake_coop.stability import conditions as C
 
 

@@ -41,9 +41,9 @@ from drake_coop.diagrams.controllers.base import (
     DesignedMode,
     configure_motion_gains,
 )
-from drake_coop.diagrams.initial_conditions import grasp_stiffness_on_object
 from drake_coop.math.impedance import tuned_impedance
 from drake_coop.math.signals import MOTION_SIZE, pack_motion
+from drake_coop.robots.initial_conditions import grasp_stiffness_on_object
 from drake_coop.systems.external_impedance import (
     ContactForceCorrection,
     EnvironmentModel,

@@ -24,9 +24,9 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_coop.config.plant import ConfigError, PlantConfig, grasp_frame_pose
+from drake_coop.math.cooperative_kinematics import object_jacobian
 from drake_coop.math.spatial import ANGULAR, LINEAR
 from drake_coop.robots.arm_model import ArmModel
-from drake_coop.robots.cooperative_kinematics import object_jacobian
 
 #: Largest accepted condition number of an arm's Jacobian at its initial configuration.
 MAX_JACOBIAN_CONDITION = 200.0

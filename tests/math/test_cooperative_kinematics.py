@@ -1,7 +1,7 @@
 """Property tests for the rigid-grasp kinematics (Heck et al. Sec. II) and the order conventions.
 
-The package's J_oi (:func:`~drake_coop.robots.cooperative_kinematics.object_jacobian`), its wrench split
-and net wrench (:func:`~drake_coop.robots.cooperative_kinematics.split_wrenches_into`), the
+The package's J_oi (:func:`~drake_coop.math.cooperative_kinematics.object_jacobian`), its wrench split
+and net wrench (:func:`~drake_coop.math.cooperative_kinematics.split_wrenches_into`), the
 object-to-end-effector kinematics (the kernel of :class:`~drake_coop.systems.ObjectToEndEffectors`)
 and the order conversions (:mod:`drake_coop.math.spatial`) against Drake's own rigid-body types, numpy
 and the literal formulas of ``tests/oracles.py``.
@@ -23,6 +23,11 @@ from oracles import (
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialAcceleration, SpatialForce, SpatialVelocity
 
+from drake_coop.math.cooperative_kinematics import (
+    object_jacobian,
+    split_wrenches,
+    split_wrenches_into,
+)
 from drake_coop.math.signals import MOTION_SIZE, pack_motion, unpack_motion
 from drake_coop.math.spatial import (
     jacobian_paper_from_drake,
@@ -30,11 +35,6 @@ from drake_coop.math.spatial import (
     paper_from_drake,
     to_drake,
     to_paper,
-)
-from drake_coop.robots.cooperative_kinematics import (
-    object_jacobian,
-    split_wrenches,
-    split_wrenches_into,
 )
 from drake_coop.systems.object_kinematics import _end_effector_motions
 from tests.strategies import (
