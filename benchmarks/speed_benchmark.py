@@ -359,7 +359,8 @@ def around_run(scenario_of, repeats: int, warm_up: bool = True) -> dict:
         diagram = timer.returned["build_diagram"].diagram
         context = diagram.CreateDefaultContext()
         rotations, quaternions = analysis._charts(diagram, context)
-        # the coordinates a ρ check differences: the state on its manifold (stability/multipliers.py)
+        #  the coordinates a ρ check differences: the state on its manifold
+        # (stability/multipliers.py)
         states = (analysis._state_vector(context).size - 6 * len(rotations)
                   - len(quaternions))
         measured = {"total_s": total - simulation, "run_scenario_s": total,

@@ -247,7 +247,8 @@ def main(argv: list[str] | None = None) -> int:
                                 help="replace an existing output folder")
     sweep_parser = commands.add_parser(
         "sweep", help="run a sweep file's runs on Dask into DIR/runs.csv, or --plot DIR")
-    sweep_parser.add_argument("sweep", nargs="?", help="sweep YAML (drake_coop.studies.sweep, sweeps/)")
+    sweep_parser.add_argument("sweep", nargs="?",
+                              help="sweep YAML (drake_coop.studies.sweep, sweeps/)")
     sweep_parser.add_argument("--out", help="the sweep folder (the same again resumes it)")
     sweep_parser.add_argument("--scheduler",
                               help="a Dask scheduler, tcp://HOST:PORT or its scheduler file "

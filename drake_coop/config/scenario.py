@@ -87,7 +87,8 @@ class TaskConfig:
 
 def default_simulator_config() -> SimulatorConfig:
     """The plant's integrator: semi-explicit Euler at a fixed step derived from the plant's
-    fastest mode (``max_step_size: 0``, :func:`drake_coop.diagrams.integration.resolve_simulator_config`)."""
+    fastest mode (``max_step_size: 0``,
+    :func:`drake_coop.diagrams.integration.resolve_simulator_config`)."""
     return SimulatorConfig(integration_scheme="semi_explicit_euler", max_step_size=0.0,
                            accuracy=1e-3, use_error_control=False, target_realtime_rate=0.0,
                            publish_every_time_step=False)

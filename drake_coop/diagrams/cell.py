@@ -13,7 +13,8 @@ controller config, :mod:`drake_coop.diagrams.controllers`). :func:`add_cell` add
 * :class:`~drake_coop.systems.ForceTorqueSensors`, whose ``<arm>_measured_wrench`` outputs are
   each h_i, the wrench the hand exerts on the ball ([f; μ], world, about the tool frame origin);
 * compliant point contact between ball and surface, a spring–damper in the normal like model (19)
-  (see :class:`~drake_coop.config.plant.EnvironmentConfig` for how Drake's contact parameters are set).
+  (see :class:`~drake_coop.config.plant.EnvironmentConfig` for how Drake's contact parameters are
+  set).
 
 Why continuous time: a stiff bushing is integrated explicitly by Drake's discrete solvers (stable
 only up to about 1e3–1e4 N/m at 1 ms), while a rigid weld constraint reports its wrench on no port
@@ -23,8 +24,8 @@ to at least 1e7 N/m with that feed-forward (the README's "Integrating the stiff 
 :mod:`drake_coop.diagrams.integration`.
 
 The plant's default context is the consistent initial state (see
-:mod:`drake_coop.robots.initial_conditions`): joint positions that hold the ball at its configured pose,
-all at rest, the ball already hanging in its sensors. The configuration is validated and the
+:mod:`drake_coop.robots.initial_conditions`): joint positions that hold the ball at its configured
+pose, all at rest, the ball already hanging in its sensors. The configuration is validated and the
 inverse kinematics solved before anything is added to the builder.
 """
 

@@ -15,8 +15,9 @@ take steps longer than the control period. Two schemes were measured on the hold
   mode ẍ + 2ζω ẋ + ω² x = 0 its step matrix has determinant 1 − 2ζωh and trace
   2 − 2ζωh − ω²h², so it is stable exactly while ωh < 2(√(1 + ζ²) − ζ): h |λ| < 2 undamped, but
   only < 1.24 at ζ = 0.5 (a real, overdamped λ: h |λ| < 1). The damped sensor modes are such
-  modes: a step that kept only h |λ| ≤ 1 diverged at ζ = 0.3–0.35 (``drake_coop.stability.multipliers`` found
-  one-tick multipliers of 2.3 and 31 that halving the step removed).
+  modes: a step that kept only h |λ| ≤ 1 diverged at ζ = 0.3–0.35
+  (``drake_coop.stability.multipliers`` found one-tick multipliers of 2.3 and 31 that halving the
+  step removed).
 
 :func:`plant_eigenvalues` linearizes the plant's continuous dynamics (finite differences of Drake's
 own time derivatives, at a given context, inputs held); :func:`stable_step` is the largest step

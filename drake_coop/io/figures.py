@@ -6,8 +6,8 @@ tests alike; saving is the caller's job (:func:`save_figures`). In Jupyter a ret
 ``display``-ed) ``Figure`` is drawn as an image by the inline backend's formatters, which are
 registered by ``%matplotlib inline`` (or by importing pyplot under the inline backend), not by
 this module: without them the cell shows ``<Figure size 700x900 with 4 Axes>`` as text. The
-notebooks start with ``%matplotlib inline``; ``tests/package/test_notebooks.py`` fails a cell that makes
-a figure and shows no image.
+notebooks start with ``%matplotlib inline``; ``tests/package/test_notebooks.py`` fails a cell that
+makes a figure and shows no image.
 """
 
 from pathlib import Path

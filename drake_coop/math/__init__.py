@@ -1,1 +1,2 @@
-"""Pure math of the cell: SO(3) and spatial helpers, motion signals, trajectories, the impedance law's kernels."""
+"""Pure math of the cell: SO(3) and spatial helpers, motion signals, trajectories, the impedance
+law's kernels."""

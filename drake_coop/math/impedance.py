@@ -17,9 +17,9 @@ with L = L(R_f, R_l) of eq. (9) (so that ė really is de/dt, see :mod:`drake_coo
 returns [e; ė], laid out as :data:`ERROR`, :data:`ERROR_RATE` say); :func:`integrate_motion`
 advances a follower state by one controller period; :func:`tuned_impedance` is the tuning
 guideline of eqs. (22)–(24). The stages run the first two as the compiled kernels
-:func:`follower_law` and :func:`integrate_follower` (:mod:`drake_coop.math.jit`), on their port vectors
-(:mod:`drake_coop.math.signals`); :func:`rotation_from_rotation_vector` is the exponential map that
-:func:`integrate_follower` turns with.
+:func:`follower_law` and :func:`integrate_follower` (:mod:`drake_coop.math.jit`), on their port
+vectors (:mod:`drake_coop.math.signals`); :func:`rotation_from_rotation_vector` is the exponential
+map that :func:`integrate_follower` turns with.
 """
 
 import math

@@ -34,7 +34,8 @@ singular values are cos θ, cos(θ/2), cos(θ/2); det(L) = ½ cos θ (1 + cos θ
 so L is regular exactly for θ < π/2, cos θ = (tr(Q) − 1) / 2. (The paper's
 condition nᵀn_r, sᵀs_r, aᵀa_r > 0 after eq. (9) follows from θ < π/2 but does
 not imply it: for θ = π/2 about (1, 1, 1)/√3 all three products are 1/3 while
-L is singular; the stages test θ itself, :data:`drake_coop.math.impedance.MAX_ORIENTATION_ERROR_DEG`.)
+L is singular; the stages test θ itself,
+:data:`drake_coop.math.impedance.MAX_ORIENTATION_ERROR_DEG`.)
 """
 
 import numpy as np

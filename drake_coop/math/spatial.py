@@ -8,8 +8,8 @@ coefficients of ``CalcBiasSpatialAcceleration`` [ω; v]. So do the plant's gener
 free body (the ball's contact wrench, [τ; f]) and the velocity half of its state.
 
 This module names the halves of both orders and the layout of a free body's state, and converts
-between the orders, in compiled kernels (:mod:`drake_coop.math.jit`) that the per-tick kernels call and
-the Python code around them uses too. Every other module indexes a six-vector with these
+between the orders, in compiled kernels (:mod:`drake_coop.math.jit`) that the per-tick kernels call
+and the Python code around them uses too. Every other module indexes a six-vector with these
 constants, or converts with these kernels, never with literal ``[0:3]`` / ``[3:6]``.
 
 The two halves, as start indices (ints: numba freezes module-level ints as compile-time

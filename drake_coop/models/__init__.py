@@ -1,7 +1,8 @@
 """The model files of the cooperative cell, shipped as package data (``package://drake_coop/...``).
 
 * ``arm.sdf`` — the human-sized 6-DOF arm (its header documents dimensions, masses, limits);
-* ``ball.sdf.in`` — the rigid ball, a template filled from :class:`drake_coop.config.plant.BallConfig`;
+* ``ball.sdf.in`` — the rigid ball, a template filled from
+:class:`drake_coop.config.plant.BallConfig`;
 * ``surface.sdf`` — the environment surface, welded at its configured height.
 
 Everything loads offline through Drake's :class:`~pydrake.multibody.parsing.Parser` and its

@@ -1,1 +1,2 @@
-"""The arms: kinematic chains, each arm's controller model, and the cooperative (grasp) kinematics."""
+"""The arms: kinematic chains, each arm's controller model, and the cooperative (grasp)
+kinematics."""

@@ -41,8 +41,8 @@ class ArmChain:
     """
 
     def __init__(self, model, context):
-        """``model``: the :class:`~drake_coop.robots.arm_model.ArmModel`; ``context``: a context of its
-        plant holding its parameters (use :attr:`ArmModel.chain`)."""
+        """``model``: the :class:`~drake_coop.robots.arm_model.ArmModel`; ``context``: a context of
+        its plant holding its parameters (use :attr:`ArmModel.chain`)."""
         plant = model.plant
         joints = [plant.get_joint(index) for index in plant.GetJointIndices()
                   if plant.get_joint(index).num_velocities() > 0]

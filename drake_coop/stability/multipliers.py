@@ -12,16 +12,16 @@ simulation over one period (one period per state coordinate), so it covers every
 diagram: the Python stages, the sensors, the integrator.
 
 The state lives on a manifold, and the Jacobian is taken on it. The ball's unit quaternion (4
-numbers, 3 degrees of freedom) and each impedance stage's rotation matrix (9 numbers, 3 degrees
-of freedom; a stage names them by ``rotation_states()``) are perturbed along SO(3), x ⊕ δθ, and
-the period's change is read back as a rotation vector (:func:`_charts`). Their redundant
-directions, off SO(3), are not differenced: each would add a multiplier of 1 that carries no
-dynamics, a Jordan block of them per stage, and with the sensors loaded (a squeeze held in them)
-the finite differences' round-off would couple those blocks with the dynamics and split them
-into rings of |μ| = 1 + 3e-8 about 1 (|μ − 1| = 2.5e-6), a false "marginal" radius. On the manifold the
-paper's scenario has 98 coordinates instead of 117, and the multipliers that carry dynamics are
-the same. States that persist unchanged (a saturation clock) still give multipliers of exactly
-1; :func:`spectral_radius` leaves those out.
+numbers, 3 degrees of freedom) and each impedance stage's rotation matrix (9 numbers, 3 degrees of
+freedom; a stage names them by ``rotation_states()``) are perturbed along SO(3), x ⊕ δθ, and the
+period's change is read back as a rotation vector (:func:`_charts`). Their redundant directions, off
+SO(3), are not differenced: each would add a multiplier of 1 that carries no dynamics, a Jordan
+block of them per stage, and with the sensors loaded (a squeeze held in them) the finite
+differences' round-off would couple those blocks with the dynamics and split them into rings of |μ|
+= 1 + 3e-8 about 1 (|μ − 1| = 2.5e-6), a false "marginal" radius. On the manifold the paper's
+scenario has 98 coordinates instead of 117, and the multipliers that carry dynamics are the same.
+States that persist unchanged (a saturation clock) still give multipliers of exactly 1;
+:func:`spectral_radius` leaves those out.
 
 How one period is taken. Under the fixed-step semi-explicit Euler every cell runs with, a period
 is the diagram's periodic discrete update at its start followed by m integration steps with the

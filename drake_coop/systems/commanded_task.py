@@ -2,8 +2,8 @@
 
 The object moves from its initial pose X_WO,0 along a straight line to its final position and
 turns about a fixed world axis k by θ, both on one motion profile s(t) (any trajectory from 0 to
-1; the scenario's is the quintic of :func:`drake_coop.math.trajectories.quintic_profile`, arriving at
-``task.touchdown_speed``, minimum jerk when that is 0):
+1; the scenario's is the quintic of :func:`drake_coop.math.trajectories.quintic_profile`, arriving
+at ``task.touchdown_speed``, minimum jerk when that is 0):
 
     p(t) = p_0 + s (p_1 − p_0),   R(t) = exp(s θ Λ(k)) R_0,
     v = ṡ Δp,  ω = ṡ θ k,  a = s̈ Δp,  α = s̈ θ k.

@@ -44,8 +44,8 @@ class TorqueDelay(LeafSystem):
     def prime(self, context) -> None:
         """Fill the line in ``context`` with the current command, as if the drive had been
         applying it for ``ticks`` periods: an empty line passes the command straight through,
-        so a linearization there would see no delay (:mod:`drake_coop.stability.multipliers` primes every
-        system that has this method before it linearizes at rest)."""
+        so a linearization there would see no delay (:mod:`drake_coop.stability.multipliers` primes
+        every system that has this method before it linearizes at rest)."""
         buffer = np.append(np.tile(self._command.Eval(context), self._ticks), 1.0)
         context.get_mutable_discrete_state(self._buffer).set_value(buffer)
 

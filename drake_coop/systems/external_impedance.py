@@ -131,8 +131,8 @@ class ContactForceCorrection:
     contact and the sensors' dynamics feed back, through the filter. The one-tick spectral
     radius checks it: held in contact at the end of the paper's task it is 0.9944 from 0.3× to
     3× the modelled stiffness, the paper's own slowest mode, as without the correction
-    (tests/diagrams/test_contact_force_correction.py). The filter's 40 rad/s is what settles the force
-    within 2 % by the end of the paper's task on a 3× surface (15 rad/s left 5.13–5.23 N).
+    (tests/diagrams/test_contact_force_correction.py). The filter's 40 rad/s is what settles the
+    force within 2 % by the end of the paper's task on a 3× surface (15 rad/s left 5.13–5.23 N).
     """
 
     mass: float                  #: the object's mass in the model (kg)

@@ -1,7 +1,7 @@
 """The shared machinery of the two impedance stages: a frame that follows a leader.
 
-Both impedances of the paper integrate a *follower* motion (x_ir behind x_id, eq. (12); x_od
-behind x_oc, eq. (16)) under D ë + B ė + S e = w (:mod:`drake_coop.math.impedance`). ``ImpedanceStage``
+Both impedances of the paper integrate a *follower* motion (x_ir behind x_id, eq. (12); x_od behind
+x_oc, eq. (16)) under D ë + B ė + S e = w (:mod:`drake_coop.math.impedance`). ``ImpedanceStage``
 holds the follower's pose and twist as discrete state, outputs them with the acceleration the law
 gives at the current inputs (direct feed-through, so the next stage sees no extra tick of delay),
 and advances them once per period by a semi-implicit Euler step. A subclass says what leads
@@ -71,8 +71,8 @@ class ImpedanceStage(LeafSystem):
 
     def rotation_states(self) -> list[tuple]:
         """Where the state holds a rotation matrix: [(discrete state group, first entry)], R
-        (9, row-major); :func:`drake_coop.stability.multipliers.closed_loop_multipliers` perturbs it on
-        SO(3)."""
+        (9, row-major); :func:`drake_coop.stability.multipliers.closed_loop_multipliers` perturbs it
+        on SO(3)."""
         return [(self._state_index, MOTION_R)]
 
     def impedance(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -165,8 +165,9 @@ def _pack(inertia, damping, stiffness) -> np.ndarray:
 
 @kernel
 def follower_motion(leader, state, inverse_inertia, damping, stiffness, wrench, out, errors):
-    """:func:`~drake_coop.math.impedance.follower_law` on a follower state (18): writes the follower's
-    motion (24: the state, then its acceleration) into ``out``; returns the law's status."""
+    """:func:`~drake_coop.math.impedance.follower_law` on a follower state (18): writes the
+    follower's motion (24: the state, then its acceleration) into ``out``; returns the law's
+    status."""
     rotation = np.empty((3, 3))
     for i in range(3):
         for j in range(3):

@@ -16,8 +16,8 @@ must move its reference *into* the object, i.e. make x_id − x_ir point outward
 
 the opposite of the paper's printed Δh_Ii = h_Iid − h_Ii, which with this h makes the stiff grasp
 diverge within tens of milliseconds (``docs/conventions.md``, deviation 3;
-``tests/systems/test_stages.py`` checks the stage's sign; ``tests/run/test_paper_scenario.py`` shows the
-printed sign diverging in the full closed loop).
+``tests/systems/test_stages.py`` checks the stage's sign; ``tests/run/test_paper_scenario.py`` shows
+the printed sign diverging in the full closed loop).
 
 D_i, S_i, B_i are computed once, before the run, from the arm's Cartesian inertia at its initial
 configuration (eq. (22)) and kept constant, as Proposition 1 requires.

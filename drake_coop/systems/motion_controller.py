@@ -10,8 +10,8 @@ need K_v,α ξ̇_i with ξ̇_i = L_iᵀ ω_ir − L_i ω_i (``tests/math/test_so
 
 The controller uses its own model of its arm (:class:`~drake_coop.robots.arm_model.ArmModel`); each
 tick it takes the tool pose, J_i, J̇_i q̇_i and M_i q̈_i + C_i q̇_i + g_i from that model's chain
-(:class:`~drake_coop.robots.arm_chain.ArmChain`, two compiled passes; Drake's plant queries cost 50 µs a
-tick). K_p and K_v are numeric parameters of its context (:meth:`MotionController.set_gains`
+(:class:`~drake_coop.robots.arm_chain.ArmChain`, two compiled passes; Drake's plant queries cost 50
+µs a tick). K_p and K_v are numeric parameters of its context (:meth:`MotionController.set_gains`
 re-tunes a built diagram). It runs every ``period`` seconds and holds its torque in between
 (discrete state). It clips the torque to the arm's torque limits, as the drives would; a demand
 beyond a limit for longer than ``max_saturation_time`` stops the run with
@@ -60,8 +60,8 @@ class MotionController(LeafSystem):
         - joint_torque
 
     ``arm_state`` [q_i; q̇_i] (12); ``measured_wrench`` h_i (6, [f; μ], world);
-    ``reference_motion`` x_ir with its twist and acceleration (24, see :mod:`drake_coop.math.signals`);
-    ``joint_torque`` τ_i (6), held between updates.
+    ``reference_motion`` x_ir with its twist and acceleration (24, see
+    :mod:`drake_coop.math.signals`); ``joint_torque`` τ_i (6), held between updates.
 
     With ``wrench_rate_lead`` (s) the feed-forward of eq. (6) is J_iᵀ (h_i + lead ḣ_i), ḣ_i
     (``wrench_rate``, 6) a model's prediction of the wrench's rate. A deviation from the paper's

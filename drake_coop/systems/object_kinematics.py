@@ -4,8 +4,8 @@ Through the rigid grasp (section II-A, eq. (2)) every end-effector frame E_i is 
 object at X_OE_i, so its desired pose, twist and acceleration follow from the object's:
 X_WE = X_WO X_OE, v_E = v_O + ω × r, a_E = a_O + α × r + ω × (ω × r) with r = p_WE − p_WO
 (the kernel :func:`_end_effector_motions`; ``tests/math/test_kernels.py`` and
-``tests/math/test_cooperative_kinematics.py`` check it against Drake's rigid-body kinematics and finite
-differences).
+``tests/math/test_cooperative_kinematics.py`` check it against Drake's rigid-body kinematics and
+finite differences).
 
 Compensation of the known grasp compliance (a deviation from the paper, which assumes a rigid
 grasp). The hands hold the object through F/T sensors of known stiffness, so under the net wrench
@@ -62,8 +62,8 @@ class ObjectToEndEffectors(LeafSystem):
         output_ports:
         - desired_motions
 
-    All motions are 24-vectors (:mod:`drake_coop.math.signals`). ``grasps`` maps each arm's name to its
-    X_OE; ``desired_motions`` stacks every arm's x_id (24n), in the order of ``grasps``.
+    All motions are 24-vectors (:mod:`drake_coop.math.signals`). ``grasps`` maps each arm's name to
+    its X_OE; ``desired_motions`` stacks every arm's x_id (24n), in the order of ``grasps``.
     """
 
     def __init__(self, grasps: dict[str, RigidTransform], name: str = "object_to_end_effectors"):

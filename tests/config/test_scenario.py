@@ -41,9 +41,9 @@ def test_default_scenario_is_the_papers():
 
 
 def test_the_touchdown_speed_is_refused_outside_the_monotone_range():
-    """The quintic profile is monotone for 0 ≤ v̂ ≤ 2.5 (drake_coop.math.trajectories): on the paper's
-    5 cm in 0.5 s that is 0 to 0.25 m/s. A speed on a path of zero length that turns is refused
-    too; a hold (no path, no turn) ignores it."""
+    """The quintic profile is monotone for 0 ≤ v̂ ≤ 2.5 (drake_coop.math.trajectories): on the
+    paper's 5 cm in 0.5 s that is 0 to 0.25 m/s. A speed on a path of zero length that turns is
+    refused too; a hold (no path, no turn) ignores it."""
     scenario = Scenario()
     scenario.task.touchdown_speed = 0.25
     validate_scenario(scenario)

@@ -255,7 +255,8 @@ def _landing_at_rest(scenario: Scenario) -> Scenario:
     velocity steps to 0 at the surface and reaches this controller's internal impedance
     unsmoothed (10 rad/s, critically damped: x_ir passes x_id by about v / (e ω) ≈ 4 mm), so
     the ball is pressed 3.4 mm deep (34 N) and still 0.4 mm (4.2 N) at 1 s, and its force loop,
-    which only pushes (δ ≥ 0), cannot pull it back; tests/diagrams/test_controllers.py shows that run."""
+    which only pushes (δ ≥ 0), cannot pull it back; tests/diagrams/test_controllers.py shows that
+    run."""
     scenario.task.touchdown_speed = 0.0
     return scenario
 

@@ -1,10 +1,10 @@
 """Property tests for the rigid-grasp kinematics (Heck et al. Sec. II) and the order conventions.
 
-The package's J_oi (:func:`~drake_coop.math.cooperative_kinematics.object_jacobian`), its wrench split
-and net wrench (:func:`~drake_coop.math.cooperative_kinematics.split_wrenches_into`), the
+The package's J_oi (:func:`~drake_coop.math.cooperative_kinematics.object_jacobian`), its wrench
+split and net wrench (:func:`~drake_coop.math.cooperative_kinematics.split_wrenches_into`), the
 object-to-end-effector kinematics (the kernel of :class:`~drake_coop.systems.ObjectToEndEffectors`)
-and the order conversions (:mod:`drake_coop.math.spatial`) against Drake's own rigid-body types, numpy
-and the literal formulas of ``tests/oracles.py``.
+and the order conversions (:mod:`drake_coop.math.spatial`) against Drake's own rigid-body types,
+numpy and the literal formulas of ``tests/oracles.py``.
 """
 
 import numpy as np

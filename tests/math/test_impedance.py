@@ -1,4 +1,5 @@
-"""Property tests for drake_coop.math.impedance: the pose-error law D ë + B ė + S e = w of every stage.
+"""Property tests for drake_coop.math.impedance: the pose-error law D ë + B ė + S e = w of
+every stage.
 
 Heck et al. (2013) impose the same second-order error dynamics three times: the motion controller
 (7), (10), the internal impedance (12)–(15) and the external impedance (16)–(21). These tests check

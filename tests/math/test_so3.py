@@ -1,8 +1,9 @@
 """Property tests for drake_coop.math.so3 (Heck et al. eqs. (8), (9), Appendix lemmas).
 
 The package computes ξ in closed form (:func:`~drake_coop.math.so3.orientation_error` for the logs,
-the stages' kernels per tick) and L, dL/dt only inside :func:`drake_coop.math.impedance.follower_law`,
-in the closed forms of :mod:`drake_coop.math.so3`. These tests check the closed forms against the
+the stages' kernels per tick) and L, dL/dt only inside
+:func:`drake_coop.math.impedance.follower_law`, in the closed forms of :mod:`drake_coop.math.so3`.
+These tests check the closed forms against the
 literal eqs. (8), (9) of ``tests/oracles.py``, and the facts about L that the law relies on
 (regular exactly below 90°, ξ̇ = Lᵀω_ref − Lω, dL/dt) on those literal forms;
 ``tests/math/test_impedance.py`` checks the kernel against them.

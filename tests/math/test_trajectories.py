@@ -1,5 +1,5 @@
-"""The motion profiles: the quintic s(t) of drake_coop.math.trajectories, its boundary values and where
-it is monotone (plain functions, no diagram)."""
+"""The motion profiles: the quintic s(t) of drake_coop.math.trajectories, its boundary values and
+where it is monotone (plain functions, no diagram)."""
 
 import numpy as np
 import pytest

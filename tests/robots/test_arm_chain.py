@@ -1,4 +1,5 @@
-"""The compiled chain recursions (:mod:`drake_coop.robots.arm_chain`) are Drake's plant to round-off."""
+"""The compiled chain recursions (:mod:`drake_coop.robots.arm_chain`) are Drake's plant to
+round-off."""
 
 import numpy as np
 import pytest

@@ -1,5 +1,5 @@
-"""The one-period map of :mod:`drake_coop.stability.multipliers`: its own semi-explicit Euler steps are
-Drake's ``Simulator``'s."""
+"""The one-period map of :mod:`drake_coop.stability.multipliers`: its own semi-explicit Euler steps
+are Drake's ``Simulator``'s."""
 
 import numpy as np
 import pytest

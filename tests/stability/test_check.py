@@ -1,4 +1,5 @@
-"""``drake-coop check``: the paper's conditions (drake_coop/stability/conditions.py) and the CLI's exit codes."""
+"""``drake-coop check``: the paper's conditions (drake_coop/stability/conditions.py) and the CLI's
+exit codes."""
 
 import math
 

@@ -31,8 +31,8 @@ internal impedance and the motion controllers do track x_od
 environment (``plant.environment``): a stiffer real surface raises the loop's pole in proportion
 and the loop still settles on the measured force (on the paper's task with a 3e4 or 1e5 N/m
 surface it reached 5.01 N where the cascade, which trusts its model (19), pressed 14.8 N and
-47 N; ``tests/diagrams/test_hybrid_force_position.py``). Anti-windup: δ is clamped to [0, ``max_depth``]
-(the stage's docstring says why).
+47 N; ``tests/diagrams/test_hybrid_force_position.py``). Anti-windup: δ is clamped to [0,
+``max_depth``] (the stage's docstring says why).
 """
 
 

@@ -34,8 +34,8 @@ the hands' accelerations a_i* through (c) one sample-and-hold later, and that de
 of the damping of the contact mode (√((K_d + S_env) / M_d) = 318 rad/s on the paper's 1e4 N/m
 surface): it decays at 11 rad/s instead of D_d / (2 M_d) = 31 rad/s (ρ = 0.989), and a surface
 of 2e4 N/m is unstable at 1 kHz (ρ = 1.010; 4e4 N/m: 1.055), while with h_e left out of the law
-ρ stays 0.972 for all three (``tests/diagrams/test_object_impedance.py``). The run's end-of-motion check
-(:func:`drake_coop.stability.holds.check_end_of_motion_stable`) refuses such a cell before
+ρ stays 0.972 for all three (``tests/diagrams/test_object_impedance.py``). The run's end-of-motion
+check (:func:`drake_coop.stability.holds.check_end_of_motion_stable`) refuses such a cell before
 simulating. The paper's external impedance takes its contact wrenches from a model instead (its
 Remark 1).
 """
