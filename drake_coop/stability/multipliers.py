@@ -30,7 +30,7 @@ itself (:func:`_advance_one_period`: Drake's ``EvalUniquePeriodicDiscreteUpdate`
 v ← v + h v̇, q ← q + h N(q) v, as ``SemiExplicitEulerIntegrator`` does), with no ``Simulator``:
 a ``Simulator.Initialize`` per state component cost more than the period itself (1.2 ms against
 1 ms, measured). Any other integrator, or a diagram whose periodic updates differ in period or
-offset, goes through a ``Simulator``; ``tests/stability/test_analysis.py`` checks that both give
+offset, goes through a ``Simulator``; ``tests/stability/test_multipliers.py`` checks that both give
 the same multipliers.
 """
 
