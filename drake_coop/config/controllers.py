@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from drake_coop.config.loader import show
+from drake_coop.config.messages import show
 from drake_coop.config.validation import require_nonnegative, require_positive, require_vector
 from drake_coop.errors import ConfigError
 

@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from drake_coop.config.loader import show
+from drake_coop.config.messages import show
 from drake_coop.config.plant import PlantConfig
 from drake_coop.config.validation import (
     is_finite_number,

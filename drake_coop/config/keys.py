@@ -15,7 +15,7 @@ from typing import Any
 from pydrake.common.yaml import yaml_dump, yaml_load_data
 
 from drake_coop.config.controllers import controller_name, controller_names, default_config
-from drake_coop.config.loader import show
+from drake_coop.config.messages import show
 from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.errors import ConfigError
 

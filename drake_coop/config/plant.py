@@ -20,7 +20,8 @@ import numpy as np
 from pydrake.common import schema
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_coop.config.loader import load_typed, show
+from drake_coop.config.loader import load_typed
+from drake_coop.config.messages import show
 from drake_coop.config.validation import (
     require_nonnegative,
     require_positive,

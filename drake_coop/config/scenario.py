@@ -32,7 +32,8 @@ from drake_coop.config.controllers import (
     validate_controller,
 )
 from drake_coop.config.faults import FaultsConfig, validate_faults
-from drake_coop.config.loader import load_typed, show
+from drake_coop.config.loader import load_typed
+from drake_coop.config.messages import show
 from drake_coop.config.plant import PlantConfig, validate_plant_config
 from drake_coop.config.validation import require_nonnegative, require_positive, require_vector
 from drake_coop.errors import ConfigError

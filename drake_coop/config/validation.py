@@ -7,7 +7,7 @@ import numpy as np
 from pydrake.common import schema
 from pydrake.math import RigidTransform
 
-from drake_coop.config.loader import show
+from drake_coop.config.messages import show
 from drake_coop.errors import ConfigError
 
 

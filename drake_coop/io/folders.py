@@ -76,7 +76,7 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
-from drake_coop.config.loader import one_line
+from drake_coop.config.messages import one_line
 from drake_coop.config.scenario import scenario_yaml
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.results import RunResult

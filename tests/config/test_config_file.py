@@ -11,15 +11,10 @@ from hypothesis import strategies as st
 
 import drake_coop.config.loader as config_file
 from drake_coop.config.controllers import controller_names
-from drake_coop.config.loader import (
-    MAX_FILE_BYTES,
-    MAX_LIST_LENGTH,
-    MAX_STRING_LENGTH,
-    load_typed,
-    read_config_text,
-    show,
-)
+from drake_coop.config.loader import MAX_FILE_BYTES, load_typed, read_config_text
+from drake_coop.config.messages import SHOWN_LENGTH, show
 from drake_coop.config.scenario import Scenario, _schema, scenario_yaml
+from drake_coop.config.schema import MAX_LIST_LENGTH, MAX_STRING_LENGTH
 from drake_coop.errors import ConfigError
 
 DEFAULT = scenario_yaml(Scenario())
@@ -310,7 +305,7 @@ def test_show_gives_plain_python_values_on_one_short_line():
     assert show("a\nb") == r"'a\nb'"
     long = show("x" * 10_000)
     assert long.endswith("… (10000 characters)") and len(long) < 70
-    assert len(show(np.zeros(1000))) == config_file.SHOWN_LENGTH
+    assert len(show(np.zeros(1000))) == SHOWN_LENGTH
 
 
 # ---------------------------------------------------------------------------------------------

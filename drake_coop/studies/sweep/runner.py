@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from drake_coop.config.controllers import controller_name
-from drake_coop.config.loader import one_line
+from drake_coop.config.messages import one_line
 from drake_coop.config.scenario import load_scenario
 from drake_coop.errors import ConfigError
 from drake_coop.io.folders import write_run_data

@@ -31,7 +31,8 @@ from drake_coop.config.keys import (
     put,
     scenario_tree,
 )
-from drake_coop.config.loader import read_config_text, show
+from drake_coop.config.loader import read_config_text
+from drake_coop.config.messages import show
 from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.errors import ConfigError
 
