@@ -52,7 +52,8 @@ from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError, OutputError
-from drake_coop.io.folders import cleanup_on_signals, prepare_output
+from drake_coop.io.folders import prepare_output
+from drake_coop.io.safety import cleanup_on_signals
 from drake_coop.run import run_scenario
 from drake_coop.stability.holds import acceptable_radius
 from drake_coop.stability.multipliers import initial_spectral_radius
@@ -73,7 +74,7 @@ def run(args) -> int:
     """``drake-coop run``: simulate, write the results, print the summary."""
     scenario = _load_scenario(args.scenario)
     # The target is checked, locked and probed before anything is simulated; a signal still
-    # cleans up what the run left beside it (drake_coop.io.folders).
+    # cleans up what the run left beside it (drake_coop.io.safety).
     with cleanup_on_signals(), prepare_output(args.out, args.overwrite) as target:
         meshcat = None
         if args.meshcat:

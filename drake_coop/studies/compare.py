@@ -116,7 +116,7 @@ def _run_all(texts: dict[str, str], staging: Path, workers: int,
     """Every run in a spawned process of its own, at most ``workers`` at a time. A run that
     raises is a row with ``"status": "failed"`` and its traceback; a process that dies (a crash
     in compiled code, the OOM killer) costs only its own row. An exception here (a signal, under
-    :func:`drake_coop.io.folders.cleanup_on_signals`) stops the runs still going before it
+    :func:`drake_coop.io.safety.cleanup_on_signals`) stops the runs still going before it
     propagates, so that they write nothing into a staging folder being removed."""
     context = multiprocessing.get_context("spawn")  # no fork of a process that holds Drake
     pending = list(texts.items())

@@ -26,7 +26,8 @@ import pytest
 from drake_coop.config.scenario import Scenario
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.io import figures
-from drake_coop.io.folders import cleanup_on_signals, prepare_output, write_results
+from drake_coop.io.folders import prepare_output, write_results
+from drake_coop.io.safety import cleanup_on_signals
 from drake_coop.results import RunResult
 from drake_coop.studies import compare
 
@@ -428,7 +429,8 @@ def test_a_comparison_refused_or_not_written_loses_nothing(tmp_path, monkeypatch
 
 _HOLD = textwrap.dedent("""
     import contextlib, sys, time
-    from drake_coop.io.folders import cleanup_on_signals, prepare_output
+    from drake_coop.io.folders import prepare_output
+    from drake_coop.io.safety import cleanup_on_signals
     with {cleanup}, prepare_output(sys.argv[1]) as target:
         print(target.staging, flush=True)
         time.sleep(60)

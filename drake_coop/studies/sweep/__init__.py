@@ -54,7 +54,7 @@ The sweep folder ``DIR``:
   the diagnosis and ``scenario.yaml``), its files made in the worker and written by the client
   through :func:`drake_coop.io.folders.prepare_output`, so workers need no shared disk;
 * ``sweep.yaml``: the sweep file as given; ``sweep_<metric>.png``: what ``--plot`` drew;
-* ``manifest.json``: as :mod:`drake_coop.io.folders` writes it, of kind ``"sweep"``, listing every
+* ``manifest.json``: as :mod:`drake_coop.io.manifests` writes it, of kind ``"sweep"``, listing every
   file (rewritten as runs finish, each run's files listed before they are written), and under
   ``"sweep"`` the run count, the axes and their values, and a fingerprint of the resolved runs.
 
@@ -62,7 +62,7 @@ Like a result folder, ``DIR`` must be new, empty, or one drake-coop wrote: an ex
 the same runs (same fingerprint) is **resumed** (the runs already in ``runs.csv`` are skipped,
 those that failed or were refused included, a half-written last row dropped), another sweep or
 a run folder is replaced only with ``--overwrite`` (only the files its manifest lists are
-removed), anything else is refused; the folder's lock (the same as :mod:`drake_coop.io.folders`')
+removed), anything else is refused; the folder's lock (the same as :mod:`drake_coop.io.safety`')
 keeps a second sweep or run out. A sweep folder is written in place, not staged and swapped: it
 must survive an interruption to be resumed.
 
@@ -86,7 +86,7 @@ and its runs), :mod:`~drake_coop.studies.sweep.table` (``runs.csv``),
 scenario keys are :mod:`drake_coop.config.keys`'.
 """
 
-from drake_coop.io.folders import MANIFEST
+from drake_coop.io.manifests import MANIFEST
 from drake_coop.studies.sweep.folder import KIND, RUNS_FOLDER, SWEEP_FILE, SweepFolder
 from drake_coop.studies.sweep.plots import DEFAULT_PLOT_METRICS, plot_sweep, sweep_figure
 from drake_coop.studies.sweep.runner import (

@@ -14,16 +14,9 @@ from datetime import UTC, datetime
 from pathlib import Path, PurePosixPath
 
 from drake_coop.errors import ConfigError, OutputError
-from drake_coop.io.folders import (
-    MANIFEST,
-    FolderLock,
-    package_version,
-    prepare_output,
-    read_manifest,
-    refuse_unlisted,
-    remove_listed,
-    replace_text,
-)
+from drake_coop.io.folders import prepare_output, refuse_unlisted
+from drake_coop.io.manifests import MANIFEST, package_version, read_manifest, remove_listed
+from drake_coop.io.safety import FolderLock, replace_text
 from drake_coop.studies.sweep.spec import Run, Sweep
 from drake_coop.studies.sweep.table import (
     RUNS_CSV,
@@ -133,7 +126,7 @@ class SweepFolder:
     # --- writing
 
     def write_manifest(self) -> None:
-        """``manifest.json`` (drake_coop.io.folders' format, kind "sweep"), listing every file."""
+        """``manifest.json`` (drake_coop.io.manifests' format, kind "sweep"), listing every file."""
         manifest = {"drake_coop": package_version(), "kind": KIND, "created": self.created,
                     "files": sorted(self.files), "sweep": self.record}
         replace_text(self.path / MANIFEST, json.dumps(manifest, indent=2) + "\n")

@@ -14,7 +14,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from drake_coop.io.folders import replace_text
+from drake_coop.io.safety import replace_text
 
 RUNS_CSV = "runs.csv"
 #: The per-phase figures of a summary that become columns ``free.<name>`` and ``contact.<name>``.
