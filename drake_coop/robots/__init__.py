@@ -1,2 +1,2 @@
-"""The arms: kinematic chains, each arm's controller model, and the cooperative (grasp)
-kinematics."""
+"""The arms: their descriptions (model file and frames), each arm's model and compiled chain, and
+the joint positions that hold a grasp."""

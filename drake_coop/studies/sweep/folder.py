@@ -11,7 +11,7 @@ import contextlib
 import json
 import os
 from datetime import UTC, datetime
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.io.folders import prepare_output, refuse_unlisted
@@ -241,21 +241,11 @@ def _inspect(path: Path, option: str) -> tuple[str, dict | None]:
 
 
 def _read_sweep_manifest(folder: Path) -> dict | None:
-    """``folder``'s manifest if it is a valid one of kind "sweep", else None."""
-    path = folder / MANIFEST
-    if path.is_symlink() or not path.is_file():
-        return None
-    try:
-        manifest = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError):
-        return None
-    if not (isinstance(manifest, dict) and manifest.get("kind") == KIND
-            and isinstance(manifest.get("files"), list)
+    """``folder``'s manifest if it is a valid one (:func:`~drake_coop.io.manifests.read_manifest`)
+    of kind "sweep", with its sweep's axes, else None."""
+    manifest = read_manifest(folder)
+    if not (manifest is not None and manifest["kind"] == KIND
             and isinstance(manifest.get("sweep"), dict)
             and isinstance(manifest["sweep"].get("axes"), list)):
         return None
-    for name in manifest["files"]:
-        if not (isinstance(name, str) and name and not PurePosixPath(name).is_absolute()
-                and ".." not in PurePosixPath(name).parts and name != MANIFEST):
-            return None
     return manifest
