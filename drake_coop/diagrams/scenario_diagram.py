@@ -235,13 +235,13 @@ def make_commanded_task(scenario: Scenario, grasps: dict[str, RigidTransform],
     arrives at ``task.touchdown_speed`` (:func:`~drake_coop.config.scenario.motion_end_rate`), the
     squeeze and the contact force on minimum-jerk ramps."""
     task = scenario.task
+    end_rate = motion_end_rate(scenario)
     return CommandedTask(
         X_WO_start=scenario.plant.ball.initial_pose.GetDeterministicValue(),
         final_position=task.final_position,
         rotation_axis=task.rotation_axis,
         rotation_angle=math.radians(task.rotation_deg),
-        motion_profile=quintic_profile(task.motion_start, task.motion_end,
-                                       motion_end_rate(scenario)),
+        motion_profile=quintic_profile(task.motion_start, task.motion_end, end_rate),
         grasps=grasps,
         squeeze_force=task.squeeze_force,
         squeeze_profile=minimum_jerk(task.squeeze_start, task.squeeze_end),
