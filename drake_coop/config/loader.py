@@ -24,7 +24,8 @@ at the first problem, in document order:
   ``!!str``, ``!!map``, ``!!seq``); anything else (``!!python/...``, ``!Foo``) is refused with the
   tags the field allows;
 - keys: unknown, missing (every key must be given, as ``allow_schema_with_no_yaml=False``;
-  ``Optional`` fields may be left out; with ``allow_missing``, as for a plant file, any key may
+  ``Optional`` fields and those marked :data:`~drake_coop.config.schema.KEEPS_DEFAULT` may be
+  left out; with ``allow_missing``, as for a plant file, any key may
   be left out and keeps its default), given twice, not a string; merge keys (``<<``) are refused,
   anchors and aliases of whole values are read as PyYAML reads them (a problem in an aliased
   value is reported at the anchor's line), and root keys starting with ``_`` are ignored, as
@@ -190,7 +191,7 @@ def load_typed(text: str, schema: type, source: str = "scenario",
     walk.check(root, schema, "")
     try:
         return yaml_load_typed(schema=schema, data=text,
-                               allow_schema_with_no_yaml=allow_missing)
+                               allow_schema_with_no_yaml=allow_missing or walk.kept_defaults)
     except Exception as error:
         detail = cut(" ".join(str(error).split()), 300)
         raise ConfigError(one_line(f"{source}: {type(error).__name__}: {detail}",

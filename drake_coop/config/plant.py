@@ -19,9 +19,11 @@ import math
 import numpy as np
 from pydrake.common import schema
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_coop.config.loader import load_typed
 from drake_coop.config.messages import show
+from drake_coop.config.schema import KEEPS_DEFAULT
 from drake_coop.config.validation import (
     require_nonnegative,
     require_positive,
@@ -29,6 +31,7 @@ from drake_coop.config.validation import (
     require_world_pose,
 )
 from drake_coop.errors import ConfigError
+from drake_coop.models import ARM_DESCRIPTIONS, DEFAULT_ARM
 
 
 def world_pose(translation, rpy_deg=(0.0, 0.0, 0.0)) -> schema.Transform:
@@ -46,7 +49,10 @@ TORQUE_LIMITS_NM = (80.0, 80.0, 60.0, 15.0, 15.0, 15.0)
 
 @dc.dataclass
 class ArmConfig:
-    """One arm: its base pose in world and where its hand holds the ball.
+    """One arm: its model, its base pose in world and where its hand holds the ball.
+
+    ``model`` names a row of :data:`drake_coop.models.ARM_DESCRIPTIONS` (the model file and its
+    frames; a file may leave it out: the paper's arm).
 
     ``grasp_point`` is the grasp point on the ball's surface, in the ball frame (m). The hand's tool
     frame is placed there with its x axis pointing at the ball's centre (the hand presses into the
@@ -59,6 +65,7 @@ class ArmConfig:
     """
 
     name: str = "arm"
+    model: str = dc.field(default=DEFAULT_ARM, metadata={KEEPS_DEFAULT: True})
     base_pose: schema.Transform = dc.field(default_factory=lambda: world_pose([0.0, 0.0, 0.8]))
     grasp_point: list[float] = dc.field(default_factory=lambda: [0.0, -0.1, 0.0])
     grasp_roll_deg: float = 0.0
@@ -144,15 +151,34 @@ class EnvironmentConfig:
     friction: float = 0.0
 
 
+def continuous_formulation() -> MultibodyPlantConfig:
+    """The cell's MultibodyPlant formulation: continuous time, compliant point contact."""
+    return MultibodyPlantConfig(time_step=0.0, contact_model="point")
+
+
+#: Drake's names for ``discrete_contact_approximation`` and ``contact_surface_representation``.
+DISCRETE_CONTACT_APPROXIMATIONS = ("", "tamsi", "sap", "similar", "lagged")
+CONTACT_SURFACE_REPRESENTATIONS = ("polygon", "triangle")
+
+
 @dc.dataclass
 class PlantConfig:
-    """The cooperative cell: n >= 2 arms, the ball they hold, the grasp sensors, the environment."""
+    """The cooperative cell: n >= 2 arms, the ball they hold, the grasp sensors, the environment.
+
+    ``formulation`` is Drake's own :class:`~pydrake.multibody.plant.MultibodyPlantConfig`, applied
+    as Drake's ``AddMultibodyPlant`` applies it (a file may leave it out:
+    :func:`continuous_formulation`). The cell is continuous (``time_step: 0``) with point contact:
+    its grasp sensors are force elements (``LinearBushingRollPitchYaw``), which a discrete plant
+    steps explicitly, and the contact is the paper's point spring–damper (19).
+    """
 
     arms: list[ArmConfig] = dc.field(default_factory=_paper_arms)
     ball: BallConfig = dc.field(default_factory=BallConfig)
     grasp: GraspConfig = dc.field(default_factory=GraspConfig)
     environment: EnvironmentConfig = dc.field(default_factory=EnvironmentConfig)
     gravity: float = 9.81
+    formulation: MultibodyPlantConfig = dc.field(default_factory=continuous_formulation,
+                                                 metadata={KEEPS_DEFAULT: True})
 
 
 def load_plant_config(text: str, source: str = "plant configuration") -> PlantConfig:
@@ -237,8 +263,12 @@ def validate_plant_config(config: PlantConfig, prefix: str = "plant.") -> None:
                 and math.isfinite(arm.grasp_roll_deg)):
             raise ConfigError(f"{p}arms[{i}].grasp_roll_deg = {show(arm.grasp_roll_deg)}: "
                               f"must be a finite angle (deg)")
-        require_vector(f"{p}arms[{i}].initial_guess_deg", arm.initial_guess_deg, 6)
-        limits = require_vector(f"{p}arms[{i}].torque_limits_Nm", arm.torque_limits_Nm, 6)
+        if not (isinstance(arm.model, str) and arm.model in ARM_DESCRIPTIONS):
+            raise ConfigError(f"{p}arms[{i}].model = {show(arm.model)}: must name an arm model; "
+                              f"the models: {', '.join(ARM_DESCRIPTIONS)}")
+        joints = ARM_DESCRIPTIONS[arm.model].joints
+        require_vector(f"{p}arms[{i}].initial_guess_deg", arm.initial_guess_deg, joints)
+        limits = require_vector(f"{p}arms[{i}].torque_limits_Nm", arm.torque_limits_Nm, joints)
         if not (limits > 0).all():
             raise ConfigError(f"{p}arms[{i}].torque_limits_Nm = {show(limits)}: every limit must "
                               f"be > 0 N m")
@@ -260,6 +290,7 @@ def validate_plant_config(config: PlantConfig, prefix: str = "plant.") -> None:
     require_positive(f"{p}environment.damping_reference_force", env.damping_reference_force)
     require_nonnegative(f"{p}environment.friction", env.friction)
     require_nonnegative(f"{p}gravity", config.gravity)
+    _validate_formulation(config.formulation, f"{p}formulation")
     X_WO = config.ball.initial_pose.GetDeterministicValue()
     bottom = X_WO.translation()[2] - ball.radius
     if bottom < env.height - SURFACE_TOLERANCE:
@@ -267,6 +298,30 @@ def validate_plant_config(config: PlantConfig, prefix: str = "plant.") -> None:
             f"{p}ball.initial_pose: the ball's lowest point (z = {bottom:.4g} m) must not be "
             f"below {p}environment.height = {env.height:g} m"
         )
+
+
+def _validate_formulation(formulation: MultibodyPlantConfig, p: str) -> None:
+    """Refuse a plant formulation the cell cannot be built with, naming the field."""
+    if not isinstance(formulation, MultibodyPlantConfig):
+        raise ConfigError(f"{p}: must be a MultibodyPlantConfig")
+    if formulation.time_step != 0.0:
+        raise ConfigError(
+            f"{p}.time_step = {show(formulation.time_step)}: must be 0 (a continuous plant): the "
+            f"grasp sensors are force elements, which a discrete plant steps explicitly (at a "
+            f"1 ms step the stiff grasp diverges); the simulator's step is "
+            f"simulation.simulator.max_step_size")
+    if formulation.contact_model != "point":
+        raise ConfigError(f"{p}.contact_model = {show(formulation.contact_model)}: must be "
+                          f"'point' (the surface is the paper's point spring-damper, model (19))")
+    for field, allowed in (("discrete_contact_approximation", DISCRETE_CONTACT_APPROXIMATIONS),
+                           ("contact_surface_representation", CONTACT_SURFACE_REPRESENTATIONS)):
+        value = getattr(formulation, field)
+        if value not in allowed:
+            raise ConfigError(f"{p}.{field} = {show(value)}: must be one of "
+                              f"{', '.join(repr(a) for a in allowed)}")
+    require_positive(f"{p}.penetration_allowance", formulation.penetration_allowance)
+    require_positive(f"{p}.stiction_tolerance", formulation.stiction_tolerance)
+    require_nonnegative(f"{p}.sap_near_rigid_threshold", formulation.sap_near_rigid_threshold)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -67,6 +67,19 @@ def _fields(schema: type) -> dict[str, object] | None:
     return None
 
 
+#: The metadata key of a dataclass field that a file may leave out (it keeps its default):
+#: ``dc.field(default=..., metadata={KEEPS_DEFAULT: True})``. For fields whose default is what
+#: every file that does not state them means (an arm's model, the plant's formulation).
+KEEPS_DEFAULT = "keeps_default"
+
+
+def keeps_default(schema: type, name: str) -> bool:
+    """Whether field ``name`` of ``schema`` may be left out of a file (see :data:`KEEPS_DEFAULT`)."""
+    return dc.is_dataclass(schema) and any(
+        field.name == name and field.metadata.get(KEEPS_DEFAULT, False)
+        for field in dc.fields(schema))
+
+
 def _tag_name(schema: object) -> str:
     """The YAML tag that selects ``schema`` in a Union (Drake: its pretty name, no template)."""
     return "!" + pretty_class_name(schema).split("[", 1)[0]
@@ -189,6 +202,8 @@ class Walk:
         self.text = text
         self.source = source
         self.allow_missing = allow_missing
+        #: Whether a field that keeps its default (:data:`KEEPS_DEFAULT`) was left out.
+        self.kept_defaults = False
         self.passed: set[tuple] = set()  # check() arguments already passed (aliases)
 
     # --- messages
@@ -362,7 +377,10 @@ class Walk:
             sizes = _vector_sizes(schema, key) if bound and _uses_vector(kind) else None
             self.check(value_node, kind, _join(path, key), sizes)
         missing = [name for name, kind in fields.items()
-                   if name not in given and _optional_of(kind) is None]
+                   if name not in given and _optional_of(kind) is None
+                   and not keeps_default(schema, name)]
+        self.kept_defaults |= any(name not in given and keeps_default(schema, name)
+                                  for name in fields)
         if missing and not self.allow_missing:
             more = f" (also missing: {', '.join(missing[1:])})" if missing[1:] else ""
             self.fail(node, _join(path, missing[0]), f"missing{more}", value=False)

@@ -39,7 +39,6 @@ from pydrake.multibody.plant import (
     AddMultibodyPlant,
     CoulombFriction,
     MultibodyPlant,
-    MultibodyPlantConfig,
 )
 from pydrake.multibody.tree import (
     FixedOffsetFrame,
@@ -72,12 +71,6 @@ from drake_coop.robots.initial_conditions import InitialState, solve_initial_sta
 from drake_coop.systems.drive_faults import TorqueDelay, TorqueRateLimiter
 from drake_coop.systems.sensor_faults import SensorFaultInjector
 from drake_coop.systems.wrench_sensor import ForceTorqueSensors
-
-#: How the cell's plant is formulated, in Drake's own terms: continuous time (the module
-#: docstring says why; :mod:`drake_coop.diagrams.integration` chooses its integrator), point
-#: contact with Hunt–Crossley dissipation.
-PLANT_FORMULATION = MultibodyPlantConfig(time_step=0.0, contact_model="point")
-
 
 @dc.dataclass
 class ArmHandles:
@@ -260,10 +253,12 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
         raise ValueError("add_cell: sensor and drive faults need the control period and the "
                          "duration")
     arm_models = [shared_arm_model(arm.base_pose.GetDeterministicValue(), config.gravity,
-                                   arm.torque_limits_Nm) for arm in config.arms]
+                                   arm.torque_limits_Nm,
+                                   description=models.ARM_DESCRIPTIONS[arm.model])
+                  for arm in config.arms]
     initial_state = solve_initial_state(config, arm_models)
 
-    plant, scene_graph = AddMultibodyPlant(PLANT_FORMULATION, builder)
+    plant, scene_graph = AddMultibodyPlant(config.formulation, builder)
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -config.gravity])
 
     instances = []
@@ -340,7 +335,8 @@ def _cell_model(config: PlantConfig, errors: ModelErrors, arms: list[ArmHandles]
         if errors.link_mass_scale != 1.0:
             model = shared_arm_model(true.model.X_WB, config.gravity,
                                      arm_config.torque_limits_Nm,
-                                     link_mass_scale=errors.link_mass_scale)
+                                     link_mass_scale=errors.link_mass_scale,
+                                     description=true.model.description)
         beliefs.append(ArmBelief(arm.name, model, grasp_frame_pose(arm),
                                  true.initial_positions))
     return CellModel(believed, beliefs, inertia * np.eye(3))

@@ -1,2 +1,2 @@
-"""The arms: their descriptions (model file and frames), each arm's model and compiled chain, and
+"""The arms: parsing their models, each arm's model and compiled chain, and
 the joint positions that hold a grasp."""

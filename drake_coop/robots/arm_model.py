@@ -33,12 +33,8 @@ from pydrake.systems.framework import CacheEntry, InputPort, LeafSystem, ValuePr
 
 from drake_coop.errors import NonFiniteSignalError
 from drake_coop.math.spatial import jacobian_to_paper, to_paper
-from drake_coop.robots.descriptions import (
-    ARM_DESCRIPTIONS,
-    DEFAULT_ARM,
-    ArmDescription,
-    add_arm,
-)
+from drake_coop.models import ARM_DESCRIPTIONS, DEFAULT_ARM, ArmDescription
+from drake_coop.robots.descriptions import add_arm
 
 
 class ArmModel:
@@ -54,7 +50,7 @@ class ArmModel:
         """``torque_limits`` (N m, one per joint) replace the model file's; ``link_mass_scale``
         multiplies every link's mass and inertia (a model that is wrong about the arm, for
         :mod:`drake_coop.config.faults`); ``description`` is the arm's model file and frames
-        (:mod:`drake_coop.robots.descriptions`; the default arm if None)."""
+        (a row of :data:`drake_coop.models.ARM_DESCRIPTIONS`; the default arm if None)."""
         description = ARM_DESCRIPTIONS[DEFAULT_ARM] if description is None else description
         self.description = description
         self.plant = MultibodyPlant(time_step=0.0)

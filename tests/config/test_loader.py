@@ -174,6 +174,16 @@ def test_missing_keys_are_named():
                                    "max_saturation_time)")
 
 
+def test_the_arm_model_and_the_plant_formulation_may_be_left_out():
+    assert "    model: drake_coop_arm\n" in DEFAULT and "  formulation:\n" in DEFAULT
+    formulation = re.search(r"^  formulation:\n(    .*\n)+", DEFAULT, re.M).group(0)
+    without = DEFAULT.replace("    model: drake_coop_arm\n", "").replace(formulation, "")
+    assert " model: drake_coop_arm" not in without and " time_step: 0.0" not in without
+    assert scenario_yaml(_load(without)) == DEFAULT
+    assert re.search(r"^s\.yaml line \d+: plant\.formulation\.time_step: missing",
+                     _refused(DEFAULT.replace("    time_step: 0.0\n", "", 1)))
+
+
 def test_optional_fields_may_be_left_out_or_null():
     with_frame = _edited(r"translation: \[0\.35, 0\.0, 0\.55\]",
                          "base_frame: null\n      translation: [0.35, 0.0, 0.55]")

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_coop.cli import main
@@ -62,6 +63,44 @@ def test_out_of_range_values_are_refused(edit, match):
     config = PlantConfig()
     edit(config)
     _refused(config, match)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda c: setattr(c.arms[1], "model", "panda"),
+     r"^plant\.arms\[1\]\.model = 'panda': must name an arm model; the models: drake_coop_arm$"),
+    (lambda c: setattr(c.formulation, "time_step", 0.001),
+     r"^plant\.formulation\.time_step = 0\.001: must be 0 \(a continuous plant\)"),
+    (lambda c: setattr(c.formulation, "time_step", -1.0), r"^plant\.formulation\.time_step = -1"),
+    (lambda c: setattr(c.formulation, "contact_model", "hydroelastic"),
+     r"^plant\.formulation\.contact_model = 'hydroelastic': must be 'point'"),
+    (lambda c: setattr(c.formulation, "discrete_contact_approximation", "fast"),
+     r"^plant\.formulation\.discrete_contact_approximation = 'fast': must be one of '', "),
+    (lambda c: setattr(c.formulation, "penetration_allowance", 0.0),
+     r"^plant\.formulation\.penetration_allowance = 0\.0: must be a finite number > 0"),
+    (lambda c: setattr(c.formulation, "stiction_tolerance", float("nan")),
+     r"^plant\.formulation\.stiction_tolerance = nan"),
+])
+def test_the_arm_model_and_the_plant_formulation_are_checked(edit, match):
+    config = PlantConfig()
+    edit(config)
+    _refused(config, match)
+
+
+def test_the_plant_formulation_is_applied_as_drake_applies_it(monkeypatch):
+    import drake_coop.diagrams.cell as cell_module
+
+    given = []
+
+    def add_multibody_plant(config, builder):  # Drake's own, with what it was given kept
+        given.append(config)
+        return AddMultibodyPlant(config, builder)
+
+    monkeypatch.setattr(cell_module, "AddMultibodyPlant", add_multibody_plant)
+    config = PlantConfig()
+    config.formulation.stiction_tolerance = 2e-3
+    cell = add_cell(DiagramBuilder(), config)
+    assert given == [config.formulation] and cell.plant.time_step() == 0.0
+
 
 
 def test_unreachable_pose_is_refused_naming_the_arm():

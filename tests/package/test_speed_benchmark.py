@@ -1,7 +1,8 @@
 """benchmarks/speed_benchmark.py --json --quick prints one JSON object with every figure.
 
-A behaviour test of the benchmark script (its keys, its numbers finite and of the right sign),
-not of the speed: no figure is compared with a goal or a time.
+A behaviour test of the benchmark script (its keys, its numbers finite and, where they are not
+differences of two timings, positive), not of the speed: no figure is compared with a goal or a
+time.
 """
 
 import json
@@ -58,7 +59,9 @@ def test_the_quick_json_holds_every_figure():
     assert _positive(measured["ratio_cascade_to_python_hold"])
     assert set(measured["stages_us_per_tick"]) == set(STAGES)
     for stage, microseconds in measured["stages_us_per_tick"].items():
-        assert _positive(microseconds), stage
+        # A stage's time is a difference (its tick minus the re-fixing of its input, measured
+        # alone): on a loaded machine a stage cheaper than the noise can come out below zero.
+        assert _finite(microseconds), stage
     assert _positive(measured["stages_total_us_per_tick"])
     assert _finite(measured["residual_us_per_tick"])
 
