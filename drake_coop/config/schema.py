@@ -74,7 +74,7 @@ KEEPS_DEFAULT = "keeps_default"
 
 
 def keeps_default(schema: type, name: str) -> bool:
-    """Whether field ``name`` of ``schema`` may be left out of a file (see :data:`KEEPS_DEFAULT`)."""
+    """Whether field ``name`` of ``schema`` may be left out of a file (:data:`KEEPS_DEFAULT`)."""
     return dc.is_dataclass(schema) and any(
         field.name == name and field.metadata.get(KEEPS_DEFAULT, False)
         for field in dc.fields(schema))

@@ -72,6 +72,7 @@ from drake_coop.systems.drive_faults import TorqueDelay, TorqueRateLimiter
 from drake_coop.systems.sensor_faults import SensorFaultInjector
 from drake_coop.systems.wrench_sensor import ForceTorqueSensors
 
+
 @dc.dataclass
 class ArmHandles:
     """One arm in the cooperative plant and what a controller needs of it."""

@@ -23,8 +23,8 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_coop.math.impedance import rotation_from_rotation_vector, tuned_impedance
 from drake_coop.math.signals import MOTION_SIZE, pack_motion, rotation_matrices
-from drake_coop.robots.arm_model import ArmModel
 from drake_coop.models import ARM_DESCRIPTIONS, DEFAULT_ARM
+from drake_coop.robots.arm_model import ArmModel
 from drake_coop.robots.descriptions import add_arm
 from drake_coop.systems.external_impedance import EnvironmentModel, ExternalImpedance
 from drake_coop.systems.impedance_stage import ImpedanceStage
