@@ -23,6 +23,7 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_coop.config.loader import load_typed
 from drake_coop.config.messages import show
+from drake_coop.config.objects import check_object
 from drake_coop.config.schema import KEEPS_DEFAULT
 from drake_coop.config.validation import (
     require_nonnegative,
@@ -224,15 +225,20 @@ def _require_apart(config: PlantConfig, field: str, minimum: float, where, what:
 MAX_NAME_LENGTH = 32
 
 
-def validate_plant_config(config: PlantConfig, prefix: str = "plant.") -> None:
+def validate_plant_config(config: PlantConfig, prefix: str = "plant.",
+                          typed: bool = False) -> None:
     """Raise :class:`ConfigError`, naming the field (``prefix`` + its path) and its allowed range,
-    if ``config`` is unusable (``prefix=""`` for a plant-only file).
+    if ``config`` is unusable (``prefix=""`` for a plant-only file). Each field is first checked
+    to be of its type (:func:`~drake_coop.config.objects.check_object`), unless ``typed`` says
+    that was done.
 
     Checks ranges, shapes and the grasp's geometry; whether each arm can reach its grasp is
     checked when the initial configuration is solved
     (:func:`drake_coop.robots.initial_conditions.solve_initial_state`).
     """
     p = prefix
+    if not typed:
+        check_object(config, PlantConfig, prefix.rstrip("."))
     if len(config.arms) < 2:
         raise ConfigError(
             f"{p}arms: {len(config.arms)} arm(s) given; cooperative manipulation needs at least 2"

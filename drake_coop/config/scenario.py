@@ -34,6 +34,7 @@ from drake_coop.config.controllers import (
 from drake_coop.config.faults import FaultsConfig, validate_faults
 from drake_coop.config.loader import load_typed
 from drake_coop.config.messages import show
+from drake_coop.config.objects import check_object
 from drake_coop.config.plant import PlantConfig, validate_plant_config
 from drake_coop.config.validation import require_nonnegative, require_positive, require_vector
 from drake_coop.errors import ConfigError
@@ -242,11 +243,15 @@ SCHEMES = ("semi_explicit_euler", "runge_kutta3", "implicit_euler", "radau3",
 def validate_scenario(scenario: Scenario) -> None:
     """Raise :class:`ConfigError` (field and allowed range) if ``scenario`` cannot be run.
 
+    First every field is checked to be of its type as a file would give it
+    (:func:`~drake_coop.config.objects.check_object`: nothing built in Python is converted).
+
     The geometric checks that need the arms' models (reach along the task, singular or
     near-singular configurations, L and L̃ regular) run when the diagram is built, still before
     any simulation (:func:`drake_coop.diagrams.scenario_diagram.check_task_feasible`).
     """
-    validate_plant_config(scenario.plant)
+    check_object(scenario, Scenario, "")
+    validate_plant_config(scenario.plant, typed=True)
     validate_controller(scenario.controller, "controller")
     validate_faults(scenario.faults)
 

@@ -45,19 +45,19 @@ _CONSTRUCTOR = yaml.constructor.SafeConstructor()
 # The schema's types, as Drake's yaml reads them
 
 
-def _is_union(schema: object) -> bool:
+def is_union(schema: object) -> bool:
     return typing.get_origin(schema) in (typing.Union, types.UnionType)
 
 
-def _optional_of(schema: object) -> object | None:
+def optional_of(schema: object) -> object | None:
     """T if ``schema`` is ``Optional[T]`` (as Drake decides it), else None."""
     args = typing.get_args(schema)
-    if _is_union(schema) and len(args) == 2 and args[1] is type(None):
+    if is_union(schema) and len(args) == 2 and args[1] is type(None):
         return args[0]
     return None
 
 
-def _fields(schema: type) -> dict[str, object] | None:
+def fields_of(schema: type) -> dict[str, object] | None:
     """Field name -> type of a dataclass or of a bound struct with ``__fields__``, else None."""
     if dc.is_dataclass(schema):
         return {field.name: field.type for field in dc.fields(schema)}
@@ -89,7 +89,7 @@ def _union_tags(schema: object) -> dict[str, object]:
     """Tag -> member, for the members of a Union that a tag may select (structs)."""
     tags = {}
     for member in typing.get_args(schema):
-        if isinstance(member, type) and _fields(member) is not None:
+        if isinstance(member, type) and fields_of(member) is not None:
             tag = _tag_name(member)
             if not tag.startswith("!_"):  # Drake's placeholders that refuse to be selected
                 tags[tag] = member
@@ -124,14 +124,14 @@ def _count(sizes: frozenset[int]) -> str:
 
 def expected(schema: object, sizes: frozenset[int] | None = None) -> str:
     """What a value of ``schema`` must be, for messages ("a number", "a list of 3 numbers")."""
-    inner = _optional_of(schema)
+    inner = optional_of(schema)
     if inner is not None:
         return f"{expected(inner, sizes)}, or null"
-    if _is_union(schema):
+    if is_union(schema):
         first = typing.get_args(schema)[0]
         tags = ", ".join(_union_tags(schema))
         tagged = f"a mapping tagged one of {tags}"
-        return tagged if _fields(first) is not None else f"{expected(first, sizes)}, or {tagged}"
+        return tagged if fields_of(first) is not None else f"{expected(first, sizes)}, or {tagged}"
     words = {float: "a number", int: "an integer", bool: "true or false", str: "a string",
              Path: "a string (a path)"}
     if schema in words:
@@ -140,7 +140,7 @@ def expected(schema: object, sizes: frozenset[int] | None = None) -> str:
         return f"a list of {_count(sizes)} numbers" if sizes else "a list of numbers"
     if typing.get_origin(schema) in (list, typing.List):  # noqa: UP006
         return "a list"
-    fields = _fields(schema) if isinstance(schema, type) else None
+    fields = fields_of(schema) if isinstance(schema, type) else None
     if fields is not None:
         return f"a mapping with keys {', '.join(fields) or '(none)'}"
     return "a mapping"
@@ -235,11 +235,11 @@ class Walk:
         memo = (id(node), schema, sizes, tagged)
         if memo in self.passed:
             return
-        inner = _optional_of(schema)
+        inner = optional_of(schema)
         if inner is not None:
             if not is_null(node):
                 self.check(node, inner, path, sizes, ", or null" + also)
-        elif _is_union(schema):
+        elif is_union(schema):
             self.check_union(node, schema, path, sizes)
         else:
             if not tagged and not _own_tag_is_standard(node):
@@ -265,7 +265,7 @@ class Walk:
             self.check_list(node, typing.get_args(schema)[0], path, also)
         elif origin in (dict, collections.abc.Mapping):
             self.check_dict(node, typing.get_args(schema)[1], path, also)
-        elif isinstance(schema, type) and _fields(schema) is not None:
+        elif isinstance(schema, type) and fields_of(schema) is not None:
             self.check_struct(node, schema, path, also)
         else:
             raise TypeError(f"{path}: the schema type {schema} is not supported")
@@ -360,7 +360,7 @@ class Walk:
         return items
 
     def check_struct(self, node: yaml.Node, schema: type, path: str, also: str = "") -> None:
-        fields = _fields(schema)
+        fields = fields_of(schema)
         if not isinstance(node, yaml.MappingNode):
             self.fail(node, path, f"must be {expected(schema)}{also}")
         bound = not dc.is_dataclass(schema)
@@ -377,7 +377,7 @@ class Walk:
             sizes = _vector_sizes(schema, key) if bound and _uses_vector(kind) else None
             self.check(value_node, kind, _join(path, key), sizes)
         missing = [name for name, kind in fields.items()
-                   if name not in given and _optional_of(kind) is None
+                   if name not in given and optional_of(kind) is None
                    and not keeps_default(schema, name)]
         self.kept_defaults |= any(name not in given and keeps_default(schema, name)
                                   for name in fields)
@@ -414,7 +414,7 @@ class Walk:
                 self.check(node, first, path, sizes, alternatives)
                 return
             self.fail(node, path, f"must be {expected(schema, sizes)}")
-        if isinstance(node, yaml.MappingNode) and _fields(first) is not None:
+        if isinstance(node, yaml.MappingNode) and fields_of(first) is not None:
             note = (f" (an untagged mapping here is read as {_tag_name(first)}; the tags are "
                     f"{', '.join(tags)})")
             self.check_struct(node, first, path, note)

@@ -86,7 +86,7 @@ def test_malformed_files_are_refused(pattern, replacement, match):
     (lambda s: setattr(s.controller.external_impedance, "stiffness", [98.7] * 5 + [0.0]),
      r"controller\.external_impedance\.stiffness"),
     (lambda s: setattr(s.controller.external_impedance, "damping", [float("nan")] * 6),
-     r"controller\.external_impedance\.damping = .*6 finite numbers"),
+     r"controller\.external_impedance\.damping\[0\] = nan: must be a finite number"),
     (lambda s: setattr(s.controller, "rate", 0.0), r"controller\.rate = 0\.0: must be"),
     (lambda s: setattr(s.task, "rotation_deg", 95.0), r"task\.rotation_deg = 95\.0: .*90"),
     (lambda s: setattr(s.task, "final_position", [0.35, 0.0, 0.45]),
