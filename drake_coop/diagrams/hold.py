@@ -13,7 +13,7 @@ import dataclasses as dc
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, TriggerType
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
 from drake_coop.config.controllers import GravityCompensationHold, validate_controller
@@ -62,11 +62,12 @@ def build_hold_diagram(config: PlantConfig, controller=None,
     cell = add_cell(builder, config)
     commands = add_hold_commands(builder, cell, config.ball.initial_pose.GetDeterministicValue())
     parts = lookup(controller).add(builder, cell, commands, controller)
+    periodic = {TriggerType.kPeriodic}  # no samples from forced (per-step) publishes
     wrench_loggers = [
-        LogVectorOutput(cell.measured_wrench_output_port(i), builder, log_period)
+        LogVectorOutput(cell.measured_wrench_output_port(i), builder, periodic, log_period)
         for i in range(len(cell.arms))
     ]
-    ball_logger = LogVectorOutput(cell.ball_state_output_port(), builder, log_period)
-    signal_loggers = {name: LogVectorOutput(port, builder, log_period)
+    ball_logger = LogVectorOutput(cell.ball_state_output_port(), builder, periodic, log_period)
+    signal_loggers = {name: LogVectorOutput(port, builder, periodic, log_period)
                       for name, port in parts.signals.items()}
     return HoldDiagram(builder.Build(), cell, parts, wrench_loggers, ball_logger, signal_loggers)

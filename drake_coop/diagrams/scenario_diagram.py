@@ -39,7 +39,7 @@ import threading
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, TriggerType
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer, PassThrough, VectorLogSink
 
 from drake_coop.config.controllers import controller_name
@@ -403,7 +403,10 @@ def add_signal_loggers(builder: DiagramBuilder, ports: dict, period: float
     multiplexer = builder.AddNamedSystem("logged_signals", Multiplexer(sizes))
     for i, port in enumerate(ports.values()):
         builder.Connect(port, multiplexer.get_input_port(i))
-    sink = LogVectorOutput(multiplexer.get_output_port(), builder, period)
+    # Periodic only: a forced publish (``publish_every_time_step``, a Meshcat recording's
+    # per-step publish) must not add samples between the ticks.
+    sink = LogVectorOutput(multiplexer.get_output_port(), builder, {TriggerType.kPeriodic},
+                           period)
     sink.set_name("log")
     loggers, start = {}, 0
     for name, size in zip(ports, sizes, strict=True):
