@@ -32,10 +32,12 @@ missed some (the missed ones are printed and in summary.json's "missed"), 1 when
 non-finite signal, a torque limit: it writes what it logged, marked failed), 2 on bad input. Bad
 input (a malformed file, a value out of range, a grasp no arm can reach, a design whose sampled
 loop is unstable) prints one line naming the field by its dotted path and what is allowed, and
-exits before anything is simulated or written.
+exits before anything is simulated or written. Ctrl-C stops any command with one line and exit
+status 130, leaving no half-written result folder.
 """
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -60,8 +62,8 @@ from drake_coop.stability.multipliers import initial_spectral_radius
 
 #: The longest ``drake-coop demo`` (simulated s).
 MAX_DEMO_DURATION = 600.0
-#: Exit statuses of ``drake-coop``.
-EXIT_MET, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_MISSED = 0, 1, 2, 3
+#: Exit statuses of ``drake-coop``; 130 after Ctrl-C (128 + SIGINT, as a shell reports it).
+EXIT_MET, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_MISSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
 def _load_scenario(path: str | None) -> Scenario:
@@ -150,7 +152,7 @@ def sweep(args) -> int:
     except KeyboardInterrupt:
         print(f"drake-coop: sweep interrupted; the runs finished so far are in {args.out}/"
               f"runs.csv, and the same command resumes it", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     print(sweeps.describe(outcome))
     return EXIT_MET
 
@@ -160,8 +162,6 @@ def check(args) -> int:
     every condition holds, 1 otherwise (:mod:`drake_coop.stability.conditions`)."""
     from drake_coop.stability.conditions import all_passed, check_scenario, format_table
 
-    if args.samples < 0:
-        raise ConfigError(f"--samples = {args.samples}: must be >= 0 (poses along the path)")
     scenario = _load_scenario(args.scenario)
     conditions = check_scenario(scenario, samples=args.samples)
     print(format_table(conditions))
@@ -314,7 +314,34 @@ def main(argv: list[str] | None = None) -> int:
     except OutputError as error:  # the results could not be written; the message says where
         print(f"drake-coop: error: {error}", file=sys.stderr)  # they were rescued to
         return EXIT_FAILED
+    except KeyboardInterrupt:  # a result folder being written is removed on the way out
+        print(f"drake-coop: {args.command} interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as error:  # standard output closed or full, a file system failing
+        return _os_error(error)
+    try:
+        sys.stdout.flush()
+    except OSError as error:
+        return _os_error(error)
     return EXIT_MET
+
+
+def _os_error(error: OSError) -> int:
+    """One line for an I/O failure (the file it names, or standard output), exit status 1."""
+    _quiet_stdout()
+    where = f"{error.filename}: " if error.filename else "cannot write the output: "
+    print(f"drake-coop: error: {where}{error.strerror or error}", file=sys.stderr)
+    return EXIT_FAILED
+
+
+def _quiet_stdout() -> None:
+    """Point standard output at /dev/null, so that the interpreter's last flush of what could not
+    be written raises nothing more."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
 
 
 if __name__ == "__main__":

@@ -41,9 +41,10 @@ import math
 import numpy as np
 
 from drake_coop.config.controllers import controller_name
-from drake_coop.config.scenario import Scenario, validate_scenario
+from drake_coop.config.scenario import MAX_PATH_CHECKS, Scenario, validate_scenario
 from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
+from drake_coop.errors import ConfigError
 from drake_coop.math.cooperative_kinematics import object_jacobian
 from drake_coop.math.impedance import MAX_ORIENTATION_ERROR_DEG
 from drake_coop.math.so3 import skew
@@ -60,6 +61,8 @@ from drake_coop.stability.holds import (
 
 #: The default number of poses along the commanded path where the sampled loop is checked.
 DEFAULT_SAMPLES = 4
+#: The most poses along the path ``check`` holds the loop at (as ``simulation.path_checks``).
+MAX_SAMPLES = MAX_PATH_CHECKS
 #: Test angle (deg) of the orientation errors at which W of eq. (48) is evaluated.
 W_TEST_ANGLE_DEG = 5.0
 
@@ -214,6 +217,11 @@ def check_scenario(scenario: Scenario, samples: int = DEFAULT_SAMPLES) -> list[C
     Raises :class:`~drake_coop.errors.ConfigError` on bad input (as a run would, before it
     simulates: a grasp out of reach along the path, ...).
     """
+    if not (isinstance(samples, int) and not isinstance(samples, bool)
+            and 0 <= samples <= MAX_SAMPLES):
+        raise ConfigError(f"samples (--samples) = {samples}: must be an integer within [0, "
+                          f"{MAX_SAMPLES}] "
+                          f"(poses along the commanded path, ~0.3 s each)")
     validate_scenario(scenario)
     checked = deterministic(scenario)
     built = build_diagram(checked)

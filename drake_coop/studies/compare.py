@@ -26,6 +26,8 @@ import json
 import multiprocessing
 import os
 import shutil
+import signal
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -129,7 +131,7 @@ def _run_all(texts: dict[str, str], staging: Path, workers: int,
                 queue = context.SimpleQueue()
                 process = context.Process(target=target, args=(text, str(staging / name), queue),
                                           name=f"drake-coop compare {name}", daemon=True)
-                process.start()
+                _start_deaf_to_interrupts(process)
                 running[name] = (process, queue)
             for name, (process, queue) in list(running.items()):
                 if not queue.empty():
@@ -150,6 +152,20 @@ def _run_all(texts: dict[str, str], staging: Path, workers: int,
             process.terminate()
             process.join()
     return {name: summaries[name] for name in texts}
+
+
+def _start_deaf_to_interrupts(process) -> None:
+    """Start ``process`` with SIGINT ignored, which a spawned interpreter keeps: Ctrl-C at the
+    terminal reaches the whole process group, and only this process, which then stops the runs
+    (:func:`_run_all`), should answer it."""
+    if threading.current_thread() is not threading.main_thread():
+        process.start()
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        process.start()
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _require_importable(config) -> None:

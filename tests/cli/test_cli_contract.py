@@ -208,3 +208,52 @@ def test_the_installed_command_prints_no_traceback(tmp_path):
                            str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
     assert done.returncode == EXIT_BAD_INPUT
     assert "Traceback" not in done.stderr and done.stderr.count("\n") == 1, done.stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# Interrupts and standard output
+
+#: A command in a fresh process whose Ctrl-C raises KeyboardInterrupt, whatever the disposition
+#: of SIGINT the test runner hands down (a runner that ignores it would pass that on).
+_INTERRUPTIBLE = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                  "from drake_coop.cli import main; sys.exit(main(sys.argv[1:]))")
+
+
+@pytest.mark.parametrize("command", [
+    ["run", "--no-progress"],
+    ["compare", "--controllers", "HeckCascade,MotionControlOnly", "--workers", "2"],
+])
+def test_ctrl_c_is_one_line_exit_130_and_leaves_nothing(tmp_path, command):
+    import signal
+    import time
+
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-c", _INTERRUPTIBLE, *command, "--out", str(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not any(name.startswith(".out.staging") for name in os.listdir(tmp_path)):
+        assert process.poll() is None and time.monotonic() < deadline, process.communicate()
+        time.sleep(0.05)
+    time.sleep(6.0)  # under way: the compare's runs are building their diagrams
+    os.killpg(process.pid, signal.SIGINT)  # as the terminal does: the whole process group
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    assert stderr.strip() == f"drake-coop: {command[0]} interrupted", stderr
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full here")
+def test_an_output_that_cannot_be_written_is_one_line_exit_1():
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "drake_coop.cli", "config"], stdout=full,
+                              stderr=subprocess.PIPE, text=True, timeout=120)
+    assert done.returncode == EXIT_FAILED
+    assert done.stderr == ("drake-coop: error: cannot write the output: No space left on "
+                           "device\n")
+
+
+def test_check_samples_are_bounded(capsys):
+    assert main(["check", "--samples", "1000000"]) == EXIT_BAD_INPUT
+    assert re.fullmatch(r"drake-coop: error: samples \(--samples\) = 1000000: must be an integer "
+                        r"within \[0, 20\] .*", _one_line_error(capsys))
