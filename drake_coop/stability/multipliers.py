@@ -31,7 +31,8 @@ v ← v + h v̇, q ← q + h N(q) v, as ``SemiExplicitEulerIntegrator`` does), w
 a ``Simulator.Initialize`` per state component cost more than the period itself (1.2 ms against
 1 ms, measured). Any other integrator, or a diagram whose periodic updates differ in period or
 offset, goes through a ``Simulator``; ``tests/stability/test_multipliers.py`` checks that both give
-the same multipliers.
+the same multipliers. Which integrator a period is differenced with, and at what step:
+:func:`checked_integration` (an error-controlled scheme's steps are no smooth map of the state).
 """
 
 import dataclasses as dc
@@ -47,6 +48,7 @@ from pydrake.systems.analysis import (
 from pydrake.systems.framework import Context, Diagram
 
 from drake_coop.diagrams.controllers.base import DesignedMode
+from drake_coop.diagrams.integration import EXPLICIT_SCHEMES, grasp_simulator_config
 
 #: Multipliers this close to exactly 1 are taken for redundant coordinates.
 REDUNDANT_TOLERANCE = 1e-6
@@ -87,9 +89,37 @@ def _set_changed_state(context: Context, x: np.ndarray, reference: np.ndarray) -
         offset += size
 
 
+#: The relative finite-difference step of a period's map under a fixed-step explicit scheme.
+RELATIVE_STEP = 1e-7
+#: The same under a fixed-step implicit scheme: its Newton iterates hold a step's result near,
+#: not at, the root, and steps of 1e-7 difference that residue (implicit Euler at 1 ms on the
+#: paper's start: ρ 1.61 at 1e-7, 1.06 at 1e-6, 0.99122 at 1e-5; the explicit loop's 0.99095).
+IMPLICIT_RELATIVE_STEP = 1e-5
+
+
+def checked_integration(diagram: Diagram, context: Context, period: float,
+                        simulator_config: SimulatorConfig) -> tuple[SimulatorConfig, float]:
+    """The integrator a period's map is differenced with, and its relative step.
+
+    A fixed-step scheme is the run's own: explicit with :data:`RELATIVE_STEP`, implicit with
+    :data:`IMPLICIT_RELATIVE_STEP`. An error-controlled scheme chooses its steps from its error
+    estimate, so its period is no smooth map of the state (implicit Euler at accuracy 1e-3 gave
+    ρ 3.31 at the paper's start); it approximates the continuous plant, whose sampled loop is
+    differenced through the cell's fixed explicit step
+    (:func:`~drake_coop.diagrams.integration.grasp_simulator_config`; at accuracy 1e-8 implicit
+    Euler, Radau3 and velocity-implicit Euler give ρ 0.99102-0.99106 there, the explicit step
+    0.99095).
+    """
+    if simulator_config.use_error_control:
+        return grasp_simulator_config(diagram, period, context=context), RELATIVE_STEP
+    if simulator_config.integration_scheme not in EXPLICIT_SCHEMES:
+        return simulator_config, IMPLICIT_RELATIVE_STEP
+    return simulator_config, RELATIVE_STEP
+
+
 def closed_loop_multipliers(diagram: Diagram, context: Context, period: float,
                             simulator_config: SimulatorConfig,
-                            relative_step: float = 1e-7) -> np.ndarray:
+                            relative_step: float | None = None) -> np.ndarray:
     """Eigenvalues of the one-period map of ``diagram`` at ``context`` (a control tick).
 
     ``context`` must hold the state just before a tick's discrete update (as a Simulator leaves
@@ -102,10 +132,14 @@ def closed_loop_multipliers(diagram: Diagram, context: Context, period: float,
 
 def period_jacobian(diagram: Diagram, context: Context, period: float,
                     simulator_config: SimulatorConfig,
-                    relative_step: float = 1e-7) -> np.ndarray:
+                    relative_step: float | None = None) -> np.ndarray:
     """The Jacobian of the one-period map at ``context``, in the manifold coordinates of
-    :func:`_charts` (rotations as rotation vectors, every other coordinate as it is); see
+    :func:`_charts` (rotations as rotation vectors, every other coordinate as it is), taken
+    with :func:`checked_integration` (``relative_step``, if given, replaces its step); see
     :func:`closed_loop_multipliers`."""
+    simulator_config, chosen_step = checked_integration(diagram, context, period,
+                                                        simulator_config)
+    relative_step = chosen_step if relative_step is None else relative_step
     x0 = _state_vector(context)
     rotations, quaternions = _charts(diagram, context)
     advance = _period_map(diagram, context, period, simulator_config)

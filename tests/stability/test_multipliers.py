@@ -121,3 +121,27 @@ def test_a_held_context_keeps_its_time_and_the_pressed_hold_is_a_rest():
         forces.append(port.Eval(port.get_system().GetMyContextFromRoot(context))[5])
     assert np.ptp(heights) < 5e-6
     np.testing.assert_allclose(forces, 5.0, rtol=0.01)
+
+
+@pytest.mark.parametrize("scheme", ["implicit_euler", "radau3"])
+def test_an_error_controlled_scheme_is_checked_on_the_continuous_loop(scheme):
+    from drake_coop.run import prepare_run
+
+    scenario = Scenario()
+    scenario.simulation.simulator.integration_scheme = scheme
+    prepared = prepare_run(scenario, check_path=False)  # no longer refused (ρ 3.31, 1.28)
+    assert prepared.simulator_config.use_error_control
+    assert prepared.radius == pytest.approx(0.990952, abs=1e-6)  # the explicit step's loop
+
+
+def test_a_fixed_implicit_step_is_differenced_above_its_newton_residue(paper_at_rest):
+    from pydrake.systems.analysis import SimulatorConfig
+
+    diagram, simulator, _ = paper_at_rest
+    implicit = SimulatorConfig(integration_scheme="implicit_euler", max_step_size=1e-3,
+                               use_error_control=False, publish_every_time_step=False)
+    checked, step = analysis.checked_integration(diagram, simulator.get_context(), 1e-3,
+                                                 implicit)
+    assert checked is implicit and step == analysis.IMPLICIT_RELATIVE_STEP
+    radius = analysis.initial_spectral_radius(diagram, 1e-3, implicit)
+    assert radius == pytest.approx(0.99122, abs=2e-4)  # implicit Euler at 1 ms, not 1.61
