@@ -107,7 +107,7 @@ def checked_integration(diagram: Diagram, context: Context, period: float,
     ρ 3.31 at the paper's start); it approximates the continuous plant, whose sampled loop is
     differenced through the cell's fixed explicit step
     (:func:`~drake_coop.diagrams.integration.grasp_simulator_config`; at accuracy 1e-8 implicit
-    Euler, Radau3 and velocity-implicit Euler give ρ 0.99102-0.99106 there, the explicit step
+    Euler, Radau3 and velocity-implicit Euler give ρ 0.99095-0.99106 there, the explicit step
     0.99095).
     """
     if simulator_config.use_error_control:
