@@ -1,12 +1,14 @@
 """The ``drake-coop`` command line.
 
-    drake-coop run [SCENARIO.yaml] --out DIR [--overwrite] [--no-progress] [--meshcat] [--replay]
-                   [--no-monitor]
+    drake-coop run [SCENARIO.yaml] [--set KEY=VALUE ...] --out DIR [--overwrite] [--no-progress]
+                   [--meshcat] [--replay] [--no-monitor]
         Runs a scenario (the paper's section VI when no file is given) and writes log.npz,
-        summary.json, scenario.yaml, fig3_object_motion.png and fig4_forces.png into DIR (and,
+        log.csv (the logs as a table, drake_coop.diagrams.logs), summary.json, scenario.yaml,
+        fig3_object_motion.png and fig4_forces.png into DIR (and,
         for the cascade, the paper's Lyapunov functions: log.npz's V1...V3, fig_lyapunov.png);
         --meshcat shows it live in the browser, --replay adds replay.html (a Meshcat replay).
-    drake-coop compare [SCENARIO.yaml] --out DIR [--controllers NAME,...] [--workers N]
+    drake-coop compare [SCENARIO.yaml] [--set KEY=VALUE ...] --out DIR [--controllers NAME,...]
+                       [--workers N]
         Runs the scenario's cell and task under every registered controller (or the named
         ones) in parallel, writes DIR/<controller>/ (run folders), DIR/comparison.json and
         DIR/comparison.png, and prints a table.
@@ -17,15 +19,23 @@
         sweep (:mod:`drake_coop.studies.sweep`).
     drake-coop sweep --plot DIR [--metrics COLUMN,...] [--layout auto|lines|heatmap]
         Draws DIR/sweep_<metric>.png: each metric against the sweep's axes.
-    drake-coop check [SCENARIO.yaml] [--samples K]
+    drake-coop check [SCENARIO.yaml] [--set KEY=VALUE ...] [--samples K]
         Checks the paper's conditions (Propositions 1-2, Remark 2, Lemma 3) and the sampled
         loop's stability at the start, at K poses along the commanded path and at the end of the
         motion; prints a table, exits 0 when every condition holds, 1 otherwise.
-    drake-coop config [--controller NAME | --plant]
-        Prints the full default scenario as YAML (with that controller), to copy and edit;
-        --plant prints the plant alone, the file ``demo`` reads.
+    drake-coop config [SCENARIO.yaml] [--set KEY=VALUE ...] [--controller NAME | --plant]
+        Prints the full default scenario (or the file's, a partial one expanded) as YAML (with
+        that controller), to copy and edit; --plant prints the plant alone, the file ``demo``
+        reads.
     drake-coop demo [PLANT.yaml] [--duration 1.0] [--controller GravityCompensationHold]
         The plant alone holding the ball: prints the wrenches the sensors measure.
+
+A scenario file may be complete (every key, as ``drake-coop config`` prints it) or start with
+``base: paper`` (or ``base: three_arm``, or ``base: other.yaml``) and state only what differs
+(:func:`drake_coop.config.scenario.read_scenario`). ``--set KEY=VALUE`` (run, compare, check,
+config; repeatable) sets a dotted key (``task.contact_force``, ``plant.arms[1].base_pose``, the
+keys of a sweep's axes) after the file, VALUE read as YAML, tags included
+(:func:`drake_coop.config.keys.set_scenario_keys`); the result is checked as a file is.
 
 Exit status: 0 when the run met every command (the summary's verdicts), 3 when it finished but
 missed some (the missed ones are printed and in summary.json's "missed"), 1 when it failed (a
@@ -45,9 +55,10 @@ from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.config.controllers import controller_names, default_config
+from drake_coop.config.keys import parse_setting, set_scenario_keys
 from drake_coop.config.loader import read_config_text
 from drake_coop.config.plant import PlantConfig, load_plant_config
-from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.config.scenario import Scenario, load_scenario, read_scenario, scenario_yaml
 from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config
@@ -64,15 +75,19 @@ MAX_DEMO_DURATION = 600.0
 EXIT_MET, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_MISSED = 0, 1, 2, 3
 
 
-def _load_scenario(path: str | None) -> Scenario:
-    if path is None:
-        return Scenario()
-    return load_scenario(read_config_text(path), source=path)
+def _load_scenario(path: str | None, settings: list[str] | None = None) -> Scenario:
+    """The scenario of the file at ``path`` (the paper's when None), with each ``--set
+    KEY=VALUE`` of ``settings`` applied after the file, then validated."""
+    if not settings:
+        return Scenario() if path is None else load_scenario(Path(path), source=path)
+    parsed = [parse_setting(setting) for setting in settings]
+    scenario = Scenario() if path is None else read_scenario(Path(path), source=path)
+    return set_scenario_keys(scenario, parsed)
 
 
 def run(args) -> int:
     """``drake-coop run``: simulate, write the results, print the summary."""
-    scenario = _load_scenario(args.scenario)
+    scenario = _load_scenario(args.scenario, args.set)
     # The target is checked, locked and probed before anything is simulated; a signal still
     # cleans up what the run left beside it (drake_coop.io.safety).
     with cleanup_on_signals(), prepare_output(args.out, args.overwrite) as target:
@@ -112,7 +127,7 @@ def compare(args) -> int:
     """``drake-coop compare``: every controller on the scenario's cell and task."""
     from drake_coop.studies.compare import compare_controllers, comparison_table
 
-    scenario = _load_scenario(args.scenario)
+    scenario = _load_scenario(args.scenario, args.set)
     names = None
     if args.controllers is not None:
         names = [name.strip() for name in args.controllers.split(",") if name.strip()]
@@ -162,7 +177,7 @@ def check(args) -> int:
 
     if args.samples < 0:
         raise ConfigError(f"--samples = {args.samples}: must be >= 0 (poses along the path)")
-    scenario = _load_scenario(args.scenario)
+    scenario = _load_scenario(args.scenario, args.set)
     conditions = check_scenario(scenario, samples=args.samples)
     print(format_table(conditions))
     return EXIT_MET if all_passed(conditions) else EXIT_FAILED
@@ -219,12 +234,21 @@ def demo(config: PlantConfig, duration: float, controller: str) -> None:
           f"({duration} s simulated in {wall:.2f} s)")
 
 
+def _add_set(parser) -> None:
+    parser.add_argument("--set", action="append", metavar="KEY=VALUE",
+                        help="set a dotted scenario key after the file, VALUE as YAML "
+                             "(task.contact_force=3, plant.arms[1].grasp_point=[0,0.1,0], "
+                             "'plant.ball.initial_pose.rotation=!Rpy {deg: [0,0,10]}'); "
+                             "repeatable")
+
+
 def main(argv: list[str] | None = None) -> int:
     """The ``drake-coop`` entry point; returns the exit status (0 ok, 1 failed run, 2 bad input)."""
     parser = argparse.ArgumentParser(prog="drake-coop", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     run_parser = commands.add_parser("run", help="run a scenario and write its results")
     run_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")
+    _add_set(run_parser)
     run_parser.add_argument("--out", required=True, help="output folder")
     run_parser.add_argument("--overwrite", action="store_true",
                             help="replace an existing output folder")
@@ -239,6 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     compare_parser = commands.add_parser(
         "compare", help="run the scenario under every controller and compare them")
     compare_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")
+    _add_set(compare_parser)
     compare_parser.add_argument("--out", required=True, help="output folder")
     compare_parser.add_argument("--controllers",
                                 help=f"comma-separated, of {','.join(controller_names())}")
@@ -271,6 +296,7 @@ def main(argv: list[str] | None = None) -> int:
     check_parser = commands.add_parser(
         "check", help="check the paper's stability conditions for a scenario (a table)")
     check_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")
+    _add_set(check_parser)
     check_parser.add_argument("--samples", type=int, default=4,
                               help="poses along the commanded path where the sampled loop is "
                                    "checked (default 4, ~0.3 s each)")
@@ -281,6 +307,9 @@ def main(argv: list[str] | None = None) -> int:
                              default="GravityCompensationHold",
                              help="any registered controller, holding the initial pose")
     config_parser = commands.add_parser("config", help="print the full default scenario as YAML")
+    config_parser.add_argument("scenario", nargs="?",
+                               help="scenario YAML to print in full (default: the paper's)")
+    _add_set(config_parser)
     config_choice = config_parser.add_mutually_exclusive_group()
     config_choice.add_argument("--controller", choices=controller_names(),
                                help="with this controller's default config")
@@ -289,11 +318,17 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == "config" and args.plant:
+            if args.scenario is not None or args.set:
+                raise ConfigError("drake-coop config --plant: prints the default plant; give "
+                                  "neither a scenario file nor --set with it")
             print(yaml_dump_typed(PlantConfig()), end="")
         elif args.command == "config":
-            scenario = Scenario()
+            scenario = _load_scenario(args.scenario)
             if args.controller:
                 scenario.controller = default_config(args.controller)
+            if args.set:
+                scenario = set_scenario_keys(scenario, [parse_setting(setting)
+                                                        for setting in args.set])
             print(scenario_yaml(scenario), end="")
         elif args.command == "compare":
             return compare(args)

@@ -18,6 +18,7 @@ from pydrake.math import RotationMatrix
 from drake_coop.config.controllers import controller_name
 from drake_coop.config.scenario import SUMMARY_WINDOW, Scenario
 from drake_coop.diagrams.cell import surface_normal
+from drake_coop.diagrams.logs import log_table
 from drake_coop.math import spatial
 from drake_coop.math.signals import POSITION, rotation_matrices
 from drake_coop.math.so3 import orientation_error
@@ -67,9 +68,16 @@ class RunResult:
     error: str | None                #: the diagnosis of a failed run
     simulated_time: float            #: s reached
     wall_time: float                 #: s of wall time in the simulator
-    logs: dict[str, np.ndarray]      #: "time" (N,) and each signal (N, size)
+    #: "time" (N,) and each signal (N, size), by log name (``arm1.state``; as in ``log.npz``)
+    logs: dict[str, np.ndarray]
     summary: dict
     replay_html: str | None = None   #: the Meshcat replay of the run, when recorded
+
+    def log_table(self):
+        """The logs as a ``pandas.DataFrame``: ``time`` and a column per component of every
+        signal, ``arm1.state.q3``, ``ball_state.position.z``... (:mod:`drake_coop.diagrams.logs`
+        names them and documents the layouts)."""
+        return log_table(self.logs, [arm.name for arm in self.scenario.plant.arms])
 
 
 def force_commanded_positions(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.ndarray:

@@ -12,15 +12,19 @@ import copy
 import re
 from typing import Any
 
+import yaml
 from pydrake.common.yaml import yaml_dump, yaml_load_data
 
 from drake_coop.config.controllers import controller_name, controller_names, default_config
-from drake_coop.config.messages import show
-from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.config.loader import compose
+from drake_coop.config.messages import cut, one_line, show
+from drake_coop.config.scenario import Scenario, load_scenario, read_scenario, scenario_yaml
+from drake_coop.config.schema import MAP
 from drake_coop.errors import ConfigError
 
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*|\[[0-9]+\])*$")
 _KEY_PART = re.compile(r"\.?([A-Za-z_][A-Za-z0-9_]*)|\[([0-9]+)\]")
+_CONSTRUCTOR = yaml.constructor.SafeConstructor()
 
 
 def scenario_tree(scenario: Scenario) -> dict:
@@ -140,11 +144,93 @@ def set_scenario_key(scenario: Scenario, key: str, value: Any) -> Scenario:
     return load_tree(tree)
 
 
-def load_tree(tree: dict) -> Scenario:
-    """The validated scenario of a tree built here (:func:`set_scenario_key`); its
-    ConfigError without the source and line of the generated text (which the user never
-    saw)."""
+def parse_setting(setting: str) -> tuple[str, Any]:
+    """``"KEY=VALUE"`` (``drake-coop --set``) -> (KEY, VALUE read as YAML, as data of
+    :func:`scenario_tree`: a tag on a mapping as its ``_tag`` key): ``task.contact_force=3``,
+    ``plant.arms[1].grasp_point=[0, 0.1, 0]``, ``plant.ball.initial_pose.rotation=!Rpy {deg: [0,
+    0, 10]}``. ConfigError naming the setting if KEY is not a dotted key or VALUE not YAML."""
+    key, equals, text = setting.partition("=")
+    key = key.strip()
+    label = f"--set {cut(one_line(setting, escape=True))}"
+    if not equals:
+        raise ConfigError(f"{label}: must be KEY=VALUE (e.g. task.contact_force=3)")
     try:
+        parse_key(key)
+    except ConfigError as error:
+        raise ConfigError(f"{label}: {error}") from None
+    try:
+        node = compose(text if text.strip() else "null", label)
+    except ConfigError as error:
+        raise ConfigError(f"{label}: {str(error).removeprefix(label).lstrip(' :')}") from None
+    return key, _data(node, label)
+
+
+def _data(node: yaml.Node, label: str) -> Any:
+    """Plain data of a composed YAML value; a tag on a mapping as its ``_tag`` key."""
+    if isinstance(node, yaml.MappingNode):
+        tree = {_data(key, label): _data(value, label) for key, value in node.value}
+        if node.tag != MAP:
+            tree["_tag"] = node.tag
+        return tree
+    if isinstance(node, yaml.SequenceNode):
+        return [_data(item, label) for item in node.value]
+    construct = _CONSTRUCTOR.yaml_constructors.get(node.tag)
+    if node.tag.startswith("!") or construct is None:
+        raise ConfigError(f"{label}: the tag {node.tag} is not allowed here (a tag selects a "
+                          f"mapping's type: !Rpy {{deg: [0, 0, 10]}})")
+    try:
+        return construct(_CONSTRUCTOR, node)
+    except Exception:
+        raise ConfigError(f"{label}: {cut(node.value)} is not a valid {node.tag}") from None
+
+
+def _merged(old: Any, new: Any) -> Any:
+    """``new`` set over ``old``: a mapping's keys merge into a mapping of the same tag (or any
+    tag, when ``new`` names none); anything else replaces ``old``."""
+    if isinstance(old, dict) and isinstance(new, dict) and new.get("_tag", old.get("_tag")) == \
+            old.get("_tag"):
+        merged = copy.deepcopy(old)
+        for key, value in new.items():
+            merged[key] = _merged(old[key], value) if key in old else value
+        return merged
+    return copy.deepcopy(new)
+
+
+def set_scenario_keys(scenario: Scenario, settings: list[tuple[str, Any]]) -> Scenario:
+    """A new, validated scenario: ``scenario`` with each (dotted key, value) of ``settings``
+    set in turn (:func:`parse_setting`'s data). A value replaces what is at its key, except a
+    mapping, whose keys merge into the mapping there when it has the same tag (or names none);
+    ``controller`` takes a controller's name or a mapping tagged with it (``!ObjectImpedance
+    {rate: 500}``), which starts from that controller's config (:func:`scenario_for`). The
+    result is checked as a complete file is (:func:`load_tree`); ConfigError, one line naming
+    the key and what is wrong, otherwise (a key that is not there lists the keys that are)."""
+    tree = scenario_tree(scenario)
+    for key, value in settings:
+        path = parse_key(key)
+        if path == ("controller",):
+            name = value.get("_tag", "!")[1:] if isinstance(value, dict) else value
+            if not isinstance(name, str) or name not in controller_names():
+                raise ConfigError(f"controller = {show(name or value)}: must be a controller's "
+                                  f"name (or a mapping tagged with it), one of "
+                                  f"{', '.join(controller_names())}")
+            chosen = controller_tree(name, load_tree(tree, validate=False))
+            tree["controller"] = _merged(chosen, value) if isinstance(value, dict) else chosen
+            continue
+        try:
+            check_path(tree, path)
+        except ConfigError as error:
+            raise ConfigError(f"--set {key}: {str(error).split(': ', 1)[1]}") from None
+        put(tree, path, _merged(value_at(tree, path), value))
+    return load_tree(tree)
+
+
+def load_tree(tree: dict, validate: bool = True) -> Scenario:
+    """The validated scenario of a tree built here (:func:`set_scenario_key`; read strictly but
+    not range-checked unless ``validate``); its ConfigError without the source and line of the
+    generated text (which the user never saw)."""
+    try:
+        if not validate:
+            return read_scenario(yaml_dump(tree), source="<run>")
         return load_scenario(yaml_dump(tree), source="<run>")
     except ConfigError as error:
         raise ConfigError(re.sub(r"^<run>(?: line [0-9]+)?: ", "", str(error))) from None

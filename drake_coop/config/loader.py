@@ -171,25 +171,36 @@ def _compose(text: str, source: str) -> yaml.Node:
     return documents[0]
 
 
+def compose(text: str, source: str = "scenario") -> yaml.Node:
+    """The one YAML document of ``text`` as PyYAML's node tree; a one-line ConfigError naming
+    ``source`` for a syntax error, a second document or no content."""
+    return _compose(text, source)
+
+
 def load_typed(text: str, schema: type, source: str = "scenario",
-               allow_missing: bool = False) -> object:
+               allow_missing: bool = False, defaults: object = None,
+               whole_items: bool = False, missing_hint: str = "") -> object:
     """Parse ``text`` strictly against ``schema`` and return the object Drake's
     ``yaml_load_typed`` builds from it (``allow_schema_with_no_yaml=allow_missing``: with
-    ``allow_missing`` a key left out keeps its default); every problem is a one-line
+    ``allow_missing`` a key left out keeps its default, or its value in ``defaults``, an object
+    of ``schema`` the text is read into: mappings merge into it, a list replaces its list, a
+    tag other than its own starts from that type's defaults); every problem is a one-line
     :class:`ConfigError` naming ``source``, the line, the dotted path and what is allowed (see
-    the module docstring)."""
+    the module docstring). ``whole_items``: with ``allow_missing``, every item of a list still
+    states every key (a list's items are not merged into anything). ``missing_hint`` is added
+    to the refusal of a missing key."""
     source = one_line(str(source), escape=True)
     size = len(text.encode("utf-8", "surrogatepass"))
     if size > MAX_FILE_BYTES:
         raise ConfigError(f"{source}: {_size_text(size)}; at most {MAX_FILE_BYTES >> 20} MiB")
     root = _compose(text, source)
-    walk = Walk(text, source, allow_missing)
+    walk = Walk(text, source, allow_missing, whole_items, missing_hint)
     if not isinstance(root, yaml.MappingNode) or root.tag != MAP:
         untagged = " (and no tag)" if isinstance(root, yaml.MappingNode) else ""
         walk.fail(root, "the root", f"must be {expected(schema)}{untagged}")
     walk.check(root, schema, "")
     try:
-        return yaml_load_typed(schema=schema, data=text,
+        return yaml_load_typed(schema=schema, data=text, defaults=defaults,
                                allow_schema_with_no_yaml=allow_missing)
     except Exception as error:
         detail = cut(" ".join(str(error).split()), 300)
@@ -199,6 +210,7 @@ def load_typed(text: str, schema: type, source: str = "scenario",
 
 __all__ = [
     "MAX_FILE_BYTES",
+    "compose",
     "load_typed",
     "read_config_text",
 ]

@@ -19,8 +19,10 @@ built, raising :class:`~drake_coop.errors.ConfigError` with the field and its al
 import dataclasses as dc
 import math
 import typing
+from pathlib import Path
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import SimulatorConfig
 
@@ -32,7 +34,7 @@ from drake_coop.config.controllers import (
     validate_controller,
 )
 from drake_coop.config.faults import FaultsConfig, validate_faults
-from drake_coop.config.loader import load_typed
+from drake_coop.config.loader import compose, load_typed, read_config_text
 from drake_coop.config.messages import show
 from drake_coop.config.plant import PlantConfig, validate_plant_config
 from drake_coop.config.validation import require_nonnegative, require_positive, require_vector
@@ -160,17 +162,111 @@ def scenario_yaml(scenario: Scenario) -> str:
     return text
 
 
-def load_scenario(text: str, source: str = "scenario") -> Scenario:
-    """Parse YAML text strictly into a validated :class:`Scenario`: every key present, no
-    unknown or repeated key, every value of its type and finite
-    (:func:`drake_coop.config.loader.load_typed`), then :func:`validate_scenario`."""
-    if not text.strip():
-        raise ConfigError(f"{source}: the scenario file is empty (drake-coop config prints one)")
-    loaded = load_typed(text, _schema(), source)
-    scenario = Scenario(**{field.name: getattr(loaded, field.name)
-                           for field in dc.fields(Scenario)})
+def load_scenario(text: str | Path, source: str | None = None) -> Scenario:
+    """A validated :class:`Scenario` from YAML ``text`` (a ``str``) or from the scenario file at
+    a ``pathlib.Path`` (read by :func:`~drake_coop.config.loader.read_config_text`; messages
+    name the file, as ``source`` does for text): read strictly (:func:`read_scenario`), then
+    :func:`validate_scenario`."""
+    scenario = read_scenario(text, source)
     validate_scenario(scenario)
     return scenario
+
+
+#: Added to the refusal of a missing key in a complete scenario file.
+MISSING_HINT = (" (a file that starts with base: paper states only what differs from the "
+                "paper's scenario)")
+#: Added to the refusal of a missing key in a list item of a partial file.
+WHOLE_ITEMS_HINT = " (a list is given whole, every item with every key, also after base:)"
+#: How deep partial files may stand on one another (``base: other.yaml``).
+MAX_BASE_DEPTH = 8
+
+
+def read_scenario(text: str | Path, source: str | None = None,
+                  _bases: tuple[Path, ...] = (), _base_dir: Path | None = None) -> Scenario:
+    """Parse YAML text (or the file at a Path) strictly into a :class:`Scenario`, not yet
+    range-checked (:func:`load_scenario` is this and :func:`validate_scenario`).
+
+    A complete scenario states every key, no unknown or repeated key, every value of its type
+    and finite (:func:`drake_coop.config.loader.load_typed`). A partial one starts with
+    ``base:``, a scenario of :data:`BASES` (``paper``, ``three_arm``) or a scenario file (a path
+    relative to this file's folder, or to the working directory for text; it may be partial
+    too), and states only what differs from it: a mapping's keys merge into the base's, a list
+    replaces the base's list (its items given whole), a controller's tag other than the base's
+    starts from that controller's defaults. Every key stated is checked as in a complete file.
+    """
+    path = text
+    if isinstance(text, Path):
+        source = str(path) if source is None else source
+        text = read_config_text(path)
+        base_dir = path.resolve().parent
+    else:
+        source = "scenario" if source is None else source
+        base_dir = Path.cwd() if _base_dir is None else _base_dir
+        if not isinstance(text, str):
+            raise TypeError(f"load_scenario takes YAML text (a str) or a pathlib.Path, not "
+                            f"{type(text).__name__}")
+        if not text.strip():
+            raise ConfigError(f"{source}: the scenario file is empty (drake-coop config prints "
+                              f"one)")
+        stripped = text.strip()
+        if "\n" not in stripped and stripped.endswith((".yaml", ".yml")):
+            raise ConfigError(f"{source}: {show(stripped)} is a file name, not YAML text; pass "
+                              f"pathlib.Path({stripped!r}) to read the file")
+    schema = _schema()
+    root = compose(text, source)
+    base_key, base_value = _base_nodes(root)
+    if base_key is None:
+        loaded = load_typed(text, schema, source, missing_hint=MISSING_HINT)
+    else:
+        from_file = isinstance(path, Path) or _base_dir is not None
+        relative = "this file's folder" if from_file else "the working directory"
+        base = _base_scenario(base_value, text, source, base_dir, _bases, relative)
+        # The key is renamed, at the same line: a root key starting with _ is ignored.
+        text = text[:base_key.start_mark.index] + "_base" + text[base_key.end_mark.index:]
+        loaded = load_typed(
+            text, schema, source, allow_missing=True, whole_items=True,
+            missing_hint=WHOLE_ITEMS_HINT,
+            defaults=base if schema is Scenario else schema(**_fields_of(base)))
+    return Scenario(**_fields_of(loaded))
+
+
+def _fields_of(scenario) -> dict:
+    return {field.name: getattr(scenario, field.name) for field in dc.fields(Scenario)}
+
+
+def _base_nodes(root) -> tuple:
+    """The key and value nodes of the root's ``base`` entry, or (None, None)."""
+    if not isinstance(root, yaml.MappingNode):
+        return None, None
+    for key, value in root.value:
+        if isinstance(key, yaml.ScalarNode) and key.tag.endswith(":str") and key.value == "base":
+            return key, value
+    return None, None
+
+
+def _base_scenario(node, text: str, source: str, base_dir: Path, bases: tuple[Path, ...],
+                   relative: str) -> Scenario:
+    """The scenario a partial file's ``base`` names (:func:`read_scenario`)."""
+    where = f"{source} line {node.start_mark.line + 1}: base"
+    allowed = f"must be one of {', '.join(BASES)} or a scenario file (relative to {relative})"
+    if not isinstance(node, yaml.ScalarNode) or not node.tag.endswith(":str") \
+            or not node.value.strip():
+        shown = text[node.start_mark.index:node.end_mark.index]
+        raise ConfigError(f"{where} = {show(' '.join(shown.split()))[1:-1] or '(empty)'}: "
+                          f"{allowed}")
+    value = node.value
+    if value in BASES:
+        return BASES[value]()
+    path = Path(value) if Path(value).is_absolute() else base_dir / value
+    if path.resolve() in bases or len(bases) >= MAX_BASE_DEPTH:
+        raise ConfigError(f"{where} = {value}: the bases stand on one another in a circle, or "
+                          f"more than {MAX_BASE_DEPTH} deep")
+    try:
+        text_of_base = read_config_text(path)
+    except ConfigError as error:
+        raise ConfigError(f"{where} = {value}: {allowed}; {error}") from None
+    return read_scenario(text_of_base, str(path), bases + (path.resolve(),),
+                         path.resolve().parent)
 
 
 def _schema() -> type:
@@ -380,3 +476,7 @@ def ring_scenario(count: int) -> Scenario:
             initial_guess_deg=[0.0, 60.0, -90.0, 0.0, 30.0, 0.0]))
     scenario.plant.arms = arms
     return scenario
+
+
+#: The scenarios a partial scenario file may name as its ``base`` (:func:`read_scenario`).
+BASES = {"paper": Scenario, "three_arm": three_arm_scenario}

@@ -185,10 +185,14 @@ def _number(node: yaml.Node) -> float | None:
 class Walk:
     """One check of one document against one schema; raises ConfigError at the first problem."""
 
-    def __init__(self, text: str, source: str, allow_missing: bool = False):
+    def __init__(self, text: str, source: str, allow_missing: bool = False,
+                 whole_items: bool = False, missing_hint: str = ""):
         self.text = text
         self.source = source
         self.allow_missing = allow_missing
+        #: with ``allow_missing``: a list's items are still given whole (every key)
+        self.whole_items = whole_items
+        self.missing_hint = missing_hint  #: added to a "missing" refusal
         self.passed: set[tuple] = set()  # check() arguments already passed (aliases)
 
     # --- messages
@@ -315,8 +319,14 @@ class Walk:
         if not isinstance(node, yaml.SequenceNode):
             self.fail(node, path, f"must be a list (a YAML sequence){also}")
         self.check_length(node, path)
-        for i, item in enumerate(node.value):
-            self.check(item, item_schema, f"{path}[{i}]")
+        allow_missing = self.allow_missing
+        if self.whole_items:
+            self.allow_missing = False
+        try:
+            for i, item in enumerate(node.value):
+                self.check(item, item_schema, f"{path}[{i}]")
+        finally:
+            self.allow_missing = allow_missing
 
     # --- mappings
 
@@ -365,7 +375,8 @@ class Walk:
                    if name not in given and _optional_of(kind) is None]
         if missing and not self.allow_missing:
             more = f" (also missing: {', '.join(missing[1:])})" if missing[1:] else ""
-            self.fail(node, _join(path, missing[0]), f"missing{more}", value=False)
+            self.fail(node, _join(path, missing[0]), f"missing{more}{self.missing_hint}",
+                      value=False)
 
     def check_dict(self, node: yaml.Node, value_schema: object, path: str, also: str) -> None:
         if not isinstance(node, yaml.MappingNode):

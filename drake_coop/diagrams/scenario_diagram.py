@@ -7,7 +7,7 @@ scenario's controller through the registry (:mod:`drake_coop.diagrams.controller
 with Drake's ``VectorLogSink`` at ``simulation.log_period``:
 
 * the cell's signals, the same for every controller: ``ball_state``, ``ball_contact_wrench``, and
-  per arm ``<arm>/state``, ``<arm>/measured_wrench``, ``<arm>/joint_torque`` (the plant's net
+  per arm ``<arm>.state``, ``<arm>.measured_wrench``, ``<arm>.joint_torque`` (the plant's net
   actuation);
 * the commands: ``commanded_motion``, ``commanded_contact_wrench``,
   ``desired_internal_wrenches``;
@@ -35,6 +35,7 @@ import collections
 import copy
 import dataclasses as dc
 import math
+import re
 import threading
 
 import numpy as np
@@ -338,12 +339,15 @@ def build_diagram(scenario: Scenario, export_commands: bool = False, meshcat=Non
     logged.update(ball_state=cell.ball_state_output_port(),
                   ball_contact_wrench=cell.ball_contact_wrench_output_port())
     for i, arm in enumerate(cell.arms):
-        logged[f"{arm.name}/measured_wrench"] = cell.measured_wrench_output_port(i)
+        logged[f"{arm.name}.measured_wrench"] = cell.measured_wrench_output_port(i)
         if scenario.faults.sensors.active():  # what the sensor reported is not the wrench
-            logged[f"{arm.name}/true_wrench"] = cell.true_wrench_output_port(i)
-        logged[f"{arm.name}/state"] = cell.arm_state_output_port(i)
-        logged[f"{arm.name}/joint_torque"] = cell.applied_torque_output_port(i)
+            logged[f"{arm.name}.true_wrench"] = cell.true_wrench_output_port(i)
+        logged[f"{arm.name}.state"] = cell.arm_state_output_port(i)
+        logged[f"{arm.name}.joint_torque"] = cell.applied_torque_output_port(i)
     for name, port in parts.signals.items():
+        if not LOG_NAME.fullmatch(name):
+            raise ValueError(f"controller signal {name!r}: a log name is an identifier, or an "
+                             f"arm's name and one joined by a dot (arm1.reference_motion)")
         if name in logged or name in DERIVED_SIGNALS:
             raise ValueError(f"controller signal {name!r} clashes with a cell or task signal")
         logged[name] = port
@@ -412,6 +416,9 @@ def add_signal_loggers(builder: DiagramBuilder, ports: dict, period: float
     return loggers
 
 
+#: What a logged signal's name is: ``commanded_motion``, or per arm ``arm1.state`` (the same
+#: names in :attr:`~drake_coop.results.RunResult.logs` and in a run folder's ``log.npz``).
+LOG_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)?")
 #: The signals :func:`derived_signals` computes from the logs after a run.
 DERIVED_SIGNALS = ("internal_wrenches",)
 
@@ -422,5 +429,5 @@ def derived_signals(built: ScenarioDiagram, logs: dict[str, np.ndarray]) -> dict
     true = "true_wrench" if built.scenario.faults.sensors.active() else "measured_wrench"
     return {"internal_wrenches": internal_wrenches_of(
         {arm.name: (arm.model, arm.X_OG) for arm in arms},
-        [logs[f"{arm.name}/state"] for arm in arms],
-        [logs[f"{arm.name}/{true}"] for arm in arms])}
+        [logs[f"{arm.name}.state"] for arm in arms],
+        [logs[f"{arm.name}.{true}"] for arm in arms])}

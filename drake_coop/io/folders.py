@@ -3,9 +3,11 @@ files nor a run's results.
 
 A result folder holds the files drake_coop wrote and, written last, ``manifest.json``
 (:mod:`drake_coop.io.manifests`: the package version, the UTC time, every other file). A run folder
-holds ``log.npz``, ``summary.json``, ``scenario.yaml``, ``fig3_object_motion.png``,
-``fig4_forces.png`` and ``replay.html`` when the run was recorded; a comparison folder is
-:mod:`drake_coop.studies.compare`'s, with a run folder (and its own manifest) per controller.
+holds ``log.npz``, ``log.csv`` (the same logs as a table, :mod:`drake_coop.diagrams.logs`),
+``summary.json``, ``scenario.yaml``, ``fig3_object_motion.png``, ``fig4_forces.png`` and
+``replay.html`` when the run was recorded (:func:`drake_coop.io.runs.load_run` reads one
+back); a comparison folder is :mod:`drake_coop.studies.compare`'s, with a run folder (and its
+own manifest) per controller.
 
 :func:`prepare_output` is called before anything is simulated, and refuses with a one-line
 :class:`~drake_coop.errors.ConfigError` ``--out PATH: ...`` (what is wrong, what to do) every
@@ -69,11 +71,16 @@ from drake_coop.io.safety import (
 )
 from drake_coop.results import RunResult
 
+#: A run folder's logs: every signal by its log name (``arm1.state``), and the same as a table.
+LOG_FILE, TABLE_FILE = "log.npz", "log.csv"
 
-def write_results(result: RunResult, out_dir: Path | str, overwrite: bool = False) -> Path:
-    """Write the run's folder at ``out_dir`` (see the module docstring); returns its path."""
+
+def write_results(result: RunResult, out_dir: Path | str, overwrite: bool = False,
+                  table: bool = True) -> Path:
+    """Write the run's folder at ``out_dir`` (see the module docstring; ``log.csv`` with
+    ``table``); returns its path."""
     with prepare_output(out_dir, overwrite) as target:
-        return target.write(result)
+        return target.write(result, table)
 
 
 def prepare_output(out_dir: Path | str, overwrite: bool = False,
@@ -130,16 +137,16 @@ class OutputTarget:
             raise RuntimeError(f"{self.path}: this output target is closed")
         return self._wrapper / self.path.name
 
-    def write(self, result: RunResult) -> Path:
-        """Write ``result``'s run folder: ``log.npz``, ``summary.json``, ``scenario.yaml``, the
-        figures and ``replay.html`` when recorded, then the manifest, and swap it into place.
-        Closes the target; returns :attr:`path`."""
+    def write(self, result: RunResult, table: bool = True) -> Path:
+        """Write ``result``'s run folder: ``log.npz``, ``log.csv`` (with ``table``),
+        ``summary.json``, ``scenario.yaml``, the figures and ``replay.html`` when recorded, then
+        the manifest, and swap it into place. Closes the target; returns :attr:`path`."""
         def write_run(folder: Path) -> None:
             # matplotlib only when drawing: it is most of the import time of the commands that
             # write no figure (check, config, a sweep's workers with --no-figures).
             from drake_coop.io import figures
 
-            write_run_data(result, folder)
+            write_run_data(result, folder, table)
             figures.save_figures(result, folder)
             if figures.has_lyapunov(result.logs):  # a run with the Lyapunov monitor
                 figures.figure_lyapunov(result).savefig(folder / figures.LYAPUNOV_FIGURE,
@@ -228,11 +235,13 @@ class OutputTarget:
         self._wrapper = None
 
 
-def write_run_data(result: RunResult, folder: Path) -> None:
+def write_run_data(result: RunResult, folder: Path, table: bool = False) -> None:
     """The files of a run folder that the figures are made from: ``log.npz``, ``summary.json``,
-    ``scenario.yaml``, and ``replay.html`` when the run was recorded."""
-    np.savez_compressed(folder / "log.npz", **{
-        name.replace("/", "."): data for name, data in result.logs.items()})
+    ``scenario.yaml``, and ``replay.html`` when the run was recorded; with ``table``, also
+    ``log.csv``, the logs as :meth:`~drake_coop.results.RunResult.log_table` lays them out."""
+    np.savez_compressed(folder / LOG_FILE, **result.logs)
+    if table:
+        result.log_table().to_csv(folder / TABLE_FILE, index=False)
     (folder / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
     (folder / "scenario.yaml").write_text(scenario_yaml(result.scenario))
     if result.replay_html is not None:

@@ -113,7 +113,7 @@ def test_a_sensor_bias_is_what_the_controllers_read_and_the_run_is_judged_by_the
     scenario = _short(lambda s: setattr(s.faults.sensors, "bias_force_N", [0.5, 0.0, 0.0]))
     result = run_scenario(scenario, analyze_final_hold=False)
     logs = result.logs
-    offset = logs["arm1/measured_wrench"][:, :3] - logs["arm1/true_wrench"][:, :3]
+    offset = logs["arm1.measured_wrench"][:, :3] - logs["arm1.true_wrench"][:, :3]
     np.testing.assert_allclose(np.linalg.norm(offset, axis=1), 0.5, atol=1e-9)
     assert result.status == "missed"
     error = max(result.summary["contact"]["internal_force_error_N"])
@@ -132,10 +132,10 @@ def test_sensor_noise_is_reproducible_from_the_seed_in_a_run():
         return run_scenario(scenario, analyze_final_hold=False, check_path=False)
 
     first, again, other = noisy(1), noisy(1), noisy(2)
-    np.testing.assert_array_equal(first.logs["arm1/measured_wrench"],
-                                  again.logs["arm1/measured_wrench"])
-    assert not np.array_equal(first.logs["arm1/measured_wrench"],
-                              other.logs["arm1/measured_wrench"])
+    np.testing.assert_array_equal(first.logs["arm1.measured_wrench"],
+                                  again.logs["arm1.measured_wrench"])
+    assert not np.array_equal(first.logs["arm1.measured_wrench"],
+                              other.logs["arm1.measured_wrench"])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -211,7 +211,7 @@ def test_torque_limits_are_configurable_and_saturate_every_controller():
     assert result.status == "failed"
     assert "TorqueLimitError" in result.error
     for arm in ("arm1", "arm2"):
-        applied = np.abs(result.logs[f"{arm}/joint_torque"])
+        applied = np.abs(result.logs[f"{arm}.joint_torque"])
         assert (applied <= np.array([60.0, 60.0, 60.0, 15.0, 15.0, 15.0]) + 1e-9).all()
 
 

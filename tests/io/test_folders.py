@@ -39,7 +39,7 @@ RUN_FILES = ["fig3_object_motion.png", "fig4_forces.png", "log.npz", "scenario.y
 def _result(mark: str = "new", replay: str | None = None) -> RunResult:
     return RunResult(scenario=Scenario(), status="met", error=None, simulated_time=0.002,
                      wall_time=0.01, logs={"time": np.array([0.0, 0.001, 0.002]),
-                                           "arm1/measured_wrench": np.zeros((3, 6))},
+                                           "arm1.measured_wrench": np.zeros((3, 6))},
                      summary={"controller": "HeckCascade", "mark": mark}, replay_html=replay)
 
 

@@ -43,7 +43,7 @@ class ControllerParts:
     """What a controller builder added: its period, the signals to log, its systems."""
 
     period: float                      #: the control period (s); the stability checks sample it
-    signals: dict[str, OutputPort]     #: the controller's own signals to log, by log name
+    signals: dict[str, OutputPort]     #: its own signals to log, by log name (``arm1.x``)
     stages: dict[str, System]          #: its systems by role (for tests, benchmarks, notebooks)
     #: ``configure(context, config)``: set, in a context of the whole diagram, the fields of the
     #: controller's ``config`` that its systems take from their context (its registry entry's

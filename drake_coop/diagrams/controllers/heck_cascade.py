@@ -309,16 +309,16 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
         builder.Connect(controller.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
         stages[f"{arm.name}/internal_impedance"] = impedance
         stages[f"{arm.name}/motion_controller"] = controller
-        signals[f"{arm.name}/desired_motion"] = desired
-        signals[f"{arm.name}/reference_motion"] = reference
+        signals[f"{arm.name}.desired_motion"] = desired
+        signals[f"{arm.name}.reference_motion"] = reference
     arms = cell.model.arms
     motion_controllers = [stages[f"{arm.name}/motion_controller"] for arm in arms]
     own = CascadeBuild(
         tuning=tunings, grasps=[arm.X_OG for arm in arms],
         internal_impedances=[stages[f"{arm.name}/internal_impedance"] for arm in arms],
         motion_controllers=motion_controllers,
-        reference_motions=[signals[f"{arm.name}/reference_motion"] for arm in arms],
-        desired_motions=[signals[f"{arm.name}/desired_motion"] for arm in arms],
+        reference_motions=[signals[f"{arm.name}.reference_motion"] for arm in arms],
+        desired_motions=[signals[f"{arm.name}.desired_motion"] for arm in arms],
         estimator=estimator, desired_object_motion=desired_object_motion,
         external_impedance=stages.get("external_impedance"),
         force_commanded_motion=signals.get("force_commanded_motion"))

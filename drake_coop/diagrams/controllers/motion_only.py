@@ -43,7 +43,7 @@ def add_motion_control_only(builder: DiagramBuilder, cell: Cell, commands: Comma
                         controller.GetInputPort("measured_wrench"))
         builder.Connect(controller.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
         stages[f"{arm.name}/motion_controller"] = controller
-        signals[f"{arm.name}/reference_motion"] = references.get_output_port(i)
+        signals[f"{arm.name}.reference_motion"] = references.get_output_port(i)
     return ControllerParts(period=period, signals=signals, stages=stages,
                            configure=configure_motion_gains(
                                [stages[f"{arm.name}/motion_controller"]

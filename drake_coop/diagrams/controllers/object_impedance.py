@@ -98,7 +98,7 @@ def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands
         builder.Connect(wrenches.get_output_port(i), controller.GetInputPort("measured_wrench"))
         builder.Connect(controller.GetOutputPort("joint_torque"), cell.actuation_input_port(i))
         stages[f"{arm.name}/motion_controller"] = controller
-        signals[f"{arm.name}/reference_motion"] = references.get_output_port(i)
+        signals[f"{arm.name}.reference_motion"] = references.get_output_port(i)
     def configure(context, config: ObjectImpedance) -> None:
         """M_d, D_d, K_d from ``config`` (:data:`IMPEDANCE_GAINS`), in a context of the diagram."""
         impedance.set_impedance(impedance.GetMyMutableContextFromRoot(context),
