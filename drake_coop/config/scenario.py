@@ -209,7 +209,8 @@ def read_scenario(text: str | Path, source: str | None = None,
             raise ConfigError(f"{source}: the scenario file is empty (drake-coop config prints "
                               f"one)")
         stripped = text.strip()
-        if "\n" not in stripped and stripped.endswith((".yaml", ".yml")):
+        if _base_dir is None and "\n" not in stripped and ": " not in stripped \
+                and stripped.endswith((".yaml", ".yml")):
             raise ConfigError(f"{source}: {show(stripped)} is a file name, not YAML text; pass "
                               f"pathlib.Path({stripped!r}) to read the file")
     schema = _schema()

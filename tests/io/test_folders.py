@@ -32,7 +32,7 @@ from drake_coop.results import RunResult
 from drake_coop.studies import compare
 
 PNG = b"\x89PNG\r\n\x1a\n"
-RUN_FILES = ["fig3_object_motion.png", "fig4_forces.png", "log.npz", "scenario.yaml",
+RUN_FILES = ["fig3_object_motion.png", "fig4_forces.png", "log.csv", "log.npz", "scenario.yaml",
              "summary.json"]
 
 

@@ -33,7 +33,7 @@ from drake_coop.config.keys import (
 )
 from drake_coop.config.loader import read_config_text
 from drake_coop.config.messages import show
-from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.config.scenario import BASES, Scenario, load_scenario, scenario_yaml
 from drake_coop.errors import ConfigError
 
 #: The most runs one sweep resolves to (each is validated up front, about 80 ms a run).
@@ -346,7 +346,9 @@ class _Document:
         return value
 
     def base(self, node: yaml.Node, base_dir: Path) -> Scenario:
-        """``paper``, a scenario file (relative to ``base_dir``) or an inline scenario."""
+        """A named scenario (``paper``, ``three_arm``: :data:`~drake_coop.config.scenario.
+        BASES`), a scenario file (relative to ``base_dir``; complete or partial) or an inline
+        scenario."""
         if isinstance(node, yaml.MappingNode):
             # The inline mapping's own text, at its own lines and columns: the scenario loader's
             # messages then name this file's lines.
@@ -356,15 +358,15 @@ class _Document:
         value = self.data(node, "base")
         if not isinstance(value, str) or not value.strip():
             self.fail(node, "base", "must be paper, a scenario file or a scenario mapping")
-        if value == "paper":
-            return Scenario()
+        if value in BASES:
+            return BASES[value]()
         path = Path(value) if Path(value).is_absolute() else base_dir / value
         try:
-            text = read_config_text(path)
+            read_config_text(path)
         except ConfigError as error:
-            self.fail(node, "base", f"{error}; base is paper, a scenario file (relative to the "
-                      f"sweep file) or a scenario mapping")
-        return _load_base(text, value)
+            self.fail(node, "base", f"{error}; base is {', '.join(BASES)}, a scenario file "
+                      f"(relative to the sweep file) or a scenario mapping")
+        return _load_base(path, value)
 
     def fixed(self, node: yaml.Node) -> dict[str, Any]:
         if not isinstance(node, yaml.MappingNode):
@@ -427,9 +429,9 @@ class _Document:
         return tuple(float(f"{value:.6g}") for value in rng.uniform(low, high, size=count))
 
 
-def _load_base(text: str, source: str) -> Scenario:
-    """The base scenario; every refusal names ``source`` (the range checks name only the
-    field)."""
+def _load_base(text: str | Path, source: str) -> Scenario:
+    """The base scenario, from its text or its file; every refusal names ``source`` (the range
+    checks name only the field)."""
     try:
         return load_scenario(text, source=source)
     except ConfigError as error:
