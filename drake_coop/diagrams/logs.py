@@ -16,13 +16,14 @@ ball's state and contact wrench, which are Drake's):
 * a motion (24, :mod:`drake_coop.math.signals`): ``position.x|y|z``, ``rotation.xx, .xy, .xz,
   .yx, ..., .zz`` (R row-major), ``velocity.x|y|z``, ``angular_velocity.x|y|z``,
   ``acceleration.x|y|z``, ``angular_acceleration.x|y|z``: ``commanded_motion`` x_oc,
-  ``desired_object_motion`` x_od, ``force_commanded_motion``, ``<arm>.desired_motion`` x_id,
-  ``<arm>.reference_motion`` x_ir;
+  ``desired_object_motion`` x_od, ``force_commanded_motion``, ``object_motion`` (the object
+  impedance's), ``<arm>.desired_motion`` x_id, ``<arm>.reference_motion`` x_ir;
 * a wrench [f; μ] (6): ``fx, fy, fz, mx, my, mz``: ``<arm>.measured_wrench`` h_i (what the
   sensor reports; the wrench the hand exerts on the ball), ``<arm>.true_wrench`` (with sensor
   faults, the wrench itself), ``commanded_contact_wrench`` h_ext,c;
 * stacked wrenches of every arm (6n): ``<arm>.fx, ..., <arm>.mz`` arm by arm:
-  ``desired_internal_wrenches`` h_Iid, ``internal_wrenches`` h_I;
+  ``desired_internal_wrenches`` h_Iid, ``internal_wrenches`` h_I, ``desired_wrenches`` (the
+  object impedance's);
 * the ball's contact wrench, Drake's [τ; f] (6): ``mx, my, mz, fx, fy, fz``
   (``ball_contact_wrench``, the plant's contact wrench on the ball);
 * the ball's state, Drake's (13, :mod:`drake_coop.math.spatial`): ``quaternion.w|x|y|z``,
@@ -107,6 +108,8 @@ LAYOUTS: dict[str, tuple[str, ...] | str] = {
     "internal_wrenches": PER_ARM_WRENCH,
     "force_commanded_motion": MOTION,
     "desired_object_motion": MOTION,
+    "object_motion": MOTION,
+    "desired_wrenches": PER_ARM_WRENCH,
     "environment_stiffness_estimate": SCALAR,
     **{name: PER_ARM_VALUE for name in PER_ARM_OUTPUTS},
     **{name: SCALAR for name in SCALAR_OUTPUTS},
