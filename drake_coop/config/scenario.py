@@ -11,13 +11,16 @@ turning 20° about y_w, touching down at 0.1 m/s, and is squeezed with 10 N of i
 Gains: K_p = 700, K_v = 30, S_i0 = 100, B_i0 = 1, D_o = 0.1, B_o − ΣB_env = 6.28,
 S_o − ΣS_env = 98.70 (all times I_6).
 
-:func:`load_scenario` reads a file strictly (every key present, no unknown key);
+:func:`load_scenario` reads YAML text or a file (a ``pathlib.Path``) strictly: a complete one
+(every key present, no unknown key) or a partial one that starts with ``base: paper`` (a scenario
+of :data:`BASES`, or another file) and states only what differs (:func:`read_scenario`);
 :func:`validate_scenario` checks ranges and the paper's stability conditions before anything is
 built, raising :class:`~drake_coop.errors.ConfigError` with the field and its allowed range.
 """
 
 import dataclasses as dc
 import math
+import re
 import typing
 from pathlib import Path
 
@@ -179,6 +182,8 @@ MISSING_HINT = (" (a file that starts with base: paper states only what differs 
 WHOLE_ITEMS_HINT = " (a list is given whole, every item with every key, also after base:)"
 #: How deep partial files may stand on one another (``base: other.yaml``).
 MAX_BASE_DEPTH = 8
+#: Text that may hold a ``base`` key at its root.
+_BASE_KEY = re.compile(r"""(?:^|[{,])\s*["']?base["']?\s*:""", re.MULTILINE)
 
 
 def read_scenario(text: str | Path, source: str | None = None,
@@ -214,8 +219,9 @@ def read_scenario(text: str | Path, source: str | None = None,
             raise ConfigError(f"{source}: {show(stripped)} is a file name, not YAML text; pass "
                               f"pathlib.Path({stripped!r}) to read the file")
     schema = _schema()
-    root = compose(text, source)
-    base_key, base_value = _base_nodes(root)
+    base_key = base_value = None
+    if _BASE_KEY.search(text):  # (a complete file is composed once, by load_typed)
+        base_key, base_value = _base_nodes(compose(text, source))
     if base_key is None:
         loaded = load_typed(text, schema, source, missing_hint=MISSING_HINT)
     else:
