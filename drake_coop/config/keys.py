@@ -19,7 +19,7 @@ from drake_coop.config.controllers import controller_name, controller_names, def
 from drake_coop.config.loader import compose
 from drake_coop.config.messages import cut, one_line, show
 from drake_coop.config.scenario import Scenario, load_scenario, read_scenario, scenario_yaml
-from drake_coop.config.schema import MAP
+from drake_coop.config.schema import MAP, SEQ
 from drake_coop.errors import ConfigError
 
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*|\[[0-9]+\])*$")
@@ -173,6 +173,8 @@ def _data(node: yaml.Node, label: str) -> Any:
             tree["_tag"] = node.tag
         return tree
     if isinstance(node, yaml.SequenceNode):
+        if node.tag != SEQ:
+            raise ConfigError(f"{label}: the tag {node.tag} is not allowed on a list")
         return [_data(item, label) for item in node.value]
     construct = _CONSTRUCTOR.yaml_constructors.get(node.tag)
     if node.tag.startswith("!") or construct is None:
@@ -208,7 +210,8 @@ def set_scenario_keys(scenario: Scenario, settings: list[tuple[str, Any]]) -> Sc
     for key, value in settings:
         path = parse_key(key)
         if path == ("controller",):
-            name = value.get("_tag", "!")[1:] if isinstance(value, dict) else value
+            name = value.get("_tag", tree["controller"]["_tag"])[1:] \
+                if isinstance(value, dict) else value
             if not isinstance(name, str) or name not in controller_names():
                 raise ConfigError(f"controller = {show(name or value)}: must be a controller's "
                                   f"name (or a mapping tagged with it), one of "

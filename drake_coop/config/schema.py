@@ -31,7 +31,7 @@ MAX_LIST_LENGTH = 1000
 _YAML = "tag:yaml.org,2002:"
 _NULL, _BOOL, _INT, _FLOAT, _STR = (_YAML + kind
                                     for kind in ("null", "bool", "int", "float", "str"))
-MAP, _SEQ, _MERGE, _VALUE = (_YAML + kind for kind in ("map", "seq", "merge", "value"))
+MAP, SEQ, _MERGE, _VALUE = (_YAML + kind for kind in ("map", "seq", "merge", "value"))
 #: The tags PyYAML gives plain scalars it reads as something else than data (``=``, ``<<``,
 #: dates): not a tag the user wrote, so a value of the wrong type rather than a refused tag.
 _IMPLICIT_ONLY = {_VALUE, _MERGE, _YAML + "timestamp"}
@@ -158,7 +158,7 @@ def _own_tag_is_standard(node: yaml.Node) -> bool:
     if isinstance(node, yaml.MappingNode):
         return node.tag == MAP
     if isinstance(node, yaml.SequenceNode):
-        return node.tag == _SEQ
+        return node.tag == SEQ
     return node.tag in _SCALAR_TAGS or node.tag in _IMPLICIT_ONLY
 
 
@@ -445,7 +445,7 @@ class Walk:
                 self.fail(node, path, f"not a valid {_tag_text(node.tag)}")
             return
         if isinstance(node, yaml.SequenceNode):
-            if node.tag != _SEQ:
+            if node.tag != SEQ:
                 self.fail(node, path, "tag not allowed here", _tag_text(node.tag))
             for i, item in enumerate(node.value):
                 self.check_plain(item, f"{path}[{i}]", seen)
@@ -458,6 +458,7 @@ class Walk:
 
 __all__ = [
     "MAP",
+    "SEQ",
     "MAX_LIST_LENGTH",
     "MAX_STRING_LENGTH",
     "Walk",

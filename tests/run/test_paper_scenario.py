@@ -155,8 +155,8 @@ def test_cli_run_writes_every_result_and_the_scenario(tmp_path):
     # 0.6 s ends while the contact force still ramps (0.5–0.7 s): missed, exit status 3
     assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 3
     files = sorted(p.name for p in out.iterdir())
-    assert files == ["fig3_object_motion.png", "fig4_forces.png", "fig_lyapunov.png", "log.npz",
-                     "manifest.json", "scenario.yaml", "summary.json"]
+    assert files == ["fig3_object_motion.png", "fig4_forces.png", "fig_lyapunov.png", "log.csv",
+                     "log.npz", "manifest.json", "scenario.yaml", "summary.json"]
     for figure in ("fig3_object_motion.png", "fig4_forces.png"):
         assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert (out / figure).stat().st_size > 20_000
