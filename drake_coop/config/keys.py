@@ -168,7 +168,12 @@ def parse_setting(setting: str) -> tuple[str, Any]:
 def _data(node: yaml.Node, label: str) -> Any:
     """Plain data of a composed YAML value; a tag on a mapping as its ``_tag`` key."""
     if isinstance(node, yaml.MappingNode):
-        tree = {_data(key, label): _data(value, label) for key, value in node.value}
+        tree = {}
+        for key_node, value_node in node.value:
+            key = _data(key_node, label)
+            if not isinstance(key, str):
+                raise ConfigError(f"{label}: a key must be a string")
+            tree[key] = _data(value_node, label)
         if node.tag != MAP:
             tree["_tag"] = node.tag
         return tree

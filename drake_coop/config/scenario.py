@@ -38,7 +38,7 @@ from drake_coop.config.controllers import (
 )
 from drake_coop.config.faults import FaultsConfig, validate_faults
 from drake_coop.config.loader import compose, load_typed, read_config_text
-from drake_coop.config.messages import show
+from drake_coop.config.messages import cut, one_line, show
 from drake_coop.config.plant import PlantConfig, validate_plant_config
 from drake_coop.config.validation import require_nonnegative, require_positive, require_vector
 from drake_coop.errors import ConfigError
@@ -264,16 +264,20 @@ def _base_scenario(node, text: str, source: str, base_dir: Path, bases: tuple[Pa
     value = node.value
     if value in BASES:
         return BASES[value]()
-    path = Path(value) if Path(value).is_absolute() else base_dir / value
-    if path.resolve() in bases or len(bases) >= MAX_BASE_DEPTH:
-        raise ConfigError(f"{where} = {value}: the bases stand on one another in a circle, or "
-                          f"more than {MAX_BASE_DEPTH} deep")
+    shown = f"{where} = {cut(one_line(value, escape=True))}"
+    try:
+        path = Path(value) if Path(value).is_absolute() else base_dir / value
+        resolved = path.resolve()
+    except (OSError, ValueError, RuntimeError) as error:
+        raise ConfigError(one_line(f"{shown}: {allowed} ({error})", escape=True)) from None
+    if resolved in bases or len(bases) >= MAX_BASE_DEPTH:
+        raise ConfigError(f"{shown}: the bases stand on one another in a circle, or more than "
+                          f"{MAX_BASE_DEPTH} deep")
     try:
         text_of_base = read_config_text(path)
     except ConfigError as error:
-        raise ConfigError(f"{where} = {value}: {allowed}; {error}") from None
-    return read_scenario(text_of_base, str(path), bases + (path.resolve(),),
-                         path.resolve().parent)
+        raise ConfigError(f"{shown}: {allowed}; {error}") from None
+    return read_scenario(text_of_base, str(path), bases + (resolved,), resolved.parent)
 
 
 def _schema() -> type:
