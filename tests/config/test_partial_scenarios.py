@@ -150,14 +150,3 @@ def test_a_base_file_is_relative_to_the_file_and_may_be_partial_too(tmp_path):
     assert scenario.task.contact_force == 3.0 and scenario.plant.ball.mass == 0.3
     assert Path(softer).is_file()
 
-
-def test_a_sweep_takes_the_named_bases_and_partial_base_files(tmp_path):
-    from drake_coop.studies.sweep.spec import load_sweep, read_sweep
-
-    axes = "axes:\n  - key: task.contact_force\n    values: [3.0, 4.0]\n"
-    sweep = load_sweep("base: three_arm\n" + axes)
-    assert len(sweep.base.plant.arms) == 3 and len(sweep.runs) == 2
-    (tmp_path / "press.yaml").write_text(PARTIAL)
-    (tmp_path / "sweep.yaml").write_text("base: press.yaml\n" + axes)
-    sweep = read_sweep(tmp_path / "sweep.yaml")
-    assert scenario_tree(sweep.base) == scenario_tree(load_scenario(PARTIAL))

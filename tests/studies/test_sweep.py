@@ -413,3 +413,15 @@ def test_a_key_set_on_a_scenario_is_validated():
         set_scenario_key(Scenario(), "task.nope", 1)
     with pytest.raises(ConfigError, match="must be"):
         set_scenario_key(Scenario(), "task.squeeze_force", "much")
+
+
+def test_a_sweep_takes_the_named_bases_and_partial_base_files(tmp_path):
+    axes = "axes:\n  - key: task.contact_force\n    values: [3.0, 4.0]\n"
+    sweep = sweeps.load_sweep("base: three_arm\n" + axes)
+    assert len(sweep.base.plant.arms) == 3 and len(sweep.runs) == 2
+    (tmp_path / "press.yaml").write_text("base: paper\nplant: {ball: {mass: 0.3}}\n")
+    (tmp_path / "sweep.yaml").write_text("base: press.yaml\n" + axes)
+    sweep = sweeps.read_sweep(tmp_path / "sweep.yaml")
+    assert sweep.base.plant.ball.mass == 0.3
+    assert scenario_yaml(sweep.base) == scenario_yaml(set_scenario_key(Scenario(),
+                                                                       "plant.ball.mass", 0.3))

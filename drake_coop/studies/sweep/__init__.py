@@ -9,8 +9,10 @@ The sweep file (YAML, read strictly: an unknown, missing or repeated key, a valu
 kind, a tag is one line ``SWEEP line N: DOTTED.PATH = VALUE: what is allowed``)::
 
     # What the sweep shows (a comment).
-    base: paper               # the paper's scenario; or a scenario file, relative to this one;
-                              # or a whole scenario mapping, inline (as drake-coop config prints)
+    base: paper               # the paper's scenario (or three_arm); or a scenario file,
+                              # relative to this one (complete, or itself with base: and only
+                              # what differs); or a whole scenario mapping, inline (as
+                              # drake-coop config prints)
     set:                      # optional: keys set in every run, before the axes
       simulation.duration: 0.6
     axes:                     # one or more
