@@ -4,6 +4,7 @@
   its ports, no controller;
 * :mod:`~drake_coop.diagrams.controllers`: the controllers a scenario chooses by its YAML tag;
 * :mod:`~drake_coop.diagrams.scenario_diagram`: a scenario's whole diagram, logged;
+* :mod:`~drake_coop.diagrams.logs`: the logged signals' names and layouts, the logs as a table;
 * :mod:`~drake_coop.diagrams.hold`: the cell held at rest by any controller.
 """
 
