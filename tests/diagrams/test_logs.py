@@ -80,3 +80,11 @@ def test_the_conventions_list_the_codes_layouts():
         assert " ".join(names) in text
     for name in [*logs.LAYOUTS, *(f"<arm>.{name}" for name in logs.ARM_LAYOUTS)]:
         assert f"`{name}`" in text, name
+
+
+def test_a_log_name_is_dotted():
+    from drake_coop.diagrams.scenario_diagram import LOG_NAME
+
+    assert LOG_NAME.fullmatch("arm1.reference_motion") and LOG_NAME.fullmatch("V3")
+    assert not LOG_NAME.fullmatch("arm1/reference_motion")
+    assert not LOG_NAME.fullmatch("a.b.c")
