@@ -219,11 +219,11 @@ _INTERRUPTIBLE = ("import signal, sys; signal.signal(signal.SIGINT, signal.defau
                   "from drake_coop.cli import main; sys.exit(main(sys.argv[1:]))")
 
 
-@pytest.mark.parametrize("command", [
-    ["run", "--no-progress"],
-    ["compare", "--controllers", "HeckCascade,MotionControlOnly", "--workers", "2"],
+@pytest.mark.parametrize("command, under_way", [
+    (["run", "--no-progress"], 1.0),  # checking or simulating (about 3 s in all)
+    (["compare", "--controllers", "HeckCascade,MotionControlOnly", "--workers", "2"], 6.0),
 ])
-def test_ctrl_c_is_one_line_exit_130_and_leaves_nothing(tmp_path, command):
+def test_ctrl_c_is_one_line_exit_130_and_leaves_nothing(tmp_path, command, under_way):
     import signal
     import time
 
@@ -235,7 +235,7 @@ def test_ctrl_c_is_one_line_exit_130_and_leaves_nothing(tmp_path, command):
     while not any(name.startswith(".out.staging") for name in os.listdir(tmp_path)):
         assert process.poll() is None and time.monotonic() < deadline, process.communicate()
         time.sleep(0.05)
-    time.sleep(6.0)  # under way: the compare's runs are building their diagrams
+    time.sleep(under_way)  # the compare's runs are building their diagrams by then
     os.killpg(process.pid, signal.SIGINT)  # as the terminal does: the whole process group
     stdout, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr
