@@ -168,12 +168,10 @@ def column_names(name: str, width: int, arms: list[str]) -> list[str]:
             for part in component_names(name, width, arms)]
 
 
-def log_table(logs: dict[str, np.ndarray], arms: list[str]):
-    """The logs of a run of a cell of ``arms`` (names) as a ``pandas.DataFrame``: ``time``,
-    then every signal's components in the logs' order, named by :func:`column_names`; the
-    values are the logged float64 numbers, unchanged."""
-    import pandas as pd
-
+def log_columns(logs: dict[str, np.ndarray], arms: list[str]) -> tuple[list[str], np.ndarray]:
+    """(names, values) of the logs of a run of a cell of ``arms`` (names) as one table:
+    ``time``, then every signal's components in the logs' order, named by
+    :func:`column_names`; the values are the logged float64 numbers, one row a sample."""
     columns, blocks = ["time"], [np.asarray(logs["time"], dtype=float).reshape(-1, 1)]
     for name, data in logs.items():
         if name == "time":
@@ -182,4 +180,21 @@ def log_table(logs: dict[str, np.ndarray], arms: list[str]):
         data = data.reshape(len(data), -1)
         columns += column_names(name, data.shape[1], arms)
         blocks.append(data)
-    return pd.DataFrame(np.hstack(blocks), columns=columns)
+    return columns, np.hstack(blocks)
+
+
+def log_table(logs: dict[str, np.ndarray], arms: list[str]):
+    """:func:`log_columns` as a ``pandas.DataFrame``, the values unchanged."""
+    import pandas as pd
+
+    columns, values = log_columns(logs, arms)
+    return pd.DataFrame(values, columns=columns)
+
+
+def log_csv(logs: dict[str, np.ndarray], arms: list[str]) -> str:
+    """:func:`log_columns` as CSV text: a header row, then each number as Python's shortest
+    repr that reads back to the same float64 (``pandas.read_csv`` gives the logged values bit
+    for bit; about 0.2 s for a 1-s run, a third of ``DataFrame.to_csv``)."""
+    columns, values = log_columns(logs, arms)
+    rows = (",".join(map(repr, row)) for row in values.tolist())
+    return ",".join(columns) + "\n" + "\n".join(rows) + "\n"

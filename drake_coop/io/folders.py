@@ -55,6 +55,7 @@ import numpy as np
 
 from drake_coop.config.messages import one_line
 from drake_coop.config.scenario import scenario_yaml
+from drake_coop.diagrams.logs import log_csv
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.io.manifests import KINDS, MANIFEST, read_manifest, remove_listed, write_manifest
 from drake_coop.io.safety import (
@@ -241,7 +242,8 @@ def write_run_data(result: RunResult, folder: Path, table: bool = False) -> None
     ``log.csv``, the logs as :meth:`~drake_coop.results.RunResult.log_table` lays them out."""
     np.savez_compressed(folder / LOG_FILE, **result.logs)
     if table:
-        result.log_table().to_csv(folder / TABLE_FILE, index=False)
+        arms = [arm.name for arm in result.scenario.plant.arms]
+        (folder / TABLE_FILE).write_text(log_csv(result.logs, arms))
     (folder / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
     (folder / "scenario.yaml").write_text(scenario_yaml(result.scenario))
     if result.replay_html is not None:
