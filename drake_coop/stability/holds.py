@@ -30,6 +30,7 @@ from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.errors import ConfigError, NonFiniteSignalError, TorqueLimitError
 from drake_coop.math.cooperative_kinematics import distribute_object_wrench
 from drake_coop.math.signals import motion_pose, pack_motion
+from drake_coop.robots.initial_conditions import UnreachableGraspError
 from drake_coop.stability.multipliers import (
     closed_loop_multipliers,
     continuous_poles,
@@ -260,7 +261,18 @@ def held_context(built: ScenarioDiagram, X_WO, time: float = 0.0, depth: float |
                         (-1, 6)) if squeezes else None)
     if depth is not None:
         X_WO, loads = pressed_rest(built, X_WO, depth, loads)
-    rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO, loads)
+    try:
+        rest = built.cell.rest_at(built.cell.plant.GetMyMutableContextFromRoot(held), X_WO,
+                                  loads)
+    except UnreachableGraspError as error:
+        if depth is None:
+            raise
+        env = built.scenario.plant.environment
+        raise UnreachableGraspError(
+            f"the loop is checked held pressing task.contact_force = "
+            f"{built.scenario.task.contact_force:g} N at t = {time:.3g} s, where the surface "
+            f"(plant.environment.stiffness = {env.stiffness:g} N/m) gives it {depth:.3g} m "
+            f"deep; there {error}") from error
     controller.rest_at(built.controller, held, X_WO, rest.arm_positions)
     return held
 
