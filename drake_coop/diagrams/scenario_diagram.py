@@ -55,7 +55,7 @@ from drake_coop.diagrams.cell import Cell, add_cell
 from drake_coop.diagrams.controllers import Commands, Controller, ControllerParts, lookup
 from drake_coop.math.signals import MOTION_SIZE, motion_pose
 from drake_coop.math.trajectories import minimum_jerk, quintic_profile
-from drake_coop.robots.initial_conditions import solve_arm_inverse_kinematics
+from drake_coop.robots.initial_conditions import require_clear, solve_arm_inverse_kinematics
 from drake_coop.systems.commanded_task import CommandedTask
 from drake_coop.systems.internal_wrench_estimator import internal_wrenches_of
 from drake_coop.systems.lyapunov_monitor import OUTPUTS as LYAPUNOV_OUTPUTS
@@ -253,7 +253,9 @@ def make_commanded_task(scenario: Scenario, grasps: dict[str, RigidTransform],
 
 
 def check_task_feasible(scenario: Scenario, cell: Cell, task: CommandedTask) -> None:
-    """Every arm reaches its grasp, away from singularities, all along the commanded path.
+    """Every arm reaches its grasp, away from singularities, its links clear of the surface and
+    the ball (:func:`~drake_coop.robots.initial_conditions.require_clear`), all along the
+    commanded path.
 
     Solves the IK at FEASIBILITY_SAMPLES poses of x_oc(t) over the motion, each from the
     previous solution; raises :class:`~drake_coop.robots.initial_conditions.UnreachableGraspError`
@@ -267,9 +269,10 @@ def check_task_feasible(scenario: Scenario, cell: Cell, task: CommandedTask) -> 
         context.SetTime(t)
         X_WO = motion_pose(port.Eval(context))
         for i, arm in enumerate(cell.arms):
-            positions[i] = solve_arm_inverse_kinematics(
-                arm.model, X_WO @ arm.X_OG, positions[i],
-                label=f"task at t = {t:.3g} s, arms[{i}] ({arm.name!r})")
+            label = f"task at t = {t:.3g} s, arms[{i}] ({arm.name!r})"
+            positions[i] = solve_arm_inverse_kinematics(arm.model, X_WO @ arm.X_OG,
+                                                        positions[i], label=label)
+            require_clear(arm.model, positions[i], scenario.plant, X_WO, label)
 
 
 def command_sizes(count: int) -> dict[str, int]:

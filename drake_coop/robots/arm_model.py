@@ -81,6 +81,15 @@ class ArmModel:
             self.plant.get_joint(index).name() for index in self.plant.GetJointIndices(instance)
             if self.plant.get_joint(index).num_positions() == 1
         ]
+        #: The chain's points, base to flange: the base frame, each joint's frame on its child
+        #: link (the joint's centre), the tool frame (:meth:`chain_points`).
+        self.chain_frames = [
+            ("base", self.plant.GetFrameByName(description.base_frame, instance)),
+            *[(f"joint {self.plant.get_joint(index).name()!r}",
+               self.plant.get_joint(index).frame_on_child())
+              for index in self.plant.GetJointIndices(instance)
+              if self.plant.get_joint(index).num_positions() == 1],
+            ("hand", self.tool_frame)]
         self._world = self.plant.world_frame()
         self._origin = np.zeros(3)
         self._no_forces = MultibodyForces(self.plant)
@@ -112,6 +121,13 @@ class ArmModel:
         self.plant.SetPositions(self.context, q)
         if v is not None:
             self.plant.SetVelocities(self.context, v)
+
+    def chain_points(self, context=None) -> list[tuple[str, np.ndarray]]:
+        """(name, position in world) of each of :attr:`chain_frames` at ``context`` (default: the
+        offline one): the polyline the arm's links lie along."""
+        context = self.context if context is None else context
+        return [(name, frame.CalcPoseInWorld(context).translation())
+                for name, frame in self.chain_frames]
 
     def declare_arm_context(self, system: LeafSystem, state: InputPort,
                             positions_only: bool = False) -> CacheEntry:

@@ -18,6 +18,7 @@ commands. The closed loop's squeeze modes need that load to show (README, "Stabi
 """
 
 import dataclasses as dc
+import itertools
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
@@ -135,6 +136,43 @@ def loaded_grasp_pose(X_WE: RigidTransform, wrench, config: PlantConfig) -> Rigi
                           X_WE.translation() + wrench[LINEAR] / grasp.translational_stiffness)
 
 
+def require_clear(arm: ArmModel, q: np.ndarray, config: PlantConfig, X_WO: RigidTransform,
+                  label: str) -> None:
+    """The arm at joint positions ``q`` clear of the surface and of the ball at X_WO:
+    :class:`UnreachableGraspError` naming the arm (``label``), the point and the distance
+    otherwise. The links lie along the polyline of :meth:`ArmModel.chain_points` (base, joint
+    centres, hand): each point at or above the surface's plane, and each segment but the last
+    (the hand's, which ends on the ball) at least the ball's radius from its centre. The arms
+    have no collision geometry in the cell, so a cell that breaks this would run."""
+    arm.set_state(q)
+    points = arm.chain_points()
+    height = config.environment.height
+    for name, point in points:
+        if point[2] < height - SURFACE_CLEARANCE:
+            raise UnreachableGraspError(
+                f"{label}: its {name} is {height - point[2]:.3g} m below the surface "
+                f"(plant.environment.height = {height:g} m); the arm would pass through it")
+    centre, radius = X_WO.translation(), config.ball.radius
+    for (_, a), (name, b) in itertools.pairwise(points[:-1]):
+        distance = _segment_distance(centre, a, b)
+        if distance < radius - SURFACE_CLEARANCE:
+            raise UnreachableGraspError(
+                f"{label}: its link to the {name} passes {radius - distance:.3g} m inside the "
+                f"ball (plant.ball.radius = {radius:g} m)")
+
+
+#: How far (m) a chain point may lie below the surface or inside the ball: round-off only.
+SURFACE_CLEARANCE = 1e-9
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """The distance from ``p`` to the segment from ``a`` to ``b``."""
+    ab = b - a
+    length = float(ab @ ab)
+    t = 0.0 if length == 0.0 else min(1.0, max(0.0, float((p - a) @ ab) / length))
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
 def solve_initial_state(
     config: PlantConfig, arm_models: list[ArmModel], X_WO: RigidTransform | None = None,
     grasp_wrenches=None,
@@ -149,10 +187,10 @@ def solve_initial_state(
         X_WE = X_WO @ grasp_frame_pose(arm_config)
         if grasp_wrenches is not None:
             X_WE = loaded_grasp_pose(X_WE, grasp_wrenches[i], config)
+        label = f"arms[{i}] ({arm_config.name!r})"
         positions.append(solve_arm_inverse_kinematics(
-            arm, X_WE, np.radians(arm_config.initial_guess_deg),
-            label=f"arms[{i}] ({arm_config.name!r})",
-        ))
+            arm, X_WE, np.radians(arm_config.initial_guess_deg), label=label))
+        require_clear(arm, positions[-1], config, X_WO, label)
     state = InitialState(positions, preloaded_ball_pose(config, X_WO))
     _require_holding_torques(config, arm_models, positions, X_WO)
     return state
