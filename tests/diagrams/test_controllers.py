@@ -4,11 +4,12 @@ Each result must be finite, its summary complete, and its verdicts true to its l
 recomputes each verdict from the logged signals with its own oracle and compares.
 """
 
+import dataclasses as dc
 import math
 
 import numpy as np
 import pytest
-from oracles import ball_rotations, orientation_error_oracle
+from oracles import ball_rotations, orientation_error_oracle, stacked_object_jacobian
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.config.controllers import (
@@ -24,6 +25,7 @@ from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError
 from drake_coop.results import ACCEPTANCE, SUMMARY_WINDOW
+from drake_coop.robots.arm_model import ArmModel
 from drake_coop.run import run_scenario
 
 CONTROLLERS = controller_names()
@@ -91,6 +93,34 @@ def _window(times, end):
     return (times >= end - SUMMARY_WINDOW - half_sample) & (times <= end + half_sample)
 
 
+def _internal_wrenches(result) -> np.ndarray:
+    """h_I of every arm per sample (N, 6n), split by the test itself as section II-C prints it:
+    the sticks p_i = p_WO − p_WE_i from the logged ball pose and each arm's forward kinematics
+    at its logged joint positions, h_I = h − J_o (J_oᵀ J_o)⁻¹ J_oᵀ h with the measured
+    wrenches h; not the estimator's output."""
+    logs, arms = result.logs, result.scenario.plant.arms
+    models = [ArmModel(arm.base_pose.GetDeterministicValue()) for arm in arms]
+    ball = logs["ball_state"]
+    internal = np.empty((len(logs["time"]), 6 * len(arms)))
+    for k in range(len(internal)):
+        p_WO = ball[k, 4:7]
+        sticks = []
+        for model, arm in zip(models, arms, strict=True):
+            model.set_state(logs[f"{arm.name}.state"][k, :model.num_joints])
+            sticks.append(p_WO - model.tool_pose().translation())
+        J_o = stacked_object_jacobian(sticks)
+        h = np.concatenate([logs[f"{arm.name}.measured_wrench"][k] for arm in arms])
+        internal[k] = h - J_o @ np.linalg.solve(J_o.T @ J_o, J_o.T @ h)
+    return internal
+
+
+def test_the_acceptance_bounds_are_the_specs():
+    assert dc.asdict(ACCEPTANCE) == {
+        "position_m": 1e-3, "orientation_rad": 1e-3, "internal_force_fraction": 0.01,
+        "internal_force_floor_N": 0.01, "internal_moment_floor_Nm": 0.001,
+        "contact_force_fraction": 0.02, "contact_force_floor_N": 0.05}
+
+
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_verdicts_are_true_to_the_logs(paper_runs, name):
     """Each verdict recomputed from the logs with the test's own formulas."""
@@ -106,7 +136,7 @@ def test_verdicts_are_true_to_the_logs(paper_runs, name):
     rotation_error = np.array([np.linalg.norm(orientation_error_oracle(R, Rc)) for R, Rc in
                                zip(ball_rotations(logs["ball_state"]), R_commanded,
                                    strict=True)])
-    internal_error = logs["desired_internal_wrenches"] - logs["internal_wrenches"]
+    internal_error = logs["desired_internal_wrenches"] - _internal_wrenches(result)
     contact = logs["ball_contact_wrench"][:, 5]
     squeeze = scenario.task.squeeze_force
     expected_met = True
@@ -122,8 +152,9 @@ def test_verdicts_are_true_to_the_logs(paper_runs, name):
         share = squeeze / arms  # each hand's share of the paper's symmetric squeeze
         radius = scenario.plant.ball.radius
         expected = {
-            "object_position": position_error[window].max() < ACCEPTANCE.position_m,
-            "object_orientation": rotation_error[window].max() < ACCEPTANCE.orientation_rad,
+            # The spec's bounds, written out (not read from ACCEPTANCE, which they pin).
+            "object_position": position_error[window].max() < 1e-3,
+            "object_orientation": rotation_error[window].max() < 1e-3,
             "internal_force": max(force_errors) < max(0.01 * share, 0.01),
             "internal_moment": max(moment_errors) < max(0.01 * share * radius, 0.001),
         }
