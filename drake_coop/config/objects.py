@@ -42,9 +42,11 @@ def _a(name: str) -> str:
     return f"an {name}" if name[:1].lower() in "aeiou" else f"a {name}"
 
 
-def check_object(value, schema: object, path: str) -> None:
+def check_object(value, schema: object, path: str, fields=None) -> None:
     """Raise :class:`ConfigError` naming the dotted ``path`` of the first part of ``value`` that
-    is not of ``schema`` as a file would give it (see the module docstring)."""
+    is not of ``schema`` as a file would give it (see the module docstring). ``fields``, for a
+    dataclass ``schema``, replaces its own (``dataclasses.fields`` of a schema that widens a
+    field's type, as the scenario's controller takes every controller registered now)."""
     inner = optional_of(schema)
     if inner is not None:
         if value is not None:
@@ -93,7 +95,7 @@ def check_object(value, schema: object, path: str) -> None:
             _refuse(path or "the configuration", value,
                     f"must be {_a(_type_name(schema))} (it is {_a(type(value).__name__)})")
         if dc.is_dataclass(schema):
-            for field in dc.fields(schema):
+            for field in dc.fields(schema) if fields is None else fields:
                 check_object(getattr(value, field.name), field.type, _join(path, field.name))
     else:
         raise TypeError(f"{path}: the schema type {schema} is not supported")

@@ -357,7 +357,7 @@ def validate_scenario(scenario: Scenario) -> None:
     near-singular configurations, L and L̃ regular) run when the diagram is built, still before
     any simulation (:func:`drake_coop.diagrams.scenario_diagram.check_task_feasible`).
     """
-    check_object(scenario, Scenario, "")
+    check_object(scenario, Scenario, "", fields=dc.fields(_schema()))  # registered controllers
     validate_plant_config(scenario.plant, typed=True)
     validate_controller(scenario.controller, "controller")
     validate_faults(scenario.faults)
