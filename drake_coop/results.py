@@ -203,12 +203,9 @@ def phase_verdicts(figures: dict, phase: str, acceptance: Acceptance = ACCEPTANC
     its end, where no force is commanded). A command in ``unreached`` (still ramping over the
     window, :func:`unreached_commands`) is not met, whatever its error.
     """
-    fraction = acceptance.internal_force_fraction
-    shares = figures["internal_force_commanded_per_arm_N"]
-    force_tolerances = [max(fraction * share, acceptance.internal_force_floor_N)
-                        for share in shares]
-    moment_tolerances = [max(fraction * share * figures["internal_moment_lever_m"],
-                             acceptance.internal_moment_floor_Nm) for share in shares]
+    force_tolerances, moment_tolerances = internal_tolerances(
+        figures["internal_force_commanded_per_arm_N"], figures["internal_moment_lever_m"],
+        acceptance)
     verdicts = {
         "object_position": figures["object_position_error_m"] < acceptance.position_m,
         "object_orientation": figures["object_orientation_error_rad"] < acceptance.orientation_rad,
@@ -218,12 +215,29 @@ def phase_verdicts(figures: dict, phase: str, acceptance: Acceptance = ACCEPTANC
             figures["internal_moment_error_Nm"], moment_tolerances, strict=True)),
     }
     if phase == "contact":
-        tolerance = max(acceptance.contact_force_fraction * figures["contact_force_commanded_N"],
-                        acceptance.contact_force_floor_N)
+        tolerance = contact_force_tolerance(figures["contact_force_commanded_N"], acceptance)
         verdicts["contact_force"] = figures["contact_force_error_N"] < tolerance
     verdicts = {name: bool(value) and name not in unreached for name, value in verdicts.items()}
     verdicts["met"] = all(verdicts.values())
     return verdicts
+
+
+def internal_tolerances(shares: list[float], lever: float,
+                        acceptance: Acceptance = ACCEPTANCE) -> tuple[list[float], list[float]]:
+    """The bounds of each arm's internal force error (N) and internal moment error (N m) in
+    :func:`phase_verdicts`, given each arm's commanded share of the squeeze (N) and the
+    moment's lever (m, the ball's radius)."""
+    fraction = acceptance.internal_force_fraction
+    forces = [max(fraction * share, acceptance.internal_force_floor_N) for share in shares]
+    moments = [max(fraction * share * lever, acceptance.internal_moment_floor_Nm)
+               for share in shares]
+    return forces, moments
+
+
+def contact_force_tolerance(commanded: float, acceptance: Acceptance = ACCEPTANCE) -> float:
+    """The bound of the contact force error (N) in :func:`phase_verdicts` for a commanded
+    contact force ``commanded`` (N)."""
+    return max(acceptance.contact_force_fraction * commanded, acceptance.contact_force_floor_N)
 
 
 def commands_met(summary: dict) -> bool:

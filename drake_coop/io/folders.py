@@ -70,10 +70,12 @@ from drake_coop.io.safety import (
 from drake_coop.results import RunResult
 
 
-def write_results(result: RunResult, out_dir: Path | str, overwrite: bool = False) -> Path:
-    """Write the run's folder at ``out_dir`` (see the module docstring); returns its path."""
+def write_results(result: RunResult, out_dir: Path | str, figure_format: str = "png",
+                  overwrite: bool = False) -> Path:
+    """Write the run's folder at ``out_dir`` (see the module docstring), its figures in
+    ``figure_format``; returns its path."""
     with prepare_output(out_dir, overwrite) as target:
-        return target.write(result)
+        return target.write(result, figure_format)
 
 
 def prepare_output(out_dir: Path | str, overwrite: bool = False,
@@ -130,9 +132,10 @@ class OutputTarget:
             raise RuntimeError(f"{self.path}: this output target is closed")
         return self._wrapper / self.path.name
 
-    def write(self, result: RunResult) -> Path:
+    def write(self, result: RunResult, figure_format: str = "png") -> Path:
         """Write ``result``'s run folder: ``log.npz``, ``summary.json``, ``scenario.yaml``, the
-        figures and ``replay.html`` when recorded, then the manifest, and swap it into place.
+        figures in ``figure_format`` (png, pdf or svg; :func:`drake_coop.io.figures.save_figures`)
+        and ``replay.html`` when recorded, then the manifest, and swap it into place.
         Closes the target; returns :attr:`path`."""
         def write_run(folder: Path) -> None:
             # matplotlib only when drawing: it is most of the import time of the commands that
@@ -140,10 +143,7 @@ class OutputTarget:
             from drake_coop.io import figures
 
             write_run_data(result, folder)
-            figures.save_figures(result, folder)
-            if figures.has_lyapunov(result.logs):  # a run with the Lyapunov monitor
-                figures.figure_lyapunov(result).savefig(folder / figures.LYAPUNOV_FIGURE,
-                                                        dpi=110)
+            figures.save_figures(result, folder, figure_format)
 
         return self.write_with(write_run, rescue=lambda folder: write_run_data(result, folder))
 

@@ -8,8 +8,9 @@ this machine's cores, and writes into one output folder:
   run refuses before simulating, e.g. an unstable sampled loop, gets ``summary.json`` with
   ``"status": "refused"`` and its reason, and ``scenario.yaml``);
 * ``comparison.json``: controller name -> its summary;
-* ``comparison.png``: the object's motion error, each arm's internal force error and the contact
-  force against its command, every controller overlaid (:func:`drake_coop.io.figures.comparison`).
+* ``comparison.png`` (or ``.pdf``, ``.svg``: ``figure_format``): the object's motion errors, the
+  largest internal force error over the arms and the contact force against its command, every
+  controller overlaid (:func:`drake_coop.io.comparison_figure.comparison`).
 
 A controller whose run fails or is refused is a row with its diagnosis, never a crashed
 comparison. The output folder is checked and locked before any run starts, then staged and
@@ -36,7 +37,8 @@ from drake_coop.config.controllers import controller_name, controller_names, def
 from drake_coop.config.keys import scenario_for
 from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
 from drake_coop.errors import ConfigError
-from drake_coop.io.figures import comparison
+from drake_coop.io import style
+from drake_coop.io.comparison_figure import COMPARISON, comparison
 from drake_coop.io.folders import prepare_output
 
 #: The logged signals the comparison figure reads back from each run folder.
@@ -44,10 +46,11 @@ COMPARED_SIGNALS = ("time", "commanded_motion", "commanded_contact_wrench", "bal
                     "ball_contact_wrench", "internal_wrenches", "desired_internal_wrenches")
 
 
-def _run_one(scenario_text: str, folder: str, results) -> None:
+def _run_one(scenario_text: str, folder: str, results,
+             figure_format: str = style.DEFAULT_FORMAT) -> None:
     """Run one scenario (given as YAML, so that it crosses process boundaries as text), write its
-    folder, and put its summary (or the failure's traceback) on ``results``. Runs in a worker
-    process of its own."""
+    folder (its figures in ``figure_format``), and put its summary (or the failure's traceback)
+    on ``results``. Runs in a worker process of its own."""
     try:
         from drake_coop.io.folders import write_results
         from drake_coop.run import run_scenario
@@ -67,7 +70,7 @@ def _run_one(scenario_text: str, folder: str, results) -> None:
                 target.write_with(write_refusal, rescue=write_refusal)
             results.put(summary)
             return
-        write_results(result, Path(folder))
+        write_results(result, Path(folder), figure_format)
         results.put(result.summary)
     except Exception as error:  # a crash in the run itself: the row says where
         results.put({"status": "failed", "commands_met": False,
@@ -76,9 +79,12 @@ def _run_one(scenario_text: str, folder: str, results) -> None:
 
 
 def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | None = None,
-                        workers: int | None = None, overwrite: bool = False) -> dict[str, dict]:
+                        workers: int | None = None, overwrite: bool = False,
+                        figure_format: str = style.DEFAULT_FORMAT) -> dict[str, dict]:
     """Run ``scenario`` under each controller in ``names`` (default: all registered), write the
-    comparison into ``out_dir`` (see the module docstring) and return name -> summary."""
+    comparison into ``out_dir`` (see the module docstring), its figures and the run folders'
+    in ``figure_format``, and return name -> summary."""
+    style.check_format(figure_format)
     names = controller_names() if names is None else list(names)
     if not names:
         raise ConfigError("--controllers: no controller named; name one or more of "
@@ -94,13 +100,15 @@ def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | No
         load_scenario(text)  # every variant is valid before any process starts
     workers = workers or min(len(names), os.cpu_count() or 1)
     with prepare_output(out_dir, overwrite, kind="comparison") as target:
-        summaries = _run_all(texts, target.staging, workers)
+        summaries = _run_all(texts, target.staging, workers, figure_format=figure_format)
 
         def write_comparison(folder: Path) -> None:
             (folder / "comparison.json").write_text(json.dumps(summaries, indent=2) + "\n")
             runs = {name: _load_logs(folder / name) for name in names}
-            comparison(scenario, {name: logs for name, logs in runs.items() if logs is not None}
-                       ).savefig(folder / "comparison.png", dpi=110)
+            figure = comparison(scenario, {name: logs for name, logs in runs.items()
+                                           if logs is not None})
+            style.save_figure(figure, folder / style.file_name(COMPARISON, figure_format),
+                              figure_format)
 
         def rescue(folder: Path) -> None:  # the run folders, and the table
             shutil.copytree(target.staging, folder, dirs_exist_ok=True,
@@ -112,7 +120,7 @@ def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | No
 
 
 def _run_all(texts: dict[str, str], staging: Path, workers: int,
-             target=_run_one) -> dict[str, dict]:
+             target=_run_one, figure_format: str = style.DEFAULT_FORMAT) -> dict[str, dict]:
     """Every run in a spawned process of its own, at most ``workers`` at a time. A run that
     raises is a row with ``"status": "failed"`` and its traceback; a process that dies (a crash
     in compiled code, the OOM killer) costs only its own row. An exception here (a signal, under
@@ -127,7 +135,8 @@ def _run_all(texts: dict[str, str], staging: Path, workers: int,
             while pending and len(running) < workers:
                 name, text = pending.pop(0)
                 queue = context.SimpleQueue()
-                process = context.Process(target=target, args=(text, str(staging / name), queue),
+                process = context.Process(target=target,
+                                          args=(text, str(staging / name), queue, figure_format),
                                           name=f"drake-coop compare {name}", daemon=True)
                 process.start()
                 running[name] = (process, queue)

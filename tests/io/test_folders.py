@@ -45,8 +45,9 @@ def _result(mark: str = "new", replay: str | None = None) -> RunResult:
 
 @pytest.fixture(autouse=True)
 def small_figures(monkeypatch):
-    def save_figures(result, folder):
-        paths = [Path(folder) / name for name in ("fig3_object_motion.png", "fig4_forces.png")]
+    def save_figures(result, folder, figure_format="png"):
+        paths = [Path(folder) / f"{stem}.{figure_format}"
+                 for stem in ("fig3_object_motion", "fig4_forces")]
         for path in paths:
             path.write_bytes(PNG)
         return paths
@@ -366,14 +367,14 @@ def test_the_manifest_lists_every_file_written(tmp_path):
 
 def _fake_runs(monkeypatch, calls: list):
     """compare's runs and figure without simulating: each run folder written by write_results."""
-    def run_all(texts, staging, workers):
+    def run_all(texts, staging, workers, figure_format="png"):
         calls.append(sorted(os.listdir(staging.parent.parent)))  # what is beside the target
         for name in texts:
             write_results(_result(name), staging / name)
         return {name: {"controller": name, "status": "met"} for name in texts}
 
     class Figure:
-        def savefig(self, path, dpi):
+        def savefig(self, path, **options):
             Path(path).write_bytes(PNG)
 
     monkeypatch.setattr(compare, "_run_all", run_all)

@@ -62,7 +62,7 @@ def test_an_unknown_controller_is_refused_before_anything_runs(tmp_path, capsys)
     assert "Nope" in capsys.readouterr().err and not out.exists()
 
 
-def _dies_or_reports(text, folder, results):
+def _dies_or_reports(text, folder, results, figure_format):
     """A stand-in for a run, in the worker process: one of them dies as a segfault would."""
     import os
 
