@@ -10,12 +10,13 @@ the nearest pole pair is reported, and the slowest poles at each instant.
 """
 
 import argparse
+from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.controllers import lookup
+from drake_coop.io import style
 from drake_coop.stability.holds import closed_loop_poles
 from drake_coop.stability.multipliers import find_mode
 
@@ -47,29 +48,30 @@ def main() -> None:
         print(f"\nslowest poles, {name}: " + ", ".join(f"{s.real:.3f}{s.imag:+.3f}j"
                                                       for s in slowest))
     if args.figure:
-        figure = Figure(figsize=(8, 5))
-        axes = figure.add_subplot()
-        for (name, poles), marker, color in zip(instants.items(), ("o", "x"), ("C0", "C3"),
-                                                strict=True):
+        figure, [axes] = style.new_figure(4.6, left=0.8, right=2.1, top=0.55, bottom=0.6)
+        for (name, poles), marker in zip(instants.items(), ("o", "x"), strict=True):
             shown = poles[(np.abs(poles) < 60) & (poles.imag >= 0)]
             if marker == "o":
-                axes.scatter(shown.real, shown.imag, marker=marker, s=70, label=name,
-                             facecolors="none", edgecolors=color)
+                axes.scatter(shown.real, shown.imag, marker=marker, s=60, label=name,
+                             facecolors="none", edgecolors=style.ARM_COLORS[0])
             else:
-                axes.scatter(shown.real, shown.imag, marker=marker, label=name, color=color)
+                axes.scatter(shown.real, shown.imag, marker=marker, label=name,
+                             color=style.AXIS_COLORS[1])
         for designed in _designed_modes():
             w, z = designed.frequency, designed.damping_ratio
             s = -z * w + 1j * w * np.sqrt(max(0.0, 1.0 - z**2))
-            axes.scatter([s.real], [s.imag], marker="*", s=160, color="k")
+            axes.scatter([s.real], [s.imag], marker="*", s=140, color="k")
             axes.annotate(designed.name, (s.real, s.imag), textcoords="offset points",
-                          xytext=(6, 6), fontsize=8)
-        axes.set_xlabel("Re s (1/s)")
-        axes.set_ylabel("Im s (rad/s)")
-        axes.set_title("closed-loop poles ln μ / T (|s| < 60 rad/s) and the designed modes (★)")
-        axes.grid(alpha=0.3)
-        axes.legend(fontsize=8)
-        figure.savefig(args.figure, dpi=110, bbox_inches="tight")
-
+                          xytext=(6, 6), fontsize=style.NOTE_SIZE)
+        axes.scatter([], [], marker="*", s=80, color="k", label="designed modes")
+        axes.set_xlabel(style.label("Re s", "rad/s"))
+        axes.set_ylabel(style.label("Im s", "rad/s"))
+        axes.set_title("closed-loop poles s = ln μ / T (|s| < 60 rad/s) and the designed modes")
+        axes.set_aspect("equal", adjustable="datalim")
+        style.legend_outside(axes)
+        style.finish(figure)
+        path = Path(args.figure)
+        style.save_figure(figure, path, path.suffix.lstrip(".") or style.DEFAULT_FORMAT)
 
 if __name__ == "__main__":
     main()

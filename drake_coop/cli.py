@@ -1,22 +1,28 @@
 """The ``drake-coop`` command line.
 
     drake-coop run [SCENARIO.yaml] --out DIR [--overwrite] [--no-progress] [--meshcat] [--replay]
-                   [--no-monitor]
+                   [--no-monitor] [--figure-format png|pdf|svg]
         Runs a scenario (the paper's section VI when no file is given) and writes log.npz,
         summary.json, scenario.yaml, fig3_object_motion.png and fig4_forces.png into DIR (and,
         for the cascade, the paper's Lyapunov functions: log.npz's V1...V3, fig_lyapunov.png);
         --meshcat shows it live in the browser, --replay adds replay.html (a Meshcat replay).
     drake-coop compare [SCENARIO.yaml] --out DIR [--controllers NAME,...] [--workers N]
+                       [--figure-format png|pdf|svg]
         Runs the scenario's cell and task under every registered controller (or the named
         ones) in parallel, writes DIR/<controller>/ (run folders), DIR/comparison.json and
         DIR/comparison.png, and prints a table.
     drake-coop sweep SWEEP.yaml --out DIR [--scheduler ADDRESS] [--workers N] [--no-figures]
+                     [--figure-format png|pdf|svg]
         Runs every combination of a sweep file's axes (dotted scenario keys) on Dask (a local
         cluster, one worker per core, or an existing one), appends each finished run to
         DIR/runs.csv with its run folder in DIR/runs/; the same command resumes an interrupted
         sweep (:mod:`drake_coop.studies.sweep`).
     drake-coop sweep --plot DIR [--metrics COLUMN,...] [--layout auto|lines|heatmap]
+                     [--figure-format png|pdf|svg]
         Draws DIR/sweep_<metric>.png: each metric against the sweep's axes.
+
+    --figure-format writes every figure of the command as PNG (200 dpi, the default), PDF or
+    SVG; the file names take its extension, and the folder's manifest.json lists them.
     drake-coop check [SCENARIO.yaml] [--samples K]
         Checks the paper's conditions (Propositions 1-2, Remark 2, Lemma 3) and the sampled
         loop's stability at the start, at K poses along the commanded path and at the end of the
@@ -54,6 +60,7 @@ from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.io.folders import prepare_output
 from drake_coop.io.safety import cleanup_on_signals
+from drake_coop.io.style import DEFAULT_FORMAT, FORMATS, PNG_DPI
 from drake_coop.run import run_scenario
 from drake_coop.stability.holds import acceptable_radius
 from drake_coop.stability.multipliers import initial_spectral_radius
@@ -84,7 +91,7 @@ def run(args) -> int:
             print(f"Meshcat: {meshcat.web_url()} (open it in a browser to watch)")
         result = run_scenario(scenario, progress=not args.no_progress, meshcat=meshcat,
                               record=args.replay or args.meshcat, monitor=not args.no_monitor)
-        out = target.write(result)
+        out = target.write(result, args.figure_format)
     summary = result.summary
     print(f"{result.status}: {result.simulated_time:.3f} s simulated in {result.wall_time:.2f} s "
           f"(real-time factor {summary['real_time_factor']:.2f}); results in {out}/")
@@ -118,10 +125,11 @@ def compare(args) -> int:
         names = [name.strip() for name in args.controllers.split(",") if name.strip()]
     with cleanup_on_signals():
         summaries = compare_controllers(scenario, Path(args.out), names, workers=args.workers,
-                                        overwrite=args.overwrite)
+                                        overwrite=args.overwrite,
+                                        figure_format=args.figure_format)
     print(comparison_table(summaries))
-    print(f"\nresults in {args.out}/ (comparison.json, comparison.png, one folder per "
-          f"controller)")
+    print(f"\nresults in {args.out}/ (comparison.json, comparison.{args.figure_format}, one "
+          f"folder per controller)")
     return 0
 
 
@@ -135,7 +143,7 @@ def sweep(args) -> int:
                               "sweep file nor --out with it")
         metrics = None if args.metrics is None else [
             metric.strip() for metric in args.metrics.split(",") if metric.strip()]
-        for path in sweeps.plot_sweep(args.plot, metrics, args.layout):
+        for path in sweeps.plot_sweep(args.plot, metrics, args.layout, args.figure_format):
             print(path)
         return EXIT_MET
     if args.sweep is None or args.out is None:
@@ -146,7 +154,8 @@ def sweep(args) -> int:
             outcome = sweeps.run_sweep(loaded, args.out, scheduler=args.scheduler,
                                        workers=args.workers, overwrite=args.overwrite,
                                        progress=not args.no_progress,
-                                       figures=not args.no_figures)
+                                       figures=not args.no_figures,
+                                       figure_format=args.figure_format)
     except KeyboardInterrupt:
         print(f"drake-coop: sweep interrupted; the runs finished so far are in {args.out}/"
               f"runs.csv, and the same command resumes it", file=sys.stderr)
@@ -219,6 +228,12 @@ def demo(config: PlantConfig, duration: float, controller: str) -> None:
           f"({duration} s simulated in {wall:.2f} s)")
 
 
+def _figure_format_option(parser) -> None:
+    parser.add_argument("--figure-format", choices=FORMATS, default=DEFAULT_FORMAT,
+                        help=f"the figures' file format (default {DEFAULT_FORMAT}; png at "
+                             f"{PNG_DPI} dpi)")
+
+
 def main(argv: list[str] | None = None) -> int:
     """The ``drake-coop`` entry point; returns the exit status (0 ok, 1 failed run, 2 bad input)."""
     parser = argparse.ArgumentParser(prog="drake-coop", description=__doc__.splitlines()[0])
@@ -236,6 +251,7 @@ def main(argv: list[str] | None = None) -> int:
                             help="show the run live in Meshcat (prints the URL); implies --replay")
     run_parser.add_argument("--replay", action="store_true",
                             help="also write replay.html, a self-contained Meshcat replay")
+    _figure_format_option(run_parser)
     compare_parser = commands.add_parser(
         "compare", help="run the scenario under every controller and compare them")
     compare_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")
@@ -246,6 +262,7 @@ def main(argv: list[str] | None = None) -> int:
                                 help="parallel processes (default: one per core)")
     compare_parser.add_argument("--overwrite", action="store_true",
                                 help="replace an existing output folder")
+    _figure_format_option(compare_parser)
     sweep_parser = commands.add_parser(
         "sweep", help="run a sweep file's runs on Dask into DIR/runs.csv, or --plot DIR")
     sweep_parser.add_argument("sweep", nargs="?",
@@ -268,6 +285,7 @@ def main(argv: list[str] | None = None) -> int:
     sweep_parser.add_argument("--layout", choices=("auto", "lines", "heatmap"), default="auto",
                               help="with --plot: lines against the first axis, or a heat map "
                                    "over the first two")
+    _figure_format_option(sweep_parser)
     check_parser = commands.add_parser(
         "check", help="check the paper's stability conditions for a scenario (a table)")
     check_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")

@@ -122,7 +122,13 @@ def new_figure(height: float, rows: int = 1, width: float = WIDTH, left: float =
 def finish(figure, title: str | None = None):
     """Fonts, grids and tick formats of every axes of ``figure``: linear axes without offset,
     log and symlog axes in powers of ten; the title. Returns ``figure``."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter, ScalarFormatter
+    from matplotlib.ticker import (
+        FuncFormatter,
+        LogFormatter,
+        LogLocator,
+        NullFormatter,
+        ScalarFormatter,
+    )
 
     for ax in figure.axes:
         ax.tick_params(labelsize=TICK_SIZE)
@@ -131,11 +137,10 @@ def finish(figure, title: str | None = None):
         ax.title.set_fontsize(TITLE_SIZE)
         for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
             formatter = axis.get_major_formatter()
-            if scale == "log":
-                axis.set_major_locator(LogLocator(base=10, numticks=8))
-                axis.set_major_formatter(FuncFormatter(power_of_ten))
-                axis.set_minor_formatter(NullFormatter())
-            elif scale == "symlog":
+            if scale in ("log", "symlog") and isinstance(formatter, LogFormatter):
+                # (ticks set by hand, e.g. a sweep's values, keep their own labels)
+                if isinstance(axis.get_major_locator(), LogLocator):
+                    axis.set_major_locator(LogLocator(base=10, numticks=8))
                 axis.set_major_formatter(FuncFormatter(power_of_ten))
                 axis.set_minor_formatter(NullFormatter())
             elif isinstance(formatter, ScalarFormatter):

@@ -30,6 +30,7 @@ from drake_coop.config.messages import one_line
 from drake_coop.config.scenario import load_scenario
 from drake_coop.errors import ConfigError
 from drake_coop.io.folders import write_run_data
+from drake_coop.io.style import check_format
 from drake_coop.studies.sweep.folder import RUNS_FOLDER, SweepFolder
 from drake_coop.studies.sweep.spec import Run, Sweep
 from drake_coop.studies.sweep.table import RUNS_CSV, STATUSES, summary_row
@@ -56,11 +57,13 @@ def worker_diagrams():
     return DiagramCache()
 
 
-def run_task(scenario_text: str, figures: bool = True, die_marker: str | None = None) -> dict:
+def run_task(scenario_text: str, figures: bool = True, die_marker: str | None = None,
+             figure_format: str = "png") -> dict:
     """Run one resolved scenario (in a Dask worker) and return what the client records:
     ``{"summary": ..., "files": {name: bytes}, "run_wall_s": ...}``, the files being the run
-    folder's (without its manifest). A design the run refuses, or a run that raises, returns a
-    summary with ``"status": "refused"`` or ``"failed"`` and the diagnosis.
+    folder's (without its manifest; its figures in ``figure_format``). A design the run refuses,
+    or a run that raises, returns a summary with ``"status": "refused"`` or ``"failed"`` and the
+    diagnosis.
 
     ``die_marker`` is a test hook: if that file does not exist yet, the task creates it and ends
     its worker process at once (``os._exit``), as a crash in compiled code would.
@@ -89,7 +92,7 @@ def run_task(scenario_text: str, figures: bool = True, die_marker: str | None = 
             summary = result.summary
             if figures:
                 try:
-                    run_figures.save_figures(result, Path(folder))
+                    run_figures.save_figures(result, Path(folder), figure_format)
                 except Exception as error:  # the run's data are kept; the row says so
                     summary = summary | {"figures_error": one_line(error)}
             files = {path.name: path.read_bytes() for path in sorted(Path(folder).iterdir())}
@@ -204,16 +207,19 @@ class SweepOutcome:
 
 def run_sweep(sweep: Sweep, out_dir: Path | str, *, scheduler: str | None = None,
               workers: int | None = None, overwrite: bool = False, progress: bool = True,
-              figures: bool = True, client=None, _die: dict[str, str] | None = None,
-              _stop_after: int | None = None) -> SweepOutcome:
+              figures: bool = True, figure_format: str = "png", client=None,
+              _die: dict[str, str] | None = None, _stop_after: int | None = None
+              ) -> SweepOutcome:
     """Run every run of ``sweep`` not yet recorded in ``out_dir`` on a Dask cluster (see
     :mod:`drake_coop.studies.sweep` and :func:`dask_client`; or on ``client``, a Dask ``Client``
-    the caller holds, e.g. from :func:`dask_client`) and record each as it finishes.
+    the caller holds, e.g. from :func:`dask_client`) and record each as it finishes; each run
+    folder's figures (unless ``figures`` is False) in ``figure_format``.
 
     Test hooks: ``_die`` maps run ids to marker files (:func:`run_task`: that run's worker dies
     once); ``_stop_after`` raises ``KeyboardInterrupt`` once that many rows are written, as an
     interruption would.
     """
+    check_format(figure_format)
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers = {workers}: must be >= 1")
     if workers is not None and scheduler is not None:
@@ -231,8 +237,9 @@ def run_sweep(sweep: Sweep, out_dir: Path | str, *, scheduler: str | None = None
             else:
                 where = f"the cluster at {client.scheduler.address}"
             folder.begin()
-            rows, elapsed = _run_pending(client, sweep, folder, pending, progress, figures,
-                                         _die or {}, _stop_after)
+            rows, elapsed = _run_pending(client, sweep, folder, pending, progress,
+                                         figure_format if figures else None, _die or {},
+                                         _stop_after)
         return SweepOutcome(folder.path, where, len(sweep.runs), skipped, rows,
                             _counts(folder), elapsed, sweep.duplicates)
 
@@ -245,11 +252,12 @@ def _counts(folder: SweepFolder) -> dict[str, int]:
 
 
 def _run_pending(client, sweep: Sweep, folder: SweepFolder, pending: list[Run], progress: bool,
-                 figures: bool, die: dict[str, str], stop_after: int | None
+                 figure_format: str | None, die: dict[str, str], stop_after: int | None
                  ) -> tuple[list[dict], float]:
-    """Submit the runs, as many at a time as the cluster has worker threads (so a worker holds
-    only the run it runs: a worker that dies costs that run alone a retry, and the bar's
-    running count is exact), and record each as it finishes."""
+    """Submit the runs (their figures in ``figure_format``, none if None), as many at a time
+    as the cluster has worker threads (so a worker holds only the run it runs: a worker that
+    dies costs that run alone a retry, and the bar's running count is exact), and record each
+    as it finishes."""
     from distributed import as_completed
     from tqdm import tqdm
 
@@ -266,7 +274,8 @@ def _run_pending(client, sweep: Sweep, folder: SweepFolder, pending: list[Run], 
             capacity = 1
         while queue and len(in_flight) < capacity:
             run = queue.pop(0)
-            future = client.submit(run_task, run.scenario_text, figures, die.get(run.run_id),
+            future = client.submit(run_task, run.scenario_text, figure_format is not None,
+                                   die.get(run.run_id), figure_format or "png",
                                    key=f"drake-coop-run-{run.run_id}-{token}", pure=False,
                                    retries=RETRIES)
             in_flight[future] = run
