@@ -88,7 +88,9 @@ def save_figure(figure, path: Path | str, figure_format: str = DEFAULT_FORMAT) -
     bytes."""
     check_format(figure_format)
     metadata = {"pdf": {"CreationDate": None}, "svg": {"Date": None}}.get(figure_format)
-    figure.savefig(path, format=figure_format, dpi=PNG_DPI, metadata=metadata)
+    # zlib level 3 instead of 6: a sixth of a PNG's time, about 10 % larger
+    options = {"pil_kwargs": {"compress_level": 3}} if figure_format == "png" else {}
+    figure.savefig(path, format=figure_format, dpi=PNG_DPI, metadata=metadata, **options)
 
 
 def controller_style(name: str, index: int = 0) -> dict:
@@ -127,6 +129,7 @@ def finish(figure, title: str | None = None):
         LogFormatter,
         LogLocator,
         NullFormatter,
+        NullLocator,
         ScalarFormatter,
     )
 
@@ -142,6 +145,8 @@ def finish(figure, title: str | None = None):
                 if isinstance(axis.get_major_locator(), LogLocator):
                     axis.set_major_locator(LogLocator(base=10, numticks=8))
                 axis.set_major_formatter(FuncFormatter(power_of_ten))
+                # no minor ticks: each is an object of its own, most of a log axis's cost
+                axis.set_minor_locator(NullLocator())
                 axis.set_minor_formatter(NullFormatter())
             elif isinstance(formatter, ScalarFormatter):
                 formatter.set_useOffset(False)
