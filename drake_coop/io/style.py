@@ -122,8 +122,8 @@ def new_figure(height: float, rows: int = 1, width: float = WIDTH, left: float =
 
 
 def finish(figure, title: str | None = None):
-    """Fonts, grids and tick formats of every axes of ``figure``: linear axes without offset,
-    log and symlog axes in powers of ten; the title. Returns ``figure``."""
+    """Fonts, grids and tick formats of every axes of ``figure`` (insets included): linear axes
+    without offset, log and symlog axes in powers of ten; the title. Returns ``figure``."""
     from matplotlib.ticker import (
         FuncFormatter,
         LogFormatter,
@@ -133,7 +133,7 @@ def finish(figure, title: str | None = None):
         ScalarFormatter,
     )
 
-    for ax in figure.axes:
+    for ax in [ax for parent in figure.axes for ax in (parent, *parent.child_axes)]:
         ax.tick_params(labelsize=TICK_SIZE)
         ax.xaxis.label.set_fontsize(LABEL_SIZE)
         ax.yaxis.label.set_fontsize(LABEL_SIZE)

@@ -52,7 +52,7 @@ def _drawn(figure) -> None:
 
 
 def _no_offsets(figure) -> None:
-    for ax in figure.axes:
+    for ax in [ax for parent in figure.axes for ax in (parent, *parent.child_axes)]:
         for axis in (ax.xaxis, ax.yaxis):
             formatter = axis.get_major_formatter()
             if isinstance(formatter, ScalarFormatter):

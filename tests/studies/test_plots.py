@@ -69,11 +69,12 @@ def test_an_error_gets_its_bound_and_no_axis_an_offset():
         figure = sweep_figure(frame, AXES, metric)
         FigureCanvasAgg(figure).draw()
         [ax] = figure.axes
-        for axis in (ax.xaxis, ax.yaxis):
-            formatter = axis.get_major_formatter()
-            if isinstance(formatter, ScalarFormatter):
-                assert not formatter.get_useOffset()
-            assert axis.get_offset_text().get_text() == ""
+        for each in (ax, *ax.child_axes):
+            for axis in (each.xaxis, each.yaxis):
+                formatter = axis.get_major_formatter()
+                if isinstance(formatter, ScalarFormatter):
+                    assert not formatter.get_useOffset()
+                assert axis.get_offset_text().get_text() == ""
     bounds = [line for line in ax.lines if line.get_gid() == style.BOUND_GID]
     assert bounds and np.allclose(bounds[0].get_ydata(), 1e-3)
 

@@ -89,7 +89,7 @@ def sweep_figure(frame, axes: list[dict], metric: str, layout: str = "auto",
     if layout == "heatmap" and len(axes) < 2:
         raise ConfigError("--layout heatmap: needs a sweep of two axes or more")
     heatmap = layout == "heatmap"
-    figure, [ax] = style.new_figure(4.6, left=1.0, right=0.4 if heatmap else 2.3, top=0.75,
+    figure, [ax] = style.new_figure(4.6, left=1.0, right=0.4 if heatmap else 2.6, top=0.75,
                                     bottom=0.85 if heatmap else 0.6)
     bounds = metric_bounds(frame, metric, summaries)
     others = [key_label(axis["key"]) for axis in axes[2:]]
@@ -255,6 +255,8 @@ def _line_bounds(ax, x: np.ndarray, y: np.ndarray, bounds, radius: bool,
         ax.fill_between(xb, centre - tol, centre + tol, color=style.BAND_COLOR, alpha=0.35,
                         linewidth=0, gid=style.BAND_GID, zorder=1)
         ax.set_ylim(min(low, float(np.min(centre - tol))), max(high, float(np.max(centre + tol))))
+        if np.ptp(ax.get_ylim()) > 20 * np.max(tol):
+            _band_zoom(ax, xb, centre, tol)
         text = (f"±{tol[0]:g} {unit or ''}" if np.ptp(tol) == 0 else "±tolerance")
         return [style.proxy(**style.COMMAND_STYLE, label="commanded"),
                 style.proxy(facecolor=style.BAND_COLOR, alpha=0.35, label=f"verdict's band {text}")]
@@ -267,6 +269,28 @@ def _line_bounds(ax, x: np.ndarray, y: np.ndarray, bounds, radius: bool,
     ax.set_ylim(bottom, top)
     text = f" {tol[0]:g} {unit or ''}" if np.ptp(tol) == 0 else ""
     return [style.proxy(color=style.BOUND_COLOR, linestyle="--", label=f"verdict's bound{text}")]
+
+
+def _band_zoom(ax, xb: np.ndarray, centre: np.ndarray, tol: np.ndarray) -> None:
+    """The band too thin to read at the axis's scale, zoomed: an inset beside the axes, under
+    the legend, with the same lines and marks, ±2.5 tolerances around the command."""
+    inset = ax.inset_axes([1.17, 0.0, 0.5, 0.4])
+    for line in ax.lines:
+        if line.get_transform() != ax.transData or line.get_gid() is not None:
+            continue
+        inset.plot(line.get_xdata(), line.get_ydata(), color=line.get_color(),
+                   linestyle=line.get_linestyle(), linewidth=line.get_linewidth(),
+                   marker=line.get_marker(), markersize=line.get_markersize() * 0.8,
+                   markerfacecolor=line.get_markerfacecolor(), alpha=line.get_alpha(),
+                   zorder=line.get_zorder())
+    inset.fill_between(xb, centre - tol, centre + tol, color=style.BAND_COLOR, alpha=0.35,
+                       linewidth=0, gid=style.BAND_GID, zorder=1)
+    inset.set_xscale(ax.get_xscale())
+    inset.set_xlim(ax.get_xlim())
+    inset.set_ylim(float(np.min(centre - 2.5 * tol)), float(np.max(centre + 2.5 * tol)))
+    inset.set_xticks(ax.get_xticks(), [])
+    inset.minorticks_off()
+    inset.set_title("zoom on the band", fontsize=style.NOTE_SIZE)
 
 
 def _heatmap(figure, ax, frame, x_axis: dict, y_axis: dict, metric: str, bounds) -> None:
