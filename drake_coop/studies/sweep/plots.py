@@ -157,6 +157,7 @@ def _lines(ax, frame, x_axis: dict, group_axis: dict | None, metric: str, bounds
         groups = [(None, np.ones(len(frame), dtype=bool))]
     bottom = ax.get_xaxis_transform()  # x in data, y in axes coordinates
     occurring = set()
+    drawn = []  # (x, y, style) of the lines and marks in data coordinates
     for k, (label, members) in enumerate(groups):
         line = (style.controller_style(label, k) if group_axis is not None
                 and group_axis["key"] == "controller" else
@@ -164,13 +165,17 @@ def _lines(ax, frame, x_axis: dict, group_axis: dict | None, metric: str, bounds
         color = line["color"]
         ran = members & (kinds["met"] | kinds["missed"]) & np.isfinite(y)
         xs = np.unique(x[ran])
-        ax.plot(xs, [np.median(y[ran & (x == value)]) for value in xs],
-                **(line | {"linewidth": min(line.get("linewidth", 1.4), 1.8), "alpha": 0.9}))
+        median = (xs, [np.median(y[ran & (x == value)]) for value in xs],
+                  line | {"linewidth": min(line.get("linewidth", 1.4), 1.8), "alpha": 0.9})
+        ax.plot(median[0], median[1], **median[2])
+        drawn.append(median)
         for kind, face in (("met", color), ("missed", "white")):
             chosen = ran & kinds[kind]
             occurring |= {kind} if chosen.any() else set()
-            ax.plot(x[chosen], y[chosen], "o", color=color, markerfacecolor=face,
-                    linestyle="none", markersize=5, zorder=6)
+            marks = {"marker": "o", "color": color, "markerfacecolor": face,
+                     "linestyle": "none", "markersize": 5, "zorder": 6}
+            ax.plot(x[chosen], y[chosen], **marks)
+            drawn.append((x[chosen], y[chosen], marks | {"markersize": 4}))
         # A design refused as unstable has the radius its refusal names: drawn where it is.
         named = members & kinds["refused"] & np.isfinite(y) if radius else \
             np.zeros(len(frame), dtype=bool)
@@ -195,7 +200,7 @@ def _lines(ax, frame, x_axis: dict, group_axis: dict | None, metric: str, bounds
     if _log_scale(y, metric) or (error_bound and _log_scale(
             np.concatenate([y, bounds[1]]), metric)):
         ax.set_yscale("log")
-    bound_handles = _line_bounds(ax, x, y, bounds, radius, metric_name(metric)[1])
+    bound_handles = _line_bounds(ax, x, bounds, radius, metric_name(metric)[1], drawn)
     ax.set_xlim(*_padded(x_points, ax.get_xscale() == "log"))
     group_handles = [handle for handle in ax.get_lines() if handle.get_label()
                      and not handle.get_label().startswith("_")]
@@ -227,8 +232,8 @@ def _kind_handles(occurring: set) -> list:
             if kind in occurring]
 
 
-def _line_bounds(ax, x: np.ndarray, y: np.ndarray, bounds, radius: bool,
-                 unit: str | None) -> list:
+def _line_bounds(ax, x: np.ndarray, bounds, radius: bool, unit: str | None,
+                 drawn: list) -> list:
     """The verdict's bound against the x axis: the commanded value and its band, or the bound
     an error must stay below (the band under it); returns the legend's entries."""
     if bounds is None:
@@ -256,7 +261,7 @@ def _line_bounds(ax, x: np.ndarray, y: np.ndarray, bounds, radius: bool,
                         linewidth=0, gid=style.BAND_GID, zorder=1)
         ax.set_ylim(min(low, float(np.min(centre - tol))), max(high, float(np.max(centre + tol))))
         if np.ptp(ax.get_ylim()) > 20 * np.max(tol):
-            _band_zoom(ax, xb, centre, tol)
+            _band_zoom(ax, xb, centre, tol, drawn)
         text = (f"±{tol[0]:g} {unit or ''}" if np.ptp(tol) == 0 else "±tolerance")
         return [style.proxy(**style.COMMAND_STYLE, label="commanded"),
                 style.proxy(facecolor=style.BAND_COLOR, alpha=0.35, label=f"verdict's band {text}")]
@@ -271,18 +276,14 @@ def _line_bounds(ax, x: np.ndarray, y: np.ndarray, bounds, radius: bool,
     return [style.proxy(color=style.BOUND_COLOR, linestyle="--", label=f"verdict's bound{text}")]
 
 
-def _band_zoom(ax, xb: np.ndarray, centre: np.ndarray, tol: np.ndarray) -> None:
+def _band_zoom(ax, xb: np.ndarray, centre: np.ndarray, tol: np.ndarray, drawn: list) -> None:
     """The band too thin to read at the axis's scale, zoomed: an inset beside the axes, under
-    the legend, with the same lines and marks, ±2.5 tolerances around the command."""
+    the legend, with the same lines and marks (``drawn``), ±2.5 tolerances around the
+    command."""
     inset = ax.inset_axes([1.17, 0.0, 0.5, 0.4])
-    for line in ax.lines:
-        if line.get_transform() != ax.transData or line.get_gid() is not None:
-            continue
-        inset.plot(line.get_xdata(), line.get_ydata(), color=line.get_color(),
-                   linestyle=line.get_linestyle(), linewidth=line.get_linewidth(),
-                   marker=line.get_marker(), markersize=line.get_markersize() * 0.8,
-                   markerfacecolor=line.get_markerfacecolor(), alpha=line.get_alpha(),
-                   zorder=line.get_zorder())
+    inset.plot(xb, centre, **style.COMMAND_STYLE)
+    for xs, ys, line in drawn:
+        inset.plot(xs, ys, **(line | {"label": None}))
     inset.fill_between(xb, centre - tol, centre + tol, color=style.BAND_COLOR, alpha=0.35,
                        linewidth=0, gid=style.BAND_GID, zorder=1)
     inset.set_xscale(ax.get_xscale())
