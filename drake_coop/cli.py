@@ -280,7 +280,8 @@ def main(argv: list[str] | None = None) -> int:
     sweep_parser.add_argument("--no-figures", action="store_true",
                               help="run folders without fig3/fig4 (about 1 s less a run)")
     sweep_parser.add_argument("--plot", metavar="DIR",
-                              help="draw DIR/sweep_<metric>.png of a sweep folder instead")
+                              help="draw DIR/sweep_<metric>.png (or --figure-format) of a "
+                                   "sweep folder instead")
     sweep_parser.add_argument("--metrics", help="with --plot: comma-separated runs.csv columns")
     sweep_parser.add_argument("--layout", choices=("auto", "lines", "heatmap"), default="auto",
                               help="with --plot: lines against the first axis, or a heat map "

@@ -4,8 +4,10 @@ files nor a run's results.
 A result folder holds the files drake_coop wrote and, written last, ``manifest.json``
 (:mod:`drake_coop.io.manifests`: the package version, the UTC time, every other file). A run folder
 holds ``log.npz``, ``summary.json``, ``scenario.yaml``, ``fig3_object_motion.png``,
-``fig4_forces.png`` and ``replay.html`` when the run was recorded; a comparison folder is
-:mod:`drake_coop.studies.compare`'s, with a run folder (and its own manifest) per controller.
+``fig4_forces.png`` (and ``fig_lyapunov.png`` with the Lyapunov monitor; ``.pdf`` or ``.svg``
+files instead in those formats) and ``replay.html`` when the run was recorded; a comparison
+folder is :mod:`drake_coop.studies.compare`'s, with a run folder (and its own manifest) per
+controller.
 
 :func:`prepare_output` is called before anything is simulated, and refuses with a one-line
 :class:`~drake_coop.errors.ConfigError` ``--out PATH: ...`` (what is wrong, what to do) every

@@ -53,7 +53,8 @@ The sweep folder ``DIR``:
   without the two figures with ``--no-figures``; a refused or crashed run: ``summary.json`` with
   the diagnosis and ``scenario.yaml``), its files made in the worker and written by the client
   through :func:`drake_coop.io.folders.prepare_output`, so workers need no shared disk;
-* ``sweep.yaml``: the sweep file as given; ``sweep_<metric>.png``: what ``--plot`` drew;
+* ``sweep.yaml``: the sweep file as given; ``sweep_<metric>.png`` (``.pdf``, ``.svg`` with
+  ``--figure-format``): what ``--plot`` drew;
 * ``manifest.json``: as :mod:`drake_coop.io.manifests` writes it, of kind ``"sweep"``, listing every
   file (rewritten as runs finish, each run's files listed before they are written), and under
   ``"sweep"`` the run count, the axes and their values, and a fingerprint of the resolved runs.
