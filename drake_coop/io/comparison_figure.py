@@ -77,7 +77,7 @@ def comparison(scenario, runs: dict[str, dict[str, np.ndarray]]):
             style.legend_outside(axes[0], handles=handles, loc="lower left",
                                  bbox_to_anchor=(1.01, 0.0))
     axes[-1].set_xlabel(style.label("time", "s"))
-    if len(longest):
+    if len(longest) > 1:
         axes[-1].set_xlim(longest[0], longest[-1])
     style.touchdown(axes, scenario.task.motion_end)
     style.judged_windows(axes, windows)

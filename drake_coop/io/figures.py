@@ -88,7 +88,8 @@ def arm_tolerances(scenario: Scenario, logs, windows) -> tuple[list[float], list
         window = np.arange(len(t)) == len(t) - 1
     desired = logs["desired_internal_wrenches"][window]
     shares = [float(np.linalg.norm(desired[:, SPATIAL_SIZE * i:SPATIAL_SIZE * i + 3],
-                                   axis=1).min()) for i in range(desired.shape[1] // SPATIAL_SIZE)]
+                                   axis=1).min(initial=np.inf)) if len(desired) else 0.0
+              for i in range(desired.shape[1] // SPATIAL_SIZE)]
     return internal_tolerances(shares, scenario.plant.ball.radius)
 
 
@@ -237,7 +238,7 @@ def _finish(figure, axes, scenario, t, windows, title: str):
     """The time axis, the touchdown line, the judged windows (named under the last axes),
     the fonts and ticks, the title."""
     axes[-1].set_xlabel(style.label("time", "s"))
-    if len(t):
+    if len(t) > 1:
         axes[-1].set_xlim(t[0], t[-1])
     style.touchdown(axes, scenario.task.motion_end)
     style.judged_windows(axes, windows)
@@ -283,7 +284,8 @@ def figure_lyapunov(result: RunResult):
         _per_arm(axes[1], t, logs[key], names, text, line)
     axes[1].plot(t, logs["V3_dot"][:, 0], color="k", linewidth=1.2, label="V̇₃")
     axes[1].set_yscale("symlog", linthresh=1e-8)
-    gap = float(np.max(np.abs(logs["V2"] - logs["V1"]) / np.maximum(np.abs(logs["V1"]), 1e-30)))
+    gap = float(np.max(np.abs(logs["V2"] - logs["V1"]) / np.maximum(np.abs(logs["V1"]), 1e-30),
+                       initial=0.0))
     axes[0].set_ylabel(style.label("V", "J"))
     axes[1].set_ylabel(style.label("dV/dt as the paper\nwrites it", "W"))
     style.legend_outside(axes[0], title=f"V₂ differs from V₁\nby ≤ {gap:.1%}")

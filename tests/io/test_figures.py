@@ -94,6 +94,17 @@ def test_a_run_folder_gets_its_figures_in_the_format_asked_and_lists_them(result
     assert not any(name.endswith(".png") for name in listed)
 
 
+@pytest.mark.parametrize("samples", [0, 1, 60])
+def test_a_run_that_ended_early_is_drawn(results, samples, tmp_path):
+    """A failed run's logs end early (or hold nothing): its figures still render, with the
+    judged windows it reached."""
+    result = results["HeckCascade"]
+    logs = {name: values[:samples] for name, values in result.logs.items()}
+    short = type(result)(**{**result.__dict__, "logs": logs, "status": "failed"})
+    paths = figures.save_figures(short, tmp_path)
+    assert len(paths) == 3 and all(path.stat().st_size > 0 for path in paths)
+
+
 def test_the_bounds_are_the_verdicts(results):
     result = results["HeckCascade"]
     scenario = result.scenario
