@@ -5,11 +5,11 @@
 A run folder (``--run DIR``, as ``drake-coop run`` writes it; by default the paper scenario is
 run once here, with the Lyapunov monitor, into a temporary folder) is drawn in fresh interpreters,
 ``--repeats`` times: each first imports what a run has imported before it draws (pydrake,
-``drake_coop.run``) and loads the logs, then times the import of the figures module (matplotlib
-with it), and each figure of :func:`drake_coop.io.figures.save_figures` built and written in
-``--format``. Prints the best of the repeats per step (wall time, and the process's CPU time,
-which other work on the machine's cores disturbs less) and their total, the figures' part of a
-cold ``drake-coop run`` (matplotlib is imported when the first figure is made).
+``drake_coop.run``) and loads the logs, then times the import of matplotlib (its ``Figure`` and
+the Agg backend), of the figures module, and each figure of
+:func:`drake_coop.io.figures.save_figures` built and written in ``--format``. Prints the best of
+the repeats per step (wall time, and the process's CPU time, which other work on the machine's
+cores disturbs less) and their total, the figures' part of a cold ``drake-coop run``.
 """
 
 import argparse
@@ -35,6 +35,9 @@ scenario = load_scenario((folder / "scenario.yaml").read_text())
 result = RunResult(scenario, "met", None, 0.0, 0.0, logs, {})
 times = {}
 clocks = (time.perf_counter, time.process_time)
+start = [clock() for clock in clocks]
+import matplotlib.backends.backend_agg, matplotlib.figure  # noqa: E401
+times["import matplotlib"] = [clock() - s for clock, s in zip(clocks, start)]
 start = [clock() for clock in clocks]
 from drake_coop.io import figures, style
 times["import figures module"] = [clock() - s for clock, s in zip(clocks, start)]
