@@ -11,7 +11,8 @@ and tick formats on each axes itself, so a figure looks the same in a script, a 
 notebook.
 
 Text is plain Unicode (Δ, ξ, µ, V̇, subscripts written out) and log-scale ticks read 10⁻³ through
-:func:`power_of_ten`: no mathtext, whose parser costs a cold process more than drawing a figure.
+:func:`power_of_ten`: no mathtext, whose parser a cold process would build on its first use
+(about 0.2 s, ``docs/benchmarks.md``).
 Linear axes never use an offset (a "+4.999" beside the axis): their ticks carry the values.
 matplotlib is imported only inside the functions that draw, so that the command line can read
 :data:`FORMATS` without it.
