@@ -280,6 +280,12 @@ def test_a_sweep_on_a_local_cluster_with_a_dying_worker_then_resumed_and_plotted
         assert Path(name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     manifest = json.loads((out / "manifest.json").read_text())
     assert {Path(name).name for name in drawn} <= set(manifest["files"])
+    assert main(["sweep", "--plot", str(out), "--metrics", "contact.contact_force_N",
+                 "--figure-format", "pdf"]) == 0
+    [pdf] = capsys.readouterr().out.split()
+    assert Path(pdf).name == "sweep_contact.contact_force_N.pdf"
+    assert Path(pdf).read_bytes().startswith(b"%PDF-")
+    assert Path(pdf).name in json.loads((out / "manifest.json").read_text())["files"]
 
 
 @pytest.fixture
