@@ -45,6 +45,8 @@ LYAPUNOV_FIGURE = f"{LYAPUNOV}.png"
 FLOOR_SPAN = 1e-7
 #: Below this fraction of their largest magnitude two arms' curves count as one.
 SAME_CURVE = 1e-6
+#: The window (s) of the peak envelope drawn over the internal errors.
+PEAK_WINDOW = 0.005
 
 
 def save_figures(result: RunResult, folder: Path,
@@ -136,7 +138,8 @@ def figure_3(result: RunResult):
 def figure_4(result: RunResult):
     """Internal and external forces: each arm's desired internal force, the contact force
     against its command and its error, and each arm's internal force and moment errors
-    ‖Δf_I‖, ‖Δμ_I‖ (log scales, with their bounds)."""
+    ‖Δf_I‖, ‖Δμ_I‖ (log scales, with their bounds; each sample drawn light, its peak over
+    PEAK_WINDOW on it)."""
     scenario, logs = result.scenario, result.logs
     t = logs["time"]
     names = [arm.name for arm in scenario.plant.arms]
@@ -165,7 +168,8 @@ def figure_4(result: RunResult):
              "internal moment\nerror")):
         norms = [np.linalg.norm(error[:, SPATIAL_SIZE * i:SPATIAL_SIZE * (i + 1)][:, part],
                                 axis=1) for i in range(len(names))]
-        curves = _arm_curves(norms, names, symbol, unit)
+        curves = _with_peaks(_arm_curves(norms, names, symbol, unit),
+                             _samples(t, PEAK_WINDOW))
         text = (f"bound {bounds[0]:g} {unit} an arm" if len(set(bounds)) == 1
                 else "bounds " + ", ".join(f"{b:g}" for b in bounds) + f" {unit}")
         _log_errors(ax, t, curves, max(bounds), unit, windows, inside, text)
@@ -197,6 +201,33 @@ def _contact_panels(ax, error_ax, scenario, logs, windows, inside) -> None:
                 in_windows(t, contact) if contact else inside,
                 None if tolerance is None else f"bound {tolerance:g} N")
     error_ax.set_ylabel(style.label("contact force\nerror", "N"))
+
+
+def _samples(t: np.ndarray, duration: float) -> int:
+    """How many samples of ``t`` span ``duration`` (at least 1)."""
+    return max(1, int(round(duration / np.median(np.diff(t))))) if len(t) > 1 else 1
+
+
+def peak_envelope(values: np.ndarray, samples: int) -> np.ndarray:
+    """The largest of ``values`` over a window of ``samples`` centred on each sample."""
+    if samples <= 1 or len(values) == 0:
+        return np.asarray(values, dtype=float)
+    padded = np.pad(np.asarray(values, dtype=float), (samples // 2, samples - 1 - samples // 2),
+                    mode="edge")
+    return np.lib.stride_tricks.sliding_window_view(padded, samples).max(axis=1)
+
+
+def _with_peaks(curves: list, samples: int) -> list:
+    """Each curve thin and light, and its peak envelope over ``samples`` on it (a grasp ringing
+    near the sampling rate is a band of zigzags; its envelope is the decay a reader follows)."""
+    if samples <= 1:
+        return curves
+    shown = []
+    for curve, line in curves:
+        shown.append((curve, line | {"alpha": 0.35, "linewidth": 0.7, "label": "_samples"}))
+        shown.append((peak_envelope(curve, samples), line | {
+            "label": f"{line['label']}\npeak over {PEAK_WINDOW * 1e3:g} ms\n(light: each sample)"}))
+    return shown
 
 
 def _arm_curves(curves: list[np.ndarray], names: list[str], symbol: str, unit: str) -> list:

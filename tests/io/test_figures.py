@@ -152,7 +152,10 @@ def test_arms_that_coincide_are_drawn_once_and_named_so(results):
     other = figures.figure_4(type(result)(**{**result.__dict__, "logs": changed}))
     labels = [line.get_label() for line in other.axes[3].lines
               if not line.get_label().startswith("_")]
-    assert "‖Δf_I‖ arm1" in labels and "‖Δf_I‖ arm2" in labels
+    assert any(label.startswith("‖Δf_I‖ arm1\n") for label in labels)
+    assert any(label.startswith("‖Δf_I‖ arm2\n") for label in labels)
+    assert np.array_equal(figures.peak_envelope(np.array([0.0, 3.0, 0.0, 1.0, 0.0]), 3),
+                          [3.0, 3.0, 3.0, 1.0, 1.0])
     lyapunov = figures.figure_lyapunov(result)
     labels = [line.get_label() for line in lyapunov.axes[0].lines]
     assert "V₁ (11) arm1 = arm2" in labels and "V₃ (Prop. 2)" in labels
