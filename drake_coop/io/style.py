@@ -12,7 +12,7 @@ notebook.
 
 Text is plain Unicode (Δ, ξ, µ, V̇, subscripts written out) and log-scale ticks read 10⁻³ through
 :func:`power_of_ten`: no mathtext, whose parser a cold process would build on its first use
-(about 0.2 s, ``docs/benchmarks.md``).
+(about a quarter of a second, ``docs/benchmarks.md``).
 Linear axes never use an offset (a "+4.999" beside the axis): their ticks carry the values.
 matplotlib is imported only inside the functions that draw, so that the command line can read
 :data:`FORMATS` without it.
