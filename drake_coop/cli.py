@@ -269,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
     run_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     run_parser.add_argument("--no-monitor", action="store_true",
                             help="without the paper's Lyapunov functions (the cascade's V1-V3, "
-                                 "logged and drawn; they cost about 30 %% of the run)")
+                                 "logged and drawn; they cost about 10-12 %% of the simulation)")
     run_parser.add_argument("--meshcat", action="store_true",
                             help="show the run live in Meshcat (prints the URL); implies --replay")
     run_parser.add_argument("--replay", action="store_true",
