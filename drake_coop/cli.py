@@ -133,16 +133,18 @@ def run(args) -> int:
 
 def compare(args) -> int:
     """``drake-coop compare``: every controller on the scenario's cell and task."""
-    from drake_coop.studies.compare import compare_controllers, comparison_table
+    from drake_coop.studies.compare import compare_controllers, comparison_table, progress_line
 
     scenario = _load_scenario(args.scenario, args.set)
     names = None
     if args.controllers is not None:
         names = [name.strip() for name in args.controllers.split(",") if name.strip()]
     with cleanup_on_signals():
-        summaries = compare_controllers(scenario, Path(args.out), names, workers=args.workers,
-                                        overwrite=args.overwrite,
-                                        figure_format=args.figure_format)
+        summaries = compare_controllers(
+            scenario, Path(args.out), names, workers=args.workers, overwrite=args.overwrite,
+            figure_format=args.figure_format,
+            progress=lambda *done: print(f"compare: {progress_line(*done)}", file=sys.stderr,
+                                         flush=True))
     print(comparison_table(summaries))
     print(f"\nresults in {args.out}/ (comparison.json, comparison.{args.figure_format}, one "
           f"folder per controller)")

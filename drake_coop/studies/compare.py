@@ -82,8 +82,11 @@ def _run_one(scenario_text: str, folder: str, results,
 
 def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | None = None,
                         workers: int | None = None, overwrite: bool = False,
-                        figure_format: str = style.DEFAULT_FORMAT) -> dict[str, dict]:
+                        figure_format: str = style.DEFAULT_FORMAT,
+                        progress=None) -> dict[str, dict]:
     """Run ``scenario`` under each controller in ``names`` (default: all registered), write the
+    comparison into ``out_dir``; ``progress(name, summary, done, total)``, if given, is called as
+    each run finishes (:func:`progress_line` words it). Write the
     comparison into ``out_dir`` (see the module docstring), its figures and the run folders'
     in ``figure_format``, and return name -> summary."""
     style.check_format(figure_format)
@@ -102,7 +105,8 @@ def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | No
         load_scenario(text)  # every variant is valid before any process starts
     workers = workers or min(len(names), os.cpu_count() or 1)
     with prepare_output(out_dir, overwrite, kind="comparison") as target:
-        summaries = _run_all(texts, target.staging, workers, figure_format=figure_format)
+        summaries = _run_all(texts, target.staging, workers, figure_format=figure_format,
+                             progress=progress)
 
         def write_comparison(folder: Path) -> None:
             (folder / "comparison.json").write_text(json.dumps(summaries, indent=2) + "\n")
@@ -122,7 +126,8 @@ def compare_controllers(scenario: Scenario, out_dir: Path, names: list[str] | No
 
 
 def _run_all(texts: dict[str, str], staging: Path, workers: int,
-             target=_run_one, figure_format: str = style.DEFAULT_FORMAT) -> dict[str, dict]:
+             target=_run_one, figure_format: str = style.DEFAULT_FORMAT,
+             progress=None) -> dict[str, dict]:
     """Every run in a spawned process of its own, at most ``workers`` at a time. A run that
     raises is a row with ``"status": "failed"`` and its traceback; a process that dies (a crash
     in compiled code, the OOM killer) costs only its own row. An exception here (a signal, under
@@ -155,6 +160,8 @@ def _run_all(texts: dict[str, str], staging: Path, workers: int,
                 else:
                     continue
                 del running[name]
+                if progress is not None:
+                    progress(name, summaries[name], len(summaries), len(texts))
             time.sleep(0.05)
     finally:
         for process, _ in running.values():
@@ -226,4 +233,15 @@ def comparison_table(summaries: dict[str, dict]) -> str:
     lines.insert(1, "  ".join("-" * width for width in widths))
     notes = [f"{name}: {summary['error']}" for name, summary in summaries.items()
              if summary.get("error")]
+    notes += [f"{name} missed: {', '.join(summary['missed'])}"
+              for name, summary in summaries.items()
+              if summary.get("status") == "missed" and summary.get("missed")]
     return "\n".join(lines + ([""] + notes if notes else []))
+
+
+def progress_line(name: str, summary: dict, done: int, total: int) -> str:
+    """One finished run of a comparison, for its progress: ``[3/7] ObjectImpedance: missed
+    (contact.contact_force)``."""
+    status = summary.get("status", "?")
+    missed = summary.get("missed") if status == "missed" else None
+    return f"[{done}/{total}] {name}: {status}" + (f" ({', '.join(missed)})" if missed else "")

@@ -21,11 +21,20 @@ def test_compare_writes_a_run_folder_per_controller_the_json_and_the_figure(tmp_
     out = tmp_path / "compare"
     assert main(["compare", str(_short_scenario(tmp_path)), "--out", str(out),
                  "--controllers", "HeckCascade,MotionControlOnly,GravityCompensationHold"]) == 0
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    printed = captured.out
     for name in ("HeckCascade", "MotionControlOnly", "GravityCompensationHold"):
         assert name in printed
         assert (out / name / "summary.json").is_file()
         assert (out / name / "log.npz").is_file()
+    progress = captured.err.splitlines()  # one line as each run finishes, in finishing order
+    assert sorted(line.split("] ")[1].split(":")[0] for line in progress) == sorted(
+        ("HeckCascade", "MotionControlOnly", "GravityCompensationHold"))
+    assert [line.split(" ")[1] for line in progress] == ["[1/3]", "[2/3]", "[3/3]"]
+    missed = json.loads((out / "MotionControlOnly" / "summary.json").read_text())["missed"]
+    assert f"MotionControlOnly missed: {', '.join(missed)}" in printed  # which commands
+    assert any(line.endswith(f"MotionControlOnly: missed ({', '.join(missed)})")
+               for line in progress)
     comparison = json.loads((out / "comparison.json").read_text())
     assert list(comparison) == ["HeckCascade", "MotionControlOnly", "GravityCompensationHold"]
     # (0.6 s: the free motion is judged; the contact force is still ramping up)
