@@ -6,7 +6,8 @@
         log.csv (the logs as a table, drake_coop.diagrams.logs), summary.json, scenario.yaml,
         fig3_object_motion.png and fig4_forces.png into DIR (and,
         for the cascade, the paper's Lyapunov functions: log.npz's V1...V3, fig_lyapunov.png);
-        --meshcat shows it live in the browser, --replay adds replay.html (a Meshcat replay).
+        --meshcat shows it live in the browser and keeps it there (replayable) until Ctrl-C
+        (--no-wait: not), --replay adds replay.html (a Meshcat replay).
     drake-coop compare [SCENARIO.yaml] [--set KEY=VALUE ...] --out DIR [--controllers NAME,...]
                        [--workers N] [--figure-format png|pdf|svg]
         Runs the scenario's cell and task under every registered controller (or the named
@@ -123,12 +124,27 @@ def run(args) -> int:
               f"{round(figures['contact_force_commanded_N'], 3) + 0.0:.3f} N)")
     if result.status == "met":
         print("  commands met")
-        return EXIT_MET
-    if result.status == "missed":
+        status = EXIT_MET
+    elif result.status == "missed":
         print(f"  commands missed: {', '.join(summary['missed'])}")
-        return EXIT_MISSED
-    print(f"drake-coop: run failed: {result.error}", file=sys.stderr)
-    return EXIT_FAILED
+        status = EXIT_MISSED
+    else:
+        print(f"drake-coop: run failed: {result.error}", file=sys.stderr)
+        status = EXIT_FAILED
+    if meshcat is not None and not args.no_wait:
+        _serve(meshcat)
+    return status
+
+
+def _serve(meshcat) -> None:
+    """Keep ``meshcat``'s server (and the recording it holds, replayable from its controls) up
+    until Ctrl-C."""
+    print(f"Meshcat keeps the run at {meshcat.web_url()}; Ctrl-C ends it", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
 
 
 def compare(args) -> int:
@@ -273,7 +289,11 @@ def main(argv: list[str] | None = None) -> int:
                             help="without the paper's Lyapunov functions (the cascade's V1-V3, "
                                  "logged and drawn; they cost about 10-12 %% of the simulation)")
     run_parser.add_argument("--meshcat", action="store_true",
-                            help="show the run live in Meshcat (prints the URL); implies --replay")
+                            help="show the run live in Meshcat (prints the URL) and keep it there, "
+                                 "replayable, until Ctrl-C; implies --replay")
+    run_parser.add_argument("--no-wait", action="store_true",
+                            help="with --meshcat: end when the run is written (the server goes "
+                                 "with it)")
     run_parser.add_argument("--replay", action="store_true",
                             help="also write replay.html, a self-contained Meshcat replay")
     _figure_format_option(run_parser)

@@ -257,3 +257,35 @@ def test_check_samples_are_bounded(capsys):
     assert main(["check", "--samples", "1000000"]) == EXIT_BAD_INPUT
     assert re.fullmatch(r"drake-coop: error: samples \(--samples\) = 1000000: must be an integer "
                         r"within \[0, 20\] .*", _one_line_error(capsys))
+
+
+def test_meshcat_stays_up_after_the_run_until_ctrl_c(tmp_path):
+    import signal
+    import time
+    import urllib.request
+
+    out = tmp_path / "out"
+    task = Scenario().task  # five times faster, 0.2 s in all
+    quick = [f"task.{name}={getattr(task, name) / 5.0}" for name in (
+        "motion_start", "motion_end", "squeeze_start", "squeeze_end", "contact_start",
+        "contact_end")] + ["simulation.duration=0.2", "simulation.path_checks=0"]
+    process = subprocess.Popen(
+        [sys.executable, "-c", _INTERRUPTIBLE, "run", "--meshcat", "--no-progress", "--out",
+         str(out), *[word for setting in quick for word in ("--set", setting)]],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    lines = []
+    for line in process.stdout:  # the summary, then the line that says it stays
+        lines.append(line)
+        if line.startswith("Meshcat keeps the run at "):
+            break
+    assert lines and lines[-1].startswith("Meshcat keeps the run at "), (lines,
+                                                                         process.stderr.read())
+    url = lines[-1].split(" at ", 1)[1].split(";")[0]
+    time.sleep(1.0)
+    assert process.poll() is None  # still serving
+    with urllib.request.urlopen(url, timeout=10) as page:
+        assert page.status == 200
+    assert (out / "replay.html").is_file()
+    os.killpg(process.pid, signal.SIGINT)
+    process.communicate(timeout=60)
+    assert process.returncode in (EXIT_MET, EXIT_MISSED)  # the run's own status, not 130
