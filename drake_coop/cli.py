@@ -78,6 +78,19 @@ from drake_coop.run import run_scenario
 from drake_coop.stability.holds import acceptable_radius
 from drake_coop.stability.multipliers import initial_spectral_radius
 
+#: What ``drake-coop --help`` ends with.
+EXAMPLES = """examples:
+  drake-coop run --out out/paper                      the paper's section VI, on defaults
+  drake-coop run my.yaml --out out/mine --set task.contact_force=3
+  drake-coop config > my.yaml                         every key of the default scenario
+  drake-coop compare --out out/compare                every controller on the paper's task
+  drake-coop sweep sweeps/stiffness_mismatch.yaml --out out/sweep
+  drake-coop sweep --plot out/sweep                   the sweep's figures
+  drake-coop check                                    the paper's stability conditions
+
+exit status: 0 every command met, 3 some missed, 1 failed, 2 bad input, 130 interrupted
+(drake-coop COMMAND --help for each command's options)"""
+
 #: The longest ``drake-coop demo`` (simulated s).
 MAX_DEMO_DURATION = 600.0
 #: Exit statuses of ``drake-coop``; 130 after Ctrl-C (128 + SIGINT, as a shell reports it).
@@ -276,7 +289,10 @@ def _figure_format_option(parser) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """The ``drake-coop`` entry point; returns the exit status (0 ok, 1 failed run, 2 bad input)."""
-    parser = argparse.ArgumentParser(prog="drake-coop", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="drake-coop", description="Cooperative manipulation on Drake: run, compare, sweep "
+        "and check the internal and external impedance cascade (Heck et al.).",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True)
     run_parser = commands.add_parser("run", help="run a scenario and write its results")
     run_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")

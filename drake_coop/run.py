@@ -212,7 +212,7 @@ def run_scenario(scenario: Scenario, progress: bool = False,
 def _progress_bar(duration: float):
     from tqdm import tqdm
 
-    return tqdm(total=round(duration * 1000), unit="ms", desc="simulating", leave=False)
+    return tqdm(total=round(duration * 1000), unit=" simulated ms", desc="simulating", leave=False)
 
 
 def collect_logs(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:

@@ -289,3 +289,11 @@ def test_meshcat_stays_up_after_the_run_until_ctrl_c(tmp_path):
     os.killpg(process.pid, signal.SIGINT)
     process.communicate(timeout=60)
     assert process.returncode in (EXIT_MET, EXIT_MISSED)  # the run's own status, not 130
+
+
+def test_help_is_plain_text_with_examples(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["--help"])
+    assert exit_.value.code == 0
+    text = capsys.readouterr().out
+    assert "``" not in text and "examples:" in text and "130 interrupted" in text
