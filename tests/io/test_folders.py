@@ -429,9 +429,13 @@ def test_a_comparison_refused_or_not_written_loses_nothing(tmp_path, monkeypatch
 
 
 _HOLD = textwrap.dedent("""
-    import contextlib, sys, time
+    import contextlib, signal, sys, time
     from drake_coop.io.folders import prepare_output
     from drake_coop.io.safety import cleanup_on_signals
+    # As a terminal hands them down, whatever the test runner's own dispositions (a runner under
+    # nohup ignores SIGHUP, and its children would inherit that).
+    for signum in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_DFL)
     with {cleanup}, prepare_output(sys.argv[1]) as target:
         print(target.staging, flush=True)
         time.sleep(60)
