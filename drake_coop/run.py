@@ -166,6 +166,10 @@ def run_scenario(scenario: Scenario, progress: bool = False,
     wall = time.perf_counter() - start
     if status == "failed" and snapshots:
         error += " — " + diagnose_loop(built, snapshots[0], period, simulator_config)
+        if deterministic(scenario) is not scenario and radius is not None:
+            error += (f"; the checks before the run hold the loop without the sensors' noise, "
+                      f"quantization and drop-outs (one-tick spectral radius {radius:.4f} at the "
+                      f"start), which then drove it from there")
     if status == "failed" and active_faults(scenario):
         error += " — with the faults " + ", ".join(active_faults(scenario))
     context = simulator.get_context()

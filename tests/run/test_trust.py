@@ -1,5 +1,7 @@
 """Results a user can trust: refusals name their real cause, valid scenarios run, and a run's
-status says whether its commands were met (issue: "ok" meant only "did not crash")."""
+status says whether its commands were met, not only that the run did not crash."""
+
+import re
 
 import numpy as np
 import pytest
@@ -259,3 +261,14 @@ def test_a_surface_too_soft_to_press_at_reach_is_named_not_the_arms_reach():
             r"the surface \(plant\.environment\.stiffness = 10 N/m\) gives it 0\.5 m deep; "
             r"there arms\[0\] \('arm1'\): no joint positions reach")):
         prepare_run(scenario)
+
+
+def test_a_failure_under_sensor_noise_says_the_checks_held_the_loop_without_it():
+    scenario = Scenario()
+    scenario.faults.sensors.noise_force_N = 1000.0
+    result = run_scenario(scenario, analyze_final_hold=False)
+    assert result.status == "failed"
+    assert re.search(r"the sampled closed loop was unstable at t = 0 s \(one-tick spectral radius "
+                     r"1\.\d+\); the checks before the run hold the loop without the sensors' "
+                     r"noise, quantization and drop-outs \(one-tick spectral radius 0\.9910 at "
+                     r"the start\)", result.error), result.error
