@@ -29,6 +29,9 @@
         Checks the paper's conditions (Propositions 1-2, Remark 2, Lemma 3) and the sampled
         loop's stability at the start, at K poses along the commanded path and at the end of the
         motion; prints a table, exits 0 when every condition holds, 1 otherwise.
+    drake-coop figures RUN_FOLDER [--figure-format png|pdf|svg]
+        Draws a run folder's figures again from its logs (Fig. 3, Fig. 4, the Lyapunov
+        functions), replacing the ones it held, and prints their paths.
     drake-coop config [SCENARIO.yaml] [--set KEY=VALUE ...] [--controller NAME | --plant]
         Prints the full default scenario (or the file's, a partial one expanded) as YAML (with
         that controller), to copy and edit; --plant prints the plant alone, the file ``demo``
@@ -86,6 +89,7 @@ EXAMPLES = """examples:
   drake-coop compare --out out/compare                every controller on the paper's task
   drake-coop sweep sweeps/stiffness_mismatch.yaml --out out/sweep
   drake-coop sweep --plot out/sweep                   the sweep's figures
+  drake-coop figures out/paper --figure-format pdf    a run's figures again, as PDF
   drake-coop check                                    the paper's stability conditions
 
 exit status: 0 every command met, 3 some missed, 1 failed, 2 bad input, 130 interrupted
@@ -362,6 +366,10 @@ def main(argv: list[str] | None = None) -> int:
     demo_parser.add_argument("--controller", choices=controller_names(),
                              default="GravityCompensationHold",
                              help="any registered controller, holding the initial pose")
+    figures_parser = commands.add_parser(
+        "figures", help="draw a run folder's figures again from its logs (any format)")
+    figures_parser.add_argument("folder", help="a run folder drake-coop run wrote")
+    _figure_format_option(figures_parser)
     config_parser = commands.add_parser("config", help="print the full default scenario as YAML")
     config_parser.add_argument("scenario", nargs="?",
                                help="scenario YAML to print in full (default: the paper's)")
@@ -394,6 +402,11 @@ def main(argv: list[str] | None = None) -> int:
             return check(args)
         elif args.command == "run":
             return run(args)
+        elif args.command == "figures":
+            from drake_coop.io.runs import redraw_figures
+
+            for path in redraw_figures(args.folder, args.figure_format):
+                print(path)
         else:
             if not 0 < args.duration <= MAX_DEMO_DURATION:
                 raise ConfigError(f"--duration = {args.duration:g}: must be within (0, "

@@ -7,11 +7,13 @@ listed file is there, and nothing else is. Anything else is refused with a one-l
 :class:`~drake_coop.errors.ConfigError` that names the folder and what is wrong. The logs are
 read from ``log.npz`` (``log.csv``, when there, is the same numbers as a table:
 :meth:`~drake_coop.results.RunResult.log_table`), under the names the run logged them by
-(``arm1.state``).
+(``arm1.state``). :func:`redraw_figures` draws a run folder's figures again, in any format
+(``drake-coop figures``).
 """
 
 import dataclasses as dc
 import json
+import shutil
 import zipfile
 from pathlib import Path
 
@@ -20,7 +22,9 @@ import numpy as np
 from drake_coop.config.messages import one_line
 from drake_coop.config.scenario import load_scenario
 from drake_coop.errors import ConfigError
-from drake_coop.io.folders import LOG_FILE, unlisted
+from drake_coop.io import style
+from drake_coop.io.figures import FIGURE_3, FIGURE_4, LYAPUNOV, save_figures
+from drake_coop.io.folders import LOG_FILE, prepare_output, unlisted
 from drake_coop.io.manifests import MANIFEST, read_manifest
 from drake_coop.results import RunResult
 
@@ -81,6 +85,31 @@ def load_run(folder: str | Path) -> LoadedRun:
         logs=logs, summary=summary,
         replay_html=replay.read_text() if "replay.html" in files else None,
         folder=folder, manifest=manifest)
+
+
+def redraw_figures(folder: str | Path, figure_format: str = style.DEFAULT_FORMAT) -> list[Path]:
+    """Draw a run folder's figures again from its logs, in ``figure_format``: the folder is
+    staged anew (its data files copied unchanged, its figures, of whatever format, replaced by
+    these) and swapped in as a run is (:func:`~drake_coop.io.folders.prepare_output`), so it
+    holds the old or the new folder whole. A folder :func:`load_run` refuses is refused.
+    Returns the figures' paths."""
+    if figure_format not in style.FORMATS:
+        raise ConfigError(f"--figure-format = {one_line(str(figure_format))}: must be one of "
+                          f"{', '.join(style.FORMATS)}")
+    run = load_run(folder)
+    stems = (FIGURE_3, FIGURE_4, LYAPUNOV)
+    figures = {style.file_name(stem, extension) for stem in stems for extension in style.FORMATS}
+    drawn: list[Path] = []
+
+    def write(staging: Path) -> None:
+        for file in run.manifest["files"]:
+            if file not in figures:
+                shutil.copy2(run.folder / file, staging / file)
+        drawn[:] = [run.folder / path.name for path in save_figures(run, staging, figure_format)]
+
+    with prepare_output(run.folder, overwrite=True) as target:
+        target.write_with(write, rescue=write)
+    return drawn
 
 
 def _some(names: list[str]) -> str:

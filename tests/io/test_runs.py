@@ -3,6 +3,7 @@ RunResult.log_table): one real, short run of ``drake-coop run --set``."""
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -10,6 +11,7 @@ import pytest
 
 from drake_coop import cli
 from drake_coop.config.keys import scenario_tree
+from drake_coop.config.scenario import Scenario
 from drake_coop.errors import ConfigError
 from drake_coop.io.folders import write_results
 from drake_coop.io.manifests import write_manifest
@@ -143,3 +145,28 @@ def test_a_folder_that_does_not_match_its_manifest_is_refused(written, tmp_path)
     write_manifest(copy, "run")
     with pytest.raises(ConfigError, match=r"summary\.json: not a run's summary"):
         load_run(copy)
+
+
+def test_figures_are_drawn_again_in_another_format_and_the_data_kept(tmp_path, capsys):
+    from drake_coop.cli import main
+
+    out = tmp_path / "run"
+    task = Scenario().task  # five times faster, 0.2 s in all
+    settings = [f"task.{name}={getattr(task, name) / 5.0}" for name in (
+        "motion_start", "motion_end", "squeeze_start", "squeeze_end", "contact_start",
+        "contact_end")] + ["simulation.duration=0.2", "simulation.path_checks=0"]
+    assert main(["run", "--no-progress", "--out", str(out),
+                 *[word for setting in settings for word in ("--set", setting)]]) in (0, 3)
+    log = (out / "log.npz").read_bytes()
+    capsys.readouterr()
+    assert main(["figures", str(out), "--figure-format", "svg"]) == 0
+    printed = capsys.readouterr().out.split()
+    assert sorted(Path(path).name for path in printed) == [
+        "fig3_object_motion.svg", "fig4_forces.svg", "fig_lyapunov.svg"]
+    assert not list(out.glob("*.png")) and (out / "log.npz").read_bytes() == log
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert sorted(manifest["files"]) == sorted(p.name for p in out.iterdir()
+                                               if p.name != "manifest.json")
+    assert load_run(out).logs.keys()  # still a run folder
+    assert main(["figures", str(tmp_path)]) == 2  # not a run folder
+    assert "drake-coop: error: " in capsys.readouterr().err
