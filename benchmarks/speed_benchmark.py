@@ -1,4 +1,4 @@
-"""Benchmarks: every speed figure the README states (real time, cost per arm and per stage, the work
+"""Benchmarks: every speed figure docs/benchmarks.md states (real time, cost per arm and per stage, the work
 around a run, cold starts), measured in one run and printed next to the goals.
 
     .venv/bin/python benchmarks/speed_benchmark.py [--repeats 3] [--json] [--quick]
@@ -80,7 +80,7 @@ from drake_coop.stability import multipliers as analysis
 
 cell_module = importlib.import_module("drake_coop.diagrams.cell")
 
-#: The speed goals the README states.
+#: The speed goals docs/benchmarks.md states.
 GOAL_PAPER_RTF = 5.0          #: the paper scenario, real-time factor, at least
 GOAL_THREE_ARMS_RTF = 3.5     #: three arms, real-time factor, at least
 GOAL_RATIO_TO_CXX_HOLD = 1.3  #: the cascade's cost / the C++ hold's, at most

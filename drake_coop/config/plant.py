@@ -118,12 +118,12 @@ class GraspConfig:
     rotational value is the translational one times (0.1 m)², the same deflection at the ball's
     surface under a force or its moment. The default, 2.5e5 N/m (20 µm under a hand's 5 N of
     squeeze), is what a 6-axis sensor behind a gripper's fingers and pads gives (sensors alone:
-    1e7–1e8 N/m); the README's grasp study shows why it is the cheapest that passes.
+    1e7–1e8 N/m); the grasp study (docs/results.md) shows why it is the cheapest that passes.
 
     ``damping_ratio`` ζ sets the dampers, c_t = 2ζ√(k_t m) and c_r = 2ζ√(k_r I) with the ball's
     mass m and inertia I: the ratio of the ball hanging in one sensor. Gripper pads are lossy; a
     lightly damped grasp (ζ = 0.05) made the 1 kHz cascade ring unstably at 2.5e5–1e7 N/m,
-    ζ = 0.2 was stable throughout (the README's grasp study).
+    ζ = 0.2 was stable throughout (the grasp study, docs/results.md).
     """
 
     translational_stiffness: float = 2.5e5

@@ -75,7 +75,7 @@ class TaskConfig:
     path at its own average pace, with no choice of ours beyond the paper's distance and time.
     (At touchdown x_oc stops and (21) brings x_od to rest critically damped: x_od passes the
     surface by up to v / (e ω) = 1.2 mm, so the contact force peaks near 11 N before the
-    commanded ramp; README, "The paper scenario, reproduced".)
+    commanded ramp; docs/results.md, "The touchdown".)
     """
 
     final_position: list[float] = dc.field(default_factory=lambda: [0.35, 0.0, 0.5])

@@ -19,7 +19,7 @@ controller config, :mod:`drake_coop.diagrams.controllers`). :func:`add_cell` add
 Why continuous time: a stiff bushing is integrated explicitly by Drake's discrete solvers (stable
 only up to about 1e3–1e4 N/m at 1 ms), while a rigid weld constraint reports its wrench on no port
 and diverged with the full J_iᵀ h_i feed-forward of eq. (6). A continuous plant is stable from 1e3
-to at least 1e7 N/m with that feed-forward (the README's "Integrating the stiff grasp";
+to at least 1e7 N/m with that feed-forward (docs/cell.md, "Integrating the stiff grasp";
 ``tests/diagrams/test_plant.py`` holds the cell with it). Which integrator, and why:
 :mod:`drake_coop.diagrams.integration`.
 

@@ -4,7 +4,7 @@ The tight grasp makes the plant stiff: each hand holds the ball through a 6-axis
 1e5–1e7 N/m, and the ball (0.1 kg, 4e-4 kg m²) rings against them at 10³–10⁴ rad/s. The controllers
 run at 1 kHz as discrete systems, so the integrator must stop at every tick anyway and can never
 take steps longer than the control period. Two schemes were measured on the holding cell
-(``benchmarks/plant_benchmark.py``; numbers in the README):
+(``benchmarks/plant_benchmark.py``; numbers in docs/benchmarks.md):
 
 * ``implicit_euler`` (error-controlled, steps ≤ the period) is stable for any stiffness, but on a
   cell at or near rest Drake's Newton iteration sees updates at round-off level, takes their ratio

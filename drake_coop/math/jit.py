@@ -6,7 +6,7 @@ holds the decorator.)
 
 A control tick runs each stage's law once; written in numpy, each small 3-vector operation costs
 about a microsecond of interpreter and dispatch overhead, so the laws took 30–75 µs a call and
-the paper scenario ran slower than real time (the README's benchmark). The kernels decorated with
+the paper scenario ran slower than real time (docs/benchmarks.md). The kernels decorated with
 :data:`kernel` are compiled by numba to machine code on first use (and cached on disk beside the
 sources, so only the first run after installing or changing the package pays the compilation,
 about 10 s), and take a microsecond or two a call.

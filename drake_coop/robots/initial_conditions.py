@@ -14,7 +14,7 @@ wrenches equal its weight shared between the arms.
 A held state may also carry a squeeze (``grasp_wrenches``: what each hand pushes on the ball):
 each hand then stands where its sensor is compressed by f_i / k_t and turned by μ_i / k_r from
 its grasp pose (:func:`loaded_grasp_pose`), so the sensors measure the squeeze the controller
-commands. The closed loop's squeeze modes need that load to show (README, "Stability").
+commands. The closed loop's squeeze modes need that load to show (docs/stability.md).
 """
 
 import dataclasses as dc

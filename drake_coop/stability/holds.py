@@ -222,7 +222,7 @@ def held_radius(built: ScenarioDiagram, X_WO, time: float = 0.0,
 
     The squeeze must be in the sensors: the measured split turns with the hands while the
     commanded h_Iid does not, a negative rotational stiffness that grows with the squeeze
-    (README, "Stability"), and a hold with unloaded sensors cannot show it. The held state is
+    (docs/stability.md), and a hold with unloaded sensors cannot show it. The held state is
     the hold's equilibrium to within the sensors' linearized springs and the ball's µm-scale
     sag. With a ``depth`` the hold also presses (X_WO on the surface): the task commands its
     contact force of ``time``, the ball rests ``depth`` into the surface and each hand's share

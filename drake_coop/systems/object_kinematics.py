@@ -15,7 +15,7 @@ sensors' stiffness seen by the object. :class:`GraspComplianceCompensation`, giv
 object frame), aims the hands as if at the object pose x_od + K_o⁻¹ h_o (h_o measured,
 quasi-statically: the offset's rate is not fed forward) so that the object itself ends up at x_od.
 Without it a 1e5 N/m grasp gives way by (5 N + m g) / K_o under the contact load and the contact
-force falls about 4 % short of its command (the README's grasp study,
+force falls about 4 % short of its command (the grasp study in docs/results.md,
 ``benchmarks/grasp_study.py``).
 
 Where the paper's cascade applies it: after the internal impedance

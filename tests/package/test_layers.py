@@ -1,5 +1,5 @@
 """The package's layers: every import, inside functions too, points to the module's own layer or one
-below it (the README's "Architecture" draws them)."""
+below it (the README's "Layout, and where to add things" and docs/architecture.md draw them)."""
 
 import ast
 from pathlib import Path

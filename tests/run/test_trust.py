@@ -145,7 +145,7 @@ def test_a_run_too_short_for_its_task_reports_the_contact_force_not_reached():
 
 
 def test_a_squeeze_too_strong_for_the_loop_is_refused_before_the_run():
-    """A 60 N squeeze: the squeeze's rotational modes (README, "Stability") are unstable once
+    """A 60 N squeeze: the squeeze's rotational modes (docs/stability.md) are unstable once
     the squeeze is in the sensors. The run checks the loop held on the path with the squeeze
     commanded there in the sensors, and refuses it, naming the squeeze (ρ = 1.0006 at
     t = 0.167 s, the squeeze ramping; 0.9910 held with empty sensors, where this ran)."""

@@ -79,7 +79,7 @@ def test_the_jacobian_is_taken_on_so3(paper_at_rest):
 
 def test_loaded_sensors_give_no_false_marginal_radius():
     """Held with its squeeze in the sensors (10 N), the loop's slowest mode is the squeeze's
-    rotational one, −5.58 rad/s (README, "Stability"): ρ = 0.99443. The redundant coordinates
+    rotational one, −5.58 rad/s (docs/stability.md): ρ = 0.99443. The redundant coordinates
     of rotation matrices, differenced as plain numbers, made Jordan blocks at 1 that the
     finite differences' round-off split into rings of |μ| = 1 + 3e-8 there: a false marginal
     radius (1.0000000, measured before this was fixed)."""

@@ -1,6 +1,6 @@
 """The paper's cascade (Heck et al. 2013), and the cascade without its external stage.
 
-:func:`add_heck_cascade` wires, for n arms (see the README's architecture diagram):
+:func:`add_heck_cascade` wires, for n arms (see the cascade's drawing in docs/architecture.md):
 
     x_oc, h_ext,c ─> ExternalImpedance (16) ─ x_od ─> ObjectToEndEffectors (2)
         ─ x_id ─> InternalImpedance_i (12) ─ x_ir ─> MotionController_i (6) ─ τ_i ─> cell
