@@ -1,5 +1,5 @@
-"""Benchmarks: every speed figure docs/benchmarks.md states (real time, cost per arm and per stage, the work
-around a run, cold starts), measured in one run and printed next to the goals.
+"""Benchmarks: every speed figure docs/benchmarks.md states (real time, cost per arm and per
+stage, the work around a run, cold starts), measured in one run and printed next to the goals.
 
     .venv/bin/python benchmarks/speed_benchmark.py [--repeats 3] [--json] [--quick]
     .venv/bin/python benchmarks/speed_benchmark.py --table-from saved.json

@@ -85,9 +85,9 @@ class ModelErrors:
     ``ball_mass_scale`` and ``ball_inertia_scale``: the model's ball mass and rotational inertia
     as multiples of the true ones. ``grasp_point_offset_mm``: added to every hand's grasp point
     in the model (ball frame, mm); the believed grasp frame points at the ball's centre from
-    there (:func:`~drake_coop.config.plant.grasp_frame_pose`), so the offset also tilts it (2 mm on
-    the 0.1 m ball: 20 mrad), and the tilt is what costs the internal wrench (docs/faults.md, "Faults
-    and model errors"). ``link_mass_scale``: every link of the model's arms, mass and
+    there (:func:`~drake_coop.config.plant.grasp_frame_pose`), so the offset also tilts it (2 mm
+    on the 0.1 m ball: 20 mrad), and the tilt is what costs the internal wrench (docs/faults.md,
+    "Faults and model errors"). ``link_mass_scale``: every link of the model's arms, mass and
     inertia, times this. ``environment_stiffness_scale`` / ``environment_damping_scale``: the
     controller's environment model (its ``environment_model``) times these.
     ``surface_height_offset_m``: where the model believes the surface, relative to the truth.

@@ -54,7 +54,7 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
-from drake_coop.config.messages import one_line
+from drake_coop.config.messages import cut, one_line
 from drake_coop.config.scenario import scenario_yaml
 from drake_coop.diagrams.logs import log_csv
 from drake_coop.errors import ConfigError, OutputError
@@ -96,8 +96,14 @@ def prepare_output(out_dir: Path | str, overwrite: bool = False,
     if kind not in KINDS:
         raise ValueError(f"kind = {kind!r}: must be one of {', '.join(KINDS)}")
     given = str(out_dir)
-    path = _resolve(out_dir, given)
-    _inspect(path, given, overwrite)  # refuses before anything is created
+    try:
+        path = _resolve(out_dir, given)
+        _inspect(path, given, overwrite)  # refuses before anything is created
+    except RuntimeError as error:  # pathlib's "Symlink loop from ..."
+        raise ConfigError(f"--out {cut(one_line(given), 100)}: {one_line(str(error))}; name a path "
+                          f"without a symlink loop") from None
+    except OSError as error:  # a name too long, a folder that may not be entered, ...
+        raise ConfigError(f"--out {cut(one_line(given), 100)}: {error.strerror or error}") from None
     created = _make_parents(path.parent, given)
     lock = None
     try:

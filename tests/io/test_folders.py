@@ -542,3 +542,15 @@ def test_a_signal_during_the_swap_waits_until_the_new_folder_is_in(tmp_path, mon
     with pytest.raises(SystemExit), cleanup_on_signals():
         write_results(_result("new"), out, overwrite=True)
     assert _mark(out) == "new" and _hidden(tmp_path) == []
+
+
+def test_a_symlink_loop_and_a_name_too_long_are_one_line_refusals(tmp_path):
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    for out, message in ((tmp_path / "a" / "x", r"Symlink loop from .*; name a path without a "
+                                                  r"symlink loop$"),
+                         (tmp_path / "a", r"Symlink loop from "),
+                         (tmp_path / ("n" * 300), r"--out .{99}…: File name too long$")):
+        with pytest.raises(ConfigError, match=message):
+            prepare_output(out)
+    assert sorted(os.listdir(tmp_path)) == ["a", "b", "tmp"]  # (tmp: this module's TMPDIR)
