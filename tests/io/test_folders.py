@@ -367,7 +367,7 @@ def test_the_manifest_lists_every_file_written(tmp_path):
 
 def _fake_runs(monkeypatch, calls: list):
     """compare's runs and figure without simulating: each run folder written by write_results."""
-    def run_all(texts, staging, workers, figure_format="png"):
+    def run_all(texts, staging, workers, figure_format="png", progress=None):
         calls.append(sorted(os.listdir(staging.parent.parent)))  # what is beside the target
         for name in texts:
             write_results(_result(name), staging / name)
