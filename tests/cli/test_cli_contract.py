@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from scenarios import quick_options
 
 from drake_coop.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_MET, EXIT_MISSED, main
 from drake_coop.config.scenario import Scenario, scenario_yaml
@@ -265,13 +266,9 @@ def test_meshcat_stays_up_after_the_run_until_ctrl_c(tmp_path):
     import urllib.request
 
     out = tmp_path / "out"
-    task = Scenario().task  # five times faster, 0.2 s in all
-    quick = [f"task.{name}={getattr(task, name) / 5.0}" for name in (
-        "motion_start", "motion_end", "squeeze_start", "squeeze_end", "contact_start",
-        "contact_end")] + ["simulation.duration=0.2", "simulation.path_checks=0"]
     process = subprocess.Popen(
         [sys.executable, "-c", _INTERRUPTIBLE, "run", "--meshcat", "--no-progress", "--out",
-         str(out), *[word for setting in quick for word in ("--set", setting)]],
+         str(out), *quick_options()],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     lines = []
     for line in process.stdout:  # the summary, then the line that says it stays

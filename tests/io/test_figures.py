@@ -8,6 +8,7 @@ arms drawn or checked equal.
 import numpy as np
 import pytest
 from matplotlib.ticker import ScalarFormatter
+from scenarios import quick
 
 from drake_coop.config.controllers import controller_names, default_config
 from drake_coop.config.scenario import SUMMARY_WINDOW, Scenario
@@ -23,13 +24,7 @@ HEADERS = {"png": b"\x89PNG\r\n\x1a\n", "pdf": b"%PDF-", "svg": b"<?xml"}
 
 def quick_scenario(name: str) -> Scenario:
     """The paper's task under controller ``name``, five times faster and 0.2 s long."""
-    scenario = Scenario(controller=default_config(name))
-    task = scenario.task
-    for field in ("motion_start", "motion_end", "squeeze_start", "squeeze_end", "contact_start",
-                  "contact_end"):
-        setattr(task, field, getattr(task, field) / 5.0)
-    scenario.simulation.duration = 0.2
-    return scenario
+    return quick(Scenario(controller=default_config(name)))
 
 
 @pytest.fixture(scope="module")

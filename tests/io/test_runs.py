@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from scenarios import quick_options
 
 from drake_coop import cli
 from drake_coop.config.keys import scenario_tree
-from drake_coop.config.scenario import Scenario
 from drake_coop.errors import ConfigError
 from drake_coop.io.folders import write_results
 from drake_coop.io.manifests import write_manifest
@@ -151,12 +151,7 @@ def test_figures_are_drawn_again_in_another_format_and_the_data_kept(tmp_path, c
     from drake_coop.cli import main
 
     out = tmp_path / "run"
-    task = Scenario().task  # five times faster, 0.2 s in all
-    settings = [f"task.{name}={getattr(task, name) / 5.0}" for name in (
-        "motion_start", "motion_end", "squeeze_start", "squeeze_end", "contact_start",
-        "contact_end")] + ["simulation.duration=0.2", "simulation.path_checks=0"]
-    assert main(["run", "--no-progress", "--out", str(out),
-                 *[word for setting in settings for word in ("--set", setting)]]) in (0, 3)
+    assert main(["run", "--no-progress", "--out", str(out), *quick_options()]) in (0, 3)
     log = (out / "log.npz").read_bytes()
     capsys.readouterr()
     assert main(["figures", str(out), "--figure-format", "svg"]) == 0

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydrake.math import RigidTransform
+from scenarios import quick
 
 from drake_coop.config.scenario import Scenario, validate_scenario
 from drake_coop.errors import ConfigError
@@ -229,21 +230,11 @@ def test_valid_edits_of_the_paper_scenario_are_accepted_or_refused_for_a_physica
         assert "cause:" in str(refusal) or "no single field" in str(refusal)
 
 
-def _quick(scenario: Scenario) -> Scenario:
-    """``scenario``'s task five times faster, 0.2 s long, no path checks."""
-    for name in ("motion_start", "motion_end", "squeeze_start", "squeeze_end", "contact_start",
-                 "contact_end"):
-        setattr(scenario.task, name, getattr(scenario.task, name) / 5.0)
-    scenario.simulation.duration = 0.2
-    scenario.simulation.path_checks = 0
-    return scenario
-
-
 def test_publishing_every_step_changes_neither_the_logs_nor_the_summary():
-    every_step = _quick(Scenario())
+    every_step = quick(path_checks=0)
     every_step.simulation.simulator.publish_every_time_step = True
     ticks, steps = (run_scenario(s, analyze_final_hold=False)
-                    for s in (_quick(Scenario()), every_step))
+                    for s in (quick(path_checks=0), every_step))
     assert ticks.logs["time"].shape == (201,)
     assert ticks.logs.keys() == steps.logs.keys()
     for name, values in ticks.logs.items():
