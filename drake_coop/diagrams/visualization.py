@@ -37,23 +37,25 @@ def add_meshcat(builder: DiagramBuilder, cell: Cell,
         builder, cell.plant, meshcat,
         ContactVisualizerParams(newtons_per_meter=1.0 / CONTACT_ARROW_SCALE, radius=0.004))
     add_mounts(meshcat, cell)
-    meshcat.SetCameraPose(camera_in_world=[1.4, -1.2, 1.0], target_in_world=[0.3, 0.0, 0.5])
+    meshcat.SetCameraPose(camera_in_world=[1.0, -0.9, 0.9], target_in_world=[0.25, 0.0, 0.55])
     return visualizer
 
 
-#: The posts the arms' bases stand on, drawn from the floor (z = 0) up to each base: radius (m)
-#: and colour.
+#: The posts the arms' bases stand on, drawn from the surface up to each base: radius (m) and
+#: colour.
 MOUNT_RADIUS = 0.04
 MOUNT_COLOR = Rgba(0.55, 0.57, 0.6, 1.0)
 
 
 def add_mounts(meshcat: Meshcat, cell: Cell) -> None:
-    """Draw, under ``mounts/``, a post from the floor to each arm's base (illustration only: the
-    plant welds the bases to the world); a base at or below the floor gets none."""
+    """Draw, under ``mounts/``, a post from the surface's plane up to each arm's base
+    (illustration only: the plant welds the bases to the world); a base not above it gets none."""
+    floor = cell.config.environment.height
     for arm in cell.arms:
         base = arm.model.X_WB.translation()
-        if base[2] <= 0.0:
+        height = base[2] - floor
+        if height <= 0.0:
             continue
         path = f"mounts/{arm.name}"
-        meshcat.SetObject(path, Cylinder(MOUNT_RADIUS, base[2]), MOUNT_COLOR)
-        meshcat.SetTransform(path, RigidTransform([base[0], base[1], 0.5 * base[2]]))
+        meshcat.SetObject(path, Cylinder(MOUNT_RADIUS, height), MOUNT_COLOR)
+        meshcat.SetTransform(path, RigidTransform([base[0], base[1], floor + 0.5 * height]))
