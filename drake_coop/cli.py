@@ -10,11 +10,15 @@
         Runs the scenario's cell and task under every registered controller (or the named
         ones) in parallel, writes DIR/<controller>/ (run folders), DIR/comparison.json and
         DIR/comparison.png, and prints a table.
-    drake-coop sweep SWEEP.yaml --out DIR [--scheduler ADDRESS] [--workers N] [--no-figures]
+    drake-coop sweep SWEEP.yaml --out DIR [--scheduler ADDRESS] [--connect-timeout S]
+                     [--workers N] [--no-figures]
         Runs every combination of a sweep file's axes (dotted scenario keys) on Dask (a local
         cluster, one worker per core, or an existing one), appends each finished run to
         DIR/runs.csv with its run folder in DIR/runs/; the same command resumes an interrupted
-        sweep (:mod:`drake_coop.studies.sweep`).
+        sweep (:mod:`drake_coop.studies.sweep`). Exits 0 when every run is recorded with its
+        run folder (a run that failed or was refused is a row, its diagnosis in it), 1 when a
+        run folder or the sweep folder could not be written (the message names where the
+        files were saved), 2 on bad input.
     drake-coop sweep --plot DIR [--metrics COLUMN,...] [--layout auto|lines|heatmap]
         Draws DIR/sweep_<metric>.png: each metric against the sweep's axes.
     drake-coop check [SCENARIO.yaml] [--samples K]
@@ -141,18 +145,21 @@ def sweep(args) -> int:
     if args.sweep is None or args.out is None:
         raise ConfigError("drake-coop sweep: give a sweep file and --out DIR (or --plot DIR)")
     loaded = sweeps.read_sweep(args.sweep)
+    if args.connect_timeout is None:
+        args.connect_timeout = sweeps.CONNECT_TIMEOUT
     try:
         with cleanup_on_signals():
             outcome = sweeps.run_sweep(loaded, args.out, scheduler=args.scheduler,
                                        workers=args.workers, overwrite=args.overwrite,
                                        progress=not args.no_progress,
-                                       figures=not args.no_figures)
+                                       figures=not args.no_figures,
+                                       connect_timeout=args.connect_timeout)
     except KeyboardInterrupt:
         print(f"drake-coop: sweep interrupted; the runs finished so far are in {args.out}/"
               f"runs.csv, and the same command resumes it", file=sys.stderr)
         return 130
     print(sweeps.describe(outcome))
-    return EXIT_MET
+    return EXIT_FAILED if outcome.rescued else EXIT_MET
 
 
 def check(args) -> int:
@@ -254,6 +261,9 @@ def main(argv: list[str] | None = None) -> int:
     sweep_parser.add_argument("--scheduler",
                               help="a Dask scheduler, tcp://HOST:PORT or its scheduler file "
                                    "(default: a local cluster)")
+    sweep_parser.add_argument("--connect-timeout", type=float, default=None, metavar="SECONDS",
+                              help="with --scheduler: how long to wait for the scheduler and "
+                                   "its first worker (default 20)")
     sweep_parser.add_argument("--workers", type=int,
                               help="worker processes of the local cluster (default: one per "
                                    "core)")

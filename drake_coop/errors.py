@@ -24,4 +24,7 @@ class OrientationErrorTooLarge(LinAlgError):
 
 class OutputError(OSError):
     """A run's results could not be written where asked (a full disk, a failing figure...); the
-    message names the rescue folder they were saved in instead, and the original error."""
+    message names the rescue folder they were saved in instead, and the original error;
+    :attr:`rescued` is that folder (None when they could not be saved anywhere)."""
+
+    rescued = None  #: the rescue folder (a ``pathlib.Path``), or None

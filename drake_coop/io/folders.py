@@ -162,14 +162,16 @@ class OutputTarget:
             if self._written:
                 raise
             cause = one_line(error)
-            folder, failures = _rescue(rescue, self.kind)
+            folder, failures = save_rescue(rescue, self.kind)
             if folder is None:
                 raise OutputError(
                     f"--out {self._given}: could not write the results ({cause}), nor save them "
                     f"elsewhere ({'; '.join(failures)}): they are lost") from error
-            raise OutputError(
+            failed = OutputError(
                 f"--out {self._given}: could not write the results ({cause}); they are saved in "
-                f"{folder}/ and {self._given} is as it was") from error
+                f"{folder}/ and {self._given} is as it was")
+            failed.rescued = folder
+            raise failed from error
         finally:
             self.close()
         return self.path
@@ -363,9 +365,10 @@ def _remove_created(created: list[Path]) -> None:
             folder.rmdir()
 
 
-def _rescue(rescue: Callable[[Path], None], kind: str) -> tuple[Path | None, list[str]]:
+def save_rescue(rescue: Callable[[Path], None], kind: str) -> tuple[Path | None, list[str]]:
     """Run ``rescue`` into a new folder ``drake-coop-rescue-<time>-<pid>`` of the temporary
-    folder, else of the home folder; returns it (None if neither worked) and what failed."""
+    folder, else of the home folder, with a manifest of ``kind``; returns it (None if neither
+    worked) and what failed."""
     roots = [Path(tempfile.gettempdir())]
     with contextlib.suppress(RuntimeError, KeyError, OSError):
         roots.append(Path.home())

@@ -2,7 +2,8 @@
 folder's lock (:class:`FolderLock`), the signals (:func:`cleanup_on_signals`, and
 :func:`signals_held` around a swap's renames), the temporaries written beside a target and the
 sweep of those a dead run left (:func:`make_temporary`, :func:`remove_temporary`, :func:`sweep`),
-and durable writes (:func:`sync_tree`, :func:`fsync_folder`, :func:`replace_text`).
+and durable writes (:func:`write_file`, the lowest-level write of a file's bytes; :func:`sync_tree`,
+:func:`fsync_folder`, :func:`replace_text`).
 
 Beside a target ``PARENT/NAME`` a run keeps, each recognizable by its name and its pid:
 
@@ -306,14 +307,22 @@ def fsync_folder(folder: Path) -> None:
             os.close(descriptor)
 
 
+def write_file(path: Path, data: bytes, sync: bool = False) -> None:
+    """Write ``data`` as the file ``path`` (created or truncated), synced to disk with ``sync``:
+    the write through which a sweep writes its run folders and :func:`replace_text` its files,
+    so that an OSError (a full disk) surfaces here."""
+    with open(path, "wb") as file:
+        file.write(data)
+        file.flush()
+        if sync:
+            os.fsync(file.fileno())
+
+
 def replace_text(path: Path, text: str) -> None:
     """Write ``path`` atomically (a temporary name beside it, synced, renamed)."""
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        with open(temporary, "w", encoding="utf-8") as file:
-            file.write(text)
-            file.flush()
-            os.fsync(file.fileno())
+        write_file(temporary, text.encode("utf-8"), sync=True)
         os.replace(temporary, path)
     finally:
         with contextlib.suppress(FileNotFoundError):

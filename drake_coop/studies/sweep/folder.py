@@ -13,8 +13,10 @@ import os
 from datetime import UTC, datetime
 from pathlib import Path
 
+from drake_coop.config.messages import one_line
 from drake_coop.errors import ConfigError, OutputError
-from drake_coop.io.folders import prepare_output, refuse_unlisted
+from drake_coop.io import safety
+from drake_coop.io.folders import prepare_output, refuse_unlisted, save_rescue
 from drake_coop.io.manifests import MANIFEST, package_version, read_manifest, remove_listed
 from drake_coop.io.safety import FolderLock, replace_text
 from drake_coop.studies.sweep.spec import Run, Sweep
@@ -24,6 +26,7 @@ from drake_coop.studies.sweep.table import (
     columns,
     read_table,
     write_header,
+    write_rows,
 )
 
 RUNS_FOLDER = "runs"
@@ -45,6 +48,10 @@ class SweepFolder:
         self.created = datetime.now(UTC).isoformat(timespec="seconds")
         self.columns: list[str] = []
         self.done: dict[str, dict] = {}  #: run id -> its row in runs.csv
+        #: run id -> why its recorded row is run again (its run folder missing or damaged)
+        self.stale: dict[str, str] = {}
+        #: run id -> the rescue folder of a run whose run folder could not be written now
+        self.rescued: dict[str, Path | None] = {}
         self._start: tuple[Sweep, list[str]] | None = None  #: what begin() writes
         self._created: list[Path] = []  #: parent folders created, removed if never begun
 
@@ -89,7 +96,7 @@ class SweepFolder:
                         f"--out {given}: holds another sweep (its runs differ from those of "
                         f"{sweep.source}; it is recorded in {given}/{SWEEP_FILE}); pass "
                         f"--overwrite to replace it, or name another folder")
-                folder._load(manifest)
+                folder._load(manifest, sweep)
             elif state in ("sweep", "result") and not overwrite:
                 raise ConfigError(f"--out {given}: exists (pass --overwrite to replace it)")
             else:  # written by begin(), once the cluster is there
@@ -101,27 +108,87 @@ class SweepFolder:
         return folder
 
     def begin(self) -> None:
-        """Write the new sweep's files (of a sweep not resumed): the replaced folder's listed
-        files removed, ``sweep.yaml``, the header of ``runs.csv``, the manifest."""
-        if self._start is None:
-            return
-        (sweep, old_files), self._start = self._start, None
-        self._created = []
-        remove_listed(self.path, old_files, keep_folder=True)
-        self.path.mkdir(exist_ok=True)
-        self.record = sweep.record()
-        self.columns = columns(sweep.axes)
-        self.files = {SWEEP_FILE, RUNS_CSV}
-        self.write_manifest()  # first: a folder with a manifest is never taken for the user's
-        (self.path / SWEEP_FILE).write_text(sweep.text)
-        write_header(self.path / RUNS_CSV, self.columns)
+        """Before the first run: write the new sweep's files (the replaced folder's listed
+        files removed, ``sweep.yaml``, the header of ``runs.csv``, the manifest); of a sweep
+        resumed, take the stale rows out of ``runs.csv`` and their run folders' files out of
+        the folder and the manifest (the runs then run again)."""
+        try:
+            if self._start is None:
+                self._drop_stale()
+                return
+            (sweep, old_files), self._start = self._start, None
+            self._created = []
+            remove_listed(self.path, old_files, keep_folder=True)
+            self.path.mkdir(exist_ok=True)
+            self.record = sweep.record()
+            self.columns = columns(sweep.axes)
+            self.files = {SWEEP_FILE, RUNS_CSV}
+            self.write_manifest()  # first: a folder with a manifest is not the user's
+            safety.write_file(self.path / SWEEP_FILE, sweep.text.encode("utf-8"))
+            write_header(self.path / RUNS_CSV, self.columns)
+        except OSError as error:
+            raise OutputError(f"--out {self.given}: cannot write the sweep folder "
+                              f"({one_line(error)}); make room, or name another folder") \
+                from error
 
-    def _load(self, manifest: dict) -> None:
+    def _load(self, manifest: dict, sweep: Sweep | None = None) -> None:
+        """What the folder holds; resuming ``sweep``, the table checked against its runs and
+        each recorded run against its run folder (:meth:`_damage`)."""
         self.record = manifest["sweep"]
         self.created = manifest.get("created", self.created)
         self.files = {name for name in manifest["files"] if (self.path / name).is_file()}
+        label = f"{'--out' if sweep is not None else '--plot'} {self.given}"
+        expected = columns(sweep.axes) if sweep is not None else None
+        run_ids = {run.run_id for run in sweep.runs} if sweep is not None else None
         if (self.path / RUNS_CSV).is_file():
-            self.columns, self.done = read_table(self.path / RUNS_CSV)
+            self.columns, self.done = read_table(self.path / RUNS_CSV, label, expected,
+                                                 run_ids)
+        elif sweep is not None:
+            raise ConfigError(f"{label}: holds this sweep but not its {RUNS_CSV}; pass "
+                              f"--overwrite to start it afresh, or name another folder")
+        if sweep is None:
+            return
+        runs = {run.run_id: run for run in sweep.runs}
+        for run_id in list(self.done):
+            damage = self._damage(runs[run_id])
+            if damage is not None:
+                self.stale[run_id] = damage
+                del self.done[run_id]
+
+    def _damage(self, run: Run) -> str | None:
+        """What is wrong with a recorded run's folder, None if nothing: missing, without a
+        valid manifest, a file its manifest lists missing, a ``summary.json`` that is not JSON
+        or a ``scenario.yaml`` other than the run's."""
+        folder = self.path / RUNS_FOLDER / run.run_id
+        if folder.is_symlink() or not folder.is_dir():
+            return "its run folder is missing"
+        manifest = read_manifest(folder)
+        if manifest is None:
+            return f"its run folder has no valid {MANIFEST}"
+        missing = [name for name in manifest["files"] if not (folder / name).is_file()]
+        if missing:
+            return f"its {missing[0]} is missing"
+        try:
+            json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+            scenario = (folder / "scenario.yaml").read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError, ValueError):
+            return "its summary.json or scenario.yaml is missing or damaged"
+        if scenario != run.scenario_text:
+            return "its scenario.yaml is not the run's"
+        return None
+
+    def _drop_stale(self) -> None:
+        if not self.stale:
+            return
+        rows = [row for row in self.done.values()]
+        write_rows(self.path / RUNS_CSV, self.columns, rows)
+        for run_id in self.stale:
+            prefix = f"{RUNS_FOLDER}/{run_id}/"
+            listed = {name for name in self.files if name.startswith(prefix)}
+            remove_listed(self.path / RUNS_FOLDER / run_id,
+                          [name.removeprefix(prefix) for name in listed])
+            self.files -= listed
+        self.write_manifest()
 
     # --- writing
 
@@ -135,28 +202,66 @@ class SweepFolder:
         self.files.update(names)
         self.write_manifest()
 
-    def record_run(self, run: Run, row: dict, files: dict[str, bytes]) -> str | None:
+    def record_run(self, run: Run, row: dict, files: dict[str, bytes]) -> dict:
         """Record a finished run: its files listed in the manifest, its run folder written
-        (drake_coop.io.folders), then its row appended to runs.csv and synced. Returns what went
-        wrong writing the run folder (then also in the row's error), else None."""
-
+        (drake_coop.io.folders), then its row appended to runs.csv and synced; returns the row.
+        A run folder that cannot be written is saved in a rescue folder
+        (:attr:`rescued`), its files taken out of the manifest, and its row is ``failed``, its
+        error naming the rescue folder (a resume runs it again). OutputError, the sweep stopped,
+        if the sweep folder's own files (the manifest, runs.csv) cannot be written."""
         folder = f"{RUNS_FOLDER}/{run.run_id}"
-        self.add_files([f"{folder}/{name}" for name in (*files, MANIFEST)])
-        problem = None
+        names = [f"{folder}/{name}" for name in (*files, MANIFEST)]
 
         def write(staging: Path) -> None:
             for name, data in files.items():
-                (staging / name).write_bytes(data)
+                safety.write_file(staging / name, data)
 
+        try:
+            self.add_files(names)
+        except OSError as error:
+            self._stop(run, error, write)
+        problem = None
         try:
             with prepare_output(self.path / folder, overwrite=True) as target:
                 target.write_with(write, rescue=write)
-        except (ConfigError, OutputError) as error:
-            problem = f"run folder not written: {error}"
-            row = row | {"error": "; ".join(filter(None, [row.get("error"), problem]))}
-        append_row(self.path / RUNS_CSV, self.columns, row)
+        except OutputError as error:
+            rescued = error.rescued
+            cause = one_line(error.__cause__) if error.__cause__ is not None else str(error)
+            problem = (f"run folder not written ({cause}); its files are saved in {rescued}/"
+                       if rescued is not None else f"run folder not written: {error}")
+        except ConfigError as error:  # the run folder refused: its files saved elsewhere
+            rescued, failures = save_rescue(write, "run")
+            problem = (f"run folder not written ({error}); its files are saved in {rescued}/"
+                       if rescued is not None else f"run folder not written ({error}), nor "
+                       f"saved elsewhere ({'; '.join(failures)}): they are lost")
+        if problem is not None:
+            self.rescued[run.run_id] = rescued
+            row = row | {"status": "failed",
+                         "error": "; ".join(filter(None, [problem, row.get("error")]))}
+        try:
+            if problem is not None:
+                self.files.difference_update(names)
+                self.write_manifest()
+            append_row(self.path / RUNS_CSV, self.columns, row)
+        except OSError as error:
+            self._stop(run, error, write if problem is None else None)
         self.done[run.run_id] = row
-        return problem
+        return row
+
+    def _stop(self, run: Run, error: OSError, write) -> None:
+        """OutputError: the sweep folder's own files cannot be written (a full disk); the run's
+        files saved in a rescue folder (``write`` None: they are already)."""
+        saved = ""
+        if write is not None:
+            rescued, _ = save_rescue(write, "run")
+            saved = (f"; its files are saved in {rescued}/" if rescued is not None
+                     else "; its files could not be saved elsewhere")
+        elif self.rescued.get(run.run_id) is not None:
+            saved = f"; its files are saved in {self.rescued[run.run_id]}/"
+        raise OutputError(
+            f"--out {self.given}: could not record run {run.index} ({run.run_id}) "
+            f"({one_line(error)}){saved}; the sweep stopped with {len(self.done)} runs "
+            f"recorded in {RUNS_CSV}: make room, then the same command resumes it") from error
 
     def write_file(self, name: str, write) -> Path:
         """Write a file of the sweep folder (``write(path)`` into a temporary name, renamed into

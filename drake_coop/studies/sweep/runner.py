@@ -16,6 +16,8 @@ import logging
 import math
 import os
 import signal
+import socket
+import struct
 import tempfile
 import threading
 import time
@@ -40,8 +42,13 @@ WORKER_DEATHS_ALLOWED = 2
 #: Dask's ``retries=`` of each run: an exception escaping the task (the task itself turns a
 #: failing run into a row) is retried this often.
 RETRIES = 1
-#: How long ``--scheduler`` waits for the cluster and for its first worker (s).
-CONNECT_TIMEOUT = 30.0
+#: How long ``--scheduler`` waits for the cluster and for its first worker by default (s;
+#: ``--connect-timeout``).
+CONNECT_TIMEOUT = 20.0
+#: The most worker processes of a local cluster, per core of the machine.
+WORKERS_PER_CORE = 4
+#: The largest handshake a Dask scheduler sends when a client connects (bytes).
+_HANDSHAKE_BYTES = 1 << 16
 
 
 @functools.cache
@@ -129,15 +136,112 @@ def _preload_plugin(ignore_interrupt: bool):
     return Preload()
 
 
+def max_workers() -> int:
+    """The most worker processes of a local cluster on this machine."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
+def check_workers(workers: int | None) -> None:
+    """ConfigError unless ``workers`` (``--workers``) is None or within 1 and
+    :func:`max_workers`."""
+    if workers is None:
+        return
+    if workers < 1:
+        raise ConfigError(f"--workers = {workers}: must be >= 1")
+    if workers > max_workers():
+        raise ConfigError(f"--workers = {workers}: at most {max_workers()} on this machine "
+                          f"({WORKERS_PER_CORE} per core, {os.cpu_count() or 1} cores)")
+
+
+def scheduler_address(scheduler: str, timeout: float) -> str:
+    """The address of the Dask scheduler ``--scheduler`` names (an address ``tcp://HOST:PORT``,
+    or a scheduler file: JSON with its ``address``), checked before any work: a TCP address
+    must accept a connection and send a Dask handshake within ``timeout`` s. ConfigError in
+    one line otherwise (a scheduler file that is not JSON with an address, a service that is
+    not a Dask scheduler, nothing there)."""
+    option = f"--scheduler {one_line(scheduler, escape=True)}"
+    address = scheduler
+    if "://" not in scheduler:
+        path = Path(scheduler)
+        try:
+            content = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError(f"{option}: no such scheduler file, nor an address; give "
+                              f"tcp://HOST:PORT of a running Dask scheduler, or its scheduler "
+                              f"file") from None
+        except (OSError, UnicodeDecodeError, ValueError) as error:
+            raise ConfigError(f"{option}: not a Dask scheduler file ({one_line(error)}); a "
+                              f"scheduler file is the JSON that dask scheduler --scheduler-file "
+                              f"writes, with its address") from None
+        address = content.get("address") if isinstance(content, dict) else None
+        if not isinstance(address, str) or "://" not in address:
+            raise ConfigError(f"{option}: not a Dask scheduler file (no \"address\": "
+                              f"\"tcp://HOST:PORT\" in it); a scheduler file is the JSON that "
+                              f"dask scheduler --scheduler-file writes")
+        option = f"{option} (address {one_line(address, escape=True)})"
+    scheme, _, rest = address.partition("://")
+    if scheme != "tcp":
+        return address  # another protocol (tls, ws): the client's own timeout applies
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConfigError(f"{option}: not an address tcp://HOST:PORT")
+    _probe(host, int(port), timeout, option)
+    return address
+
+
+def _probe(host: str, port: int, timeout: float, option: str) -> None:
+    """Connect to ``host:port`` and read what a Dask scheduler sends first (the length of its
+    handshake, then the handshake); ConfigError if nothing, or anything else, comes within
+    ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+
+    def receive(connection: socket.socket, count: int) -> bytes:
+        data = b""
+        while len(data) < count:
+            connection.settimeout(max(deadline - time.monotonic(), 1e-3))
+            chunk = connection.recv(count - len(data))
+            if not chunk:
+                raise ConfigError(f"{option}: not a Dask scheduler (it closed the connection "
+                                  f"without a handshake)")
+            data += chunk
+        return data
+
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as connection:
+            (length,) = struct.unpack("<Q", receive(connection, 8))
+            if not 0 < length <= _HANDSHAKE_BYTES:
+                raise ConfigError(f"{option}: not a Dask scheduler (it sent something that is "
+                                  f"not a Dask handshake)")
+            if b"pickle-protocol" not in receive(connection, length):
+                raise ConfigError(f"{option}: not a Dask scheduler (its handshake is not "
+                                  f"Dask's)")
+    except TimeoutError:
+        raise ConfigError(f"{option}: no Dask scheduler answered within {timeout:g} s (a "
+                          f"service that is not Dask, or none); give the address of a running "
+                          f"Dask scheduler, or a longer --connect-timeout") from None
+    except OSError as error:
+        raise ConfigError(f"{option}: cannot connect ({error.strerror or one_line(error)}); "
+                          f"give the address of a running Dask scheduler, tcp://HOST:PORT, or "
+                          f"its scheduler file") from None
+
+
 @contextlib.contextmanager
-def dask_client(scheduler: str | None = None, workers: int | None = None
-                ) -> Iterator[tuple[Any, str]]:
+def dask_client(scheduler: str | None = None, workers: int | None = None,
+                connect_timeout: float = CONNECT_TIMEOUT) -> Iterator[tuple[Any, str]]:
     """A Dask ``Client`` and a description of its cluster: a ``LocalCluster`` of ``workers``
-    single-threaded worker processes (default: one per core), or the cluster whose scheduler is
-    at ``scheduler`` (an address ``tcp://HOST:PORT``, or a scheduler file). Each worker imports
-    the package when it starts. ConfigError if the cluster cannot be reached or used."""
+    single-threaded worker processes (default: one per core; at most :func:`max_workers`), or
+    the cluster whose scheduler is at ``scheduler`` (an address ``tcp://HOST:PORT``, or a
+    scheduler file; checked first, :func:`scheduler_address`), reached and joined by a worker
+    within ``connect_timeout`` s. Each worker imports the package when it starts. ConfigError
+    if the cluster cannot be reached or used."""
     import dask
     from distributed import Client, LocalCluster
+
+    check_workers(workers)
+    if not (math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise ConfigError(f"--connect-timeout = {connect_timeout:g}: must be a number of "
+                          f"seconds > 0")
 
     with contextlib.ExitStack() as stack:
         if scheduler is None:
@@ -150,22 +254,20 @@ def dask_client(scheduler: str | None = None, workers: int | None = None
             client = stack.enter_context(Client(cluster))
             where = f"a local cluster of {workers} worker process{'es' * (workers != 1)}"
         else:
-            option = f"--scheduler {scheduler}"
+            option = f"--scheduler {one_line(scheduler, escape=True)}"
+            address = scheduler_address(scheduler, connect_timeout)
             try:
-                if Path(scheduler).is_file():
-                    client = Client(scheduler_file=scheduler, timeout=CONNECT_TIMEOUT)
-                else:
-                    client = Client(scheduler, timeout=CONNECT_TIMEOUT)
-            except (OSError, TimeoutError, ValueError) as error:
+                client = Client(address, timeout=connect_timeout)
+            except Exception as error:  # whatever the client raises: one line
                 raise ConfigError(f"{option}: cannot connect ({one_line(error)}); give the "
                                   f"address of a running Dask scheduler, tcp://HOST:PORT, or "
                                   f"its scheduler file") from None
             stack.enter_context(client)
             try:
-                client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
+                client.wait_for_workers(1, timeout=connect_timeout)
             except (TimeoutError, OSError) as error:
                 raise ConfigError(f"{option}: no worker joined the cluster within "
-                                  f"{CONNECT_TIMEOUT:g} s ({one_line(error)})") from None
+                                  f"{connect_timeout:g} s ({one_line(error)})") from None
             count = len(client.scheduler_info()["workers"])
             where = f"the cluster at {client.scheduler.address} ({count} workers)"
         try:
@@ -200,22 +302,31 @@ class SweepOutcome:
     counts: dict[str, int]      #: status -> rows, over the whole runs.csv
     elapsed_s: float            #: from the first submission to the last row
     duplicates: int = 0         #: combinations that resolved to an earlier run's scenario
+    #: run id -> why its recorded row was run again (its run folder missing or damaged)
+    stale: dict[str, str] = dc.field(default_factory=dict)
+    #: run id -> the rescue folder of a run whose run folder could not be written now (None:
+    #: its files were lost); such a run is a failed row, and run again by a resume
+    rescued: dict[str, Path | None] = dc.field(default_factory=dict)
 
 
 def run_sweep(sweep: Sweep, out_dir: Path | str, *, scheduler: str | None = None,
               workers: int | None = None, overwrite: bool = False, progress: bool = True,
-              figures: bool = True, client=None, _die: dict[str, str] | None = None,
+              figures: bool = True, client=None, connect_timeout: float = CONNECT_TIMEOUT,
+              _die: dict[str, str] | None = None,
               _stop_after: int | None = None) -> SweepOutcome:
-    """Run every run of ``sweep`` not yet recorded in ``out_dir`` on a Dask cluster (see
-    :mod:`drake_coop.studies.sweep` and :func:`dask_client`; or on ``client``, a Dask ``Client``
-    the caller holds, e.g. from :func:`dask_client`) and record each as it finishes.
+    """Run every run of ``sweep`` not yet recorded in ``out_dir`` (nor recorded with a run
+    folder missing or damaged) on a Dask cluster (see :mod:`drake_coop.studies.sweep` and
+    :func:`dask_client`; or on ``client``, a Dask ``Client`` the caller holds, e.g. from
+    :func:`dask_client`) and record each as it finishes.
 
     Test hooks: ``_die`` maps run ids to marker files (:func:`run_task`: that run's worker dies
     once); ``_stop_after`` raises ``KeyboardInterrupt`` once that many rows are written, as an
     interruption would.
     """
-    if workers is not None and workers < 1:
-        raise ConfigError(f"--workers = {workers}: must be >= 1")
+    check_workers(workers)
+    if not (math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise ConfigError(f"--connect-timeout = {connect_timeout:g}: must be a number of "
+                          f"seconds > 0")
     if workers is not None and scheduler is not None:
         raise ConfigError("--workers: sets the size of the local cluster; with --scheduler the "
                           "cluster's own workers run the sweep")
@@ -227,14 +338,16 @@ def run_sweep(sweep: Sweep, out_dir: Path | str, *, scheduler: str | None = None
                                 skipped, [], _counts(folder), 0.0, sweep.duplicates)
         with contextlib.ExitStack() as stack:
             if client is None:
-                client, where = stack.enter_context(dask_client(scheduler, workers))
+                client, where = stack.enter_context(dask_client(scheduler, workers,
+                                                                connect_timeout))
             else:
                 where = f"the cluster at {client.scheduler.address}"
             folder.begin()
             rows, elapsed = _run_pending(client, sweep, folder, pending, progress, figures,
                                          _die or {}, _stop_after)
         return SweepOutcome(folder.path, where, len(sweep.runs), skipped, rows,
-                            _counts(folder), elapsed, sweep.duplicates)
+                            _counts(folder), elapsed, sweep.duplicates, dict(folder.stale),
+                            dict(folder.rescued))
 
 
 def _counts(folder: SweepFolder) -> dict[str, int]:
@@ -329,8 +442,7 @@ def _row(sweep: Sweep, run: Run, future, deaths: int | None, folder: SweepFolder
     row = {"run": run.index, "run_id": run.run_id,
            **{key: value for key, value in run.values.items()}, **summary_row(summary),
            "run_wall_s": outcome["run_wall_s"], "seed": sweep.seed, "worker_deaths": deaths}
-    folder.record_run(run, row, outcome["files"])
-    return folder.done[run.run_id]
+    return folder.record_run(run, row, outcome["files"])
 
 
 def describe(outcome: SweepOutcome) -> str:
@@ -341,6 +453,12 @@ def describe(outcome: SweepOutcome) -> str:
     if outcome.duplicates:
         lines.append(f"  {outcome.duplicates} combinations of the axes gave the scenario of an "
                      f"earlier run, and were run once")
+    if outcome.stale:
+        shown = "; ".join(f"{identifier}: {why}" for identifier, why in
+                          list(outcome.stale.items())[:5])
+        more = f" and {len(outcome.stale) - 5} more" if len(outcome.stale) > 5 else ""
+        lines.append(f"  {len(outcome.stale)} recorded runs ran again, their run folders "
+                     f"missing or damaged ({shown}{more})")
     if outcome.skipped:
         lines.append(f"  {outcome.skipped} already recorded (resumed), {now} ran now")
     if now:
@@ -351,6 +469,12 @@ def describe(outcome: SweepOutcome) -> str:
         if row.get("status") in ("failed", "refused"):
             lines.append(f"  run {row['run']} ({row['run_id']}) {row['status']}: "
                          f"{row.get('error')}")
+    if outcome.rescued:
+        lines.append(f"  {len(outcome.rescued)} run folders could not be written (their rows "
+                     f"are failed, each naming where its files are saved); the same command "
+                     f"runs them again")
     lines.append(f"  table: {outcome.out / RUNS_CSV}; run folders: "
-                 f"{outcome.out / RUNS_FOLDER}/<run id>/")
+                 f"{outcome.out / RUNS_FOLDER}/<run id>/"
+                 + (f" ({len(outcome.rescued)} of them elsewhere, named above)"
+                    if outcome.rescued else ""))
     return "\n".join(lines)

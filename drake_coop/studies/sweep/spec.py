@@ -14,7 +14,6 @@ import itertools
 import json
 import math
 import re
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -34,6 +33,7 @@ from drake_coop.config.keys import (
 from drake_coop.config.loader import read_config_text
 from drake_coop.config.messages import show
 from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml
+from drake_coop.config.schema import MAX_LIST_LENGTH
 from drake_coop.errors import ConfigError
 
 #: The most runs one sweep resolves to (each is validated up front, about 80 ms a run).
@@ -41,6 +41,24 @@ MAX_RUNS = 5000
 
 _STANDARD_TAGS = {f"tag:yaml.org,2002:{kind}" for kind in
                   ("null", "bool", "int", "float", "str", "map", "seq")}
+#: The most values (scalars, lists and mappings, each counted) one value of a sweep file holds
+#: once its aliases are expanded: the scenario loader's bound of a list.
+MAX_VALUE_NODES = MAX_LIST_LENGTH
+#: Plain scalars that YAML 1.1 (PyYAML, Drake's loader) and YAML 1.2 read differently, and why.
+_AMBIGUOUS = (
+    (re.compile(r"[-+]?0[0-9_]+"), "int",
+     "a number with a leading 0, which YAML 1.1 reads as octal (010 is 8) and YAML 1.2 as "
+     "decimal; write it without the leading 0"),
+    (re.compile(r"[-+]?[0-9][0-9_]*(:[0-5]?[0-9])+(\.[0-9_]*)?"), "int float",
+     "a sexagesimal number, which YAML 1.1 reads in base 60 (1:30 is 90) and YAML 1.2 as a "
+     "string; write the number itself"),
+    (re.compile(r"[-+]?0b[01_]+"), "int",
+     "a binary number, which YAML 1.2 reads as a string; write it in decimal"),
+    (re.compile(r".*_.*"), "int float",
+     "a number with _ in it, which YAML 1.2 reads as a string; write it without"),
+    (re.compile(r"(?i)yes|no|on|off|y|n"), "bool",
+     "YAML 1.1 reads it as a boolean, YAML 1.2 as a string; write true or false"),
+)
 
 
 def run_id(scenario_text: str) -> str:
@@ -259,6 +277,8 @@ class _Document:
         except yaml.YAMLError as error:
             raise ConfigError(f"{self.source}: invalid YAML: {' '.join(str(error).split())}") \
                 from None
+        except RecursionError:
+            raise ConfigError(f"{self.source}: nested too deeply") from None
         if len(documents) != 1:
             raise ConfigError(f"{self.source}: must hold exactly one YAML document, holds "
                               f"{len(documents)}")
@@ -299,18 +319,69 @@ class _Document:
         return found
 
     def data(self, node: yaml.Node, path: str) -> Any:
-        """Plain YAML data (numbers, strings, booleans, lists, mappings); tags refused."""
-        for inner in _walk_nodes(node):
-            if inner.tag not in _STANDARD_TAGS:
-                self.fail(inner, path, f"the tag {inner.tag} is not allowed in a sweep file's "
-                          f"values (only the inline base scenario takes tags)", value=False)
+        """Plain YAML data (numbers, strings, booleans, lists, mappings), checked first
+        (:meth:`check_data`)."""
+        self.check_data(node, path)
         loader = _Loader("")
         try:
             return loader.construct_document(node)
         except (yaml.YAMLError, ValueError, TypeError) as error:
             self.fail(node, path, f"not plain YAML data ({' '.join(str(error).split())})")
+        except RecursionError:
+            self.fail(node, path, "nested too deeply", value=False)
         finally:
             loader.dispose()
+
+    def check_data(self, node: yaml.Node, path: str) -> None:
+        """Refuse, in a value: a tag; a plain scalar that YAML 1.1 and 1.2 read differently
+        (:data:`_AMBIGUOUS`); an alias of a list or mapping inside itself; more than
+        :data:`MAX_VALUE_NODES` values once the aliases are expanded (each aliased node counted
+        once per use, each visited once, as the scenario loader walks them)."""
+        sizes: dict[int, int] = {}
+        open_nodes: set[int] = set()
+
+        def visit(inner: yaml.Node) -> int:
+            known = sizes.get(id(inner))
+            if known is not None:
+                return known
+            if id(inner) in open_nodes:
+                self.fail(inner, path, "an alias of a list or mapping inside itself",
+                          value=False)
+            if inner.tag not in _STANDARD_TAGS:
+                self.fail(inner, path, f"the tag {inner.tag} is not allowed in a sweep file's "
+                          f"values (only the inline base scenario takes tags)", value=False)
+            if isinstance(inner, yaml.ScalarNode):
+                self.check_scalar(inner, path)
+                size = 1
+            else:
+                open_nodes.add(id(inner))
+                children = (inner.value if isinstance(inner, yaml.SequenceNode)
+                            else [child for pair in inner.value for child in pair])
+                size = 1
+                for child in children:
+                    size += visit(child)
+                    if size > MAX_VALUE_NODES:
+                        self.fail(inner, path, f"holds more than {MAX_VALUE_NODES} values once "
+                                  f"its aliases are expanded; a value of a sweep file holds at "
+                                  f"most {MAX_VALUE_NODES}")
+                open_nodes.discard(id(inner))
+            sizes[id(inner)] = size
+            return size
+
+        try:
+            visit(node)
+        except RecursionError:
+            self.fail(node, path, "nested too deeply", value=False)
+
+    def check_scalar(self, node: yaml.ScalarNode, path: str) -> None:
+        """A plain scalar that YAML 1.1 (as PyYAML and Drake read a file) and YAML 1.2 read
+        differently is refused, naming the form; quoted, it is a string."""
+        if node.style is not None:
+            return
+        kind = node.tag.rsplit(":", 1)[-1]
+        for pattern, kinds, why in _AMBIGUOUS:
+            if kind in kinds.split() and pattern.fullmatch(node.value):
+                self.fail(node, path, f"{why} (or quote it, for a string)")
 
     def number(self, node: yaml.Node, path: str) -> float:
         value = self.data(node, path)
@@ -438,13 +509,3 @@ def _load_base(text: str, source: str) -> Scenario:
             raise
         raise ConfigError(f"{source}: {message}") from None
 
-
-def _walk_nodes(node: yaml.Node) -> Iterator[yaml.Node]:
-    yield node
-    if isinstance(node, yaml.SequenceNode):
-        for item in node.value:
-            yield from _walk_nodes(item)
-    elif isinstance(node, yaml.MappingNode):
-        for key, value in node.value:
-            yield from _walk_nodes(key)
-            yield from _walk_nodes(value)

@@ -2,7 +2,8 @@
 
 One row per finished run, appended and synced as each finishes (:func:`append_row`); the columns
 are ``run``, ``run_id``, one per axis, then :data:`COLUMNS` (:func:`columns`). A run's summary
-becomes its row by :func:`summary_row`; :func:`read_table` reads the rows back by run id.
+becomes its row by :func:`summary_row`; :func:`read_table` reads the rows back by run id,
+refusing a damaged table by its line number; :func:`write_rows` rewrites it.
 """
 
 import csv
@@ -14,6 +15,8 @@ import re
 from pathlib import Path
 from typing import Any
 
+from drake_coop.config.messages import one_line
+from drake_coop.errors import ConfigError
 from drake_coop.io.safety import replace_text
 
 RUNS_CSV = "runs.csv"
@@ -96,7 +99,6 @@ def cell(value: Any) -> Any:
     return value
 
 
-
 def write_header(path: Path, names: list[str]) -> None:
     """A new runs.csv at ``path``, holding the header line of ``names``, written atomically."""
     replace_text(path, csv_line(names))
@@ -112,13 +114,56 @@ def append_row(path: Path, names: list[str], row: dict) -> None:
         os.fsync(file.fileno())
 
 
-def read_table(path: Path) -> tuple[list[str], dict[str, dict]]:
+def write_rows(path: Path, names: list[str], rows: list[dict]) -> None:
+    """The runs.csv at ``path`` rewritten atomically: the header of ``names``, then ``rows``."""
+    replace_text(path, "".join([csv_line(names)] + [
+        csv_line([cell(row.get(name)) for name in names]) for row in rows]))
+
+
+def read_table(path: Path, label: str, expected: list[str] | None = None,
+               run_ids: set[str] | None = None) -> tuple[list[str], dict[str, dict]]:
     """The columns of the runs.csv at ``path`` and its rows by run id; a last row cut short (a
-    kill while it was written) is dropped, from the file too."""
-    text = path.read_text()
+    kill while it was written: no newline at its end) is dropped, from the file too. A table
+    that is damaged otherwise is refused, a one-line ConfigError starting with ``label`` naming
+    the line: a header other than ``expected`` (when given), a row of another number of cells
+    than the header, a row without a run id, of a run id not in ``run_ids`` (when given), of a
+    run id given twice, or of a status not in :data:`STATUSES`."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{label}: {RUNS_CSV} cannot be read ({one_line(error)})") from None
     if text and not text.endswith("\n"):
         text = text[:text.rfind("\n") + 1]
         replace_text(path, text)
-    reader = csv.DictReader(io.StringIO(text))
-    names = list(reader.fieldnames or [])
-    return names, {row["run_id"]: row for row in reader if row.get("run_id")}
+    fix = (f"correct or delete that line of {path} (a run whose line is deleted runs again), "
+           f"or pass --overwrite to start the sweep afresh")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        names = next(reader, [])
+        if expected is not None and names != expected:
+            raise ConfigError(f"{label}: {RUNS_CSV} line 1: the header is not this sweep's "
+                              f"({len(names)} columns, {len(expected)} expected); {fix}")
+        rows: dict[str, dict] = {}
+        lines: dict[str, int] = {}
+        for cells in reader:
+            line = reader.line_num
+            where = f"{label}: {RUNS_CSV} line {line}"
+            if len(cells) != len(names):
+                raise ConfigError(f"{where}: {len(cells)} cells, the header has {len(names)}; "
+                                  f"{fix}")
+            row = dict(zip(names, cells, strict=True))
+            identifier = row.get("run_id", "")
+            if not identifier or (run_ids is not None and identifier not in run_ids):
+                raise ConfigError(f"{where}: run_id = {identifier or '(empty)'}: not a run of "
+                                  f"this sweep; {fix}")
+            if identifier in rows:
+                raise ConfigError(f"{where}: run_id = {identifier}: also on line "
+                                  f"{lines[identifier]}; {fix}")
+            if row.get("status") not in STATUSES:
+                raise ConfigError(f"{where}: status = {row.get('status')}: must be one of "
+                                  f"{', '.join(STATUSES)}; {fix}")
+            rows[identifier], lines[identifier] = row, line
+    except csv.Error as error:
+        raise ConfigError(f"{label}: {RUNS_CSV} line {reader.line_num}: not CSV "
+                          f"({one_line(error)}); {fix}") from None
+    return names, rows

@@ -1,0 +1,224 @@
+"""``drake-coop sweep`` when something goes wrong: a full disk (run folders saved elsewhere, the
+sweep failed, a resume running them again), a damaged run folder or table, a scheduler address
+that is not Dask, too many workers, a sweep file of nested aliases, a plot that cannot be drawn.
+
+The disk is made full by an injected OS fault (``ENOSPC`` from :func:`drake_coop.io.safety.
+write_file`, the write of a run folder's files); the runs are real Drake runs, short ones.
+"""
+
+import errno
+import json
+import os
+import socket
+import threading
+from pathlib import Path
+
+import pandas
+import pytest
+from test_sweep import SHORT, _refusal, _rows, _write, no_stray_processes  # noqa: F401
+
+from drake_coop.cli import main
+from drake_coop.io import safety
+from drake_coop.io.manifests import read_manifest
+from drake_coop.studies import sweep as sweeps
+
+#: Three short runs of one controller.
+THREE_RUNS = SHORT + """axes:
+- key: task.squeeze_force
+  values: [8, 10, 12]
+"""
+#: A run folder's files with --no-figures, less its manifest.
+RUN_DATA = {"log.npz", "scenario.yaml", "summary.json"}
+
+
+@pytest.fixture
+def rescue_root(tmp_path, monkeypatch):
+    """Rescue folders go into the test's own temporary folder."""
+    import tempfile
+
+    root = tmp_path / "tmp"
+    root.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(root))
+    return root
+
+
+def _full_disk_after(monkeypatch, folder: Path, writes: int) -> None:
+    """Writing a file below ``folder`` fails as on a full disk once ``writes`` have been made."""
+    real = safety.write_file
+    made = []
+
+    def write_file(path, data, sync=False):
+        if Path(path).is_relative_to(folder):
+            if len(made) >= writes:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+            made.append(path)
+        return real(path, data, sync)
+
+    monkeypatch.setattr(safety, "write_file", write_file)
+
+
+def _listed_files_exist(out: Path) -> None:
+    manifest = json.loads((out / "manifest.json").read_text())
+    missing = [name for name in manifest["files"] if not (out / name).is_file()]
+    assert not missing, missing
+
+
+def test_a_full_disk_fails_the_sweep_and_a_resume_restores_what_is_missing(
+        tmp_path, capsys, monkeypatch, rescue_root):
+    """Three runs, the disk full after the first run folder: two run folders saved in rescue
+    folders, failed rows naming them, exit 1, a manifest of what is there. A resume runs those
+    two again (and a run whose folder lost a file), never a row twice."""
+    path = _write(tmp_path, THREE_RUNS)
+    sweep = sweeps.read_sweep(path)
+    out = tmp_path / "out"
+    _full_disk_after(monkeypatch, out / "runs", writes=len(RUN_DATA))
+    argv = ["sweep", str(path), "--out", str(out), "--workers", "2", "--no-progress",
+            "--no-figures"]
+    assert main(argv) == 1
+    printed = capsys.readouterr().out
+    assert "(0 met, 1 missed, 2 failed, 0 refused)" in printed
+    assert "2 run folders could not be written" in printed
+    rows = _rows(out).set_index("run_id")
+    failed = rows.index[rows["status"] == "failed"]
+    assert len(failed) == 2 and (rows["status"] != "failed").sum() == 1
+    rescued = sorted(rescue_root.glob("drake-coop-rescue-*"))
+    assert len(rescued) == 2
+    for run_id in failed:
+        error = rows.loc[run_id, "error"]
+        assert error.startswith("run folder not written (OSError: [Errno 28]")
+        folder = Path(error.split("saved in ")[1].split("/;")[0].rstrip("/"))
+        assert folder in rescued and f"({run_id})" in printed and str(folder) in printed
+        assert {entry.name for entry in folder.iterdir()} == RUN_DATA | {"manifest.json"}
+        assert read_manifest(folder)["kind"] == "run"
+        assert not (out / "runs" / run_id).exists()
+    _listed_files_exist(out)
+
+    monkeypatch.undo()  # the disk has room again
+    kept = rows.index[rows["status"] != "failed"][0]
+    with sweeps.dask_client(workers=2) as (client, _):
+        outcome = sweeps.run_sweep(sweep, out, progress=False, figures=False, client=client)
+        assert sorted(outcome.stale) == sorted(failed) and len(outcome.rows) == 2
+        assert "2 recorded runs ran again, their run folders missing or damaged" in \
+            sweeps.describe(outcome)
+        assert not outcome.rescued and outcome.skipped == 1
+        rows = _rows(out)
+        assert sorted(rows["run_id"]) == sorted(run.run_id for run in sweep.runs)
+        assert set(rows["status"]) == {"missed"}
+        _listed_files_exist(out)
+        before = {run.run_id: (out / "runs" / run.run_id / "manifest.json").stat().st_mtime_ns
+                  for run in sweep.runs}
+
+        (out / "runs" / kept / "log.npz").unlink()  # damaged: the run is run again, alone
+        outcome = sweeps.run_sweep(sweep, out, progress=False, figures=False, client=client)
+        assert outcome.stale == {kept: "its log.npz is missing"} and len(outcome.rows) == 1
+    rows = _rows(out)
+    assert len(rows) == 3 and rows["run_id"].is_unique and set(rows["status"]) == {"missed"}
+    assert {run_id: (out / "runs" / run_id / "manifest.json").stat().st_mtime_ns
+            for run_id in before if run_id != kept} == \
+        {run_id: when for run_id, when in before.items() if run_id != kept}
+    assert {entry.name for entry in (out / "runs" / kept).iterdir()} == \
+        RUN_DATA | {"manifest.json"}
+    _listed_files_exist(out)
+
+    # a damaged table is refused naming its line, and left as it was
+    table = (out / "runs.csv").read_text()
+    lines = table.splitlines(keepends=True)
+    (out / "runs.csv").write_text(lines[0] + lines[1] + "1,2,3\n" + "".join(lines[2:]))
+    error = _refusal(capsys, argv)
+    assert "runs.csv line 3: 3 cells, the header has" in error
+    (out / "runs.csv").write_text(table + lines[1])  # a row twice
+    assert "runs.csv line 5: run_id = " in _refusal(capsys, argv)
+    assert pandas.read_csv(out / "runs.csv").shape[0] == 4  # untouched
+
+
+def _server(banner: bytes | None):
+    """A TCP server on 127.0.0.1 that accepts and sends ``banner`` (None: says nothing), until
+    closed; (port, close)."""
+    listener = socket.create_server(("127.0.0.1", 0))
+    listener.settimeout(0.2)
+    stop = threading.Event()
+    held = []
+
+    def serve():
+        while not stop.is_set():
+            try:
+                connection, _ = listener.accept()
+            except TimeoutError:
+                continue
+            held.append(connection)
+            if banner is not None:
+                connection.sendall(banner)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+
+    def close():
+        stop.set()
+        thread.join()
+        for connection in held:
+            connection.close()
+        listener.close()
+
+    return listener.getsockname()[1], close
+
+
+@pytest.mark.parametrize("banner", [None, b"SSH-2.0-OpenSSH_9.6\r\n", b"\x05" * 8])
+def test_a_scheduler_that_is_not_dask_is_refused_in_one_line(tmp_path, capsys, banner):
+    path = _write(tmp_path, THREE_RUNS)
+    port, close = _server(banner)
+    try:
+        error = _refusal(capsys, ["sweep", str(path), "--out", str(tmp_path / "out"),
+                                  "--scheduler", f"tcp://127.0.0.1:{port}",
+                                  "--connect-timeout", "1", "--no-progress"])
+    finally:
+        close()
+    assert error.startswith(f"drake-coop: error: --scheduler tcp://127.0.0.1:{port}: ")
+    assert ("no Dask scheduler answered within 1 s" if banner is None
+            else "not a Dask scheduler") in error
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_bad_scheduler_file_and_too_many_workers_are_refused(tmp_path, capsys):
+    path = _write(tmp_path, THREE_RUNS)
+    out = str(tmp_path / "out")
+    for name, text in [("cut.json", '{"type": "Scheduler", "address": "tcp://127.0'),
+                       ("list.json", '["tcp://127.0.0.1:8786"]'),
+                       ("none.json", '{"address": 8786}')]:
+        scheduler = _write(tmp_path, text, name)
+        error = _refusal(capsys, ["sweep", str(path), "--out", out, "--scheduler",
+                                  str(scheduler)])
+        assert f"--scheduler {scheduler}: not a Dask scheduler file" in error
+    error = _refusal(capsys, ["sweep", str(path), "--out", out, "--scheduler",
+                              str(tmp_path / "nowhere.json")])
+    assert "no such scheduler file, nor an address" in error
+    error = _refusal(capsys, ["sweep", str(path), "--out", out, "--workers", "10000"])
+    assert (f"--workers = 10000: at most {4 * os.cpu_count()} on this machine (4 per core, "
+            f"{os.cpu_count()} cores)") in error
+    assert "--connect-timeout = 0: must be" in _refusal(
+        capsys, ["sweep", str(path), "--out", out, "--connect-timeout", "0"])
+    assert not Path(out).exists()
+
+
+def test_nested_aliases_in_a_sweep_file_are_refused_at_once(tmp_path, capsys):
+    """The "billion laughs": 12 levels of lists of 10 aliases (10^12 values once expanded)."""
+    lines = ["base: paper", "_l0: &l0 [8, 8, 8, 8, 8, 8, 8, 8, 8, 8]"]
+    lines += [f"_l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 10)}]" for i in range(1, 12)]
+    text = "\n".join(lines + ["axes:", "- key: task.squeeze_force", "  values: *l11", ""])
+    assert len(text) < 1000
+    error = _refusal(capsys, ["sweep", str(_write(tmp_path, text)), "--out",
+                              str(tmp_path / "out")])
+    assert "axes[0].values" in error and "once its aliases are expanded" in error
+
+
+@pytest.mark.parametrize("written, detail", [
+    ("010", "a leading 0"), ("0_10", "a leading 0"), ("1:30", "sexagesimal"),
+    ("1:30.5", "sexagesimal"), ("yes", "true or false"), ("Off", "true or false")])
+def test_numbers_yaml_1_1_and_1_2_read_differently_are_refused(tmp_path, capsys, written,
+                                                               detail):
+    text = SHORT + f"axes:\n- key: task.squeeze_force\n  values: [8, {written}]\n"
+    error = _refusal(capsys, ["sweep", str(_write(tmp_path, text)), "--out",
+                              str(tmp_path / "out")])
+    assert f"line 6: axes[0].values[1] = {written}: " in error and detail in error
+    quoted = SHORT + "axes:\n- key: task.squeeze_force\n  values: [8, 1e1, 0x10, 0.5]\n"
+    assert [run.values["task.squeeze_force"] for run in
+            sweeps.load_sweep(quoted).runs] == [8, 10.0, 16, 0.5]
