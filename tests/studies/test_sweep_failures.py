@@ -22,10 +22,10 @@ from drake_coop.io import safety
 from drake_coop.io.manifests import read_manifest
 from drake_coop.studies import sweep as sweeps
 
-#: Three short runs of one controller.
-THREE_RUNS = SHORT + """axes:
+#: Two short runs of one controller.
+TWO_RUNS = SHORT + """axes:
 - key: task.squeeze_force
-  values: [8, 10, 12]
+  values: [8, 12]
 """
 #: A run folder's files with --no-figures, less its manifest.
 RUN_DATA = {"log.npz", "scenario.yaml", "summary.json"}
@@ -65,10 +65,10 @@ def _listed_files_exist(out: Path) -> None:
 
 def test_a_full_disk_fails_the_sweep_and_a_resume_restores_what_is_missing(
         tmp_path, capsys, monkeypatch, rescue_root):
-    """Three runs, the disk full after the first run folder: two run folders saved in rescue
-    folders, failed rows naming them, exit 1, a manifest of what is there. A resume runs those
-    two again (and a run whose folder lost a file), never a row twice."""
-    path = _write(tmp_path, THREE_RUNS)
+    """Two runs, the disk full after the first run folder: the second run folder saved in a
+    rescue folder, a failed row naming it, exit 1, a manifest of what is there. A resume runs
+    it again (then a run whose folder lost a file), never a row twice."""
+    path = _write(tmp_path, TWO_RUNS)
     sweep = sweeps.read_sweep(path)
     out = tmp_path / "out"
     _full_disk_after(monkeypatch, out / "runs", writes=len(RUN_DATA))
@@ -76,13 +76,13 @@ def test_a_full_disk_fails_the_sweep_and_a_resume_restores_what_is_missing(
             "--no-figures"]
     assert main(argv) == 1
     printed = capsys.readouterr().out
-    assert "(0 met, 1 missed, 2 failed, 0 refused)" in printed
-    assert "2 run folders could not be written" in printed
+    assert "(0 met, 1 missed, 1 failed, 0 refused)" in printed
+    assert "1 run folder could not be written" in printed
     rows = _rows(out).set_index("run_id")
     failed = rows.index[rows["status"] == "failed"]
-    assert len(failed) == 2 and (rows["status"] != "failed").sum() == 1
+    assert len(failed) == 1 and (rows["status"] != "failed").sum() == 1
     rescued = sorted(rescue_root.glob("drake-coop-rescue-*"))
-    assert len(rescued) == 2
+    assert len(rescued) == 1
     for run_id in failed:
         error = rows.loc[run_id, "error"]
         assert error.startswith("run folder not written (OSError: [Errno 28]")
@@ -97,8 +97,8 @@ def test_a_full_disk_fails_the_sweep_and_a_resume_restores_what_is_missing(
     kept = rows.index[rows["status"] != "failed"][0]
     with sweeps.dask_client(workers=2) as (client, _):
         outcome = sweeps.run_sweep(sweep, out, progress=False, figures=False, client=client)
-        assert sorted(outcome.stale) == sorted(failed) and len(outcome.rows) == 2
-        assert "2 recorded runs ran again, their run folders missing or damaged" in \
+        assert sorted(outcome.stale) == sorted(failed) and len(outcome.rows) == 1
+        assert "1 recorded run ran again, its run folder missing or damaged" in \
             sweeps.describe(outcome)
         assert not outcome.rescued and outcome.skipped == 1
         rows = _rows(out)
@@ -112,7 +112,7 @@ def test_a_full_disk_fails_the_sweep_and_a_resume_restores_what_is_missing(
         outcome = sweeps.run_sweep(sweep, out, progress=False, figures=False, client=client)
         assert outcome.stale == {kept: "its log.npz is missing"} and len(outcome.rows) == 1
     rows = _rows(out)
-    assert len(rows) == 3 and rows["run_id"].is_unique and set(rows["status"]) == {"missed"}
+    assert len(rows) == 2 and rows["run_id"].is_unique and set(rows["status"]) == {"missed"}
     assert {run_id: (out / "runs" / run_id / "manifest.json").stat().st_mtime_ns
             for run_id in before if run_id != kept} == \
         {run_id: when for run_id, when in before.items() if run_id != kept}
@@ -120,15 +120,18 @@ def test_a_full_disk_fails_the_sweep_and_a_resume_restores_what_is_missing(
         RUN_DATA | {"manifest.json"}
     _listed_files_exist(out)
 
-    # a damaged table is refused naming its line, and left as it was
+    # a text column is not a metric to plot; a damaged table is refused naming its line
+    assert "--metrics status: status is not a column of numbers of runs.csv; one of " \
+        "commands_met, " in _refusal(capsys, ["sweep", "--plot", str(out), "--metrics",
+                                              "status"])
     table = (out / "runs.csv").read_text()
     lines = table.splitlines(keepends=True)
     (out / "runs.csv").write_text(lines[0] + lines[1] + "1,2,3\n" + "".join(lines[2:]))
     error = _refusal(capsys, argv)
     assert "runs.csv line 3: 3 cells, the header has" in error
     (out / "runs.csv").write_text(table + lines[1])  # a row twice
-    assert "runs.csv line 5: run_id = " in _refusal(capsys, argv)
-    assert pandas.read_csv(out / "runs.csv").shape[0] == 4  # untouched
+    assert "runs.csv line 4: run_id = " in _refusal(capsys, argv)
+    assert pandas.read_csv(out / "runs.csv").shape[0] == 3  # untouched
 
 
 def _server(banner: bytes | None):
@@ -164,7 +167,7 @@ def _server(banner: bytes | None):
 
 @pytest.mark.parametrize("banner", [None, b"SSH-2.0-OpenSSH_9.6\r\n", b"\x05" * 8])
 def test_a_scheduler_that_is_not_dask_is_refused_in_one_line(tmp_path, capsys, banner):
-    path = _write(tmp_path, THREE_RUNS)
+    path = _write(tmp_path, TWO_RUNS)
     port, close = _server(banner)
     try:
         error = _refusal(capsys, ["sweep", str(path), "--out", str(tmp_path / "out"),
@@ -179,7 +182,7 @@ def test_a_scheduler_that_is_not_dask_is_refused_in_one_line(tmp_path, capsys, b
 
 
 def test_a_bad_scheduler_file_and_too_many_workers_are_refused(tmp_path, capsys):
-    path = _write(tmp_path, THREE_RUNS)
+    path = _write(tmp_path, TWO_RUNS)
     out = str(tmp_path / "out")
     for name, text in [("cut.json", '{"type": "Scheduler", "address": "tcp://127.0'),
                        ("list.json", '["tcp://127.0.0.1:8786"]'),
@@ -222,3 +225,56 @@ def test_numbers_yaml_1_1_and_1_2_read_differently_are_refused(tmp_path, capsys,
     quoted = SHORT + "axes:\n- key: task.squeeze_force\n  values: [8, 1e1, 0x10, 0.5]\n"
     assert [run.values["task.squeeze_force"] for run in
             sweeps.load_sweep(quoted).runs] == [8, 10.0, 16, 0.5]
+
+
+def test_a_plot_of_a_folder_that_may_not_be_entered_is_refused(tmp_path, capsys, monkeypatch):
+    """chmod 000; as root (who may enter any folder), the same refusal by the OS injected."""
+    locked = tmp_path / "locked"
+    (locked / "inner").mkdir(parents=True)
+    if os.geteuid() == 0:
+        for name in ("stat", "listdir", "scandir"):
+            real = getattr(os, name)
+
+            def refuse(path=".", *args, real=real, **kwargs):
+                if Path(os.fsdecode(path)).is_relative_to(locked):
+                    raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(path))
+                return real(path, *args, **kwargs)
+
+            monkeypatch.setattr(os, name, refuse)
+    locked.chmod(0)
+    try:
+        for target in (locked, locked / "inner"):
+            error = _refusal(capsys, ["sweep", "--plot", str(target)])
+            assert f"--plot {target}: cannot " in error and "Permission denied" in error
+    finally:
+        monkeypatch.undo()
+        locked.chmod(0o700)
+
+
+def test_a_sweep_folder_that_cannot_be_written_stops_the_sweep(tmp_path, monkeypatch,
+                                                               rescue_root):
+    """The folder's own manifest unwritable (a full disk) once the sweep has begun: recording a
+    run raises OutputError naming the run and its rescue folder, and nothing is listed that is
+    not there. (The folder's bookkeeping alone: the run's files are given.)"""
+    from drake_coop.errors import OutputError
+    from drake_coop.studies.sweep.folder import SweepFolder
+
+    sweep = sweeps.read_sweep(_write(tmp_path, TWO_RUNS))
+    out = tmp_path / "out"
+    files = {"summary.json": b'{"status": "missed"}\n',
+             "scenario.yaml": sweep.runs[0].scenario_text.encode()}
+    with SweepFolder.open(out, sweep) as folder:
+        folder.begin()
+        _full_disk_after(monkeypatch, out, writes=0)
+        with pytest.raises(OutputError) as caught:
+            folder.record_run(sweep.runs[0], {"run": 0, "run_id": sweep.runs[0].run_id,
+                                              "status": "missed"}, files)
+    message = str(caught.value)
+    [rescued] = rescue_root.glob("drake-coop-rescue-*")
+    assert message.startswith(f"--out {out}: could not record run 0 ({sweep.runs[0].run_id}) "
+                              f"(OSError: [Errno 28]")
+    assert f"its files are saved in {rescued}/; the sweep stopped with 0 runs" in message
+    assert {entry.name for entry in rescued.iterdir()} == set(files) | {"manifest.json"}
+    monkeypatch.undo()
+    _listed_files_exist(out)
+    assert _rows(out).empty

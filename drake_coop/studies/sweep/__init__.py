@@ -26,8 +26,14 @@ kind, a tag is one line ``SWEEP line N: DOTTED.PATH = VALUE: what is allowed``):
     mode: grid                # optional: grid (every combination, the default) or zip (the
                               # axes' i-th values together; every axis as long)
 
-Numbers are read as YAML 1.2 and Drake read them (``1e4`` is a number); a key with a list index
-written in a flow mapping must be quoted (``{key: 'controller.motion.kp[2]', values: [...]}``).
+Numbers and booleans are read as YAML 1.2 reads them (``1e4`` is a number); a plain value that
+YAML 1.1 (PyYAML's and Drake's reading of a scenario file) reads otherwise is refused, naming the
+form: a leading 0 (``010``: 8 in YAML 1.1, 10 in 1.2), a sexagesimal number (``1:30``: 90 in YAML
+1.1), a binary one (``0b11``), ``_`` in a number (``1_000``), ``yes``, ``no``, ``on`` and ``off``;
+quoted, each is a string. A value holds at most :data:`~drake_coop.studies.sweep.spec.
+MAX_VALUE_NODES` values once its aliases are expanded (the bound of a scenario file's list;
+nested aliases are refused at once). A key with a list index written in a flow mapping must be
+quoted (``{key: 'controller.motion.kp[2]', values: [...]}``).
 A ``controller`` axis (or ``set`` key) selects the controller by name: the base's own config if
 it is of that type (as ``drake-coop compare`` does), else that controller's defaults; keys below
 ``controller.`` are then set in it. A run's scenario is the base's YAML tree with the keys set,
@@ -40,31 +46,50 @@ The sweep folder ``DIR``:
 
 * ``runs.csv``: one row per finished run, appended and flushed (by the client) as each finishes:
   ``run`` (its index in the sweep), ``run_id``, one column per axis named by its dotted key,
-  ``status`` (met, missed, failed or refused), ``commands_met``, ``missed`` (``; ``-separated),
-  ``error`` (the diagnosis), the summary's figures per phase flattened (``free.`` and
-  ``contact.`` + ``object_position_error_m``, ..., per-arm lists as their largest, ``.met`` the
-  phase verdict), ``internal_force_error_N`` (the largest of both phases and every arm), the
-  spectral radii (for a design refused as unstable, the radius its refusal names), the
-  simulated and wall times (``wall_time_s`` the simulation's own, ``run_wall_s`` the whole task
-  in the worker: build, checks, simulation, files), ``seed`` (the sweep's) and ``worker_deaths``
-  (how often the worker running it died); ``pandas.read_csv(DIR / "runs.csv")`` reads it
-  (:data:`COLUMNS` lists the columns after the axes);
+  ``status`` (met, missed, failed or refused; failed also for a run whose run folder could not be
+  written), ``commands_met``, ``missed`` (``; ``-separated), ``error`` (the diagnosis; for a run
+  folder not written, where its files were saved instead), the summary's figures per phase flattened
+  (``free.`` and ``contact.`` + ``object_position_error_m``, ..., per-arm lists as their largest,
+  ``.met`` the phase verdict), ``internal_force_error_N`` (the largest of both phases and every
+  arm), the spectral radii (for a design refused as unstable, the radius its refusal names), the
+  simulated and wall times (``wall_time_s`` the simulation's own, ``run_wall_s`` the whole task in
+  the worker: build, checks, simulation, files), ``seed`` (the sweep's) and ``worker_deaths`` (how
+  often the worker running it died); ``pandas.read_csv(DIR / "runs.csv")`` reads it (:data:`COLUMNS`
+  lists the columns after the axes);
 * ``runs/<run id>/``: the run's folder as ``drake-coop run`` writes it (with its own manifest;
   without the two figures with ``--no-figures``; a refused or crashed run: ``summary.json`` with
   the diagnosis and ``scenario.yaml``), its files made in the worker and written by the client
   through :func:`drake_coop.io.folders.prepare_output`, so workers need no shared disk;
 * ``sweep.yaml``: the sweep file as given; ``sweep_<metric>.png``: what ``--plot`` drew;
 * ``manifest.json``: as :mod:`drake_coop.io.manifests` writes it, of kind ``"sweep"``, listing every
-  file (rewritten as runs finish, each run's files listed before they are written), and under
-  ``"sweep"`` the run count, the axes and their values, and a fingerprint of the resolved runs.
+  file (rewritten as runs finish, each run's files listed before they are written and taken out
+  again if its run folder could not be written), and under ``"sweep"`` the run count, the axes
+  and their values, and a fingerprint of the resolved runs.
 
-Like a result folder, ``DIR`` must be new, empty, or one drake-coop wrote: an existing sweep of
-the same runs (same fingerprint) is **resumed** (the runs already in ``runs.csv`` are skipped,
-those that failed or were refused included, a half-written last row dropped), another sweep or
-a run folder is replaced only with ``--overwrite`` (only the files its manifest lists are
-removed), anything else is refused; the folder's lock (the same as :mod:`drake_coop.io.safety`')
-keeps a second sweep or run out. A sweep folder is written in place, not staged and swapped: it
-must survive an interruption to be resumed.
+A run folder that cannot be written (a full disk) is saved in a rescue folder
+(:func:`drake_coop.io.folders.save_rescue`: ``<tempdir>/drake-coop-rescue-<time>-<pid>/``), its
+row is failed and names it, and the sweep goes on; ``drake-coop sweep`` then exits 1, its summary
+naming each such run and its rescue folder. If the sweep folder's own files (``runs.csv``, the
+manifest) cannot be written, the sweep stops (:class:`~drake_coop.errors.OutputError`, exit 1)
+naming where the run's files were saved.
+
+Like a result folder, ``DIR`` must be new, empty, or one drake-coop wrote: an existing sweep of the
+same runs (same fingerprint) is **resumed**: the runs already in ``runs.csv`` are skipped, those
+that failed or were refused included, a half-written last row dropped; a row whose run folder is
+missing or damaged (no valid manifest, a file its manifest lists missing, a ``summary.json`` that is
+not JSON, a ``scenario.yaml`` not the run's) is taken out of the table, its listed files out of the
+folder, and the run runs again; a table damaged otherwise (a line whose cells are not the header's
+count, a run id not of this sweep or given twice, an unknown status) is refused, naming its line
+(exit 2, the table left as it is: correct or delete that line). Another sweep or a run folder is
+replaced only with ``--overwrite`` (only the files its manifest lists are removed), anything else is
+refused; the folder's lock (the same as :mod:`drake_coop.io.safety`') keeps a second sweep or run
+out. A sweep folder is written in place, not staged and swapped: it must survive an interruption to
+be resumed.
+
+``--scheduler`` is checked before any work: a scheduler file must be JSON with its ``address``,
+and a TCP address must send a Dask scheduler's handshake within ``--connect-timeout`` s
+(:data:`CONNECT_TIMEOUT` by default); anything else is refused in one line (exit 2). A local
+cluster has at most :data:`~drake_coop.studies.sweep.runner.WORKERS_PER_CORE` workers a core.
 
 The client submits as many runs at a time as the cluster has worker threads, so a worker holds
 only the run it runs. A run that raises or is refused is a row with its diagnosis. A worker that
@@ -93,6 +118,7 @@ from drake_coop.studies.sweep.runner import (
     CONNECT_TIMEOUT,
     RETRIES,
     WORKER_DEATHS_ALLOWED,
+    WORKERS_PER_CORE,
     SweepOutcome,
     dask_client,
     describe,
@@ -121,7 +147,8 @@ from drake_coop.studies.sweep.table import (
 __all__ = [
     "COLUMNS", "CONNECT_TIMEOUT", "DEFAULT_PLOT_METRICS", "KIND", "MANIFEST", "MAX_RUNS",
     "PHASE_FIGURES", "RETRIES", "RUNS_CSV", "RUNS_FOLDER", "RUN_FIGURES", "STATUSES",
-    "SWEEP_FILE", "WORKER_DEATHS_ALLOWED", "Axis", "Run", "Sweep", "SweepFolder", "SweepOutcome",
+    "SWEEP_FILE", "WORKERS_PER_CORE", "WORKER_DEATHS_ALLOWED", "Axis", "Run", "Sweep",
+    "SweepFolder", "SweepOutcome",
     "dask_client", "describe", "load_sweep", "plot_sweep", "read_sweep", "run_id", "run_sweep",
     "run_task", "summary_row", "sweep_figure", "worker_diagrams",
 ]

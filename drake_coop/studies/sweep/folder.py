@@ -65,15 +65,20 @@ class SweepFolder:
         folder, for ``--plot``). ConfigError ``--out DIR: ...`` having changed nothing."""
         given = str(out_dir)
         option = "--out" if sweep is not None else "--plot"
-        path = _resolve_target(out_dir, f"{option} {given}")
         not_a_sweep = ConfigError(f"--plot {given}: not a sweep folder (it has no {MANIFEST} "
                                   f"of kind sweep); name the --out folder of drake-coop sweep")
         try:
+            path = _resolve_target(out_dir, f"{option} {given}")
             state, _ = _inspect(path, f"{option} {given}")  # refused before anything is made
+        except _Unreadable:
+            raise
         except ConfigError:
             if sweep is None:
                 raise not_a_sweep from None
             raise
+        except OSError as error:  # a folder on the way that may not be entered
+            raise _Unreadable(f"{option} {given}: cannot be read ({error.strerror or error}); "
+                              f"name a folder you may enter") from None
         if sweep is None and state != "sweep":
             raise not_a_sweep
         created = [folder for folder in (path.parent, *path.parent.parents)
@@ -294,6 +299,10 @@ class SweepFolder:
         self.close()
 
 
+class _Unreadable(ConfigError):
+    """A folder that may not be read or entered."""
+
+
 def _resolve_target(out_dir: Path | str, option: str) -> Path:
     """``out_dir`` absolute, its parent resolved; refuses the filesystem root, the working
     directory, the home directory, a folder containing either, and a path below a file."""
@@ -330,7 +339,8 @@ def _inspect(path: Path, option: str) -> tuple[str, dict | None]:
     try:
         entries = os.listdir(path)
     except OSError as error:
-        raise ConfigError(f"{option}: cannot read the folder ({error.strerror})") from None
+        raise _Unreadable(f"{option}: cannot read the folder ({error.strerror}); name a folder "
+                          f"you may enter and read") from None
     if not entries:
         return "new", None
     manifest = _read_sweep_manifest(path)

@@ -31,13 +31,18 @@ def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
         if not (folder.path / RUNS_CSV).is_file():
             raise ConfigError(f"--plot {out_dir}: has no {RUNS_CSV}")
         frame = pandas.read_csv(folder.path / RUNS_CSV)
-        unknown = [metric for metric in metrics if metric not in frame.columns]
+        numeric = {column: _numbers(frame[column]) for column in frame.columns
+                   if column in COLUMNS and column not in ("status", "missed", "error")}
+        numeric = {column: values for column, values in numeric.items() if values is not None}
+        unknown = [metric for metric in metrics if metric not in numeric]
         if unknown or not metrics:
-            numeric = [column for column in frame.columns if column in COLUMNS
-                       and column not in ("status", "missed", "error")]
-            raise ConfigError(f"--metrics {','.join(metrics)}: "
-                              f"{'no metric named' if not metrics else unknown[0] + ' is not'}"
-                              f" a column of {RUNS_CSV}; one of {', '.join(numeric)}")
+            what = ("no metric named" if not metrics else
+                    f"{unknown[0]} is not a column of numbers of" if unknown[0] in COLUMNS
+                    else f"{unknown[0]} is not a column of")
+            raise ConfigError(f"--metrics {','.join(metrics)}: {what} {RUNS_CSV}; one of "
+                              f"{', '.join(numeric)}")
+        for metric in metrics:
+            frame[metric] = numeric[metric]
         paths = []
         for metric in metrics:
             figure = sweep_figure(frame, folder.record["axes"], metric, layout)
@@ -45,6 +50,18 @@ def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
                 f"sweep_{metric}.png",
                 lambda path, figure=figure: figure.savefig(path, dpi=110, format="png")))
         return paths
+
+
+def _numbers(column):
+    """A runs.csv column as floats (booleans as 0 and 1, empty cells NaN), None if it holds
+    anything else (text)."""
+    import pandas
+
+    values = column.map(lambda value: float(value) if isinstance(value, bool) else value)
+    try:
+        return pandas.to_numeric(values, errors="raise").astype(float)
+    except (ValueError, TypeError):
+        return None
 
 
 def sweep_figure(frame, axes: list[dict], metric: str, layout: str = "auto"):

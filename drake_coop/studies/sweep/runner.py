@@ -457,8 +457,10 @@ def describe(outcome: SweepOutcome) -> str:
         shown = "; ".join(f"{identifier}: {why}" for identifier, why in
                           list(outcome.stale.items())[:5])
         more = f" and {len(outcome.stale) - 5} more" if len(outcome.stale) > 5 else ""
-        lines.append(f"  {len(outcome.stale)} recorded runs ran again, their run folders "
-                     f"missing or damaged ({shown}{more})")
+        several = len(outcome.stale) != 1
+        lines.append(f"  {len(outcome.stale)} recorded run{'s' * several} ran again, "
+                     f"{'their run folders' if several else 'its run folder'} missing or "
+                     f"damaged ({shown}{more})")
     if outcome.skipped:
         lines.append(f"  {outcome.skipped} already recorded (resumed), {now} ran now")
     if now:
@@ -470,11 +472,13 @@ def describe(outcome: SweepOutcome) -> str:
             lines.append(f"  run {row['run']} ({row['run_id']}) {row['status']}: "
                          f"{row.get('error')}")
     if outcome.rescued:
-        lines.append(f"  {len(outcome.rescued)} run folders could not be written (their rows "
-                     f"are failed, each naming where its files are saved); the same command "
-                     f"runs them again")
+        several = len(outcome.rescued) != 1
+        lines.append(f"  {len(outcome.rescued)} run folder{'s' * several} could not be "
+                     f"written (failed, {'each' if several else 'the'} row naming where its "
+                     f"files are saved); the same command runs "
+                     f"{'them' if several else 'it'} again")
     lines.append(f"  table: {outcome.out / RUNS_CSV}; run folders: "
                  f"{outcome.out / RUNS_FOLDER}/<run id>/"
-                 + (f" ({len(outcome.rescued)} of them elsewhere, named above)"
+                 + (f" ({len(outcome.rescued)} saved elsewhere instead, named above)"
                     if outcome.rescued else ""))
     return "\n".join(lines)
