@@ -85,7 +85,8 @@ def test_a_full_disk_fails_the_sweep_and_a_resume_restores_what_is_missing(
     assert len(rescued) == 1
     for run_id in failed:
         error = rows.loc[run_id, "error"]
-        assert error.startswith("run folder not written (OSError: [Errno 28]")
+        assert error.startswith("run folder not written (No space left on device); its "
+                                "files are saved in ")
         folder = Path(error.split("saved in ")[1].split("/;")[0].rstrip("/"))
         assert folder in rescued and f"({run_id})" in printed and str(folder) in printed
         assert {entry.name for entry in folder.iterdir()} == RUN_DATA | {"manifest.json"}

@@ -231,7 +231,9 @@ class SweepFolder:
                 target.write_with(write, rescue=write)
         except OutputError as error:
             rescued = error.rescued
-            cause = one_line(error.__cause__) if error.__cause__ is not None else str(error)
+            cause = error.__cause__
+            cause = (cause.strerror if isinstance(cause, OSError) and cause.strerror
+                     else one_line(cause) if cause is not None else str(error))
             problem = (f"run folder not written ({cause}); its files are saved in {rescued}/"
                        if rescued is not None else f"run folder not written: {error}")
         except ConfigError as error:  # the run folder refused: its files saved elsewhere

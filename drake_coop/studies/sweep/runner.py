@@ -164,6 +164,8 @@ def scheduler_address(scheduler: str, timeout: float) -> str:
     if "://" not in scheduler:
         path = Path(scheduler)
         try:
+            if path.stat().st_size > _HANDSHAKE_BYTES:
+                raise ValueError(f"{path.stat().st_size} bytes, more than a scheduler file's")
             content = json.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise ConfigError(f"{option}: no such scheduler file, nor an address; give "
