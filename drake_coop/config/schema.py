@@ -31,7 +31,7 @@ MAX_LIST_LENGTH = 1000
 _YAML = "tag:yaml.org,2002:"
 _NULL, _BOOL, _INT, _FLOAT, _STR = (_YAML + kind
                                     for kind in ("null", "bool", "int", "float", "str"))
-MAP, _SEQ, _MERGE, _VALUE = (_YAML + kind for kind in ("map", "seq", "merge", "value"))
+MAP, SEQ, _MERGE, _VALUE = (_YAML + kind for kind in ("map", "seq", "merge", "value"))
 #: The tags PyYAML gives plain scalars it reads as something else than data (``=``, ``<<``,
 #: dates): not a tag the user wrote, so a value of the wrong type rather than a refused tag.
 _IMPLICIT_ONLY = {_VALUE, _MERGE, _YAML + "timestamp"}
@@ -171,7 +171,7 @@ def _own_tag_is_standard(node: yaml.Node) -> bool:
     if isinstance(node, yaml.MappingNode):
         return node.tag == MAP
     if isinstance(node, yaml.SequenceNode):
-        return node.tag == _SEQ
+        return node.tag == SEQ
     return node.tag in _SCALAR_TAGS or node.tag in _IMPLICIT_ONLY
 
 
@@ -198,12 +198,16 @@ def _number(node: yaml.Node) -> float | None:
 class Walk:
     """One check of one document against one schema; raises ConfigError at the first problem."""
 
-    def __init__(self, text: str, source: str, allow_missing: bool = False):
+    def __init__(self, text: str, source: str, allow_missing: bool = False,
+                 whole_items: bool = False, missing_hint: str = ""):
         self.text = text
         self.source = source
         self.allow_missing = allow_missing
         #: Whether a field that keeps its default (:data:`KEEPS_DEFAULT`) was left out.
         self.kept_defaults = False
+        #: with ``allow_missing``: a list's items are still given whole (every key)
+        self.whole_items = whole_items
+        self.missing_hint = missing_hint  #: added to a "missing" refusal
         self.passed: set[tuple] = set()  # check() arguments already passed (aliases)
 
     # --- messages
@@ -330,8 +334,14 @@ class Walk:
         if not isinstance(node, yaml.SequenceNode):
             self.fail(node, path, f"must be a list (a YAML sequence){also}")
         self.check_length(node, path)
-        for i, item in enumerate(node.value):
-            self.check(item, item_schema, f"{path}[{i}]")
+        allow_missing = self.allow_missing
+        if self.whole_items:
+            self.allow_missing = False
+        try:
+            for i, item in enumerate(node.value):
+                self.check(item, item_schema, f"{path}[{i}]")
+        finally:
+            self.allow_missing = allow_missing
 
     # --- mappings
 
@@ -383,7 +393,8 @@ class Walk:
                                   for name in fields)
         if missing and not self.allow_missing:
             more = f" (also missing: {', '.join(missing[1:])})" if missing[1:] else ""
-            self.fail(node, _join(path, missing[0]), f"missing{more}", value=False)
+            self.fail(node, _join(path, missing[0]), f"missing{more}{self.missing_hint}",
+                      value=False)
 
     def check_dict(self, node: yaml.Node, value_schema: object, path: str, also: str) -> None:
         if not isinstance(node, yaml.MappingNode):
@@ -452,7 +463,7 @@ class Walk:
                 self.fail(node, path, f"not a valid {_tag_text(node.tag)}")
             return
         if isinstance(node, yaml.SequenceNode):
-            if node.tag != _SEQ:
+            if node.tag != SEQ:
                 self.fail(node, path, "tag not allowed here", _tag_text(node.tag))
             for i, item in enumerate(node.value):
                 self.check_plain(item, f"{path}[{i}]", seen)
@@ -465,6 +476,7 @@ class Walk:
 
 __all__ = [
     "MAP",
+    "SEQ",
     "MAX_LIST_LENGTH",
     "MAX_STRING_LENGTH",
     "Walk",
