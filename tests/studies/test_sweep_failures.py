@@ -18,9 +18,11 @@ import pytest
 from test_sweep import SHORT, _refusal, _rows, _write, no_stray_processes  # noqa: F401
 
 from drake_coop.cli import main
+from drake_coop.errors import ConfigError
 from drake_coop.io import safety
 from drake_coop.io.manifests import read_manifest
 from drake_coop.studies import sweep as sweeps
+from drake_coop.studies.sweep.runner import scheduler_address
 
 #: Two short runs of one controller.
 TWO_RUNS = SHORT + """axes:
@@ -180,6 +182,8 @@ def test_a_scheduler_that_is_not_dask_is_refused_in_one_line(tmp_path, capsys, b
     assert ("no Dask scheduler answered within 1 s" if banner is None
             else "not a Dask scheduler") in error
     assert not (tmp_path / "out").exists()
+    with pytest.raises(ConfigError, match="^--scheduler 127.0.0.1:1: cannot connect"):
+        scheduler_address("127.0.0.1:1", 1.0)  # HOST:PORT: a TCP address, as Dask takes it
 
 
 def test_a_bad_scheduler_file_and_too_many_workers_are_refused(tmp_path, capsys):

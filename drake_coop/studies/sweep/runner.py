@@ -15,6 +15,7 @@ import json
 import logging
 import math
 import os
+import re
 import signal
 import socket
 import struct
@@ -154,14 +155,17 @@ def check_workers(workers: int | None) -> None:
 
 
 def scheduler_address(scheduler: str, timeout: float) -> str:
-    """The address of the Dask scheduler ``--scheduler`` names (an address ``tcp://HOST:PORT``,
-    or a scheduler file: JSON with its ``address``), checked before any work: a TCP address
-    must accept a connection and send a Dask handshake within ``timeout`` s. ConfigError in
-    one line otherwise (a scheduler file that is not JSON with an address, a service that is
-    not a Dask scheduler, nothing there)."""
+    """The address of the Dask scheduler ``--scheduler`` names (an address ``tcp://HOST:PORT``
+    or ``HOST:PORT``, or a scheduler file: JSON with its ``address``), checked before any work:
+    a TCP address must accept a connection and send a Dask handshake within ``timeout`` s.
+    ConfigError in one line otherwise (a scheduler file that is not JSON with an address, a
+    service that is not a Dask scheduler, nothing there)."""
     option = f"--scheduler {one_line(scheduler, escape=True)}"
     address = scheduler
-    if "://" not in scheduler:
+    if "://" not in scheduler and not Path(scheduler).exists() \
+            and re.fullmatch(r"[\w.\-]+:[0-9]+|\[[0-9a-fA-F:]+\]:[0-9]+", scheduler):
+        address = f"tcp://{scheduler}"  # HOST:PORT, as Dask takes it
+    if "://" not in address:
         path = Path(scheduler)
         try:
             if path.stat().st_size > _HANDSHAKE_BYTES:
