@@ -1,19 +1,19 @@
 """The ``drake-coop`` command line.
 
     drake-coop run [SCENARIO.yaml] [--set KEY=VALUE ...] --out DIR [--overwrite] [--no-progress]
-                   [--meshcat] [--replay] [--no-monitor]
+                   [--meshcat] [--replay] [--no-monitor] [--figure-format png|pdf|svg]
         Runs a scenario (the paper's section VI when no file is given) and writes log.npz,
         log.csv (the logs as a table, drake_coop.diagrams.logs), summary.json, scenario.yaml,
         fig3_object_motion.png and fig4_forces.png into DIR (and,
         for the cascade, the paper's Lyapunov functions: log.npz's V1...V3, fig_lyapunov.png);
         --meshcat shows it live in the browser, --replay adds replay.html (a Meshcat replay).
     drake-coop compare [SCENARIO.yaml] [--set KEY=VALUE ...] --out DIR [--controllers NAME,...]
-                       [--workers N]
+                       [--workers N] [--figure-format png|pdf|svg]
         Runs the scenario's cell and task under every registered controller (or the named
         ones) in parallel, writes DIR/<controller>/ (run folders), DIR/comparison.json and
         DIR/comparison.png, and prints a table.
     drake-coop sweep SWEEP.yaml --out DIR [--scheduler ADDRESS] [--connect-timeout S]
-                     [--workers N] [--no-figures]
+                     [--workers N] [--no-figures] [--figure-format png|pdf|svg]
         Runs every combination of a sweep file's axes (dotted scenario keys) on Dask (a local
         cluster, one worker per core, or an existing one), appends each finished run to
         DIR/runs.csv with its run folder in DIR/runs/; the same command resumes an interrupted
@@ -22,7 +22,11 @@
         run folder or the sweep folder could not be written (the message names where the
         files were saved), 2 on bad input.
     drake-coop sweep --plot DIR [--metrics COLUMN,...] [--layout auto|lines|heatmap]
+                     [--figure-format png|pdf|svg]
         Draws DIR/sweep_<metric>.png: each metric against the sweep's axes.
+
+    --figure-format writes every figure of the command as PNG (200 dpi, the default), PDF or
+    SVG; the file names take its extension, and the folder's manifest.json lists them.
     drake-coop check [SCENARIO.yaml] [--set KEY=VALUE ...] [--samples K]
         Checks the paper's conditions (Propositions 1-2, Remark 2, Lemma 3) and the sampled
         loop's stability at the start, at K poses along the commanded path and at the end of the
@@ -71,6 +75,7 @@ from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.io.folders import prepare_output
 from drake_coop.io.safety import cleanup_on_signals
+from drake_coop.io.style import DEFAULT_FORMAT, FORMATS, PNG_DPI
 from drake_coop.run import run_scenario
 from drake_coop.stability.holds import acceptable_radius
 from drake_coop.stability.multipliers import initial_spectral_radius
@@ -105,7 +110,7 @@ def run(args) -> int:
             print(f"Meshcat: {meshcat.web_url()} (open it in a browser to watch)")
         result = run_scenario(scenario, progress=not args.no_progress, meshcat=meshcat,
                               record=args.replay or args.meshcat, monitor=not args.no_monitor)
-        out = target.write(result)
+        out = target.write(result, args.figure_format)
     summary = result.summary
     print(f"{result.status}: {result.simulated_time:.3f} s simulated in {result.wall_time:.2f} s "
           f"(real-time factor {summary['real_time_factor']:.2f}); results in {out}/")
@@ -131,18 +136,21 @@ def run(args) -> int:
 
 def compare(args) -> int:
     """``drake-coop compare``: every controller on the scenario's cell and task."""
-    from drake_coop.studies.compare import compare_controllers, comparison_table
+    from drake_coop.studies.compare import compare_controllers, comparison_table, progress_line
 
     scenario = _load_scenario(args.scenario, args.set)
     names = None
     if args.controllers is not None:
         names = [name.strip() for name in args.controllers.split(",") if name.strip()]
     with cleanup_on_signals():
-        summaries = compare_controllers(scenario, Path(args.out), names, workers=args.workers,
-                                        overwrite=args.overwrite)
+        summaries = compare_controllers(
+            scenario, Path(args.out), names, workers=args.workers, overwrite=args.overwrite,
+            figure_format=args.figure_format,
+            progress=lambda *done: print(f"compare: {progress_line(*done)}", file=sys.stderr,
+                                         flush=True))
     print(comparison_table(summaries))
-    print(f"\nresults in {args.out}/ (comparison.json, comparison.png, one folder per "
-          f"controller)")
+    print(f"\nresults in {args.out}/ (comparison.json, comparison.{args.figure_format}, one "
+          f"folder per controller)")
     return 0
 
 
@@ -156,7 +164,7 @@ def sweep(args) -> int:
                               "sweep file nor --out with it")
         metrics = None if args.metrics is None else [
             metric.strip() for metric in args.metrics.split(",") if metric.strip()]
-        for path in sweeps.plot_sweep(args.plot, metrics, args.layout):
+        for path in sweeps.plot_sweep(args.plot, metrics, args.layout, args.figure_format):
             print(path)
         return EXIT_MET
     if args.sweep is None or args.out is None:
@@ -170,7 +178,8 @@ def sweep(args) -> int:
                                        workers=args.workers, overwrite=args.overwrite,
                                        progress=not args.no_progress,
                                        figures=not args.no_figures,
-                                       connect_timeout=args.connect_timeout)
+                                       connect_timeout=args.connect_timeout,
+                                       figure_format=args.figure_format)
     except KeyboardInterrupt:
         print(f"drake-coop: sweep interrupted; the runs finished so far are in {args.out}/"
               f"runs.csv, and the same command resumes it", file=sys.stderr)
@@ -249,6 +258,12 @@ def _add_set(parser) -> None:
                              "repeatable")
 
 
+def _figure_format_option(parser) -> None:
+    parser.add_argument("--figure-format", choices=FORMATS, default=DEFAULT_FORMAT,
+                        help=f"the figures' file format (default {DEFAULT_FORMAT}; png at "
+                             f"{PNG_DPI} dpi)")
+
+
 def main(argv: list[str] | None = None) -> int:
     """The ``drake-coop`` entry point; returns the exit status (0 ok, 1 failed run, 2 bad input)."""
     parser = argparse.ArgumentParser(prog="drake-coop", description=__doc__.splitlines()[0])
@@ -262,11 +277,12 @@ def main(argv: list[str] | None = None) -> int:
     run_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     run_parser.add_argument("--no-monitor", action="store_true",
                             help="without the paper's Lyapunov functions (the cascade's V1-V3, "
-                                 "logged and drawn; they cost about 30 %% of the run)")
+                                 "logged and drawn; they cost about 10-12 %% of the simulation)")
     run_parser.add_argument("--meshcat", action="store_true",
                             help="show the run live in Meshcat (prints the URL); implies --replay")
     run_parser.add_argument("--replay", action="store_true",
                             help="also write replay.html, a self-contained Meshcat replay")
+    _figure_format_option(run_parser)
     compare_parser = commands.add_parser(
         "compare", help="run the scenario under every controller and compare them")
     compare_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")
@@ -278,6 +294,7 @@ def main(argv: list[str] | None = None) -> int:
                                 help="parallel processes (default: one per core)")
     compare_parser.add_argument("--overwrite", action="store_true",
                                 help="replace an existing output folder")
+    _figure_format_option(compare_parser)
     sweep_parser = commands.add_parser(
         "sweep", help="run a sweep file's runs on Dask into DIR/runs.csv, or --plot DIR")
     sweep_parser.add_argument("sweep", nargs="?",
@@ -298,11 +315,13 @@ def main(argv: list[str] | None = None) -> int:
     sweep_parser.add_argument("--no-figures", action="store_true",
                               help="run folders without fig3/fig4 (about 1 s less a run)")
     sweep_parser.add_argument("--plot", metavar="DIR",
-                              help="draw DIR/sweep_<metric>.png of a sweep folder instead")
+                              help="draw DIR/sweep_<metric>.png (or --figure-format) of a "
+                                   "sweep folder instead")
     sweep_parser.add_argument("--metrics", help="with --plot: comma-separated runs.csv columns")
     sweep_parser.add_argument("--layout", choices=("auto", "lines", "heatmap"), default="auto",
                               help="with --plot: lines against the first axis, or a heat map "
                                    "over the first two")
+    _figure_format_option(sweep_parser)
     check_parser = commands.add_parser(
         "check", help="check the paper's stability conditions for a scenario (a table)")
     check_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")

@@ -4,10 +4,11 @@ files nor a run's results.
 A result folder holds the files drake_coop wrote and, written last, ``manifest.json``
 (:mod:`drake_coop.io.manifests`: the package version, the UTC time, every other file). A run folder
 holds ``log.npz``, ``log.csv`` (the same logs as a table, :mod:`drake_coop.diagrams.logs`),
-``summary.json``, ``scenario.yaml``, ``fig3_object_motion.png``, ``fig4_forces.png`` and
-``replay.html`` when the run was recorded (:func:`drake_coop.io.runs.load_run` reads one
-back); a comparison folder is :mod:`drake_coop.studies.compare`'s, with a run folder (and its
-own manifest) per controller.
+``summary.json``, ``scenario.yaml``, ``fig3_object_motion.png``, ``fig4_forces.png`` (and
+``fig_lyapunov.png`` with the Lyapunov monitor; ``.pdf`` or ``.svg`` files instead in those
+formats) and ``replay.html`` when the run was recorded (:func:`drake_coop.io.runs.load_run`
+reads one back); a comparison folder is :mod:`drake_coop.studies.compare`'s, with a run folder
+(and its own manifest) per controller.
 
 :func:`prepare_output` is called before anything is simulated, and refuses with a one-line
 :class:`~drake_coop.errors.ConfigError` ``--out PATH: ...`` (what is wrong, what to do) every
@@ -76,12 +77,12 @@ from drake_coop.results import RunResult
 LOG_FILE, TABLE_FILE = "log.npz", "log.csv"
 
 
-def write_results(result: RunResult, out_dir: Path | str, overwrite: bool = False,
-                  table: bool = True) -> Path:
+def write_results(result: RunResult, out_dir: Path | str, figure_format: str = "png",
+                  overwrite: bool = False, table: bool = True) -> Path:
     """Write the run's folder at ``out_dir`` (see the module docstring; ``log.csv`` with
-    ``table``); returns its path."""
+    ``table``), its figures in ``figure_format``; returns its path."""
     with prepare_output(out_dir, overwrite) as target:
-        return target.write(result, table)
+        return target.write(result, figure_format, table)
 
 
 def prepare_output(out_dir: Path | str, overwrite: bool = False,
@@ -138,20 +139,18 @@ class OutputTarget:
             raise RuntimeError(f"{self.path}: this output target is closed")
         return self._wrapper / self.path.name
 
-    def write(self, result: RunResult, table: bool = True) -> Path:
+    def write(self, result: RunResult, figure_format: str = "png", table: bool = True) -> Path:
         """Write ``result``'s run folder: ``log.npz``, ``log.csv`` (with ``table``),
-        ``summary.json``, ``scenario.yaml``, the figures and ``replay.html`` when recorded, then
-        the manifest, and swap it into place. Closes the target; returns :attr:`path`."""
+        ``summary.json``, ``scenario.yaml``, the figures in ``figure_format`` (png, pdf or svg;
+        :func:`drake_coop.io.figures.save_figures`) and ``replay.html`` when recorded, then the
+        manifest, and swap it into place. Closes the target; returns :attr:`path`."""
         def write_run(folder: Path) -> None:
             # matplotlib only when drawing: it is most of the import time of the commands that
             # write no figure (check, config, a sweep's workers with --no-figures).
             from drake_coop.io import figures
 
             write_run_data(result, folder, table)
-            figures.save_figures(result, folder)
-            if figures.has_lyapunov(result.logs):  # a run with the Lyapunov monitor
-                figures.figure_lyapunov(result).savefig(folder / figures.LYAPUNOV_FIGURE,
-                                                        dpi=110)
+            figures.save_figures(result, folder, figure_format)
 
         return self.write_with(write_run, rescue=lambda folder: write_run_data(result, folder))
 
