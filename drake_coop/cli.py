@@ -6,7 +6,8 @@
         log.csv (the logs as a table, drake_coop.diagrams.logs), summary.json, scenario.yaml,
         fig3_object_motion.png and fig4_forces.png into DIR (and,
         for the cascade, the paper's Lyapunov functions: log.npz's V1...V3, fig_lyapunov.png);
-        --meshcat shows it live in the browser, --replay adds replay.html (a Meshcat replay).
+        --meshcat shows it live in the browser and keeps it there (replayable) until Ctrl-C
+        (--no-wait: not), --replay adds replay.html (a Meshcat replay).
     drake-coop compare [SCENARIO.yaml] [--set KEY=VALUE ...] --out DIR [--controllers NAME,...]
                        [--workers N] [--figure-format png|pdf|svg]
         Runs the scenario's cell and task under every registered controller (or the named
@@ -31,6 +32,9 @@
         Checks the paper's conditions (Propositions 1-2, Remark 2, Lemma 3) and the sampled
         loop's stability at the start, at K poses along the commanded path and at the end of the
         motion; prints a table, exits 0 when every condition holds, 1 otherwise.
+    drake-coop figures RUN_FOLDER [--figure-format png|pdf|svg]
+        Draws a run folder's figures again from its logs (Fig. 3, Fig. 4, the Lyapunov
+        functions), replacing the ones it held, and prints their paths.
     drake-coop config [SCENARIO.yaml] [--set KEY=VALUE ...] [--controller NAME | --plant]
         Prints the full default scenario (or the file's, a partial one expanded) as YAML (with
         that controller), to copy and edit; --plant prints the plant alone, the file ``demo``
@@ -80,6 +84,20 @@ from drake_coop.run import run_scenario
 from drake_coop.stability.holds import acceptable_radius
 from drake_coop.stability.multipliers import initial_spectral_radius
 
+#: What ``drake-coop --help`` ends with.
+EXAMPLES = """examples:
+  drake-coop run --out out/paper                      the paper's section VI, on defaults
+  drake-coop run my.yaml --out out/mine --set task.contact_force=3
+  drake-coop config > my.yaml                         every key of the default scenario
+  drake-coop compare --out out/compare                every controller on the paper's task
+  drake-coop sweep sweeps/stiffness_mismatch.yaml --out out/sweep
+  drake-coop sweep --plot out/sweep                   the sweep's figures
+  drake-coop figures out/paper --figure-format pdf    a run's figures again, as PDF
+  drake-coop check                                    the paper's stability conditions
+
+exit status: 0 every command met, 3 some missed, 1 failed, 2 bad input, 130 interrupted
+(drake-coop COMMAND --help for each command's options)"""
+
 #: The longest ``drake-coop demo`` (simulated s).
 MAX_DEMO_DURATION = 600.0
 #: Exit statuses of ``drake-coop``; 130 after Ctrl-C (128 + SIGINT, as a shell reports it).
@@ -126,12 +144,27 @@ def run(args) -> int:
               f"{round(figures['contact_force_commanded_N'], 3) + 0.0:.3f} N)")
     if result.status == "met":
         print("  commands met")
-        return EXIT_MET
-    if result.status == "missed":
+        status = EXIT_MET
+    elif result.status == "missed":
         print(f"  commands missed: {', '.join(summary['missed'])}")
-        return EXIT_MISSED
-    print(f"drake-coop: run failed: {result.error}", file=sys.stderr)
-    return EXIT_FAILED
+        status = EXIT_MISSED
+    else:
+        print(f"drake-coop: run failed: {result.error}", file=sys.stderr)
+        status = EXIT_FAILED
+    if meshcat is not None and not args.no_wait:
+        _serve(meshcat)
+    return status
+
+
+def _serve(meshcat) -> None:
+    """Keep ``meshcat``'s server (and the recording it holds, replayable from its controls) up
+    until Ctrl-C."""
+    print(f"Meshcat keeps the run at {meshcat.web_url()}; Ctrl-C ends it", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
 
 
 def compare(args) -> int:
@@ -266,7 +299,10 @@ def _figure_format_option(parser) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """The ``drake-coop`` entry point; returns the exit status (0 ok, 1 failed run, 2 bad input)."""
-    parser = argparse.ArgumentParser(prog="drake-coop", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="drake-coop", description="Cooperative manipulation on Drake: run, compare, sweep "
+        "and check the internal and external impedance cascade (Heck et al.).",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True)
     run_parser = commands.add_parser("run", help="run a scenario and write its results")
     run_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")
@@ -279,7 +315,11 @@ def main(argv: list[str] | None = None) -> int:
                             help="without the paper's Lyapunov functions (the cascade's V1-V3, "
                                  "logged and drawn; they cost about 10-12 %% of the simulation)")
     run_parser.add_argument("--meshcat", action="store_true",
-                            help="show the run live in Meshcat (prints the URL); implies --replay")
+                            help="show the run live in Meshcat (prints the URL) and keep it there, "
+                                 "replayable, until Ctrl-C; implies --replay")
+    run_parser.add_argument("--no-wait", action="store_true",
+                            help="with --meshcat: end when the run is written (the server goes "
+                                 "with it)")
     run_parser.add_argument("--replay", action="store_true",
                             help="also write replay.html, a self-contained Meshcat replay")
     _figure_format_option(run_parser)
@@ -335,6 +375,10 @@ def main(argv: list[str] | None = None) -> int:
     demo_parser.add_argument("--controller", choices=controller_names(),
                              default="GravityCompensationHold",
                              help="any registered controller, holding the initial pose")
+    figures_parser = commands.add_parser(
+        "figures", help="draw a run folder's figures again from its logs (any format)")
+    figures_parser.add_argument("folder", help="a run folder drake-coop run wrote")
+    _figure_format_option(figures_parser)
     config_parser = commands.add_parser("config", help="print the full default scenario as YAML")
     config_parser.add_argument("scenario", nargs="?",
                                help="scenario YAML to print in full (default: the paper's)")
@@ -367,6 +411,11 @@ def main(argv: list[str] | None = None) -> int:
             return check(args)
         elif args.command == "run":
             return run(args)
+        elif args.command == "figures":
+            from drake_coop.io.runs import redraw_figures
+
+            for path in redraw_figures(args.folder, args.figure_format):
+                print(path)
         else:
             if not 0 < args.duration <= MAX_DEMO_DURATION:
                 raise ConfigError(f"--duration = {args.duration:g}: must be within (0, "

@@ -1,5 +1,7 @@
 """Results a user can trust: refusals name their real cause, valid scenarios run, and a run's
-status says whether its commands were met (issue: "ok" meant only "did not crash")."""
+status says whether its commands were met, not only that the run did not crash."""
+
+import re
 
 import numpy as np
 import pytest
@@ -145,7 +147,7 @@ def test_a_run_too_short_for_its_task_reports_the_contact_force_not_reached():
 
 
 def test_a_squeeze_too_strong_for_the_loop_is_refused_before_the_run():
-    """A 60 N squeeze: the squeeze's rotational modes (README, "Stability") are unstable once
+    """A 60 N squeeze: the squeeze's rotational modes (docs/stability.md) are unstable once
     the squeeze is in the sensors. The run checks the loop held on the path with the squeeze
     commanded there in the sensors, and refuses it, naming the squeeze (ρ = 1.0006 at
     t = 0.167 s, the squeeze ramping; 0.9910 held with empty sensors, where this ran)."""
@@ -259,3 +261,14 @@ def test_a_surface_too_soft_to_press_at_reach_is_named_not_the_arms_reach():
             r"the surface \(plant\.environment\.stiffness = 10 N/m\) gives it 0\.5 m deep; "
             r"there arms\[0\] \('arm1'\): no joint positions reach")):
         prepare_run(scenario)
+
+
+def test_a_failure_under_sensor_noise_says_the_checks_held_the_loop_without_it():
+    scenario = Scenario()
+    scenario.faults.sensors.noise_force_N = 1000.0
+    result = run_scenario(scenario, analyze_final_hold=False)
+    assert result.status == "failed"
+    assert re.search(r"the sampled closed loop was unstable at t = 0 s \(one-tick spectral radius "
+                     r"1\.\d+\); the checks before the run hold the loop without the sensors' "
+                     r"noise, quantization and drop-outs \(one-tick spectral radius 0\.9910 at "
+                     r"the start\)", result.error), result.error
