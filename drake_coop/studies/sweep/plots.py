@@ -39,13 +39,18 @@ def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
         if not (folder.path / RUNS_CSV).is_file():
             raise ConfigError(f"--plot {out_dir}: has no {RUNS_CSV}")
         frame = pandas.read_csv(folder.path / RUNS_CSV)
-        unknown = [metric for metric in metrics if metric not in frame.columns]
+        numeric = {column: _numbers(frame[column]) for column in frame.columns
+                   if column in COLUMNS and column not in ("status", "missed", "error")}
+        numeric = {column: values for column, values in numeric.items() if values is not None}
+        unknown = [metric for metric in metrics if metric not in numeric]
         if unknown or not metrics:
-            numeric = [column for column in frame.columns if column in COLUMNS
-                       and column not in ("status", "missed", "error")]
-            raise ConfigError(f"--metrics {','.join(metrics)}: "
-                              f"{'no metric named' if not metrics else unknown[0] + ' is not'}"
-                              f" a column of {RUNS_CSV}; one of {', '.join(numeric)}")
+            what = ("no metric named" if not metrics else
+                    f"{unknown[0]} is not a column of numbers of" if unknown[0] in COLUMNS
+                    else f"{unknown[0]} is not a column of")
+            raise ConfigError(f"--metrics {','.join(metrics)}: {what} {RUNS_CSV}; one of "
+                              f"{', '.join(numeric)}")
+        for metric in metrics:
+            frame[metric] = numeric[metric]
         summaries = _summaries(folder.path, frame)
         paths = []
         for metric in metrics:
@@ -54,6 +59,18 @@ def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
                 style.file_name(f"sweep_{metric}", figure_format),
                 lambda path, figure=figure: style.save_figure(figure, path, figure_format)))
         return paths
+
+
+def _numbers(column):
+    """A runs.csv column as floats (booleans as 0 and 1, empty cells NaN), None if it holds
+    anything else (text)."""
+    import pandas
+
+    values = column.map(lambda value: float(value) if isinstance(value, bool) else value)
+    try:
+        return pandas.to_numeric(values, errors="raise").astype(float)
+    except (ValueError, TypeError):
+        return None
 
 
 def _summaries(path: Path, frame) -> dict[str, dict]:
