@@ -222,7 +222,9 @@ _INTERRUPTIBLE = ("import signal, sys; signal.signal(signal.SIGINT, signal.defau
 
 @pytest.mark.parametrize("command, under_way", [
     (["run", "--no-progress"], 1.0),  # checking or simulating (about 3 s in all)
-    (["compare", "--controllers", "HeckCascade,MotionControlOnly", "--workers", "2"], 6.0),
+    # 5 s simulated: the runs are going when the interrupt comes, on a quiet machine or a busy one
+    (["compare", "--controllers", "HeckCascade,MotionControlOnly", "--workers", "2", "--set",
+      "simulation.duration=5"], 6.0),
 ])
 def test_ctrl_c_is_one_line_exit_130_and_leaves_nothing(tmp_path, command, under_way):
     import signal
@@ -240,7 +242,8 @@ def test_ctrl_c_is_one_line_exit_130_and_leaves_nothing(tmp_path, command, under
     os.killpg(process.pid, signal.SIGINT)  # as the terminal does: the whole process group
     stdout, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr
-    assert stderr.strip() == f"drake-coop: {command[0]} interrupted", stderr
+    lines = [line for line in stderr.splitlines() if not line.startswith("compare: [")]
+    assert lines == [f"drake-coop: {command[0]} interrupted"], stderr  # (and a run's progress)
     assert os.listdir(tmp_path) == []
 
 
