@@ -237,6 +237,7 @@ def test_a_sweep_on_a_local_cluster_with_a_dying_worker_then_resumed_and_plotted
     rows = _rows(out)
     assert sorted(rows["run_id"]) == sorted(run.run_id for run in sweep.runs)
     assert list(rows.columns[:4]) == ["run", "run_id", "task.squeeze_force", "controller"]
+    assert list(rows["run"]) == list(range(4))  # in run order, the retried one too
     assert set(rows["status"]) == {"missed"}  # the contact force still ramps at 0.6 s
     assert rows["free.met"].all() and not rows["commands_met"].any()
     # the contact force not reached, and (the paper's touchdown at 0.5 s still settling over

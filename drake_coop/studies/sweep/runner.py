@@ -36,7 +36,7 @@ from drake_coop.io.folders import write_run_data
 from drake_coop.io.style import check_format
 from drake_coop.studies.sweep.folder import RUNS_FOLDER, SweepFolder
 from drake_coop.studies.sweep.spec import Run, Sweep
-from drake_coop.studies.sweep.table import RUNS_CSV, STATUSES, summary_row
+from drake_coop.studies.sweep.table import RUNS_CSV, STATUSES, sort_rows, summary_row
 
 #: How often the scheduler of the local cluster gives a run to a worker again after the worker
 #: running it died (``distributed.scheduler.allowed-failures``).
@@ -357,6 +357,7 @@ def run_sweep(sweep: Sweep, out_dir: Path | str, *, scheduler: str | None = None
             rows, elapsed = _run_pending(client, sweep, folder, pending, progress,
                                          figure_format if figures else None, _die or {},
                                          _stop_after)
+        sort_rows(folder.path / RUNS_CSV)  # appended as they finished; in run order at the end
         return SweepOutcome(folder.path, where, len(sweep.runs), skipped, rows,
                             _counts(folder), elapsed, sweep.duplicates, dict(folder.stale),
                             dict(folder.rescued))

@@ -120,6 +120,17 @@ def write_rows(path: Path, names: list[str], rows: list[dict]) -> None:
         csv_line([cell(row.get(name)) for name in names]) for row in rows]))
 
 
+def sort_rows(path: Path) -> None:
+    """The runs.csv at ``path`` rewritten atomically with its rows in the order of their ``run``
+    number (they are appended as the runs finish); every cell as it was."""
+    rows = list(csv.reader(io.StringIO(path.read_text(encoding="utf-8"), newline="")))
+    if not rows or rows[0][:1] != ["run"]:
+        return
+    body = sorted(rows[1:], key=lambda row: int(row[0]))
+    if body != rows[1:]:
+        replace_text(path, "".join(csv_line(row) for row in [rows[0], *body]))
+
+
 def read_table(path: Path, label: str, expected: list[str] | None = None,
                run_ids: set[str] | None = None) -> tuple[list[str], dict[str, dict]]:
     """The columns of the runs.csv at ``path`` and its rows by run id; a last row cut short (a
