@@ -24,7 +24,8 @@
         files were saved), 2 on bad input.
     drake-coop sweep --plot DIR [--metrics COLUMN,...] [--layout auto|lines|heatmap]
                      [--figure-format png|pdf|svg]
-        Draws DIR/sweep_<metric>.png: each metric against the sweep's axes.
+        Draws DIR/sweep_<metric>.png: each metric against the sweep's axes. ``--plot`` without
+        DIR, given with a sweep file and --out, draws them once that sweep has run.
 
     --figure-format writes every figure of the command as PNG (200 dpi, the default), PDF or
     SVG; the file names take its extension, and the folder's manifest.json lists them.
@@ -191,15 +192,20 @@ def sweep(args) -> int:
     """``drake-coop sweep``: many runs of a scenario with keys varied, on Dask; or ``--plot``."""
     from drake_coop.studies import sweep as sweeps
 
-    if args.plot is not None:
+    metrics = None if args.metrics is None else [
+        metric.strip() for metric in args.metrics.split(",") if metric.strip()]
+    plot_after = args.plot == ""  # --plot without DIR, with a sweep to run: its folder
+    if args.plot is not None and not plot_after:
         if args.sweep is not None or args.out is not None:
             raise ConfigError("--plot DIR: draws the figures of a sweep folder; give neither a "
-                              "sweep file nor --out with it")
-        metrics = None if args.metrics is None else [
-            metric.strip() for metric in args.metrics.split(",") if metric.strip()]
+                              "sweep file nor --out with it (with them, --plot alone draws "
+                              "the sweep's figures once it has run)")
         for path in sweeps.plot_sweep(args.plot, metrics, args.layout, args.figure_format):
             print(path)
         return EXIT_MET
+    if plot_after and (args.sweep is None or args.out is None):
+        raise ConfigError("--plot without DIR: draws the figures of the sweep it runs; give a "
+                          "sweep file and --out DIR with it, or --plot DIR alone")
     if args.sweep is None or args.out is None:
         raise ConfigError("drake-coop sweep: give a sweep file and --out DIR (or --plot DIR)")
     loaded = sweeps.read_sweep(args.sweep)
@@ -218,6 +224,9 @@ def sweep(args) -> int:
               f"runs.csv, and the same command resumes it", file=sys.stderr)
         return EXIT_INTERRUPTED
     print(sweeps.describe(outcome))
+    if plot_after:
+        for path in sweeps.plot_sweep(args.out, metrics, args.layout, args.figure_format):
+            print(path)
     return EXIT_FAILED if outcome.rescued else EXIT_MET
 
 
@@ -354,9 +363,10 @@ def main(argv: list[str] | None = None) -> int:
     sweep_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep_parser.add_argument("--no-figures", action="store_true",
                               help="run folders without fig3/fig4 (about 1 s less a run)")
-    sweep_parser.add_argument("--plot", metavar="DIR",
+    sweep_parser.add_argument("--plot", metavar="DIR", nargs="?", const="",
                               help="draw DIR/sweep_<metric>.png (or --figure-format) of a "
-                                   "sweep folder instead")
+                                   "sweep folder instead; without DIR, with a sweep file and "
+                                   "--out, draw them once the sweep has run")
     sweep_parser.add_argument("--metrics", help="with --plot: comma-separated runs.csv columns")
     sweep_parser.add_argument("--layout", choices=("auto", "lines", "heatmap"), default="auto",
                               help="with --plot: lines against the first axis, or a heat map "

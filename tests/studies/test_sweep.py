@@ -374,8 +374,11 @@ def test_an_interrupted_sweep_resumes_and_failures_are_rows(tmp_path, capsys):
     folders = {run_id: (out / "runs" / run_id / "manifest.json").stat().st_mtime_ns
                for run_id in first["run_id"]}
     assert main(["sweep", str(path), "--out", str(out), "--workers", "2", "--no-progress",
-                 "--no-figures"]) == 0
-    assert "2 already recorded (resumed), 2 ran now" in capsys.readouterr().out
+                 "--no-figures", "--plot", "--metrics", "free.object_position_error_m"]) == 0
+    printed = capsys.readouterr().out
+    assert "2 already recorded (resumed), 2 ran now" in printed
+    assert printed.rstrip().endswith(str(out / "sweep_free.object_position_error_m.png"))  # --plot
+    assert (out / "sweep_free.object_position_error_m.png").is_file()
     rows = _rows(out).set_index("run")
     assert sorted(rows.index) == [0, 1, 2, 3] and rows["run_id"].is_unique
     assert folders == {run_id: (out / "runs" / run_id / "manifest.json").stat().st_mtime_ns
