@@ -13,13 +13,14 @@ import dataclasses as dc
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import Diagram, DiagramBuilder, TriggerType
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from drake_coop.config.controllers import GravityCompensationHold, validate_controller
 from drake_coop.config.plant import PlantConfig, validate_plant_config
 from drake_coop.diagrams.cell import Cell, add_cell
 from drake_coop.diagrams.controllers import Commands, ControllerParts, lookup
+from drake_coop.diagrams.logs import log_at_ticks
 from drake_coop.math.signals import pack_motion
 
 
@@ -62,12 +63,9 @@ def build_hold_diagram(config: PlantConfig, controller=None,
     cell = add_cell(builder, config)
     commands = add_hold_commands(builder, cell, config.ball.initial_pose.GetDeterministicValue())
     parts = lookup(controller).add(builder, cell, commands, controller)
-    periodic = {TriggerType.kPeriodic}  # no samples from forced (per-step) publishes
-    wrench_loggers = [
-        LogVectorOutput(cell.measured_wrench_output_port(i), builder, periodic, log_period)
-        for i in range(len(cell.arms))
-    ]
-    ball_logger = LogVectorOutput(cell.ball_state_output_port(), builder, periodic, log_period)
-    signal_loggers = {name: LogVectorOutput(port, builder, periodic, log_period)
+    wrench_loggers = [log_at_ticks(cell.measured_wrench_output_port(i), builder, log_period)
+                      for i in range(len(cell.arms))]
+    ball_logger = log_at_ticks(cell.ball_state_output_port(), builder, log_period)
+    signal_loggers = {name: log_at_ticks(port, builder, log_period)
                       for name, port in parts.signals.items()}
     return HoldDiagram(builder.Build(), cell, parts, wrench_loggers, ball_logger, signal_loggers)

@@ -10,6 +10,8 @@ column per component, named ``<signal>.<component>`` (``arm1.measured_wrench.fx`
 ``ball_state.position.z``, ``arm1.state.q3``); a signal of one component is a column of its own
 name (``V3``).
 
+:func:`log_at_ticks` adds the loggers, sampling at the log period only.
+
 The layouts (world frame everywhere; the paper's order, translational part first, but for the
 ball's state and contact wrench, which are Drake's):
 
@@ -39,6 +41,8 @@ A signal this module does not know (a controller's own, registered from outside)
 """
 
 import numpy as np
+from pydrake.systems.framework import DiagramBuilder, OutputPort, TriggerType
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from drake_coop.math.signals import (
     ANGULAR_ACCELERATION,
@@ -64,6 +68,13 @@ from drake_coop.math.spatial import (
 from drake_coop.systems.lyapunov_monitor import PER_ARM_OUTPUTS, SCALAR_OUTPUTS
 
 _XYZ = ("x", "y", "z")
+
+
+def log_at_ticks(port: OutputPort, builder: DiagramBuilder, period: float) -> VectorLogSink:
+    """A ``VectorLogSink`` of ``port`` that samples every ``period`` and on nothing else: a
+    forced publish (``publish_every_time_step``, a Meshcat recording's per-step publish) adds
+    no samples between the ticks."""
+    return LogVectorOutput(port, builder, {TriggerType.kPeriodic}, period)
 
 
 def _laid_out(size: int, *parts: tuple[slice, list[str]]) -> tuple[str, ...]:

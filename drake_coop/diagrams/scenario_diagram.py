@@ -40,8 +40,8 @@ import threading
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder, TriggerType
-from pydrake.systems.primitives import LogVectorOutput, Multiplexer, PassThrough, VectorLogSink
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import Multiplexer, PassThrough, VectorLogSink
 
 from drake_coop.config.controllers import controller_name
 from drake_coop.config.faults import believed_plant
@@ -53,6 +53,7 @@ from drake_coop.config.scenario import (
 )
 from drake_coop.diagrams.cell import Cell, add_cell
 from drake_coop.diagrams.controllers import Commands, Controller, ControllerParts, lookup
+from drake_coop.diagrams.logs import log_at_ticks
 from drake_coop.math.signals import MOTION_SIZE, motion_pose
 from drake_coop.math.trajectories import minimum_jerk, quintic_profile
 from drake_coop.robots.initial_conditions import require_clear, solve_arm_inverse_kinematics
@@ -410,10 +411,7 @@ def add_signal_loggers(builder: DiagramBuilder, ports: dict, period: float
     multiplexer = builder.AddNamedSystem("logged_signals", Multiplexer(sizes))
     for i, port in enumerate(ports.values()):
         builder.Connect(port, multiplexer.get_input_port(i))
-    # Periodic only: a forced publish (``publish_every_time_step``, a Meshcat recording's
-    # per-step publish) must not add samples between the ticks.
-    sink = LogVectorOutput(multiplexer.get_output_port(), builder, {TriggerType.kPeriodic},
-                           period)
+    sink = log_at_ticks(multiplexer.get_output_port(), builder, period)
     sink.set_name("log")
     loggers, start = {}, 0
     for name, size in zip(ports, sizes, strict=True):
