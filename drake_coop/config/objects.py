@@ -59,6 +59,7 @@ def check_object(value, schema: object, path: str, fields=None) -> None:
                 check_object(value, member, path)
                 return
         if any(fields_of(member) is None for member in members):
+            # a value of no struct member is read as the first member, as a file's untagged one
             check_object(value, members[0], path)
             return
         _refuse(path, value, f"must be one of {', '.join(_type_name(m) for m in members)} "
