@@ -15,6 +15,7 @@ YAML round trip::
 
 import dataclasses as dc
 import math
+from pathlib import Path
 
 import numpy as np
 from pydrake.common import schema
@@ -32,7 +33,7 @@ from drake_coop.config.validation import (
     require_world_pose,
 )
 from drake_coop.errors import ConfigError
-from drake_coop.models import ARM_DESCRIPTIONS, DEFAULT_ARM
+from drake_coop.models import ARM_DESCRIPTIONS, DEFAULT_ARM, ArmDescription, HandMount
 
 
 def world_pose(translation, rpy_deg=(0.0, 0.0, 0.0)) -> schema.Transform:
@@ -44,25 +45,42 @@ def world_pose(translation, rpy_deg=(0.0, 0.0, 0.0)) -> schema.Transform:
     return pose
 
 
-#: The arm's drive limits (N m), joint by joint: the efforts of ``models/arm.sdf``.
-TORQUE_LIMITS_NM = (80.0, 80.0, 60.0, 15.0, 15.0, 15.0)
+@dc.dataclass
+class HandConfig:
+    """The 6-axis force/torque sensor and the short rigid hand an arm's flange carries.
+
+    Both are solid cylinders of ``radius`` (m) on the flange's axis: the sensor ``sensor_length``
+    m long and ``sensor_mass`` kg, then the hand ``hand_length`` m and ``hand_mass`` kg, whose
+    end is the tool frame T_i, where the hand holds the ball. The defaults are a 0.3 kg
+    sensor of 35 mm (an ATI Axia80-class sensor with its adapter) and a 0.4 kg, 10 cm hand.
+    Arms whose model file has its own hand (the built-in arm) take none.
+    """
+
+    sensor_mass: float = 0.3
+    sensor_length: float = 0.035
+    hand_mass: float = 0.4
+    hand_length: float = 0.1
+    radius: float = 0.04
 
 
 @dc.dataclass
 class ArmConfig:
     """One arm: its model, its base pose in world and where its hand holds the ball.
 
-    ``model`` names a row of :data:`drake_coop.models.ARM_DESCRIPTIONS` (the model file and its
-    frames; a file may leave it out: the paper's arm).
+    ``model`` names a row of :data:`drake_coop.models.ARM_DESCRIPTIONS` (``drake_coop_arm``, the
+    paper's human-sized arm and the default; ``panda``; ``ur5``) or an entry of
+    ``plant.arm_models`` (any URDF or SDF file). ``hand`` is the sensor and hand on the flange of
+    an arm that has one (all but the built-in arm).
 
     ``grasp_point`` is the grasp point on the ball's surface, in the ball frame (m). The hand's tool
     frame is placed there with its x axis pointing at the ball's centre (the hand presses into the
     ball) and turned by ``grasp_roll_deg`` about that axis; at zero roll its z axis is as close to
     the ball frame's z axis as possible (its y axis when the grasp is at a pole).
     ``initial_guess_deg`` seeds the inverse kinematics of the initial configuration and thereby
-    picks the arm's posture (elbow down, wrist unflipped). ``torque_limits_Nm`` are the drives'
-    limits, joint by joint from the base (the defaults: a human-sized arm's 80/80/60 N m at
-    shoulder and elbow, 15 N m at the wrist); every controller's torque is saturated there.
+    picks the arm's posture (elbow down, wrist unflipped); empty, the model's home posture.
+    ``torque_limits_Nm`` are the drives' limits, joint by joint from the base; empty, the model
+    file's effort limits (the built-in arm's: 80/80/60 N m at shoulder and elbow, 15 N m at the
+    wrist); every controller's torque is saturated there.
     """
 
     name: str = "arm"
@@ -70,10 +88,33 @@ class ArmConfig:
     base_pose: schema.Transform = dc.field(default_factory=lambda: world_pose([0.0, 0.0, 0.8]))
     grasp_point: list[float] = dc.field(default_factory=lambda: [0.0, -0.1, 0.0])
     grasp_roll_deg: float = 0.0
-    initial_guess_deg: list[float] = dc.field(
-        default_factory=lambda: [10.0, 60.0, -90.0, 0.0, 30.0, 60.0]
-    )
-    torque_limits_Nm: list[float] = dc.field(default_factory=lambda: list(TORQUE_LIMITS_NM))
+    initial_guess_deg: list[float] = dc.field(default_factory=list,
+                                              metadata={KEEPS_DEFAULT: True})
+    torque_limits_Nm: list[float] = dc.field(default_factory=list,
+                                             metadata={KEEPS_DEFAULT: True})
+    hand: HandConfig = dc.field(default_factory=HandConfig, metadata={KEEPS_DEFAULT: True})
+
+
+@dc.dataclass
+class ArmModelConfig:
+    """An arm model from a file: a URDF or SDF that Drake parses.
+
+    ``file`` is a path or a ``package://`` URL (``packages`` maps each package name it uses to its
+    folder); ``base_frame`` is welded to the world at the arm's base pose; ``joints`` are its
+    revolute joints from base to flange; the hand (``plant.arms[i].hand``) is mounted on
+    ``flange_frame``, or, with ``flange_frame`` empty, the model has its own and ``tool_frame``
+    is where it holds. ``home_deg`` is a posture that seeds the inverse kinematics. Masses,
+    inertias and joint limits are the file's. A URDF is read as its chain from base to flange
+    (:mod:`drake_coop.robots.descriptions`).
+    """
+
+    file: str = ""
+    base_frame: str = ""
+    joints: list[str] = dc.field(default_factory=list)
+    flange_frame: str = ""
+    tool_frame: str = "tool"
+    home_deg: list[float] = dc.field(default_factory=list)
+    packages: dict[str, str] = dc.field(default_factory=dict)
 
 
 def _paper_arms() -> list[ArmConfig]:
@@ -166,6 +207,7 @@ CONTACT_SURFACE_REPRESENTATIONS = ("polygon", "triangle")
 class PlantConfig:
     """The cooperative cell: n >= 2 arms, the ball they hold, the grasp sensors, the environment.
 
+    ``arm_models`` names arm models from files, for ``arms[i].model`` (:class:`ArmModelConfig`).
     ``formulation`` is Drake's own :class:`~pydrake.multibody.plant.MultibodyPlantConfig`, applied
     as Drake's ``AddMultibodyPlant`` applies it (a file may leave it out:
     :func:`continuous_formulation`). The cell is continuous (``time_step: 0``) with point contact:
@@ -178,6 +220,8 @@ class PlantConfig:
     grasp: GraspConfig = dc.field(default_factory=GraspConfig)
     environment: EnvironmentConfig = dc.field(default_factory=EnvironmentConfig)
     gravity: float = 9.81
+    arm_models: dict[str, ArmModelConfig] = dc.field(default_factory=dict,
+                                                     metadata={KEEPS_DEFAULT: True})
     formulation: MultibodyPlantConfig = dc.field(default_factory=continuous_formulation,
                                                  metadata={KEEPS_DEFAULT: True})
 
@@ -269,20 +313,32 @@ def validate_plant_config(config: PlantConfig, prefix: str = "plant.",
                 and math.isfinite(arm.grasp_roll_deg)):
             raise ConfigError(f"{p}arms[{i}].grasp_roll_deg = {show(arm.grasp_roll_deg)}: "
                               f"must be a finite angle (deg)")
-        if not (isinstance(arm.model, str) and arm.model in ARM_DESCRIPTIONS):
+        known = {**ARM_DESCRIPTIONS, **config.arm_models}
+        if not (isinstance(arm.model, str) and arm.model in known):
             raise ConfigError(f"{p}arms[{i}].model = {show(arm.model)}: must name an arm model; "
-                              f"the models: {', '.join(ARM_DESCRIPTIONS)}")
-        joints = ARM_DESCRIPTIONS[arm.model].joints
-        require_vector(f"{p}arms[{i}].initial_guess_deg", arm.initial_guess_deg, joints)
-        limits = require_vector(f"{p}arms[{i}].torque_limits_Nm", arm.torque_limits_Nm, joints)
-        if not (limits > 0).all():
-            raise ConfigError(f"{p}arms[{i}].torque_limits_Nm = {show(limits)}: every limit must "
-                              f"be > 0 N m")
+                              f"the models: {', '.join(known)}")
+        description = arm_description(config, arm)
+        joints = len(description.joints)
+        if len(arm.initial_guess_deg) or not description.home_deg:
+            require_vector(f"{p}arms[{i}].initial_guess_deg", arm.initial_guess_deg, joints)
+        if len(arm.torque_limits_Nm):
+            limits = require_vector(f"{p}arms[{i}].torque_limits_Nm", arm.torque_limits_Nm,
+                                    joints)
+            if not (limits > 0).all():
+                raise ConfigError(f"{p}arms[{i}].torque_limits_Nm = {show(limits)}: every limit "
+                                  f"must be > 0 N m (or leave it empty: the model file's)")
+        if description.mounts_hand:
+            _validate_hand(arm.hand, f"{p}arms[{i}].hand")
+        elif arm.hand != HandConfig():
+            raise ConfigError(f"{p}arms[{i}].hand: the arm model {arm.model!r} has its own hand "
+                              f"in its model file; leave hand out")
     _require_apart(config, "grasp_point", MIN_GRASP_SEPARATION,
                    lambda arm: np.asarray(arm.grasp_point, dtype=float), "hands must grasp", p)
     _require_apart(config, "base_pose", MIN_BASE_SEPARATION,
                    lambda arm: arm.base_pose.GetDeterministicValue().translation(),
                    "bases must stand", p)
+    for name, model in config.arm_models.items():
+        _validate_arm_model(name, model, f"{p}arm_models.{name}")
     grasp = config.grasp
     require_positive(f"{p}grasp.translational_stiffness", grasp.translational_stiffness)
     require_positive(f"{p}grasp.rotational_stiffness", grasp.rotational_stiffness)
@@ -304,6 +360,81 @@ def validate_plant_config(config: PlantConfig, prefix: str = "plant.",
             f"{p}ball.initial_pose: the ball's lowest point (z = {bottom:.4g} m) must not be "
             f"below {p}environment.height = {env.height:g} m"
         )
+
+
+def _validate_hand(hand: HandConfig, p: str) -> None:
+    for field in ("sensor_mass", "hand_mass"):
+        require_nonnegative(f"{p}.{field}", getattr(hand, field))
+    for field in ("sensor_length", "hand_length", "radius"):
+        require_positive(f"{p}.{field}", getattr(hand, field))
+
+
+def _validate_arm_model(name: str, model: ArmModelConfig, p: str) -> None:
+    """Refuse an arm model from a file that cannot describe an arm, naming the field; whether
+    the file holds the frames and joints it names is checked when it is parsed
+    (:func:`drake_coop.robots.descriptions.add_arm`)."""
+    if name in ARM_DESCRIPTIONS:
+        raise ConfigError(f"{p}: {name!r} is a built-in arm model; give yours another name")
+    if not name.isidentifier():
+        raise ConfigError(f"{p}: the name {name!r} must be an identifier (letters, digits, _)")
+    if not (isinstance(model.file, str) and model.file):
+        raise ConfigError(f"{p}.file = {show(model.file)}: must be a URDF or SDF file (a path "
+                          f"or a package:// URL)")
+    suffix = model.file.rsplit(".", 1)[-1].lower()
+    if suffix not in ("urdf", "sdf"):
+        raise ConfigError(f"{p}.file = {model.file!r}: must end in .urdf or .sdf")
+    if "://" not in model.file and not Path(model.file).is_file():
+        raise ConfigError(f"{p}.file = {model.file!r}: no such file (relative paths are from the "
+                          f"working directory, {Path.cwd()})")
+    for field in ("base_frame",):
+        if not getattr(model, field):
+            raise ConfigError(f"{p}.{field}: must name a frame of {model.file!r}")
+    if not model.flange_frame and not model.tool_frame:
+        raise ConfigError(f"{p}: give flange_frame (the cell mounts a hand there) or tool_frame "
+                          f"(the model's own hand)")
+    if not model.joints or not all(isinstance(j, str) and j for j in model.joints):
+        raise ConfigError(f"{p}.joints = {show(model.joints)}: must name the arm's revolute "
+                          f"joints, base to flange")
+    if len(model.home_deg):
+        require_vector(f"{p}.home_deg", model.home_deg, len(model.joints))
+    for package, folder in model.packages.items():
+        if not Path(folder).is_dir():
+            raise ConfigError(f"{p}.packages.{package} = {folder!r}: no such folder")
+
+
+def arm_description(config: PlantConfig, arm: ArmConfig) -> ArmDescription:
+    """The model ``arm`` names: a row of :data:`~drake_coop.models.ARM_DESCRIPTIONS` or the
+    :class:`ArmModelConfig` of ``config.arm_models`` it names."""
+    if arm.model in ARM_DESCRIPTIONS:
+        return ARM_DESCRIPTIONS[arm.model]
+    model = config.arm_models[arm.model]
+    file = model.file if "://" in model.file else str(Path(model.file).resolve())
+    return ArmDescription(
+        file, model.base_frame, tuple(model.joints),
+        tool_frame=model.tool_frame if not model.flange_frame else "tool",
+        flange_frame=model.flange_frame, home_deg=tuple(float(x) for x in model.home_deg),
+        packages=tuple(sorted((name, str(Path(folder).resolve()))
+                              for name, folder in model.packages.items())))
+
+
+def hand_mount(config: PlantConfig, arm: ArmConfig) -> HandMount | None:
+    """The sensor and hand on ``arm``'s flange (None for an arm model that has its own)."""
+    if not arm_description(config, arm).mounts_hand:
+        return None
+    return HandMount(**dc.asdict(arm.hand))
+
+
+def initial_guess(config: PlantConfig, arm: ArmConfig) -> np.ndarray:
+    """The joint positions (rad) that seed ``arm``'s inverse kinematics: its
+    ``initial_guess_deg``, or its model's home posture."""
+    guess = arm.initial_guess_deg if len(arm.initial_guess_deg) else \
+        arm_description(config, arm).home_deg
+    return np.radians(np.asarray(guess, dtype=float))
+
+
+def torque_limits(arm: ArmConfig) -> tuple[float, ...] | None:
+    """``arm``'s drive limits (N m), or None: its model file's."""
+    return tuple(float(x) for x in arm.torque_limits_Nm) if len(arm.torque_limits_Nm) else None
 
 
 def _validate_formulation(formulation: MultibodyPlantConfig, p: str) -> None:

@@ -62,8 +62,11 @@ from drake_coop.config.faults import (
 )
 from drake_coop.config.plant import (
     PlantConfig,
+    arm_description,
     grasp_damping,
     grasp_frame_pose,
+    hand_mount,
+    torque_limits,
 )
 from drake_coop.robots.arm_model import ArmModel, shared_arm_model
 from drake_coop.robots.descriptions import add_arm
@@ -118,7 +121,8 @@ class Cell:
     use); :attr:`model` is what the controllers believe (:class:`CellModel`). With sensor faults
     the measured wrench is what the faulty sensor reports and :meth:`true_wrench_output_port`
     the wrench itself; with actuation faults the actuation input goes through the faulty drives.
-    Every arm's torque is saturated at its ``torque_limits_Nm``, for every controller.
+    Every arm's torque is saturated at its torque limits (``torque_limits_Nm``, or its model
+    file's), for every controller.
     """
 
     config: PlantConfig
@@ -254,8 +258,9 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
         raise ValueError("add_cell: sensor and drive faults need the control period and the "
                          "duration")
     arm_models = [shared_arm_model(arm.base_pose.GetDeterministicValue(), config.gravity,
-                                   arm.torque_limits_Nm,
-                                   description=models.ARM_DESCRIPTIONS[arm.model])
+                                   torque_limits(arm),
+                                   description=arm_description(config, arm),
+                                   hand=hand_mount(config, arm))
                   for arm in config.arms]
     initial_state = solve_initial_state(config, arm_models)
 
@@ -264,11 +269,12 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
 
     instances = []
     for arm, model in zip(config.arms, arm_models, strict=True):
-        instance = add_arm(plant, model.description, model.X_WB, scope=arm.name)
+        instance = add_arm(plant, model.description, model.X_WB, scope=arm.name,
+                           hand=model.hand)
         actuators = [plant.get_mutable_joint_actuator(JointActuatorIndex(k))
                      for k in range(plant.num_actuators())]
         for actuator, limit in zip([a for a in actuators if a.model_instance() == instance],
-                                   arm.torque_limits_Nm, strict=True):
+                                   model.torque_limits, strict=True):
             actuator.set_effort_limit(limit)
         instances.append(instance)
 
@@ -335,9 +341,10 @@ def _cell_model(config: PlantConfig, errors: ModelErrors, arms: list[ArmHandles]
         model = true.model
         if errors.link_mass_scale != 1.0:
             model = shared_arm_model(true.model.X_WB, config.gravity,
-                                     arm_config.torque_limits_Nm,
+                                     torque_limits(arm_config),
                                      link_mass_scale=errors.link_mass_scale,
-                                     description=true.model.description)
+                                     description=true.model.description,
+                                     hand=true.model.hand)
         beliefs.append(ArmBelief(arm.name, model, grasp_frame_pose(arm),
                                  true.initial_positions))
     return CellModel(believed, beliefs, inertia * np.eye(3))

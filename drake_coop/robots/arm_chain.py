@@ -49,16 +49,22 @@ class ArmChain:
         n = len(joints)
         if n != model.num_joints or any(not isinstance(j, RevoluteJoint) for j in joints):
             raise ValueError("ArmChain: the arm must be a chain of revolute joints only")
-        by_parent = {joint.parent_body().index(): joint for joint in joints}
+        # Bodies welded together move as one link: each is known by its weld group's first
+        # body, and a link's mass, centre of mass and inertia are its group's.
+        group = {}
+        for index in plant.GetBodyIndices(model.instance):
+            welded = [body.index() for body in plant.GetBodiesWeldedTo(plant.get_body(index))]
+            group[index] = min(welded)
+        by_parent = {group[joint.parent_body().index()]: joint for joint in joints}
         tool_body = model.tool_frame.body()
-        base = next(j for j in joints if j.parent_body().index()
-                    not in {k.child_body().index() for k in joints}).parent_body()
+        base = next(j for j in joints if group[j.parent_body().index()]
+                    not in {group[k.child_body().index()] for k in joints}).parent_body()
         chain, body = [], base
-        while body.index() in by_parent:
-            joint = by_parent[body.index()]
+        while group[body.index()] in by_parent:
+            joint = by_parent[group[body.index()]]
             chain.append(joint)
             body = joint.child_body()
-        if len(chain) != n or body.index() != tool_body.index():
+        if len(chain) != n or group[body.index()] != group[tool_body.index()]:
             raise ValueError("ArmChain: the joints must form one serial chain ending at the tool")
         X_WBase = base.body_frame().CalcPoseInWorld(context)
         self.R_base, self.p_base = X_WBase.rotation().matrix().copy(), X_WBase.translation()
@@ -67,19 +73,24 @@ class ArmChain:
         self.axis, self.mass = np.empty((n, 3)), np.empty(n)
         self.com, self.inertia = np.empty((n, 3)), np.empty((n, 3, 3))
         self.order = np.empty(n, dtype=np.int64)
+        parent = base
         for k, joint in enumerate(chain):
-            X_PF = joint.frame_on_parent().GetFixedPoseInBodyFrame()
+            X_PF = _pose_on(joint.frame_on_parent(), parent, context)
             X_MB = joint.frame_on_child().GetFixedPoseInBodyFrame().inverse()
             self.R_PF[k], self.p_PF[k] = X_PF.rotation().matrix(), X_PF.translation()
             self.R_MB[k], self.p_MB[k] = X_MB.rotation().matrix(), X_MB.translation()
             self.axis[k] = joint.revolute_axis()
-            spatial = joint.child_body().CalcSpatialInertiaInBodyFrame(context)
+            child = joint.child_body()
+            welded = [b.index() for b in plant.GetBodiesWeldedTo(child)]
+            spatial = (child.CalcSpatialInertiaInBodyFrame(context) if len(welded) == 1 else
+                       plant.CalcSpatialInertia(context, child.body_frame(), welded))
             mass, com = spatial.get_mass(), spatial.get_com()
             about_origin = spatial.CalcRotationalInertia().CopyToFullMatrix3()
             self.mass[k], self.com[k] = mass, com
             self.inertia[k] = about_origin - mass * (com @ com * np.eye(3) - np.outer(com, com))
             self.order[k] = joint.velocity_start()
-        X_BE = model.tool_frame.GetFixedPoseInBodyFrame()
+            parent = child
+        X_BE = _pose_on(model.tool_frame, parent, context)
         self.R_tool, self.p_tool = X_BE.rotation().matrix().copy(), X_BE.translation()
         self.gravity = plant.gravity_field().gravity_vector().copy()
         if not np.array_equal(self.order, np.arange(n)):
@@ -104,6 +115,14 @@ class ArmChain:
     def inverse_dynamics(self, q, qdot, qddot, torque) -> None:
         """M_i q̈ + C_i q̇ + g_i into ``torque``."""
         chain_inverse_dynamics(self.links, self.ends, q, qdot, qddot, torque)
+
+
+def _pose_on(frame, body, context):
+    """``frame``'s pose in ``body``'s frame: its fixed pose if it is on ``body``, else through
+    the welds between them."""
+    if frame.body().index() == body.index():
+        return frame.GetFixedPoseInBodyFrame()
+    return frame.CalcPose(context, body.body_frame())
 
 
 #: Columns of a row of :attr:`ArmChain.links`: R_PF (row-major), p_PF, R_MB, p_MB, the axis,

@@ -33,7 +33,7 @@ from pydrake.systems.framework import CacheEntry, InputPort, LeafSystem, ValuePr
 
 from drake_coop.errors import NonFiniteSignalError
 from drake_coop.math.spatial import jacobian_to_paper, to_paper
-from drake_coop.models import ARM_DESCRIPTIONS, DEFAULT_ARM, ArmDescription
+from drake_coop.models import ARM_DESCRIPTIONS, DEFAULT_ARM, ArmDescription, HandMount
 from drake_coop.robots.descriptions import add_arm
 
 
@@ -46,19 +46,23 @@ class ArmModel:
     """
 
     def __init__(self, X_WB: RigidTransform, gravity: float = 9.81, torque_limits=None,
-                 link_mass_scale: float = 1.0, description: ArmDescription | None = None):
+                 link_mass_scale: float = 1.0, description: ArmDescription | None = None,
+                 hand: HandMount | None = None):
         """``torque_limits`` (N m, one per joint) replace the model file's; ``link_mass_scale``
         multiplies every link's mass and inertia (a model that is wrong about the arm, for
         :mod:`drake_coop.config.faults`); ``description`` is the arm's model file and frames
-        (a row of :data:`drake_coop.models.ARM_DESCRIPTIONS`; the default arm if None)."""
+        (a row of :data:`drake_coop.models.ARM_DESCRIPTIONS`; the default arm if None);
+        ``hand`` the sensor and hand on its flange, if it has one (the default mount if None)."""
         description = ARM_DESCRIPTIONS[DEFAULT_ARM] if description is None else description
         self.description = description
+        self.hand = hand
         self.plant = MultibodyPlant(time_step=0.0)
         # The cell's gravity, not Drake's default: g_i(q_i) of a model under 9.81 m/s² left the
         # arms 17 mm low under 20 m/s².
         self.plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -gravity])
-        instance = add_arm(self.plant, description, X_WB)
+        instance = add_arm(self.plant, description, X_WB, hand=hand)
         self.plant.Finalize()
+        self.instance = instance
         self.X_WB = RigidTransform(X_WB)
         self.tool_frame = self.plant.GetFrameByName(description.tool_frame, instance)
         #: A context with the model's parameters that nothing changes: what every context of
@@ -75,6 +79,7 @@ class ArmModel:
         self.num_joints = self.plant.num_positions()
         self.position_lower_limits = self.plant.GetPositionLowerLimits()
         self.position_upper_limits = self.plant.GetPositionUpperLimits()
+        self.velocity_limits = self.plant.GetVelocityUpperLimits()
         self.torque_limits = (self.plant.GetEffortUpperLimits() if torque_limits is None
                               else np.asarray(torque_limits, dtype=float).copy())
         self.joint_names = [
@@ -164,7 +169,7 @@ class ArmModel:
         return self.tool_frame.CalcPoseInWorld(self._at(context)).GetAsMatrix34()
 
     def spatial_jacobian(self, context=None) -> np.ndarray:
-        """J_i in Drake's order: [ω_i; v_i] = J q̇_i (6 x 6; :meth:`jacobian` is the paper's)."""
+        """J_i in Drake's order: [ω_i; v_i] = J q̇_i (6 x n; :meth:`jacobian` is the paper's)."""
         return self.plant.CalcJacobianSpatialVelocity(
             self._at(context), JacobianWrtVariable.kV, self.tool_frame, self._origin,
             self._world, self._world)
@@ -188,7 +193,7 @@ class ArmModel:
         return self.tool_frame.CalcPoseInWorld(self._at(context))
 
     def jacobian(self, context=None) -> np.ndarray:
-        """J_i, eq. (1): [v_i; ω_i] = J_i q̇_i for the tool frame origin, world frame (6 x 6)."""
+        """J_i, eq. (1): [v_i; ω_i] = J_i q̇_i for the tool frame origin, world frame (6 x n)."""
         return jacobian_to_paper(self.spatial_jacobian(context))
 
     def bias_acceleration(self, context=None) -> np.ndarray:
@@ -196,20 +201,20 @@ class ArmModel:
         return to_paper(self.spatial_bias_acceleration(context))  # from Drake's [α; a]
 
     def inertial_torques(self, joint_acceleration: np.ndarray, context=None) -> np.ndarray:
-        """M_i q̈_i + C_i q̇_i for the given q̈_i, in one recursive Newton–Euler pass (6,)."""
+        """M_i q̈_i + C_i q̇_i for the given q̈_i, in one recursive Newton–Euler pass (n)."""
         return self.plant.CalcInverseDynamics(self._at(context), joint_acceleration,
                                               self._no_forces)
 
     def mass_matrix(self, context=None) -> np.ndarray:
-        """M_i(q_i), the arm's joint-space inertia matrix (6 x 6)."""
+        """M_i(q_i), the arm's joint-space inertia matrix (n x n)."""
         return self.plant.CalcMassMatrix(self._at(context))
 
     def bias_torques(self, context=None) -> np.ndarray:
-        """C_i(q_i, q̇_i) q̇_i, the Coriolis and centrifugal torques (6,)."""
+        """C_i(q_i, q̇_i) q̇_i, the Coriolis and centrifugal torques (n)."""
         return self.plant.CalcBiasTerm(self._at(context))
 
     def gravity_torques(self, context=None) -> np.ndarray:
-        """g_i(q_i) of eq. (3): the joint torques that balance gravity (6,)."""
+        """g_i(q_i) of eq. (3): the joint torques that balance gravity (n)."""
         return -self.generalized_gravity_forces(context)
 
     def cartesian_inertia(self, context=None) -> np.ndarray:
@@ -223,7 +228,8 @@ _built = threading.local()
 
 def shared_arm_model(X_WB: RigidTransform, gravity: float = 9.81, torque_limits=None,
                      link_mass_scale: float = 1.0,
-                     description: ArmDescription | None = None) -> ArmModel:
+                     description: ArmDescription | None = None,
+                     hand: HandMount | None = None) -> ArmModel:
     """The :class:`ArmModel` of these arguments, built once per thread and then shared.
 
     Parsing the arm's model file costs about 50 ms, twice per cell (the truth and, with model
@@ -235,11 +241,11 @@ def shared_arm_model(X_WB: RigidTransform, gravity: float = 9.81, torque_limits=
     limits = None if torque_limits is None else tuple(float(x) for x in torque_limits)
     description = ARM_DESCRIPTIONS[DEFAULT_ARM] if description is None else description
     key = (tuple(RigidTransform(X_WB).GetAsMatrix34().ravel()), float(gravity), limits,
-           float(link_mass_scale), description)
+           float(link_mass_scale), description, hand)
     cache = getattr(_built, "models", None)
     if cache is None:
         cache = _built.models = {}
     if key not in cache:
         cache[key] = ArmModel(RigidTransform(X_WB), gravity, torque_limits, link_mass_scale,
-                              description)
+                              description, hand)
     return cache[key]

@@ -24,7 +24,7 @@ import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_coop.config.plant import ConfigError, PlantConfig, grasp_frame_pose
+from drake_coop.config.plant import ConfigError, PlantConfig, grasp_frame_pose, initial_guess
 from drake_coop.math.cooperative_kinematics import object_jacobian
 from drake_coop.math.spatial import ANGULAR, LINEAR
 from drake_coop.robots.arm_model import ArmModel
@@ -189,7 +189,7 @@ def solve_initial_state(
             X_WE = loaded_grasp_pose(X_WE, grasp_wrenches[i], config)
         label = f"arms[{i}] ({arm_config.name!r})"
         positions.append(solve_arm_inverse_kinematics(
-            arm, X_WE, np.radians(arm_config.initial_guess_deg), label=label))
+            arm, X_WE, initial_guess(config, arm_config), label=label))
         require_clear(arm, positions[-1], config, X_WO, label)
     state = InitialState(positions, preloaded_ball_pose(config, X_WO))
     _require_holding_torques(config, arm_models, positions, X_WO)
@@ -199,7 +199,7 @@ def solve_initial_state(
 def _require_holding_torques(config: PlantConfig, arm_models: list[ArmModel], positions,
                              X_WO: RigidTransform) -> None:
     """Each arm's torque to hold itself and its share of the ball at rest, τ = g_i + J_iᵀ h_i
-    with h_i the weight m g / n lifted at the ball's centre, within its ``torque_limits_Nm``;
+    with h_i the weight m g / n lifted at the ball's centre, within its torque limits;
     :class:`UnreachableGraspError` naming the arm and the joint otherwise (a drive that cannot
     hold the start cannot run the task)."""
     share = config.ball.mass * config.gravity / len(arm_models)
@@ -210,7 +210,7 @@ def _require_holding_torques(config: PlantConfig, arm_models: list[ArmModel], po
         force = np.array([0.0, 0.0, share])
         wrench = np.concatenate((force, np.cross(lever, force)))
         torque = arm.gravity_torques() + arm.jacobian().T @ wrench
-        limits = np.asarray(arm_config.torque_limits_Nm, dtype=float)
+        limits = arm.torque_limits
         joint = int(np.argmax(np.abs(torque) / limits))
         if abs(torque[joint]) > limits[joint]:
             raise UnreachableGraspError(

@@ -28,7 +28,6 @@ plant:
     grasp_point: [0.0, -0.1, 0.0]
     grasp_roll_deg: 0.0
     initial_guess_deg: [10.0, 60.0, -90.0, 0.0, 30.0, 60.0]
-    torque_limits_Nm: [80.0, 80.0, 60.0, 15.0, 15.0, 15.0]
   - name: right
     base_pose:
       translation: [0.0, 0.25, 0.8]
@@ -36,7 +35,6 @@ plant:
     grasp_point: [0.0, 0.1, 0.0]
     grasp_roll_deg: 0.0
     initial_guess_deg: [-10.0, 60.0, -90.0, 0.0, 30.0, -60.0]
-    torque_limits_Nm: [80.0, 80.0, 60.0, 15.0, 15.0, 15.0]
 controller: !HeckCascade
   motion: {kp: [650.0, 650.0, 650.0, 650.0, 650.0, 650.0]}
 task:

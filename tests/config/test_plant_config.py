@@ -66,8 +66,9 @@ def test_out_of_range_values_are_refused(edit, match):
 
 
 @pytest.mark.parametrize("edit, match", [
-    (lambda c: setattr(c.arms[1], "model", "panda"),
-     r"^plant\.arms\[1\]\.model = 'panda': must name an arm model; the models: drake_coop_arm$"),
+    (lambda c: setattr(c.arms[1], "model", "iiwa"),
+     r"^plant\.arms\[1\]\.model = 'iiwa': must name an arm model; the models: drake_coop_arm, "
+     r"panda, ur5$"),
     (lambda c: setattr(c.formulation, "time_step", 0.001),
      r"^plant\.formulation\.time_step = 0\.001: must be 0 \(a continuous plant\)"),
     (lambda c: setattr(c.formulation, "time_step", -1.0), r"^plant\.formulation\.time_step = -1"),

@@ -21,6 +21,8 @@ def test_each_arm_model_has_its_frames_and_its_joints(name):
     assert base.CalcPoseInWorld(context).IsExactlyEqualTo(X_WB)
     assert plant.HasFrameNamed(description.tool_frame, instance)
     joints = [plant.get_joint(index) for index in plant.GetJointIndices(instance)]
-    revolute = [joint for joint in joints if isinstance(joint, RevoluteJoint)]
-    assert len(revolute) == plant.num_actuators() == description.joints
+    revolute = [joint.name() for joint in joints if isinstance(joint, RevoluteJoint)]
+    assert revolute == list(description.joints)
+    assert plant.num_actuators() == len(description.joints)
+    assert len(description.home_deg) == len(description.joints)
     assert DEFAULT_ARM in ARM_DESCRIPTIONS
