@@ -20,6 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from drake_coop.config.messages import show
+from drake_coop.config.schema import KEEPS_DEFAULT
 from drake_coop.config.validation import require_nonnegative, require_positive, require_vector
 from drake_coop.errors import ConfigError
 
@@ -31,10 +32,15 @@ def diagonal_field(value: float):
 
 @dc.dataclass
 class MotionControlConfig:
-    """Gains of the motion controller (7): diagonals of K_p = diag(K_p,t, K_p,α) and K_v."""
+    """Gains of the motion controller (7): diagonals of K_p = diag(K_p,t, K_p,α) and K_v; and,
+    for an arm of more than six joints, the posture task in its null space: K_n
+    (``posture_kp``, 1/s²) and D_n (``posture_kv``, 1/s) pull the joints towards the posture
+    they started in without moving the hand (:mod:`drake_coop.systems.motion_controller`)."""
 
     kp: list[float] = diagonal_field(700.0)
     kv: list[float] = diagonal_field(30.0)
+    posture_kp: float = dc.field(default=100.0, metadata={KEEPS_DEFAULT: True})
+    posture_kv: float = dc.field(default=20.0, metadata={KEEPS_DEFAULT: True})
 
 
 def require_positive_diagonal(field: str, value) -> np.ndarray:
@@ -69,6 +75,8 @@ def validate_motion_gains(field: str, motion: MotionControlConfig) -> None:
     """Proposition 1's K_p, K_v positive definite."""
     require_positive_diagonal(f"{field}.kp", motion.kp)
     require_positive_diagonal(f"{field}.kv", motion.kv)
+    require_positive(f"{field}.posture_kp", motion.posture_kp)
+    require_positive(f"{field}.posture_kv", motion.posture_kv)
 
 
 @dc.dataclass

@@ -16,7 +16,9 @@ kernels answer the five questions in two passes over the chain:
   a_{o_{k+1}} = a_{o_k} + α_k × r_k + ω_k × (ω_k × r_k),  r_k = o_{k+1} − o_k;
 * :func:`chain_tool_pose`: X_WE alone (the internal wrench estimator's R_i);
 * :func:`chain_inverse_dynamics`: τ = M_i(q) q̈ + C_i(q, q̇) q̇ + g_i(q), the recursive
-  Newton–Euler algorithm in world coordinates with gravity as an upward acceleration of the base.
+  Newton–Euler algorithm in world coordinates with gravity as an upward acceleration of the base;
+* :func:`chain_mass_matrix`: M_i(q), column k the Newton–Euler torque of a unit q̈_k at rest,
+  less gravity's (for the redundant arm's generalized inverse).
 
 They are Drake's numbers to round-off (``tests/robots/test_arm_chain.py`` compares them with
 :class:`ArmModel` at random states to 1e-12), for a chain of revolute joints only, which is
@@ -115,6 +117,10 @@ class ArmChain:
     def inverse_dynamics(self, q, qdot, qddot, torque) -> None:
         """M_i q̈ + C_i q̇ + g_i into ``torque``."""
         chain_inverse_dynamics(self.links, self.ends, q, qdot, qddot, torque)
+
+    def mass_matrix(self, q, M) -> None:
+        """M_i(q) (n x n) into ``M``."""
+        chain_mass_matrix(self.links, self.ends, q, M)
 
 
 def _pose_on(frame, body, context):
@@ -333,3 +339,20 @@ def chain_inverse_dynamics(links, ends, q, qdot, qddot, torque):
             m[i] += moments[k, i]
             f[i] += forces[k, i]
         torque[k] = a[k, 0] * m[0] + a[k, 1] * m[1] + a[k, 2] * m[2]
+
+
+@kernel
+def chain_mass_matrix(links, ends, q, M):
+    """M_i(q) into ``M`` (n x n): column k is τ(q, 0, e_k) − τ(q, 0, 0)."""
+    n = links.shape[0]
+    rest = np.zeros(n)
+    unit = np.zeros(n)
+    gravity = np.empty(n)
+    column = np.empty(n)
+    chain_inverse_dynamics(links, ends, q, rest, rest, gravity)
+    for k in range(n):
+        unit[k] = 1.0
+        chain_inverse_dynamics(links, ends, q, rest, unit, column)
+        unit[k] = 0.0
+        for j in range(n):
+            M[j, k] = column[j] - gravity[j]

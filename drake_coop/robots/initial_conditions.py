@@ -33,6 +33,8 @@ from drake_coop.robots.arm_model import ArmModel
 MAX_JACOBIAN_CONDITION = 200.0
 #: Newton iterations end when the pose error (m and rad combined) is below this.
 IK_TOLERANCE = 1e-12
+#: How far (rad) inside its position limits every joint must start: 3 degrees.
+JOINT_LIMIT_MARGIN = np.radians(3.0)
 
 
 class UnreachableGraspError(ConfigError):
@@ -46,9 +48,16 @@ def solve_arm_inverse_kinematics(
     """Joint positions q with tool pose X_WE, by Newton's method from ``q_guess``.
 
     The step solves J Δq = e for the pose error e = [p_WE − p; θk] (θk the angle/axis of
-    R_WE Rᵀ), limited to 0.5 rad per iteration. ``label`` names the arm in errors.
+    R_WE Rᵀ) in the least-squares sense, limited to 0.5 rad per iteration. A redundant arm's
+    step also moves in the null space of J towards ``q_guess`` brought inside the joint limits
+    by :data:`JOINT_LIMIT_MARGIN` (the posture the guess asks for, within the limits). The result
+    must keep that margin from every position limit. ``label`` names the arm in errors.
     """
     q = np.array(q_guess, dtype=float)
+    lower, upper = arm.position_lower_limits, arm.position_upper_limits
+    margin = np.minimum(JOINT_LIMIT_MARGIN, 0.25 * (upper - lower))
+    target = np.clip(q, lower + margin, upper - margin)
+    redundant = arm.num_joints > 6
     error = np.full(6, np.inf)
     for _ in range(max_iterations):
         arm.set_state(q)
@@ -57,9 +66,12 @@ def solve_arm_inverse_kinematics(
         error = np.concatenate(
             (X_WE.translation() - X.translation(), angle_axis.angle() * angle_axis.axis())
         )
-        if np.linalg.norm(error) < IK_TOLERANCE:
+        J = arm.jacobian()
+        posture = (0.5 * (np.eye(arm.num_joints) - np.linalg.pinv(J) @ J) @ (target - q)
+                   if redundant else np.zeros(arm.num_joints))
+        if np.linalg.norm(error) < IK_TOLERANCE and np.linalg.norm(posture) < IK_TOLERANCE:
             break
-        step = np.linalg.lstsq(arm.jacobian(), error, rcond=None)[0]
+        step = np.linalg.lstsq(J, error, rcond=None)[0] + posture
         size = np.linalg.norm(step)
         q += step * min(1.0, 0.5 / size) if size > 0 else 0.0
     else:
@@ -70,15 +82,19 @@ def solve_arm_inverse_kinematics(
             f"move the arm's base_pose, the grasp_point or ball.initial_pose, or change "
             f"initial_guess_deg"
         )
-    q = np.arctan2(np.sin(q), np.cos(q))  # the joints are revolute: wrap into (-pi, pi]
-    outside = (q < arm.position_lower_limits) | (q > arm.position_upper_limits)
+    # The joints are revolute: each into (-pi, pi], then by whole turns nearest the guess
+    # (within a range wider than a turn, as a UR5's).
+    q = np.arctan2(np.sin(q), np.cos(q))
+    q += 2 * np.pi * np.round((target - q) / (2 * np.pi))
+    outside = (q < lower + margin) | (q > upper - margin)
     if np.any(outside):
-        joint = arm.joint_names[int(np.argmax(outside))]
         index = int(np.argmax(outside))
+        joint = arm.joint_names[index]
         raise UnreachableGraspError(
             f"{label}: the grasp needs joint {joint!r} at {np.degrees(q[index]):.1f} deg, outside "
-            f"its limits [{np.degrees(arm.position_lower_limits[index]):.1f}, "
-            f"{np.degrees(arm.position_upper_limits[index]):.1f}] deg"
+            f"its limits [{np.degrees(lower[index]):.1f}, {np.degrees(upper[index]):.1f}] deg "
+            f"less a margin of {np.degrees(margin[index]):.1f} deg — move the arm's base_pose "
+            f"or the grasp, or change initial_guess_deg"
         )
     arm.set_state(q)
     condition = np.linalg.cond(arm.jacobian())

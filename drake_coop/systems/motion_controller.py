@@ -16,6 +16,17 @@ re-tunes a built diagram). It runs every ``period`` seconds and holds its torque
 (discrete state). It clips the torque to the arm's torque limits, as the drives would; a demand
 beyond a limit for longer than ``max_saturation_time`` stops the run with
 :class:`TorqueLimitError` (which arm, which joint, when).
+
+A redundant arm (n > 6 joints, as the Panda's 7) has no J_i⁻¹. Its joint acceleration is the
+task's through the dynamically consistent generalized inverse J̄_i = M_i⁻¹ J_iᵀ (J_i M_i⁻¹
+J_iᵀ)⁻¹ plus a posture task in its null space N_i = I − J̄_i J_i:
+
+    q̈_i = J̄_i (u_i − J̇_i q̇_i) + N_i q̈_0,   q̈_0 = −K_n (q_i − q_n) − D_n q̇_i,
+
+with q_n the posture the arm started in and K_n, D_n the ``posture_gains``. J_i N_i = 0, so the
+hand's acceleration is u_i exactly, as with (6): the posture task moves the elbow, never the hand,
+and every stage above sees the arm it sees on six joints. With six joints the law is (6) itself
+(J̄_i = J_i⁻¹, N_i = 0; :func:`redundant_joint_acceleration` agrees with it to round-off).
 """
 
 
@@ -59,9 +70,9 @@ class MotionController(LeafSystem):
         output_ports:
         - joint_torque
 
-    ``arm_state`` [q_i; q̇_i] (12); ``measured_wrench`` h_i (6, [f; μ], world);
+    ``arm_state`` [q_i; q̇_i] (2n for n joints); ``measured_wrench`` h_i (6, [f; μ], world);
     ``reference_motion`` x_ir with its twist and acceleration (24, see
-    :mod:`drake_coop.math.signals`); ``joint_torque`` τ_i (6), held between updates.
+    :mod:`drake_coop.math.signals`); ``joint_torque`` τ_i (n), held between updates.
 
     With ``wrench_rate_lead`` (s) the feed-forward of eq. (6) is J_iᵀ (h_i + lead ḣ_i), ḣ_i
     (``wrench_rate``, 6) a model's prediction of the wrench's rate. A deviation from the paper's
@@ -76,15 +87,26 @@ class MotionController(LeafSystem):
 
     def __init__(self, arm: ArmModel, kp, kv, period: float = 1e-3,
                  max_saturation_time: float = 0.01, wrench_rate_lead: float | None = None,
-                 name: str = "motion_controller"):
+                 name: str = "motion_controller", posture=None,
+                 posture_gains: tuple[float, float] = (100.0, 20.0)):
+        """``posture`` q_n and ``posture_gains`` (K_n in 1/s², D_n in 1/s): the null-space task
+        of a redundant arm (``posture`` is then required; unused on six joints)."""
         super().__init__()
         self.set_name(name)
-        if arm.num_joints != 6:
-            raise ValueError(f"{name}: eq. (6) needs a square J_i, i.e. an arm of 6 joints; this "
-                             f"arm has {arm.num_joints}")
+        if arm.num_joints < 6:
+            raise ValueError(f"{name}: the task has 6 coordinates and this arm {arm.num_joints} "
+                             f"joints; an arm needs at least 6")
         self._arm = arm
         n = arm.num_joints
         self._n = n
+        self._redundant = n > 6
+        if self._redundant:
+            if posture is None:
+                raise ValueError(f"{name}: a redundant arm ({n} joints) needs its posture q_n")
+            self._posture = np.asarray(posture, dtype=float).copy()
+            self._posture_kp, self._posture_kv = (float(g) for g in posture_gains)
+            self._mass = np.empty((n, n))
+            self._posture_acceleration = np.empty(n)
         self._limits = arm.torque_limits
         self._max_saturation_time = max_saturation_time
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
@@ -145,8 +167,8 @@ class MotionController(LeafSystem):
         return self._u.copy(), self._errors.copy()
 
     def _solve(self, context, x, reference) -> np.ndarray:
-        """u_i, the errors and q̈_i = J_i⁻¹(u_i − J̇_i q̇_i) into the scratch buffers; returns J_i
-        (Drake's order)."""
+        """u_i, the errors and q̈_i = J_i⁻¹(u_i − J̇_i q̇_i) (a redundant arm's: see the module
+        docstring) into the scratch buffers; returns J_i (Drake's order)."""
         if not np.isfinite(x).all():
             raise NonFiniteSignalError(
                 f"{self.get_name()} at t = {context.get_time():.6g} s: non-finite arm state {x}")
@@ -154,9 +176,17 @@ class MotionController(LeafSystem):
         X, J = self._pose, self._jacobian
         self._chain.kinematics(x[:n], x[n:], X, J, self._bias)
         kp, kv = self._gains.Eval(context)
-        status = task_space_acceleration(
-            reference, X, J, x[n:], self._bias, kv, kp, self._u, self._errors,
-            self._joint_acceleration)
+        if self._redundant:
+            self._chain.mass_matrix(x[:n], self._mass)
+            posture_acceleration(x[:n], x[n:], self._posture, self._posture_kp,
+                                 self._posture_kv, self._posture_acceleration)
+            status = redundant_task_space_acceleration(
+                reference, X, J, x[n:], self._bias, kv, kp, self._mass,
+                self._posture_acceleration, self._u, self._errors, self._joint_acceleration)
+        else:
+            status = task_space_acceleration(
+                reference, X, J, x[n:], self._bias, kv, kp, self._u, self._errors,
+                self._joint_acceleration)
         if status == JACOBIAN_SINGULAR:
             raise np.linalg.LinAlgError(
                 f"{self.get_name()} at t = {context.get_time():.6g} s: the arm's Jacobian is "
@@ -261,6 +291,79 @@ def task_space_acceleration(reference, X, J, qdot, bias, kv, kp, u, errors, join
         return JACOBIAN_SINGULAR
     joint_acceleration[:] = rhs
     return LAW_OK
+
+
+@kernel
+def redundant_task_space_acceleration(reference, X, J, qdot, bias, kv, kp, M,
+                                      posture_acceleration, u, errors, joint_acceleration):
+    """Eq. (7) and the redundant arm's joint acceleration (module docstring): as
+    :func:`task_space_acceleration`, with ``M`` M_i (n x n) and ``posture_acceleration`` q̈_0."""
+    n = qdot.shape[0]
+    jacobian = np.empty((SPATIAL_SIZE, n))
+    jacobian_paper_from_drake(J, jacobian)
+    twist = np.zeros(SPATIAL_SIZE)
+    for r in range(SPATIAL_SIZE):
+        for c in range(n):
+            twist[r] += jacobian[r, c] * qdot[c]
+    status = follower_law(reference, X[:, 3], X[:, 0:3], twist, np.eye(SPATIAL_SIZE), kv, kp,
+                          np.zeros(SPATIAL_SIZE), u, errors)
+    if status != LAW_OK:
+        return status
+    rhs = np.empty(SPATIAL_SIZE)
+    paper_from_drake(bias, rhs)
+    for r in range(SPATIAL_SIZE):
+        rhs[r] = u[r] - rhs[r]
+    if not redundant_joint_acceleration(jacobian, M, rhs, posture_acceleration,
+                                        joint_acceleration):
+        return JACOBIAN_SINGULAR
+    return LAW_OK
+
+
+@kernel
+def redundant_joint_acceleration(jacobian, M, rhs, posture_acceleration, out) -> bool:
+    """q̈ = q̈_0 + J̄ (r − J q̈_0) into ``out``: the task acceleration ``rhs`` r = u − J̇q̇
+    through the dynamically consistent inverse J̄ = M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹, and q̈_0 =
+    ``posture_acceleration`` projected into the null space (N q̈_0 = q̈_0 − J̄ J q̈_0). ``jacobian``
+    J (6 x n, any order matching ``rhs``), ``M`` the mass matrix. False if J M⁻¹ Jᵀ or M is
+    singular to working precision."""
+    n = M.shape[0]
+    Y = np.empty((n, SPATIAL_SIZE))  # M⁻¹ Jᵀ, column by column
+    column = np.empty(n)
+    for c in range(SPATIAL_SIZE):
+        factor = M.copy()
+        for j in range(n):
+            column[j] = jacobian[c, j]
+        if not _solve_in_place(factor, column):
+            return False
+        for j in range(n):
+            Y[j, c] = column[j]
+    A = np.zeros((SPATIAL_SIZE, SPATIAL_SIZE))  # J M⁻¹ Jᵀ
+    z = np.empty(SPATIAL_SIZE)  # r − J q̈_0
+    for r in range(SPATIAL_SIZE):
+        total = rhs[r]
+        for j in range(n):
+            total -= jacobian[r, j] * posture_acceleration[j]
+        z[r] = total
+        for c in range(SPATIAL_SIZE):
+            value = 0.0
+            for j in range(n):
+                value += jacobian[r, j] * Y[j, c]
+            A[r, c] = value
+    if not _solve_in_place(A, z):
+        return False
+    for j in range(n):
+        value = posture_acceleration[j]
+        for c in range(SPATIAL_SIZE):
+            value += Y[j, c] * z[c]
+        out[j] = value
+    return True
+
+
+@kernel
+def posture_acceleration(q, qdot, posture, kp, kv, out) -> None:
+    """q̈_0 = −K_n (q − q_n) − D_n q̇ into ``out`` (scalar gains ``kp``, ``kv``)."""
+    for j in range(q.shape[0]):
+        out[j] = -kp * (q[j] - posture[j]) - kv * qdot[j]
 
 
 @kernel
