@@ -51,7 +51,7 @@ from drake_coop.math.spatial import (
     LIN,
     SPATIAL_SIZE,
 )
-from drake_coop.robots.arm_chain import chain_kinematics
+from drake_coop.robots.arm_chain import AXIS, R_MB, R_PF, chain_kinematics
 from drake_coop.robots.arm_model import ArmModel
 
 #: One arm's row of :func:`sensor_readings`: h_i (6, paper order), then R_WA (9, row-major).
@@ -152,11 +152,11 @@ def sensor_arrays(plant: MultibodyPlant, bushings: dict[str, LinearBushingRollPi
         raise ValueError(f"ForceTorqueSensors: the bushings' arms {list(bushings)} and the "
                          f"models' {list(models)} differ")
     chains = [model.chain for model in models.values()]
-    if len({chain.links.shape for chain in chains}) != 1:
-        raise ValueError("ForceTorqueSensors: the arms must have the same number of joints")
     default = plant.CreateDefaultContext()
-    count, n = len(chains), chains[0].links.shape[0]
-    joints = np.empty((count, 2, n), dtype=np.int64)
+    count, n = len(chains), max(chain.links.shape[0] for chain in chains)
+    # Arms of fewer joints than the most are padded at the flange with links that do nothing
+    # (no offset, no mass, their joints' state index -1: held at 0).
+    joints = np.full((count, 2, n), -1, dtype=np.int64)
     bodies = np.empty((count, 2), dtype=np.int64)
     grasps, gains = np.empty((count, 3, 4)), np.empty((count, 4, 3))
     for k, (arm, bushing) in enumerate(bushings.items()):
@@ -182,9 +182,19 @@ def sensor_arrays(plant: MultibodyPlant, bushings: dict[str, LinearBushingRollPi
         grasps[k] = frame_C.GetFixedPoseInBodyFrame().GetAsMatrix34()
         gains[k] = (bushing.torque_stiffness_constants(), bushing.torque_damping_constants(),
                     bushing.force_stiffness_constants(), bushing.force_damping_constants())
-    links = np.stack([chain.links for chain in chains])
+    links = np.stack([_padded(chain.links, n) for chain in chains])
     ends = np.stack([chain.ends for chain in chains])
     return links, ends, joints, bodies, grasps, gains
+
+
+def _padded(links: np.ndarray, n: int) -> np.ndarray:
+    """``links`` (an :class:`ArmChain`'s rows) with rows that do nothing up to ``n`` rows: an
+    identity offset on either side of a joint held at 0, and no mass."""
+    null = np.zeros(links.shape[1])
+    for start in (R_PF, R_MB):
+        null[start:start + 9] = np.eye(3).ravel()
+    null[AXIS + 2] = 1.0
+    return np.vstack([links] + [null] * (n - links.shape[0]))
 
 
 @kernel
@@ -209,8 +219,9 @@ def sensor_readings(links, ends, joints, bodies, grasps, gains, state, readings)
     R_WO, R_WC, p_WC = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
     for k in range(count):
         for j in range(n):
-            q[j] = state[joints[k, 0, j]]
-            qdot[j] = state[joints[k, 1, j]]
+            padded = joints[k, 0, j] < 0
+            q[j] = 0.0 if padded else state[joints[k, 0, j]]
+            qdot[j] = 0.0 if padded else state[joints[k, 1, j]]
         chain_kinematics(links[k], ends[k], q, qdot, X, J, bias)
         for i in range(SPATIAL_SIZE):
             V_WA[i] = 0.0

@@ -1,0 +1,23 @@
+# Two Universal Robots UR5s on the table top, facing each other across the ball: the paper's task
+# (section VI) in their workspace, elbows up. Each UR5 carries the cell's 6-axis sensor and a 10 cm
+# hand on its tool flange (plant.arms[i].hand, the defaults); masses, inertias and limits are the
+# URDF's.
+base: paper
+plant:
+  arms:
+  - name: arm1
+    model: ur5
+    base_pose:
+      translation: [0.35, -0.6, 0.4]
+      rotation: !Rpy {deg: [0.0, 0.0, 90.0]}
+    grasp_point: [0.0, -0.1, 0.0]
+    grasp_roll_deg: 0.0
+    initial_guess_deg: [-23.0, -93.0, 137.0, -43.0, 67.0, -90.0]
+  - name: arm2
+    model: ur5
+    base_pose:
+      translation: [0.35, 0.6, 0.4]
+      rotation: !Rpy {deg: [0.0, 0.0, -90.0]}
+    grasp_point: [0.0, 0.1, 0.0]
+    grasp_roll_deg: 0.0
+    initial_guess_deg: [-23.0, -93.0, 137.0, -43.0, 67.0, -90.0]
