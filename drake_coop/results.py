@@ -16,6 +16,7 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 
 from drake_coop.config.controllers import controller_name
+from drake_coop.config.plant import arm_description, hand_mount
 from drake_coop.config.scenario import SUMMARY_WINDOW, Scenario
 from drake_coop.diagrams.cell import surface_normal
 from drake_coop.diagrams.logs import log_table
@@ -29,6 +30,7 @@ from drake_coop.math.spatial import (
     LINEAR,
     SPATIAL_SIZE,
 )
+from drake_coop.robots.arm_model import shared_arm_model
 
 
 @dc.dataclass(frozen=True)
@@ -149,6 +151,7 @@ def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
     }
     if len(times) == 0:
         return summary | {"free": None, "contact": None}
+    summary["joint_limits"] = joint_limits(scenario, logs)
     position_error, rotation_error = object_errors(scenario, logs)
     internal_error = internal_wrench_errors(logs)
     actual = contact_normal_force(scenario, logs)
@@ -188,6 +191,38 @@ def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
         figures["verdicts"] = phase_verdicts(figures, phase, unreached=unreached)
         summary[phase] = figures
     return summary
+
+
+def joint_limits(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
+    """Per arm, how near its joints came to their limits over the whole run, at the logged
+    samples: the least margin to a position limit (rad; < 0: beyond it) and its joint, the
+    largest speed as a fraction of the joint's velocity limit and its joint, and ``within``
+    (every joint inside both). The limits are the arm's model file's."""
+    report = {}
+    for arm in scenario.plant.arms:
+        model = shared_arm_model(arm.base_pose.GetDeterministicValue(), scenario.plant.gravity,
+                                 description=arm_description(scenario.plant, arm),
+                                 hand=hand_mount(scenario.plant, arm))
+        n = model.num_joints
+        state = logs.get(f"{arm.name}.state")
+        if state is None or len(state) == 0:
+            continue
+        q, v = state[:, :n], state[:, n:2 * n]
+        margins = np.minimum(q - model.position_lower_limits, model.position_upper_limits - q)
+        speeds = np.abs(v) / model.velocity_limits
+        position_joint = int(np.argmin(margins.min(axis=0)))
+        velocity_joint = int(np.argmax(speeds.max(axis=0)))
+        margin, speed = float(margins.min()), float(speeds.max())
+        first = int(np.argmax(margins[:, position_joint] < 0)) if margin < 0 else None
+        report[arm.name] = {
+            "position_margin_rad": margin,
+            "position_joint": model.joint_names[position_joint],
+            "beyond_position_limit_at_s": None if first is None else float(logs["time"][first]),
+            "velocity_fraction": speed,
+            "velocity_joint": model.joint_names[velocity_joint],
+            "within": bool(margin >= 0 and speed <= 1),
+        }
+    return report
 
 
 def unreached_commands(scenario: Scenario, phase: str, window_start: float) -> list[str]:
@@ -265,6 +300,14 @@ def missed_commands(summary: dict) -> list[str]:
         missed += [f"{phase}.{name}" + (" (not reached: still ramping in the judged window)"
                                         if name in unreached else "")
                    for name, met in figures["verdicts"].items() if name != "met" and not met]
+    for arm, limits in (summary.get("joint_limits") or {}).items():
+        if limits["position_margin_rad"] < 0:
+            missed.append(f"joint_limits.{arm} (joint {limits['position_joint']!r} beyond its "
+                          f"position limit by {-limits['position_margin_rad']:.3g} rad from "
+                          f"t = {limits['beyond_position_limit_at_s']:.4g} s)")
+        if limits["velocity_fraction"] > 1:
+            missed.append(f"joint_limits.{arm} (joint {limits['velocity_joint']!r} at "
+                          f"{limits['velocity_fraction']:.3g} x its velocity limit)")
     return missed
 
 
