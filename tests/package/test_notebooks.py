@@ -96,9 +96,9 @@ def kernel_environment(monkeypatch):
     monkeypatch.delenv("MPLBACKEND", raising=False)
 
 
-def test_there_are_the_three_notebooks():
+def test_there_are_the_four_notebooks():
     assert {path.stem for path in NOTEBOOKS} == {
-        "paper_reproduction", "controller_stages", "build_your_own"}
+        "paper_reproduction", "controller_stages", "build_your_own", "robots"}
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda path: path.stem)
