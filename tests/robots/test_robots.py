@@ -22,6 +22,7 @@ from drake_coop.models import ARM_DESCRIPTIONS, DEFAULT_ARM, robot_data_path
 from drake_coop.robots.arm_model import ArmModel
 from drake_coop.run import run_scenario
 from drake_coop.systems.motion_controller import redundant_joint_acceleration
+from tests.scenarios import quick
 
 SCENARIOS = Path(__file__).parents[2] / "scenarios"
 ROBOT_CELLS = ("two_pandas", "two_ur5s", "panda_and_ur5")
@@ -213,3 +214,18 @@ def test_the_built_in_arm_takes_no_hand():
     with pytest.raises(ConfigError, match=r"^plant\.arms\[0\]\.hand: the arm model "
                                           r"'drake_coop_arm' has its own hand"):
         load_scenario(scenario_yaml(scenario))
+
+
+def test_faults_and_the_monitor_run_on_a_mixed_cell():
+    """The Panda beside the UR5, the task five times faster: with a 10 % link-mass error in the
+    controllers' models, a one-tick drive delay and sensor noise, the run finishes (its joint
+    limits reported for both arms, 7 and 6 joints) and the Lyapunov monitor logs both arms."""
+    scenario = quick(load_scenario(SCENARIOS / "panda_and_ur5.yaml"), path_checks=0)
+    scenario.faults.model.link_mass_scale = 1.1
+    scenario.faults.actuation.delay_ticks = 1
+    scenario.faults.sensors.noise_force_N = 0.01
+    result = run_scenario(scenario, monitor=True)
+    assert result.status in ("met", "missed"), result.error
+    assert set(result.summary["joint_limits"]) == {"panda", "ur5"}
+    assert result.logs["panda.state"].shape[1] == 14 and result.logs["ur5.state"].shape[1] == 12
+    assert result.logs["V1"].shape[1] == 2 and np.isfinite(result.logs["V1"]).all()
