@@ -19,6 +19,7 @@ from drake_coop.diagrams.hold import add_hold_commands, build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config
 from drake_coop.errors import ConfigError
 from drake_coop.models import ARM_DESCRIPTIONS, DEFAULT_ARM, robot_data_path
+from drake_coop.results import missed_commands, summarize
 from drake_coop.robots.arm_model import ArmModel
 from drake_coop.run import run_scenario
 from drake_coop.systems.motion_controller import redundant_joint_acceleration
@@ -229,3 +230,40 @@ def test_faults_and_the_monitor_run_on_a_mixed_cell():
     assert set(result.summary["joint_limits"]) == {"panda", "ur5"}
     assert result.logs["panda.state"].shape[1] == 14 and result.logs["ur5.state"].shape[1] == 12
     assert result.logs["V1"].shape[1] == 2 and np.isfinite(result.logs["V1"]).all()
+
+
+def test_an_sdf_arm_with_its_own_hand_named_by_the_scenario():
+    """plant.arm_models names an SDF whose tool frame is its own (no flange, no mounted hand):
+    the built-in arm's file, read as a user's, gives the same arm as the built-in row."""
+    builtin = ARM_DESCRIPTIONS[DEFAULT_ARM]
+    file = Path(__file__).parents[2] / "drake_coop" / "models" / "arm.sdf"
+    config = PlantConfig()
+    config.arm_models = {"my_arm": ArmModelConfig(
+        file=str(file), base_frame=builtin.base_frame, joints=list(builtin.joints),
+        tool_frame=builtin.tool_frame)}
+    config.arms[0].model = "my_arm"
+    hold = build_hold_diagram(config)
+    mine, paper = (arm.model for arm in hold.cell.arms)
+    assert mine.description.url != paper.description.url
+    np.testing.assert_array_equal(mine.torque_limits, paper.torque_limits)
+    assert hold.cell.initial_state.arm_positions[0] == pytest.approx(
+        build_hold_diagram(PlantConfig()).cell.initial_state.arm_positions[0], abs=1e-12)
+
+
+def test_a_joint_past_its_position_limit_is_a_missed_command():
+    """The summary of a run's logs with one joint moved past its limit: ``joint_limits`` says
+    by how much and from when, and ``missed`` names the arm and the joint."""
+    scenario = quick(load_scenario(SCENARIOS / "two_ur5s.yaml"), path_checks=0)
+    result = run_scenario(scenario)
+    assert result.summary["joint_limits"]["arm2"]["position_margin_rad"] > 0.5
+    logs = dict(result.logs)
+    state = logs["arm2.state"].copy()
+    state[100:, 2] = np.pi + 0.05  # elbow_joint's limit is ±π
+    logs["arm2.state"] = state
+    summary = summarize(scenario, logs)
+    limits = summary["joint_limits"]["arm2"]
+    assert limits["position_margin_rad"] == pytest.approx(-0.05)
+    assert limits["position_joint"] == "elbow_joint"
+    assert limits["beyond_position_limit_at_s"] == pytest.approx(logs["time"][100])
+    assert any(entry.startswith("joint_limits.arm2 (joint 'elbow_joint' beyond its position "
+                                "limit by 0.05 rad") for entry in missed_commands(summary))
