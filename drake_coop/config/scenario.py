@@ -41,6 +41,14 @@ from drake_coop.config.loader import compose, load_typed, read_config_text
 from drake_coop.config.messages import cut, one_line, show
 from drake_coop.config.objects import check_object
 from drake_coop.config.plant import PlantConfig, validate_plant_config
+from drake_coop.config.schema import KEEPS_DEFAULT
+from drake_coop.config.segments import (
+    PlannedSegment,
+    SegmentConfig,
+    motion_span,
+    plan_segments,
+    validate_segments,
+)
 from drake_coop.config.validation import require_nonnegative, require_positive, require_vector
 from drake_coop.errors import ConfigError
 from drake_coop.math.cooperative_kinematics import squeeze_shares
@@ -76,6 +84,11 @@ class TaskConfig:
     (At touchdown x_oc stops and (21) brings x_od to rest critically damped: x_od passes the
     surface by up to v / (e ω) = 1.2 mm, so the contact force peaks near 11 N before the
     commanded ramp; docs/results.md, "The touchdown".)
+
+    ``segments``: a task of segments instead (:mod:`drake_coop.config.segments`; each states
+    its duration, the pose, the squeeze and the contact force at its end, and its timing law).
+    When it is given, the task is its segments and the keys above are not used; left out (or
+    ``[]``), the task is the one motion above.
     """
 
     final_position: list[float] = dc.field(default_factory=lambda: [0.35, 0.0, 0.5])
@@ -90,6 +103,46 @@ class TaskConfig:
     contact_force: float = 5.0
     contact_start: float = 0.5
     contact_end: float = 0.7
+    segments: list[SegmentConfig] = dc.field(default_factory=list,
+                                             metadata={KEEPS_DEFAULT: True})
+
+
+def task_plan(scenario: "Scenario") -> list[PlannedSegment] | None:
+    """The scenario's segments resolved (:func:`~drake_coop.config.segments.plan_segments`), or
+    None for a task of one motion (no ``task.segments``)."""
+    if not scenario.task.segments:
+        return None
+    return plan_segments(scenario.task, scenario.plant)
+
+
+def motion_window(scenario: "Scenario") -> tuple[float, float]:
+    """(start, end) of the commanded motion (s): ``task.motion_start`` and ``task.motion_end``,
+    or for a task of segments 0 and the end of the last segment that moves."""
+    plan = task_plan(scenario)
+    if plan is None:
+        return scenario.task.motion_start, scenario.task.motion_end
+    return motion_span(plan)
+
+
+def contact_hold_time(scenario: "Scenario") -> float | None:
+    """When, after the end of the commanded motion, the task commands its contact force held
+    at the pose it ends at (s): for one motion ``task.contact_end`` (the run's end if that comes
+    first); for segments, the end of the motion if a contact force is commanded then, else the
+    end of the later segment commanding the most (None: no contact force commanded there)."""
+    task = scenario.task
+    plan = task_plan(scenario)
+    if plan is None:
+        if task.contact_force <= 0:
+            return None
+        return max(task.motion_end, min(task.contact_end, scenario.simulation.duration))
+    end = motion_window(scenario)[1]
+    later = [segment for segment in plan if segment.end >= end - 1e-12]
+    if later and later[0].contact_to > 0:
+        return min(later[0].end, scenario.simulation.duration)
+    strongest = max(later, key=lambda segment: segment.contact_to, default=None)
+    if strongest is None or strongest.contact_to <= 0:
+        return None
+    return min(strongest.end, scenario.simulation.duration)
 
 
 def default_simulator_config() -> SimulatorConfig:
@@ -364,9 +417,10 @@ def validate_scenario(scenario: Scenario) -> None:
 
     task, simulation = scenario.task, scenario.simulation
     require_positive("simulation.duration", simulation.duration)
-    for field, value in [("simulation.duration", simulation.duration)] + [
-            (f"task.{phase}_{end}", getattr(task, f"{phase}_{end}"))
-            for phase in ("motion", "squeeze", "contact") for end in ("start", "end")]:
+    flat = [] if task.segments else [
+        (f"task.{phase}_{end}", getattr(task, f"{phase}_{end}"))
+        for phase in ("motion", "squeeze", "contact") for end in ("start", "end")]
+    for field, value in [("simulation.duration", simulation.duration)] + flat:
         if isinstance(value, (int, float)) and value > MAX_TIME_S:
             raise ConfigError(f"{field} = {show(value)}: must be at most {MAX_TIME_S:g} s")
     if scenario.faults.sensors.active():
@@ -412,6 +466,9 @@ def validate_scenario(scenario: Scenario) -> None:
     if simulator.start_time != 0.0:
         raise ConfigError(f"simulation.simulator.start_time = {show(simulator.start_time)}: "
                           f"must be 0 (the task's times count from the start of the run)")
+    if task.segments:
+        _validate_segment_task(scenario)
+        return
     require_vector("task.final_position", task.final_position, 3)
     axis = require_vector("task.rotation_axis", task.rotation_axis, 3)
     if np.linalg.norm(axis) < 1e-9:
@@ -435,16 +492,7 @@ def validate_scenario(scenario: Scenario) -> None:
                               f"task.{phase}_start = {start}, by at least {MIN_PHASE_S:g} s")
     motion_end_rate(scenario)
     if task.squeeze_force > 0:
-        shares = squeeze_shares([-np.asarray(arm.grasp_point, dtype=float)
-                                 for arm in scenario.plant.arms])
-        weakest = int(np.argmin(shares))
-        if shares[weakest] < MIN_SQUEEZE_SHARE:
-            raise ConfigError(
-                f"plant.arms[{weakest}].grasp_point = "
-                f"{show(scenario.plant.arms[weakest].grasp_point)}: this hand can exert only "
-                f"{shares[weakest]:.0%} of its push as internal force (the rest moves the ball), "
-                f"at least {MIN_SQUEEZE_SHARE:.0%} is needed for task.squeeze_force = "
-                f"{task.squeeze_force:g} N; place the grasps so they oppose each other")
+        _require_squeeze_grasps(scenario, f"task.squeeze_force = {task.squeeze_force:g} N")
     if task.contact_start < task.motion_end:
         raise ConfigError(f"task.contact_start = {task.contact_start}: the contact force can "
                           f"only be commanded once the motion has ended (task.motion_end = "
@@ -463,6 +511,33 @@ def validate_scenario(scenario: Scenario) -> None:
                           f"surface at the end of the motion: task.final_position[2] must be "
                           f"{height + scenario.plant.ball.radius} m (it is "
                           f"{task.final_position[2]} m)")
+
+
+def _validate_segment_task(scenario: Scenario) -> None:
+    """The checks of a task of segments (:func:`~drake_coop.config.segments.validate_segments`)
+    and the squeeze's grasp check of :func:`validate_scenario`."""
+    plan = validate_segments(scenario.task, scenario.plant, scenario.simulation.duration)
+    for segment in plan:
+        if segment.end > MAX_TIME_S:
+            raise ConfigError(f"{segment.field}: ends at {segment.end:g} s, must end by "
+                              f"{MAX_TIME_S:g} s")
+    squeezes = [segment for segment in plan if segment.squeeze_to > 0]
+    if squeezes:
+        _require_squeeze_grasps(scenario, f"{squeezes[0].field}.squeeze.force = "
+                                          f"{squeezes[0].squeeze_to:g} N")
+
+
+def _require_squeeze_grasps(scenario: Scenario, what: str) -> None:
+    shares = squeeze_shares([-np.asarray(arm.grasp_point, dtype=float)
+                             for arm in scenario.plant.arms])
+    weakest = int(np.argmin(shares))
+    if shares[weakest] < MIN_SQUEEZE_SHARE:
+        raise ConfigError(
+            f"plant.arms[{weakest}].grasp_point = "
+            f"{show(scenario.plant.arms[weakest].grasp_point)}: this hand can exert only "
+            f"{shares[weakest]:.0%} of its push as internal force (the rest moves the ball), "
+            f"at least {MIN_SQUEEZE_SHARE:.0%} is needed for {what}; place the grasps so they "
+            f"oppose each other")
 
 
 def three_arm_scenario() -> Scenario:

@@ -40,6 +40,7 @@ import threading
 
 import numpy as np
 from pydrake.math import RigidTransform
+from pydrake.trajectories import PiecewisePolynomial
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import Multiplexer, PassThrough, VectorLogSink
 
@@ -49,15 +50,17 @@ from drake_coop.config.keys import dotted, scenario_tree, tree_differences
 from drake_coop.config.scenario import (
     Scenario,
     motion_end_rate,
+    motion_window,
     scenario_yaml,
+    task_plan,
 )
 from drake_coop.diagrams.cell import Cell, add_cell
 from drake_coop.diagrams.controllers import Commands, Controller, ControllerParts, lookup
 from drake_coop.diagrams.logs import log_at_ticks
 from drake_coop.math.signals import MOTION_SIZE, motion_pose
-from drake_coop.math.trajectories import minimum_jerk, quintic_profile
+from drake_coop.math.trajectories import minimum_jerk, quintic_between, quintic_profile
 from drake_coop.robots.initial_conditions import require_clear, solve_arm_inverse_kinematics
-from drake_coop.systems.commanded_task import CommandedTask
+from drake_coop.systems.commanded_task import CommandedTask, SegmentedTask
 from drake_coop.systems.internal_wrench_estimator import internal_wrenches_of
 from drake_coop.systems.lyapunov_monitor import OUTPUTS as LYAPUNOV_OUTPUTS
 from drake_coop.systems.lyapunov_monitor import add_lyapunov_monitor
@@ -94,7 +97,8 @@ class ScenarioDiagram:
     #: the controller's registry entry (:class:`~drake_coop.diagrams.controllers.Controller`):
     #: what the stability checks ask of it, looked up once, when the diagram is built
     entry: Controller
-    task: CommandedTask | None  #: None when the commands are exported input ports
+    #: None when the commands are exported input ports
+    task: CommandedTask | SegmentedTask | None
     loggers: dict[str, "SignalLogger"]  #: by signal name (one Drake logger for them all)
     visualizer: object = None  #: the MeshcatVisualizer, when built with a Meshcat
     #: the :class:`~drake_coop.systems.lyapunov_monitor.LyapunovMonitor`, when built with
@@ -125,6 +129,8 @@ class ScenarioDiagram:
 
     def _set_forces(self, task_context) -> None:
         task = self.scenario.task
+        if task.segments:  # a segmented task's forces are its own (rebuilt when they change)
+            return
         self.task.set_forces(task_context, task.squeeze_force, task.contact_force)
 
     def for_scenario(self, scenario: Scenario) -> "ScenarioDiagram":
@@ -232,11 +238,14 @@ class DiagramCache:
 
 
 def make_commanded_task(scenario: Scenario, grasps: dict[str, RigidTransform],
-                        surface_normal) -> CommandedTask:
-    """The paper's commanded task from ``scenario.task``: the motion on the quintic profile that
-    arrives at ``task.touchdown_speed`` (:func:`~drake_coop.config.scenario.motion_end_rate`), the
-    squeeze and the contact force on minimum-jerk ramps."""
+                        surface_normal) -> CommandedTask | SegmentedTask:
+    """The commanded task from ``scenario.task``: for one motion (the paper's), the motion on the
+    quintic profile that arrives at ``task.touchdown_speed``
+    (:func:`~drake_coop.config.scenario.motion_end_rate`), the squeeze and the contact force on
+    minimum-jerk ramps; for segments, :func:`make_segmented_task`."""
     task = scenario.task
+    if task.segments:
+        return make_segmented_task(scenario, grasps, surface_normal)
     end_rate = motion_end_rate(scenario)
     return CommandedTask(
         X_WO_start=scenario.plant.ball.initial_pose.GetDeterministicValue(),
@@ -253,6 +262,34 @@ def make_commanded_task(scenario: Scenario, grasps: dict[str, RigidTransform],
     )
 
 
+def make_segmented_task(scenario: Scenario, grasps: dict[str, RigidTransform],
+                        surface_normal) -> SegmentedTask:
+    """The :class:`SegmentedTask` of ``scenario.task.segments``: each segment's motion on the
+    quintic between its start and end rates (:func:`~drake_coop.math.trajectories.
+    quintic_between`; minimum jerk when both are 0), each change of the squeeze or the contact
+    force on a minimum-jerk ramp over its segment's first ``ramp`` s."""
+    plan = task_plan(scenario)
+    profiles, squeeze, contact = [], [], []
+    for segment in plan:
+        if segment.moves:
+            profiles.append(quintic_between(segment.start, segment.end, segment.start_rate,
+                                            segment.end_rate))
+        else:
+            profiles.append(PiecewisePolynomial(np.zeros((1, 1))))
+        if segment.squeeze_to != segment.squeeze_from:
+            squeeze.append((segment.start, minimum_jerk(segment.start, segment.squeeze_ramp_end),
+                            segment.squeeze_from, segment.squeeze_to))
+        if segment.contact_to != segment.contact_from:
+            contact.append((segment.start, minimum_jerk(segment.start, segment.contact_ramp_end),
+                            segment.contact_from, segment.contact_to))
+    return SegmentedTask(
+        segment_starts=[segment.start for segment in plan],
+        segment_poses=[(segment.p_start, segment.R_start, segment.dp, segment.rotation)
+                       for segment in plan],
+        motion_profiles=profiles, grasps=grasps, squeeze_ramps=squeeze,
+        contact_normal=surface_normal, contact_ramps=contact)
+
+
 def check_task_feasible(scenario: Scenario, cell: Cell, task: CommandedTask) -> None:
     """Every arm reaches its grasp, away from singularities, its links clear of the surface and
     the ball (:func:`~drake_coop.robots.initial_conditions.require_clear`), all along the
@@ -264,9 +301,15 @@ def check_task_feasible(scenario: Scenario, cell: Cell, task: CommandedTask) -> 
     """
     context = task.CreateDefaultContext()
     port = task.GetOutputPort("commanded_motion")
-    timing = scenario.task
+    plan = task_plan(scenario)
+    if plan is None:
+        times = np.linspace(*motion_window(scenario), FEASIBILITY_SAMPLES)
+    else:  # each moving segment's start, end and poses between
+        times = np.unique(np.concatenate([[0.0]] + [
+            np.linspace(segment.start, segment.end, FEASIBILITY_SAMPLES)
+            for segment in plan if segment.moves]))
     positions = [arm.initial_positions for arm in cell.arms]
-    for t in np.linspace(timing.motion_start, timing.motion_end, FEASIBILITY_SAMPLES):
+    for t in times:
         context.SetTime(t)
         X_WO = motion_pose(port.Eval(context))
         for i, arm in enumerate(cell.arms):

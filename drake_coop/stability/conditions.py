@@ -41,7 +41,12 @@ import math
 import numpy as np
 
 from drake_coop.config.controllers import controller_name
-from drake_coop.config.scenario import MAX_PATH_CHECKS, Scenario, validate_scenario
+from drake_coop.config.scenario import (
+    MAX_PATH_CHECKS,
+    Scenario,
+    motion_window,
+    validate_scenario,
+)
 from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.errors import ConfigError
@@ -273,7 +278,9 @@ def _proposition1(scenario: Scenario, built: ScenarioDiagram) -> list[Condition]
         f"{sigma.max() / sigma.min():.3f}, det L = {np.prod(sigma):.3f}",
         90.0 - MAX_ORIENTATION_ERROR_DEG, MAX_ORIENTATION_ERROR_DEG < 90.0,
         "L singular at 90° (σ = cos θ, cos θ/2, cos θ/2); margin in deg"))
-    turn = abs(scenario.task.rotation_deg)
+    turn = max((abs(segment.turn.deg) for segment in scenario.task.segments
+                if segment.turn is not None), default=0.0) if scenario.task.segments \
+        else abs(scenario.task.rotation_deg)
     rows.append(Condition(
         "task rotation within the guard", "Prop. 1, (12), (16)",
         f"{turn:g}° (σ_min(L) = {math.cos(math.radians(turn)):.3f} there)",
@@ -319,8 +326,8 @@ def _lemma3(scenario: Scenario, built: ScenarioDiagram, samples: int) -> list[Co
                     f"{controller_name(config)} has no internal impedance (12)")]
     stiffnesses = [t[1] for t in tuning]
     arms = built.cell.model.arms
-    times = [scenario.task.motion_start, *path_check_times(scenario, samples),
-             scenario.task.motion_end]
+    start, end = motion_window(scenario)
+    times = [start, *path_check_times(scenario, samples), end]
     poses = [commanded_pose(built, t) for t in times]
     where = f"start, {samples} poses along the path, end of motion"
     rows = []
@@ -381,7 +388,7 @@ def _sampled_loop(built: ScenarioDiagram, samples: int) -> list[Condition]:
     for t in path_check_times(scenario, samples):
         rows.append(row(f"held at t = {t:.3g} s", held_radius(built, commanded_pose(built, t), t),
                         "tuning of the start, the squeeze of t in the sensors"))
-    end = scenario.task.motion_end
+    end = motion_window(scenario)[1]
     time, depth = end_of_motion_hold(built)
     rows.append(row(f"held at the end of motion (t = {end:g} s)",
                     held_radius(built, commanded_pose(built, end), time, depth=depth),

@@ -23,7 +23,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.config.controllers import controller_name
 from drake_coop.config.plant import grasp_frame_pose
-from drake_coop.config.scenario import Scenario
+from drake_coop.config.scenario import Scenario, contact_hold_time, motion_window
 from drake_coop.diagrams.controllers import Controller
 from drake_coop.diagrams.integration import resolve_simulator_config
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
@@ -101,11 +101,10 @@ def check_closed_loop_stable(built: ScenarioDiagram, period: float,
 def path_check_times(scenario: Scenario, samples: int | None = None) -> np.ndarray:
     """The times strictly inside the commanded motion at which the loop is checked held:
     ``samples`` (default ``simulation.path_checks``) of them, evenly spaced."""
-    task = scenario.task
+    start, end = motion_window(scenario)
     if samples is None:
         samples = scenario.simulation.path_checks
-    return task.motion_start + (task.motion_end - task.motion_start) * (
-        np.arange(1, samples + 1) / (samples + 1))
+    return start + (end - start) * (np.arange(1, samples + 1) / (samples + 1))
 
 
 
@@ -161,7 +160,7 @@ def check_end_of_motion_stable(built: ScenarioDiagram, period: float) -> float:
                  ", the ball on the surface" if on_surface else "")
         raise UnstableLoop(
             f"the sampled closed loop of {controller_name(scenario.controller)} is unstable at "
-            f"the end of the commanded motion (t = {scenario.task.motion_end:g} s{where}): "
+            f"the end of the commanded motion (t = {motion_window(scenario)[1]:g} s{where}): "
             f"one-tick spectral radius {radius:.4f}, must be {_bound(built)}", "end of motion",
             radius)
     return radius
@@ -178,16 +177,15 @@ def end_of_motion_hold(built: ScenarioDiagram) -> tuple[float, float | None]:
     commanded, or a controller that does not press) at ``task.motion_end`` at a bare touch,
     ``depth`` None."""
     scenario, controller = built.scenario, built.entry
-    task = scenario.task
-    if task.contact_force > 0 and controller.presses and controller.rest_at is not None:
-        time = max(task.motion_end, min(task.contact_end, scenario.simulation.duration))
+    time = contact_hold_time(scenario)
+    if time is not None and controller.presses and controller.rest_at is not None:
         context = built.create_task_context()
         context.SetTime(time)
         force = -float(built.cell.surface_normal @ built.task.GetOutputPort(
             "commanded_contact_wrench").Eval(context)[:3])
         if force > 0:
             return time, force / scenario.plant.environment.stiffness
-    return task.motion_end, None
+    return motion_window(scenario)[1], None
 
 
 
@@ -302,8 +300,9 @@ def pressed_rest(built: ScenarioDiagram, X_WO, depth: float, squeeze=None):
 
 
 def end_of_motion_pose(built: ScenarioDiagram):
-    """X_WO of the commanded motion at ``task.motion_end``."""
-    return commanded_pose(built, built.scenario.task.motion_end)
+    """X_WO of the commanded motion at its end (``task.motion_end``, or the end of the last
+    segment that moves)."""
+    return commanded_pose(built, motion_window(built.scenario)[1])
 
 
 
@@ -328,6 +327,7 @@ def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, retune: bool = Fa
     held.plant.ball.initial_pose = Transform(X_WO)
     held.task.final_position = list(X_WO.translation())
     held.task.rotation_deg = 0.0
+    held.task.segments = []  # a hold: the task of one motion, to where it starts
     controller = built.entry
     if controller.rest_at is None:
         held.task.squeeze_force = 0.0

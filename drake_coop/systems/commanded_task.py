@@ -178,3 +178,126 @@ def _squeeze_wrenches(p_OE, motion, magnitude, sticks, buffer, out):
             buffer[SPATIAL_SIZE * e + ANG + i] = 0.0
     # For symmetric grasps (the paper's) the squeeze is internal already; else keep that part.
     split_wrenches_into(buffer[:size], sticks, buffer[size:2 * size], out, buffer[2 * size:])
+
+
+#: A segment's part of :class:`SegmentedTask`'s numeric parameter: p_start (3), R_start (9,
+#: row-major), Δp (3), θk (3).
+SEGMENT_SIZE = 18
+#: A force ramp's part: the level at its start and at its end (per hand for the squeeze, N).
+RAMP_SIZE = 2
+
+
+class SegmentedTask(LeafSystem):
+    """Time -> x_oc, h_Iid for every arm, and h_ext,c, for a task of segments
+    (:mod:`drake_coop.config.segments`).
+
+    .. pydrake_system::
+
+        name: SegmentedTask
+        output_ports:
+        - commanded_motion
+        - desired_internal_wrenches
+        - commanded_contact_wrench
+
+    In segment k, [t_k, t_k+1) (the last one holds on after its end), the object moves as in
+    :class:`CommandedTask` from that segment's start pose: p = p_k + s_k Δp_k, R = exp(s_k θk_k)
+    R_k, on the segment's profile s_k (``motion_profiles[k]``, from 0 to 1). The squeeze per hand
+    and the contact force each follow their ramps (``squeeze_ramps``, ``contact_ramps``: lists
+    of (start time, profile, level at start, level at end), levels in N, the squeeze's the total
+    internal force): the value is a + (b − a) r(t) of the last ramp started by t (before the
+    first ramp, the first ramp's, i.e. its start level). ``grasps``, ``contact_normal`` as for
+    :class:`CommandedTask`. The pose and the levels are the context's numeric parameter
+    (:meth:`hold_at`).
+    """
+
+    def __init__(self, segment_starts, segment_poses, motion_profiles,
+                 grasps: dict[str, RigidTransform], squeeze_ramps, contact_normal,
+                 contact_ramps, name: str = "commanded_task"):
+        super().__init__()
+        self.set_name(name)
+        count = len(grasps)
+        self._starts = np.asarray(segment_starts, dtype=float)
+        poses = []
+        for p_start, R_start, dp, rotation in segment_poses:
+            poses += [np.asarray(p_start, dtype=float), np.asarray(R_start).reshape(9),
+                      np.asarray(dp, dtype=float), np.asarray(rotation, dtype=float)]
+        self._segments = len(segment_starts)
+        self._squeeze_count, self._contact_count = len(squeeze_ramps), len(contact_ramps)
+        levels = [[a / count, b / count] for _, _, a, b in squeeze_ramps]
+        levels += [[a, b] for _, _, a, b in contact_ramps]
+        self._task = self.DeclareNumericParameter(BasicVector(np.concatenate(
+            poses + [np.asarray(level, dtype=float) for level in levels])))
+        self._profiles = [(profile, profile.MakeDerivative(1), profile.MakeDerivative(2))
+                          for profile in motion_profiles]
+        self._squeeze_ramps = ([start for start, *_ in squeeze_ramps],
+                               [profile for _, profile, *_ in squeeze_ramps])
+        self._contact_ramps = ([start for start, *_ in contact_ramps],
+                               [profile for _, profile, *_ in contact_ramps])
+        self._normal = np.asarray(contact_normal, dtype=float)
+        self._p_OE = np.array([X_OE.translation() for X_OE in grasps.values()])
+        self._sticks = np.empty((count, 3))
+        self._squeeze_buffer = np.empty(2 * SPATIAL_SIZE * count + SPATIAL_SIZE)
+        self._commanded = self.DeclareVectorOutputPort(
+            "commanded_motion", BasicVector(MOTION_SIZE), self._calc_motion,
+            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()})
+        self._internal = self.DeclareVectorOutputPort(
+            "desired_internal_wrenches", BasicVector(SPATIAL_SIZE * count), self._calc_internal,
+            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket(),
+                                   self._commanded.cache_entry().ticket()})
+        self.DeclareVectorOutputPort(
+            "commanded_contact_wrench", BasicVector(SPATIAL_SIZE), self._calc_contact,
+            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()})
+
+    def hold_at(self, context, X_WO: RigidTransform, squeeze: bool = False,
+                contact: bool = False) -> None:
+        """Make this task, in ``context``, a hold at X_WO (as :meth:`CommandedTask.hold_at`):
+        every segment at X_WO without motion, the squeeze and the contact force zero or, with
+        ``squeeze`` and ``contact``, the task's own."""
+        parameter = context.get_mutable_numeric_parameter(self._task)
+        task = parameter.get_value().copy()
+        for k in range(self._segments):
+            part = task[SEGMENT_SIZE * k:SEGMENT_SIZE * (k + 1)]
+            part[:] = 0.0
+            part[0:3] = X_WO.translation()
+            part[3:12] = X_WO.rotation().matrix().reshape(9)
+        levels = SEGMENT_SIZE * self._segments
+        squeeze_end = levels + RAMP_SIZE * self._squeeze_count
+        if not squeeze:
+            task[levels:squeeze_end] = 0.0
+        if not contact:
+            task[squeeze_end:] = 0.0
+        parameter.SetFromVector(task)
+
+    def _segment(self, t: float) -> int:
+        return max(int(np.searchsorted(self._starts, t, side="right")) - 1, 0)
+
+    def _calc_motion(self, context, output):
+        t = context.get_time()
+        k = self._segment(t)
+        task = context.get_numeric_parameter(self._task).get_value()
+        part = task[SEGMENT_SIZE * k:SEGMENT_SIZE * (k + 1)]
+        profile, rate, acceleration = self._profiles[k]
+        _commanded_motion(part[0:3], part[3:12], part[12:15], part[15:18],
+                          profile.value(t)[0, 0], rate.value(t)[0, 0],
+                          acceleration.value(t)[0, 0], output.get_mutable_value())
+
+    def _level(self, context, ramps, offset: int) -> float:
+        starts, profiles = ramps
+        if not starts:
+            return 0.0
+        t = context.get_time()
+        k = max(int(np.searchsorted(starts, t, side="right")) - 1, 0)
+        task = context.get_numeric_parameter(self._task).get_value()
+        a, b = task[offset + RAMP_SIZE * k:offset + RAMP_SIZE * (k + 1)]
+        return a + (b - a) * profiles[k].value(t)[0, 0]
+
+    def _calc_internal(self, context, output):
+        magnitude = self._level(context, self._squeeze_ramps, SEGMENT_SIZE * self._segments)
+        _squeeze_wrenches(self._p_OE, self._commanded.Eval(context), magnitude, self._sticks,
+                          self._squeeze_buffer, output.get_mutable_value())
+
+    def _calc_contact(self, context, output):
+        offset = SEGMENT_SIZE * self._segments + RAMP_SIZE * self._squeeze_count
+        wrench = output.get_mutable_value()
+        wrench[:] = 0.0
+        wrench[LINEAR] = -self._level(context, self._contact_ramps, offset) * self._normal
