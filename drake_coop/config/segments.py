@@ -293,8 +293,7 @@ def _check_segment(segment: PlannedSegment, previous, config: SegmentConfig, pla
                           f"command z = {height + plant.ball.radius:g} m (on the surface) and "
                           f"the force with {field}.contact")
     length = float(np.linalg.norm(segment.dp))
-    for name, speed, rate in (("start_speed", config.start_speed, segment.start_rate),
-                              ("end_speed", config.end_speed, segment.end_rate)):
+    for name, speed in (("start_speed", config.start_speed), ("end_speed", config.end_speed)):
         if speed > 0 and length <= SAME_POINT_M:
             raise ConfigError(f"{field}.{name} = {show(speed)}: must be 0, the segment does not "
                               f"move its position (a turn in place has no path speed)")

@@ -40,9 +40,9 @@ import threading
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.trajectories import PiecewisePolynomial
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import Multiplexer, PassThrough, VectorLogSink
+from pydrake.trajectories import PiecewisePolynomial
 
 from drake_coop.config.controllers import controller_name
 from drake_coop.config.faults import believed_plant
