@@ -133,11 +133,18 @@ def run(args) -> int:
     summary = result.summary
     print(f"{result.status}: {result.simulated_time:.3f} s simulated in {result.wall_time:.2f} s "
           f"(real-time factor {summary['real_time_factor']:.2f}); results in {out}/")
-    for phase in ("free", "contact"):
-        figures = summary.get(phase)
+    phases = [(phase, summary.get(phase)) for phase in ("free", "contact")]
+    if "segments" in summary:
+        phases = [(segment["name"], segment["figures"]) for segment in summary["segments"]]
+    width = max(8, *(len(name) for name, _ in phases))
+    for phase, figures in phases:
         if figures is None:
             continue
-        print(f"  {phase:8s} position error {figures['object_position_error_m']:.2e} m, "
+        if "tangential_position_error_m" in figures:
+            print(f"  {phase:{width}s} sliding: tangential error "
+                  f"{figures['tangential_position_error_m']:.2e} m, normal force error "
+                  f"{figures['contact_force_error_N']:.2e} N")
+        print(f"  {phase:{width}s} position error {figures['object_position_error_m']:.2e} m, "
               f"orientation error {figures['object_orientation_error_rad']:.2e} rad, "
               f"internal force error {max(figures['internal_force_error_N']):.2e} N, "
               f"contact force {figures['contact_force_min_N']:.4f}–"

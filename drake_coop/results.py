@@ -7,6 +7,12 @@ same numbers mean the same thing under every controller. Per phase (the free mot
 ``task.motion_end``; the contact phase, ending at ``simulation.duration``) each figure is the
 largest over the phase's last ``SUMMARY_WINDOW`` s, and each verdict says whether the figure meets
 its bound in :data:`ACCEPTANCE`.
+
+A task of segments (``task.segments``) is judged per segment instead (:func:`segment_windows`):
+over each segment's last ``SUMMARY_WINDOW`` s (the last segment's ends with the run), a segment
+that slides over its whole length; ``summary["segments"]`` lists them in order, each with its
+name, kind and verdicts, and ``missed`` names the segment and the command
+(``slide.tangential_position``).
 """
 
 import dataclasses as dc
@@ -16,7 +22,8 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 
 from drake_coop.config.controllers import controller_name
-from drake_coop.config.scenario import SUMMARY_WINDOW, Scenario
+from drake_coop.config.scenario import SUMMARY_WINDOW, Scenario, task_plan
+from drake_coop.config.segments import PlannedSegment
 from drake_coop.diagrams.cell import surface_normal
 from drake_coop.diagrams.logs import log_table
 from drake_coop.math import spatial
@@ -147,13 +154,13 @@ def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
                    "actuation": scenario.faults.actuation.active(),
                    "model": scenario.faults.model.active(), "seed": scenario.faults.seed},
     }
+    if task_plan(scenario) is not None:
+        return summary | {"segments": summarize_segments(scenario, logs)}
     if len(times) == 0:
         return summary | {"free": None, "contact": None}
     position_error, rotation_error = object_errors(scenario, logs)
-    internal_error = internal_wrench_errors(logs)
     actual = contact_normal_force(scenario, logs)
     commanded = commanded_normal_force(scenario, logs)
-    desired_force = desired_internal_forces(logs)
     half_sample = 0.5 * scenario.simulation.log_period  # no sample lost to round-off
     for phase, end in phase_ends.items():
         window = (times >= end - SUMMARY_WINDOW - half_sample) & (times <= end + half_sample)
@@ -163,31 +170,126 @@ def summarize(scenario: Scenario, logs: dict[str, np.ndarray]) -> dict:
         if not reached or not window.any():
             summary[phase] = None  # the run ended (failed) before this phase's end
             continue
-        figures = {
-            "window_s": [end - SUMMARY_WINDOW, end],
-            "object_position_error_m": _largest_norm(position_error[window]),
-            "object_orientation_error_rad": _largest_norm(rotation_error[window]),
-            "internal_force_error_N": [
-                _largest_norm(_arm_part(internal_error[window], i)[:, LINEAR])
-                for i in range(len(arms))],
-            "internal_moment_error_Nm": [
-                _largest_norm(_arm_part(internal_error[window], i)[:, ANGULAR])
-                for i in range(len(arms))],
-            "internal_force_commanded_N": float(desired_force[window].min()),
-            "internal_force_commanded_per_arm_N": [
-                float(np.linalg.norm(_arm_part(logs["desired_internal_wrenches"][window], i)
-                                     [:, LINEAR], axis=1).min()) for i in range(len(arms))],
-            "internal_moment_lever_m": scenario.plant.ball.radius,
-            "contact_force_N": float(actual[window].max()),
-            "contact_force_min_N": float(actual[window].min()),
-            "contact_force_commanded_N": float(commanded[window].max()),
-            "contact_force_error_N": float(np.abs(actual[window] - commanded[window]).max()),
-        }
+        figures = {"window_s": [end - SUMMARY_WINDOW, end]} | window_figures(
+            scenario, logs, window, position_error, rotation_error, actual, commanded)
         unreached = unreached_commands(scenario, phase, end - SUMMARY_WINDOW)
         figures["unreached_commands"] = unreached
         figures["verdicts"] = phase_verdicts(figures, phase, unreached=unreached)
         summary[phase] = figures
     return summary
+
+
+def window_figures(scenario: Scenario, logs: dict[str, np.ndarray], window: np.ndarray,
+                   position_error: np.ndarray, rotation_error: np.ndarray, actual: np.ndarray,
+                   commanded: np.ndarray) -> dict:
+    """The figures of merit over the samples ``window`` (a mask): each the largest there."""
+    arms = len(scenario.plant.arms)
+    internal_error = internal_wrench_errors(logs)
+    desired_force = desired_internal_forces(logs)
+    return {
+        "object_position_error_m": _largest_norm(position_error[window]),
+        "object_orientation_error_rad": _largest_norm(rotation_error[window]),
+        "internal_force_error_N": [
+            _largest_norm(_arm_part(internal_error[window], i)[:, LINEAR])
+            for i in range(arms)],
+        "internal_moment_error_Nm": [
+            _largest_norm(_arm_part(internal_error[window], i)[:, ANGULAR])
+            for i in range(arms)],
+        "internal_force_commanded_N": float(desired_force[window].min()),
+        "internal_force_commanded_per_arm_N": [
+            float(np.linalg.norm(_arm_part(logs["desired_internal_wrenches"][window], i)
+                                 [:, LINEAR], axis=1).min()) for i in range(arms)],
+        "internal_moment_lever_m": scenario.plant.ball.radius,
+        "contact_force_N": float(actual[window].max()),
+        "contact_force_min_N": float(actual[window].min()),
+        "contact_force_commanded_N": float(commanded[window].max()),
+        "contact_force_error_N": float(np.abs(actual[window] - commanded[window]).max()),
+    }
+
+
+def segment_windows(scenario: Scenario) -> list[tuple[PlannedSegment, float, float]]:
+    """(segment, start, end) of the window each segment of the task is judged over (s): its
+    last ``SUMMARY_WINDOW`` s, the whole segment for one that slides; the last segment's ends
+    at the end of the run (it holds on)."""
+    plan = task_plan(scenario)
+    windows = []
+    for segment in plan:
+        end = scenario.simulation.duration if segment is plan[-1] else segment.end
+        start = segment.start if segment.slides else end - SUMMARY_WINDOW
+        windows.append((segment, start, end))
+    return windows
+
+
+def tangential_errors(scenario: Scenario, position_error: np.ndarray) -> np.ndarray:
+    """The part of the position errors (N, 3) along the surface (N, 3): without their
+    component along its normal."""
+    normal = surface_normal(scenario.plant)
+    return position_error - (position_error @ normal)[:, None] * normal
+
+
+def summarize_segments(scenario: Scenario, logs: dict[str, np.ndarray]) -> list[dict]:
+    """Every segment's figures and verdicts (:func:`segment_windows`), in order; a segment the
+    run did not reach the end of has figures None.
+
+    Beyond the figures of the phases (:func:`window_figures`): ``contact_samples``, the samples
+    of the window with a contact force (the plant's, > 0); for a ``free`` segment (off the
+    surface at its end) the verdict ``contact_free``, no contact force in the window; for a
+    ``contact`` segment the verdict ``contact_force``, sample by sample; for a sliding one
+    ``tangential_position_error_m`` and its verdict ``tangential_position`` (within the
+    position bound, over the whole segment)."""
+    times = logs["time"]
+    if len(times) == 0:
+        return [{"name": segment.name, "kind": segment.kind, "slides": segment.slides,
+                 "figures": None} for segment, _, _ in segment_windows(scenario)]
+    position_error, rotation_error = object_errors(scenario, logs)
+    actual = contact_normal_force(scenario, logs)
+    commanded = commanded_normal_force(scenario, logs)
+    tangential = tangential_errors(scenario, position_error)
+    half_sample = 0.5 * scenario.simulation.log_period
+    judged = []
+    for segment, start, end in segment_windows(scenario):
+        entry = {"name": segment.name, "kind": segment.kind, "slides": segment.slides,
+                 "time_s": [segment.start, segment.end]}
+        window = (times >= start - half_sample) & (times <= end + half_sample)
+        reached = times[-1] >= end - scenario.simulation.log_period - half_sample
+        if not reached or not window.any():
+            judged.append(entry | {"figures": None})
+            continue
+        figures = {"window_s": [start, end]} | window_figures(
+            scenario, logs, window, position_error, rotation_error, actual, commanded)
+        figures["contact_samples"] = int(np.count_nonzero(actual[window] > 0))
+        figures["samples"] = int(np.count_nonzero(window))
+        if segment.slides:
+            figures["tangential_position_error_m"] = _largest_norm(tangential[window])
+        unreached = [name for name, (changes, ramp_end) in {
+            "internal_force": (segment.squeeze_to != segment.squeeze_from,
+                               segment.squeeze_ramp_end),
+            "internal_moment": (segment.squeeze_to != segment.squeeze_from,
+                                segment.squeeze_ramp_end),
+            "contact_force": (segment.contact_to != segment.contact_from,
+                              segment.contact_ramp_end)}.items()
+            if changes and ramp_end > start + 1e-9]
+        figures["unreached_commands"] = unreached
+        figures["verdicts"] = segment_verdicts(figures, segment, unreached=unreached)
+        judged.append(entry | {"figures": figures})
+    return judged
+
+
+def segment_verdicts(figures: dict, segment: PlannedSegment,
+                     acceptance: Acceptance = ACCEPTANCE, unreached: list[str] = ()) -> dict:
+    """Whether one segment's figures meet ``acceptance`` (:func:`summarize_segments`): the
+    verdicts of :func:`phase_verdicts` (the contact force for a ``contact`` segment), and
+    ``contact_free`` for a ``free`` one and ``tangential_position`` for one that slides."""
+    verdicts = phase_verdicts(figures, "contact" if segment.kind == "contact" else "free",
+                              acceptance, unreached)
+    del verdicts["met"]
+    if segment.kind == "free":
+        verdicts["contact_free"] = figures["contact_force_N"] < acceptance.contact_force_floor_N
+    if segment.slides:
+        verdicts["tangential_position"] = (figures["tangential_position_error_m"]
+                                           < acceptance.position_m)
+    verdicts["met"] = all(verdicts.values())
+    return verdicts
 
 
 def unreached_commands(scenario: Scenario, phase: str, window_start: float) -> list[str]:
@@ -256,6 +358,19 @@ def commands_met(summary: dict) -> bool:
 def missed_commands(summary: dict) -> list[str]:
     """What was not met, as ``phase.command`` (``phase`` alone: the run did not reach its end)."""
     missed = []
+    if "segments" in summary:
+        for segment in summary["segments"]:
+            figures = segment["figures"]
+            if figures is None:
+                missed.append(f"{segment['name']} (not reached)")
+                continue
+            unreached = figures.get("unreached_commands", [])
+            missed += [f"{segment['name']}.{name}"
+                       + (" (not reached: still ramping in the judged window)"
+                          if name in unreached else "")
+                       for name, met in figures["verdicts"].items()
+                       if name != "met" and not met]
+        return missed
     for phase in ("free", "contact"):
         figures = summary.get(phase)
         if figures is None:

@@ -11,10 +11,12 @@ controller's steady state sits on it; a transient dip below it is drawn at the f
 
 import numpy as np
 
+from drake_coop.config.scenario import task_plan
 from drake_coop.io import style
 from drake_coop.io.figures import (
     FLOOR_SPAN,
     arm_tolerances,
+    contact_windows,
     in_windows,
     judged_windows,
     largest_internal_force_error,
@@ -79,7 +81,11 @@ def comparison(scenario, runs: dict[str, dict[str, np.ndarray]]):
     axes[-1].set_xlabel(style.label("time", "s"))
     if len(longest) > 1:
         axes[-1].set_xlim(longest[0], longest[-1])
-    style.touchdown(axes, scenario.task.motion_end)
+    plan = task_plan(scenario)
+    if plan is None:
+        style.touchdown(axes, scenario.task.motion_end)
+    else:
+        style.segment_boundaries(axes, [(segment.start, segment.name) for segment in plan])
     style.judged_windows(axes, windows)
     return style.finish(figure, "One cell, one task, each controller")
 
@@ -101,8 +107,9 @@ def _contact(ax, scenario, runs, windows) -> None:
         if not command_drawn:
             commanded = commanded_normal_force(scenario, logs)
             ax.plot(t, commanded, label="commanded", **style.COMMAND_STYLE)
+            pressing = contact_windows(scenario, t)
             for start, end in windows:
-                if start >= scenario.task.motion_end:
+                if (start, end) in pressing:
                     reached = (t >= start - 1e-9) & (t <= end + 1e-9)
                     command = float(commanded[reached].max()) if reached.any() else 0.0
                     tolerance = contact_force_tolerance(command)

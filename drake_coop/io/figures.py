@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_coop.config.scenario import SUMMARY_WINDOW, Scenario
+from drake_coop.config.scenario import SUMMARY_WINDOW, Scenario, task_plan
 from drake_coop.io import style
 from drake_coop.math.signals import rotation_matrices
 from drake_coop.math.spatial import ANG, LINEAR, SPATIAL_SIZE
@@ -34,6 +34,7 @@ from drake_coop.results import (
     internal_tolerances,
     internal_wrench_errors,
     object_errors,
+    segment_windows,
 )
 
 #: The stems of the files :func:`save_figures` writes (and of the Lyapunov figure, written when
@@ -67,10 +68,35 @@ def save_figures(result: RunResult, folder: Path,
 def judged_windows(scenario: Scenario, t: np.ndarray) -> list[tuple[float, float]]:
     """The windows the verdicts judge, [end − SUMMARY_WINDOW, end] of each phase the logs
     reach (:func:`drake_coop.results.summarize`)."""
-    ends = (scenario.task.motion_end, scenario.simulation.duration)
     last = t[-1] if len(t) else -np.inf
     reach = scenario.simulation.log_period * 1.5
+    if scenario.task.segments:  # each segment's (results.segment_windows)
+        return [(start, end) for _, start, end in segment_windows(scenario)
+                if last >= end - reach]
+    ends = (scenario.task.motion_end, scenario.simulation.duration)
     return [(end - SUMMARY_WINDOW, end) for end in ends if last >= end - reach]
+
+
+def contact_windows(scenario: Scenario, t: np.ndarray) -> list[tuple[float, float]]:
+    """The judged windows in which a contact force is commanded: the contact phase's, or those
+    of the segments that press at their end or slide."""
+    windows = judged_windows(scenario, t)
+    if not scenario.task.segments:
+        return [window for window in windows if window[0] >= scenario.task.motion_end]
+    pressing = {(start, end) for segment, start, end in segment_windows(scenario)
+                if segment.kind == "contact" or segment.slides}
+    return [window for window in windows if window in pressing]
+
+
+def turn_axis(scenario: Scenario) -> np.ndarray:
+    """The unit axis the figure's commanded turn is measured about: the task's, or the first
+    turning segment's (the surface normal z_w if none turns)."""
+    axis = np.asarray(scenario.task.rotation_axis, dtype=float)
+    if scenario.task.segments:
+        turns = [segment.turn for segment in scenario.task.segments
+                 if segment.turn is not None and segment.turn.deg != 0]
+        axis = np.asarray(turns[0].axis if turns else [0.0, 0.0, 1.0], dtype=float)
+    return axis / np.linalg.norm(axis)
 
 
 def in_windows(t: np.ndarray, windows: list[tuple[float, float]]) -> np.ndarray:
@@ -111,8 +137,7 @@ def figure_3(result: RunResult):
                      linewidth=style.AXIS_WIDTHS[k], label=name)
     axes[0].set_ylabel(style.label("commanded\ndisplacement", "mm"))
     style.legend_outside(axes[0], title="x_oc − x_oc(0)")
-    axis = np.asarray(scenario.task.rotation_axis, dtype=float)
-    axis /= np.linalg.norm(axis)
+    axis = turn_axis(scenario)
     axes[1].plot(t, np.degrees(_turn(commanded, axis)), color="k",
                  label=f"about {_axis_name(axis)}")
     axes[1].set_ylabel(style.label("commanded\nturn", "deg"))
@@ -185,7 +210,7 @@ def _contact_panels(ax, error_ax, scenario, logs, windows, inside) -> None:
     actual = contact_normal_force(scenario, logs)
     ax.plot(t, commanded, label="commanded f_ext,c", **style.COMMAND_STYLE)
     ax.plot(t, actual, color=style.AXIS_COLORS[0], label="actual f_ext\n(plant contact)")
-    contact = [window for window in windows if window[0] >= scenario.task.motion_end]
+    contact = contact_windows(scenario, t)
     tolerance = None
     for start, end in contact:
         reached = (t >= start - 1e-9) & (t <= end + 1e-9)
@@ -271,11 +296,17 @@ def _finish(figure, axes, scenario, t, windows, title: str):
     axes[-1].set_xlabel(style.label("time", "s"))
     if len(t) > 1:
         axes[-1].set_xlim(t[0], t[-1])
-    style.touchdown(axes, scenario.task.motion_end)
+    plan = task_plan(scenario)
+    if plan is None:
+        style.touchdown(axes, scenario.task.motion_end)
+        what = "phase"
+    else:
+        style.segment_boundaries(axes, [(segment.start, segment.name) for segment in plan])
+        what = "segment (a sliding one's whole length)"
     style.judged_windows(axes, windows)
     if windows:
         axes[-1].annotate(f"shaded: judged windows, the last {SUMMARY_WINDOW * 1e3:g} ms of each "
-                          f"phase; green: where the verdict's bound lets the error be",
+                          f"{what}; green: where the verdict's bound lets the error be",
                           (0.0, -0.32), xycoords="axes fraction", fontsize=style.NOTE_SIZE,
                           color="0.3", va="top")
     return style.finish(figure, title)

@@ -63,6 +63,7 @@ COMMAND_STYLE = {"color": "0.55", "linewidth": 2.6, "alpha": 0.7, "zorder": 1}
 BOUND_COLOR = "#B2182B"
 BAND_COLOR = "#4DAF4A"
 WINDOW_COLOR = "0.88"
+SEGMENT_GID = "segment_boundary"
 TOUCHDOWN_STYLE = {"color": "0.25", "linewidth": 0.9, "linestyle": "-."}
 
 #: The marks' artist ids, which the tests look for.
@@ -183,6 +184,19 @@ def touchdown(axes, time: float, label_axes=None) -> None:
     label_axes.annotate(f"touchdown {time:g} s", (time, 1.0), xycoords=("data", "axes fraction"),
                         xytext=(3, -2), textcoords="offset points", ha="left", va="top",
                         fontsize=NOTE_SIZE, color=TOUCHDOWN_STYLE["color"])
+
+
+def segment_boundaries(axes, boundaries: list[tuple[float, str]], label_axes=None) -> None:
+    """Where each segment of a task starts: a dash-dotted line on each of ``axes`` at each
+    (time, name) of ``boundaries``, the segment's name beside it on ``label_axes`` (default the
+    first)."""
+    label_axes = axes[0] if label_axes is None else label_axes
+    for time, name in boundaries:
+        for ax in axes:
+            ax.axvline(time, gid=SEGMENT_GID, **TOUCHDOWN_STYLE)
+        label_axes.annotate(name, (time, 1.0), xycoords=("data", "axes fraction"),
+                            xytext=(2, -2), textcoords="offset points", ha="left", va="top",
+                            rotation=90, fontsize=NOTE_SIZE, color=TOUCHDOWN_STYLE["color"])
 
 
 def judged_windows(axes, windows: list[tuple[float, float]]) -> None:

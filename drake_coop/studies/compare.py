@@ -206,6 +206,35 @@ def _load_logs(folder: Path) -> dict[str, np.ndarray] | None:
         return {name: log[name] for name in COMPARED_SIGNALS if name in log.files}
 
 
+def _segments_as_phases(segments: list[dict]) -> tuple[dict | None, dict | None]:
+    """A task of segments as the table's two phases: the worst figures over the segments that
+    end without a contact force, and over those that end pressing (None if a segment was not
+    reached, or no segment is of that kind)."""
+    if any(segment["figures"] is None for segment in segments):
+        return None, None
+    phases = []
+    for pressing in (False, True):
+        judged = [segment["figures"] for segment in segments
+                  if (segment["kind"] == "contact") == pressing]
+        if not judged:
+            phases.append(None)
+            continue
+        worst = dict(judged[0])
+        for figures in judged[1:]:
+            for key in ("object_position_error_m", "object_orientation_error_rad",
+                        "contact_force_N"):
+                worst[key] = max(worst[key], figures[key])
+            worst["contact_force_min_N"] = min(worst["contact_force_min_N"],
+                                               figures["contact_force_min_N"])
+            worst["contact_force_commanded_N"] = max(worst["contact_force_commanded_N"],
+                                                     figures["contact_force_commanded_N"])
+            worst["internal_force_error_N"] = [max(a, b) for a, b in zip(
+                worst["internal_force_error_N"], figures["internal_force_error_N"],
+                strict=True)]
+        phases.append(worst)
+    return phases[0], phases[1] if phases[1] is not None else phases[0]
+
+
 def comparison_table(summaries: dict[str, dict]) -> str:
     """The comparison as a plain-text table (what ``drake-coop compare`` prints)."""
     header = ("controller", "status", "met", "pos err free/contact (m)", "rot err (rad)",
@@ -213,6 +242,8 @@ def comparison_table(summaries: dict[str, dict]) -> str:
     rows = [header]
     for name, summary in summaries.items():
         free, contact = summary.get("free"), summary.get("contact")
+        if "segments" in summary:
+            free, contact = _segments_as_phases(summary["segments"])
         if summary.get("status") in ("refused",) or free is None or contact is None:
             rows.append((name, summary.get("status", "?"), "no", "-", "-", "-", "-", "-", "-"))
             continue
