@@ -53,7 +53,10 @@ def check_object(value, schema: object, path: str, fields=None) -> None:
             check_object(value, inner, path)
         return
     if is_union(schema):
-        members = [member for member in typing.get_args(schema) if isinstance(member, type)]
+        if value is None and type(None) in typing.get_args(schema):
+            return  # a union with null (Union[A, B, None])
+        members = [member for member in typing.get_args(schema)
+                   if isinstance(member, type) and member is not type(None)]
         for member in members:
             if fields_of(member) is not None and isinstance(value, member):
                 check_object(value, member, path)

@@ -2,12 +2,16 @@
 
 A segment (``task.segments[i]``, :class:`SegmentConfig`) lasts ``duration`` s (or ends at
 ``end_time``) and states what holds at its end: the object's position (``position``, world, m;
-left out: where the previous segment left it), a turn about a world axis through the object's
-origin (``turn``), the speed along its path at its start and at its end (``start_speed``,
-``end_speed``, m/s; both 0: the minimum-jerk motion, rest to rest), the total squeeze
-(``squeeze``) and the contact force (``contact``), each ``{force: N, ramp: s}``: the level at the
-segment's end, reached on a minimum-jerk ramp over the segment's first ``ramp`` s (left out:
-the whole segment; a force left out keeps the previous segment's level; both start at 0).
+left out: where the previous segment left it), its orientation, either as a turn about a world
+axis through the object's origin (``turn: {axis: [0, 0, 1], deg: 30}``) or as the orientation it
+ends at in the world (``orientation: !Rpy {deg: [0, 20, 0]}`` or ``!AngleAxis {angle_deg: 30,
+axis: [0, 0, 1]}``, as Drake's ``schema.Rotation`` reads them: it turns about the fixed world
+axis of R_end R_startᵀ; left out: no turn), the speed along its path at its start and at its end
+(``start_speed``, ``end_speed``, m/s; both 0: the minimum-jerk motion, rest to rest), the total
+squeeze (``squeeze``) and the contact force (``contact``), each ``{force: N, ramp: s}``: the
+level at the segment's end, reached on a minimum-jerk ramp over the segment's first ``ramp`` s
+(left out: the whole segment; a force left out keeps the previous segment's level; both start at
+0).
 
 Position and turn share one quintic timing law s(t) per segment (:func:`~drake_coop.math.
 trajectories.quintic_between`), so the velocity and the acceleration are continuous across a
@@ -32,6 +36,8 @@ import dataclasses as dc
 import math
 
 import numpy as np
+from pydrake.common import schema
+from pydrake.common.eigen_geometry import AngleAxis
 
 from drake_coop.config.messages import show
 from drake_coop.config.schema import KEEPS_DEFAULT
@@ -73,7 +79,8 @@ class ForceConfig:
 @dc.dataclass
 class SegmentConfig:
     """One segment of a task (module docstring): exactly one of ``duration`` and ``end_time``;
-    ``position`` (3, m), ``turn``, ``squeeze`` and ``contact`` may be left out (nothing changes);
+    ``position`` (3, m), ``turn`` or ``orientation`` (at most one), ``squeeze`` and ``contact``
+    may be left out (nothing changes);
     ``start_speed`` and ``end_speed`` (m/s along the path, default 0: minimum jerk)."""
 
     name: str = "segment"
@@ -81,6 +88,8 @@ class SegmentConfig:
     end_time: float | None = None
     position: list[float] | None = None
     turn: TurnConfig | None = None
+    orientation: schema.Rotation.Rpy | schema.Rotation.AngleAxis | None = dc.field(
+        default=None, metadata={KEEPS_DEFAULT: True})
     start_speed: float = dc.field(default=0.0, metadata={KEEPS_DEFAULT: True})
     end_speed: float = dc.field(default=0.0, metadata={KEEPS_DEFAULT: True})
     squeeze: ForceConfig | None = None
@@ -154,6 +163,9 @@ def plan_segments(task, plant) -> list[PlannedSegment]:
         if segment.turn is not None and segment.turn.deg != 0:
             axis = np.asarray(segment.turn.axis, dtype=float)
             rotation = math.radians(segment.turn.deg) * axis / np.linalg.norm(axis)
+        elif segment.orientation is not None:
+            rotation = rotation_vector_between(
+                R, schema.Rotation(value=segment.orientation).GetDeterministicValue().matrix())
         length = float(np.linalg.norm(dp))
         duration = end - start
         rates = [speed * duration / length if length > SAME_POINT_M and speed else 0.0
@@ -172,6 +184,12 @@ def plan_segments(task, plant) -> list[PlannedSegment]:
         R = rotation_from_rotation_vector(rotation) @ R
         start, squeeze, contact = end, squeeze_to, contact_to
     return planned
+
+
+def rotation_vector_between(R_start: np.ndarray, R_end: np.ndarray) -> np.ndarray:
+    """θk (world) with exp(Λ(θk)) R_start = R_end: the angle/axis of R_end R_startᵀ."""
+    relative = AngleAxis(R_end @ R_start.T)
+    return relative.angle() * relative.axis()
 
 
 def _ramp_end(force: ForceConfig | None, start: float, end: float) -> float:
@@ -250,6 +268,9 @@ def validate_segments(task, plant, duration: float) -> list[PlannedSegment]:
                 raise ConfigError(f"{field}.turn.deg = {show(segment.turn.deg)}: must be within "
                                   f"(-{MAX_TURN_DEG:g}, {MAX_TURN_DEG:g}) deg (the angle/axis "
                                   f"error needs |θ| < 90°)")
+        if segment.orientation is not None:
+            if segment.turn is not None:
+                raise ConfigError(f"{field}: give at most one of turn and orientation")
         for name in ("start_speed", "end_speed"):
             value = getattr(segment, name)
             _require_number(f"{field}.{name}", value)
@@ -292,6 +313,11 @@ def _check_segment(segment: PlannedSegment, previous, config: SegmentConfig, pla
                           f"would be at z = {bottom:.4g} m, below the surface at {height:g} m; "
                           f"command z = {height + plant.ball.radius:g} m (on the surface) and "
                           f"the force with {field}.contact")
+    turn = math.degrees(float(np.linalg.norm(segment.rotation)))
+    if config.orientation is not None and not turn < MAX_TURN_DEG:
+        raise ConfigError(f"{field}.orientation: turns the object by {turn:.4g} deg from where "
+                          f"the previous segment leaves it; must be less than {MAX_TURN_DEG:g} "
+                          f"deg (the angle/axis error needs |θ| < 90°)")
     length = float(np.linalg.norm(segment.dp))
     for name, speed in (("start_speed", config.start_speed), ("end_speed", config.end_speed)):
         if speed > 0 and length <= SAME_POINT_M:
