@@ -205,7 +205,8 @@ class SegmentedTask(LeafSystem):
     and the contact force each follow their ramps (``squeeze_ramps``, ``contact_ramps``: lists
     of (start time, profile, level at start, level at end), levels in N, the squeeze's the total
     internal force): the value is a + (b − a) r(t) of the last ramp started by t (before the
-    first ramp, the first ramp's, i.e. its start level). ``grasps``, ``contact_normal`` as for
+    first ramp, the first ramp's, i.e. its start level), and exactly 0 once a ramp to 0 has
+    ended (so that no round-off presses an object lifted off). ``grasps``, ``contact_normal`` as for
     :class:`CommandedTask`. The pose and the levels are the context's numeric parameter
     (:meth:`hold_at`).
     """
@@ -289,6 +290,8 @@ class SegmentedTask(LeafSystem):
         k = max(int(np.searchsorted(starts, t, side="right")) - 1, 0)
         task = context.get_numeric_parameter(self._task).get_value()
         a, b = task[offset + RAMP_SIZE * k:offset + RAMP_SIZE * (k + 1)]
+        if b == 0.0 and t >= profiles[k].end_time():
+            return 0.0  # a ramp to zero ends at zero, not at its polynomial's round-off
         return a + (b - a) * profiles[k].value(t)[0, 0]
 
     def _calc_internal(self, context, output):
