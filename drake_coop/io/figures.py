@@ -212,12 +212,15 @@ def _contact_panels(ax, error_ax, scenario, logs, windows, inside) -> None:
     ax.plot(t, actual, color=style.AXIS_COLORS[0], label="actual f_ext\n(plant contact)")
     contact = contact_windows(scenario, t)
     tolerance = None
+    labelled = set()
     for start, end in contact:
         reached = (t >= start - 1e-9) & (t <= end + 1e-9)
         command = float(commanded[reached].max()) if reached.any() else 0.0
         tolerance = contact_force_tolerance(command)
+        label = f"bound ±{tolerance:g} N (judged)"
         style.tolerance_band(ax, start, end, command, tolerance,
-                             f"bound ±{tolerance:g} N (judged)")
+                             None if label in labelled else label)
+        labelled.add(label)
     ax.set_ylabel(style.label("contact force", "N"))
     style.legend_outside(ax)
     curves = [(np.abs(actual - commanded), {"color": style.AXIS_COLORS[0],

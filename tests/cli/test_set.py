@@ -75,7 +75,7 @@ def test_a_bad_key_lists_the_allowed_keys(tmp_path, capsys):
     assert err == ("--set task.contact_forc: task has no key 'contact_forc' (it has: "
                    "final_position, rotation_axis, rotation_deg, motion_start, motion_end, "
                    "touchdown_speed, squeeze_force, squeeze_start, squeeze_end, contact_force, "
-                   "contact_start, contact_end)")
+                   "contact_start, contact_end, segments)")
     assert re.search(r"index 5 out of range \(plant\.arms has 2 items\)",
                      _refused(capsys, ["check", "--set", "plant.arms[5].name=x"]))
     assert re.search(r"^--set task\.contact_force: must be KEY=VALUE",

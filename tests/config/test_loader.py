@@ -163,7 +163,7 @@ def test_unknown_key_lists_the_allowed_keys():
         f"s.yaml line {_line_of(text, 'speed')}: task.speed: unknown key; allowed keys: "
         f"final_position, rotation_axis, rotation_deg, motion_start, motion_end, "
         f"touchdown_speed, squeeze_force, squeeze_start, squeeze_end, contact_force, "
-        f"contact_start, contact_end")
+        f"contact_start, contact_end, segments")
 
 
 def test_missing_keys_are_named():
