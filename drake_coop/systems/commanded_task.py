@@ -15,6 +15,8 @@ commanded contact force f_c pushes the object into the environment along −n. B
 own profiles (the scenario's: minimum jerk).
 """
 
+import bisect
+
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -217,7 +219,7 @@ class SegmentedTask(LeafSystem):
         super().__init__()
         self.set_name(name)
         count = len(grasps)
-        self._starts = np.asarray(segment_starts, dtype=float)
+        self._starts = [float(start) for start in segment_starts]
         poses = []
         for p_start, R_start, dp, rotation in segment_poses:
             poses += [np.asarray(p_start, dtype=float), np.asarray(R_start).reshape(9),
@@ -230,9 +232,9 @@ class SegmentedTask(LeafSystem):
             poses + [np.asarray(level, dtype=float) for level in levels])))
         self._profiles = [(profile, profile.MakeDerivative(1), profile.MakeDerivative(2))
                           for profile in motion_profiles]
-        self._squeeze_ramps = ([start for start, *_ in squeeze_ramps],
+        self._squeeze_ramps = ([float(start) for start, *_ in squeeze_ramps],
                                [profile for _, profile, *_ in squeeze_ramps])
-        self._contact_ramps = ([start for start, *_ in contact_ramps],
+        self._contact_ramps = ([float(start) for start, *_ in contact_ramps],
                                [profile for _, profile, *_ in contact_ramps])
         self._normal = np.asarray(contact_normal, dtype=float)
         self._p_OE = np.array([X_OE.translation() for X_OE in grasps.values()])
@@ -270,7 +272,7 @@ class SegmentedTask(LeafSystem):
         parameter.SetFromVector(task)
 
     def _segment(self, t: float) -> int:
-        return max(int(np.searchsorted(self._starts, t, side="right")) - 1, 0)
+        return max(bisect.bisect_right(self._starts, t) - 1, 0)
 
     def _calc_motion(self, context, output):
         t = context.get_time()
@@ -287,7 +289,7 @@ class SegmentedTask(LeafSystem):
         if not starts:
             return 0.0
         t = context.get_time()
-        k = max(int(np.searchsorted(starts, t, side="right")) - 1, 0)
+        k = max(bisect.bisect_right(starts, t) - 1, 0)
         task = context.get_numeric_parameter(self._task).get_value()
         a, b = task[offset + RAMP_SIZE * k:offset + RAMP_SIZE * (k + 1)]
         if b == 0.0 and t >= profiles[k].end_time():
