@@ -107,14 +107,16 @@ def _contact(ax, scenario, runs, windows) -> None:
         if not command_drawn:
             commanded = commanded_normal_force(scenario, logs)
             ax.plot(t, commanded, label="commanded", **style.COMMAND_STYLE)
-            pressing = contact_windows(scenario, t)
+            pressing, labelled = contact_windows(scenario, t), set()
             for start, end in windows:
                 if (start, end) in pressing:
                     reached = (t >= start - 1e-9) & (t <= end + 1e-9)
                     command = float(commanded[reached].max()) if reached.any() else 0.0
                     tolerance = contact_force_tolerance(command)
+                    label = f"bound ±{tolerance:g} N"
                     style.tolerance_band(ax, start, end, command, tolerance,
-                                         f"bound ±{tolerance:g} N")
+                                         None if label in labelled else label)
+                    labelled.add(label)
             command_drawn = True
         ax.plot(t, contact_normal_force(scenario, logs), **style.controller_style(name, k))
     handles = [h for h in ax.get_legend_handles_labels()[0]
