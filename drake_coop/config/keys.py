@@ -228,6 +228,11 @@ def set_scenario_keys(scenario: Scenario, settings: list[tuple[str, Any]]) -> Sc
             check_path(tree, path)
         except ConfigError as error:
             raise ConfigError(f"--set {key}: {str(error).split(': ', 1)[1]}") from None
+        if len(path) > 1 and path[0] == "task" and path[1] != "segments" \
+                and tree["task"].get("segments"):
+            raise ConfigError(f"--set {key}: not used by a task of segments (task.segments "
+                              f"states the task; set a segment's key, e.g. "
+                              f"task.segments[1].contact)")
         put(tree, path, _merged(value_at(tree, path), value))
     return load_tree(tree)
 

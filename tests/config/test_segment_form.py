@@ -205,3 +205,10 @@ def test_the_contact_force_is_zero_before_the_lift():
         assert np.all(port.Eval(context) == 0.0)
     context.SetTime(1.0)  # the slide presses 5 N into the surface
     assert port.Eval(context)[LINEAR] == pytest.approx([0.0, 0.0, -5.0])
+
+
+def test_set_refuses_a_task_key_a_task_of_segments_does_not_use(capsys):
+    assert main(["config", str(ROOT / "scenarios" / "wipe.yaml"),
+                 "--set", "task.contact_force=3"]) == 2
+    assert ("--set task.contact_force: not used by a task of segments"
+            in capsys.readouterr().err)
