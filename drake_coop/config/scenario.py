@@ -18,6 +18,7 @@ of :data:`BASES`, or another file) and states only what differs (:func:`read_sce
 built, raising :class:`~drake_coop.errors.ConfigError` with the field and its allowed range.
 """
 
+import copy
 import dataclasses as dc
 import math
 import re
@@ -143,6 +144,25 @@ def contact_hold_time(scenario: "Scenario") -> float | None:
     if strongest is None or strongest.contact_to <= 0:
         return None
     return min(strongest.end, scenario.simulation.duration)
+
+
+def hold_task(scenario: "Scenario", position) -> TaskConfig:
+    """A task of one motion that holds the object still at ``position`` (3, no turn), with the
+    squeeze and the contact force ``scenario``'s task commands at the end of its motion (for
+    segments: the squeeze of the segment the motion ends in, the contact force held after it,
+    :func:`contact_hold_time`, on the paper's ramps); the task of a loop checked held there."""
+    if not scenario.task.segments:
+        task = copy.deepcopy(scenario.task)
+        task.final_position, task.rotation_deg = [float(x) for x in position], 0.0
+        return task
+    plan = task_plan(scenario)
+    end = motion_window(scenario)[1]
+    squeeze = next(segment for segment in plan if segment.end >= end - 1e-12).squeeze_to
+    time = contact_hold_time(scenario)
+    contact = 0.0 if time is None else next(
+        segment for segment in plan if segment.end >= time - 1e-12).contact_to
+    return TaskConfig(final_position=[float(x) for x in position], rotation_deg=0.0,
+                      squeeze_force=squeeze, contact_force=contact)
 
 
 def default_simulator_config() -> SimulatorConfig:

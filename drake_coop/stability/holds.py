@@ -23,7 +23,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.config.controllers import controller_name
 from drake_coop.config.plant import grasp_frame_pose
-from drake_coop.config.scenario import Scenario, contact_hold_time, motion_window
+from drake_coop.config.scenario import Scenario, contact_hold_time, hold_task, motion_window
 from drake_coop.diagrams.controllers import Controller
 from drake_coop.diagrams.integration import resolve_simulator_config
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
@@ -325,9 +325,7 @@ def rebuilt_end_of_motion_radius(built: ScenarioDiagram, X_WO, retune: bool = Fa
     loop is not taken for a tuning that no longer fits)."""
     held = copy.deepcopy(built.scenario)
     held.plant.ball.initial_pose = Transform(X_WO)
-    held.task.final_position = list(X_WO.translation())
-    held.task.rotation_deg = 0.0
-    held.task.segments = []  # a hold: the task of one motion, to where it starts
+    held.task = hold_task(built.scenario, X_WO.translation())
     controller = built.entry
     if controller.rest_at is None:
         held.task.squeeze_force = 0.0

@@ -9,7 +9,15 @@ from pydrake.math import RigidTransform
 
 from drake_coop.cli import EXIT_MET, main
 from drake_coop.config.keys import scenario_tree
-from drake_coop.config.scenario import Scenario, load_scenario, scenario_yaml, task_plan
+from drake_coop.config.scenario import (
+    Scenario,
+    contact_hold_time,
+    hold_task,
+    load_scenario,
+    motion_window,
+    scenario_yaml,
+    task_plan,
+)
 from drake_coop.diagrams.cell import surface_normal
 from drake_coop.diagrams.scenario_diagram import make_segmented_task
 from drake_coop.errors import ConfigError
@@ -212,3 +220,19 @@ def test_set_refuses_a_task_key_a_task_of_segments_does_not_use(capsys):
                  "--set", "task.contact_force=3"]) == 2
     assert ("--set task.contact_force: not used by a task of segments"
             in capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("name, end, pressed_at, squeeze, contact", [
+    ("wipe", 4.1, None, 10.0, 0.0),                 # ends lifted off
+    ("press_and_turn", 1.9, 1.9, 10.0, 5.0),        # ends turned, pressing
+    ("force_profile", 0.5, 1.5, 10.0, 8.0),         # held at its strongest press
+])
+def test_the_stability_checks_hold_the_end_of_the_motion(name, end, pressed_at, squeeze,
+                                                         contact):
+    scenario = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
+    assert motion_window(scenario) == pytest.approx((0.0, end))
+    time = contact_hold_time(scenario)
+    assert time == (None if pressed_at is None else pytest.approx(pressed_at))
+    held = hold_task(scenario, [0.4, 0.0, 0.5])
+    assert not held.segments and held.final_position == [0.4, 0.0, 0.5]
+    assert (held.squeeze_force, held.contact_force, held.rotation_deg) == (squeeze, contact, 0.0)
