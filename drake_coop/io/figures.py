@@ -35,6 +35,7 @@ from drake_coop.results import (
     internal_wrench_errors,
     object_errors,
     segment_windows,
+    tangential_errors,
 )
 
 #: The stems of the files :func:`save_figures` writes (and of the Lyapunov figure, written when
@@ -124,12 +125,14 @@ def arm_tolerances(scenario: Scenario, logs, windows) -> tuple[list[float], list
 def figure_3(result: RunResult):
     """Object motion: the commanded displacement from the start and the commanded turn (top),
     the magnitudes of the position and orientation errors per axis and their norms, on log
-    scales with their bounds (bottom)."""
+    scales with their bounds (bottom); for a task that slides, the position error along the
+    surface too."""
     scenario, logs = result.scenario, result.logs
     t = logs["time"]
     commanded = logs["commanded_motion"]
     windows = judged_windows(scenario, t)
     position_error, rotation_error = object_errors(scenario, logs)
+    plan = task_plan(scenario)
     figure, axes = style.new_figure(8.6, rows=4, hspace=0.22)
     displacement = (commanded[:, :3] - commanded[:1, :3]) * 1e3 if len(t) else commanded[:, :3]
     for k, name in enumerate(style.AXIS_NAMES):
@@ -153,6 +156,10 @@ def figure_3(result: RunResult):
                   for k, name in enumerate(style.AXIS_NAMES)]
         curves.append((np.linalg.norm(error, axis=1),
                        style.NORM_STYLE | {"label": f"‖{symbol}‖ (judged)"}))
+        if error is position_error and any(segment.slides for segment in plan or []):
+            along = np.linalg.norm(tangential_errors(scenario, position_error), axis=1)
+            curves.append((along, {"color": "0.45", "linewidth": 1.0, "linestyle": ":",
+                                   "label": f"‖{symbol}‖ along the surface\n(judged sliding)"}))
         _log_errors(ax, t, curves, bound, unit, windows, inside,
                     f"bound {bound:g} {unit}")
         ax.set_ylabel(style.label(quantity, unit))
