@@ -149,3 +149,12 @@ def test_missed_names_the_segment_and_the_command(slide_and_lift):
     assert missed_commands(summary) == ["slide.tangential_position"]
     summary["segments"][-1]["figures"] = None
     assert missed_commands(summary)[-1] == "lift (not reached)"
+
+
+def test_compare_tabulates_a_task_of_segments(slide_and_lift):
+    from drake_coop.studies.compare import comparison_table
+
+    table = comparison_table({"HeckCascade": slide_and_lift.summary})
+    row = next(line for line in table.splitlines() if line.startswith("HeckCascade"))
+    assert row.split()[1:3] == ["met", "yes"]
+    assert "(5)" in row  # the contact force commanded in the segments that press
