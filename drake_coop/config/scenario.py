@@ -536,6 +536,15 @@ def validate_scenario(scenario: Scenario) -> None:
 def _validate_segment_task(scenario: Scenario) -> None:
     """The checks of a task of segments (:func:`~drake_coop.config.segments.validate_segments`)
     and the squeeze's grasp check of :func:`validate_scenario`."""
+    flat = TaskConfig()
+    for field in dc.fields(TaskConfig):
+        if field.name == "segments":
+            continue
+        value = getattr(scenario.task, field.name)
+        if not _same_value(value, getattr(flat, field.name)):
+            raise ConfigError(f"task.{field.name} = {show(value)}: a task of segments does not "
+                              f"use it (task.segments states the task); leave it out, or state "
+                              f"it in a segment")
     plan = validate_segments(scenario.task, scenario.plant, scenario.simulation.duration)
     for segment in plan:
         if segment.end > MAX_TIME_S:
@@ -545,6 +554,14 @@ def _validate_segment_task(scenario: Scenario) -> None:
     if squeezes:
         _require_squeeze_grasps(scenario, f"{squeezes[0].field}.squeeze.force = "
                                           f"{squeezes[0].squeeze_to:g} N")
+
+
+def _same_value(a, b) -> bool:
+    """Whether two config values (numbers or lists of numbers) are equal."""
+    try:
+        return bool(np.array_equal(np.asarray(a, dtype=float), np.asarray(b, dtype=float)))
+    except (TypeError, ValueError):
+        return a == b
 
 
 def _require_squeeze_grasps(scenario: Scenario, what: str) -> None:

@@ -17,6 +17,7 @@ from drake_coop.config.scenario import (
     motion_window,
     scenario_yaml,
     task_plan,
+    validate_scenario,
 )
 from drake_coop.diagrams.cell import surface_normal
 from drake_coop.diagrams.scenario_diagram import make_segmented_task
@@ -220,6 +221,21 @@ def test_set_refuses_a_task_key_a_task_of_segments_does_not_use(capsys):
                  "--set", "task.contact_force=3"]) == 2
     assert ("--set task.contact_force: not used by a task of segments"
             in capsys.readouterr().err)
+
+
+def test_a_file_refuses_a_task_key_a_task_of_segments_does_not_use(tmp_path):
+    """A flat task key beside ``segments`` would be ignored: it is refused, in a file as in a
+    scenario built in Python; left at its default (as ``drake-coop config`` prints it) it is not."""
+    partial = tmp_path / "press_harder.yaml"
+    partial.write_text(f"base: {ROOT / 'scenarios' / 'wipe.yaml'}\ntask:\n  contact_force: 3\n")
+    with pytest.raises(ConfigError, match=r"^task\.contact_force = 3\.0: a task of segments does "
+                                          r"not use it"):
+        load_scenario(partial)
+    scenario = load_scenario(ROOT / "scenarios" / "wipe.yaml")
+    assert scenario_yaml(load_scenario(scenario_yaml(scenario))) == scenario_yaml(scenario)
+    scenario.task.squeeze_force = 4.0
+    with pytest.raises(ConfigError, match=r"^task\.squeeze_force = 4\.0: a task of segments"):
+        validate_scenario(scenario)
 
 
 @pytest.mark.parametrize("name, end, pressed_at, squeeze, contact", [
