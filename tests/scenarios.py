@@ -1,7 +1,7 @@
 """Scenarios the tests run: the paper's task five times faster, 0.2 s long (about a fifth of the
 paper run's cost), as an object or as ``--set`` options."""
 
-from drake_coop.config.scenario import Scenario
+from drake_coop.config.scenario import Scenario, TaskConfig
 
 #: The task's times that :func:`quick` divides by five.
 TIMES = ("motion_start", "motion_end", "squeeze_start", "squeeze_end", "contact_start",
@@ -53,6 +53,7 @@ def as_segments(scenario: Scenario) -> Scenario:
     assert task.motion_start == task.squeeze_start == 0.0
     assert task.contact_start == task.motion_end
     converted = copy.deepcopy(scenario)
+    converted.task = TaskConfig()  # a task of segments leaves the flat keys at their defaults
     converted.task.segments = [
         SegmentConfig(name="approach", end_time=task.motion_end,
                       position=list(task.final_position),
