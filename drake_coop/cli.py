@@ -14,14 +14,15 @@
         ones) in parallel, writes DIR/<controller>/ (run folders), DIR/comparison.json and
         DIR/comparison.png, and prints a table.
     drake-coop sweep SWEEP.yaml --out DIR [--scheduler ADDRESS] [--connect-timeout S]
-                     [--workers N] [--no-figures] [--figure-format png|pdf|svg]
+                     [--workers N] [--figures] [--figure-format png|pdf|svg]
         Runs every combination of a sweep file's axes (dotted scenario keys) on Dask (a local
         cluster, one worker per core, or an existing one), appends each finished run to
-        DIR/runs.csv with its run folder in DIR/runs/; the same command resumes an interrupted
-        sweep (:mod:`drake_coop.studies.sweep`). Exits 0 when every run is recorded with its
-        run folder (a run that failed or was refused is a row, its diagnosis in it), 1 when a
-        run folder or the sweep folder could not be written (the message names where the
-        files were saved), 2 on bad input.
+        DIR/runs.csv with its run folder in DIR/runs/ (its logs, summary and scenario; with
+        --figures also fig3/fig4, else drawn on request by drake-coop figures DIR/runs/ID); the
+        same command resumes an interrupted sweep (:mod:`drake_coop.studies.sweep`). Exits 0
+        when every run is recorded with its run folder (a run that failed or was refused is a
+        row, its diagnosis in it), 1 when a run folder or the sweep folder could not be written
+        (the message names where the files were saved), 2 on bad input.
     drake-coop sweep --plot DIR [--metrics COLUMN,...] [--layout auto|lines|heatmap]
                      [--figure-format png|pdf|svg]
         Draws DIR/sweep_<metric>.png: each metric against the sweep's axes. ``--plot`` without
@@ -208,6 +209,9 @@ def sweep(args) -> int:
                           "sweep file and --out DIR with it, or --plot DIR alone")
     if args.sweep is None or args.out is None:
         raise ConfigError("drake-coop sweep: give a sweep file and --out DIR (or --plot DIR)")
+    if args.figures and args.no_figures:
+        raise ConfigError("--figures with --no-figures: give one (run folders hold no figures "
+                          "unless --figures is given)")
     loaded = sweeps.read_sweep(args.sweep)
     if args.connect_timeout is None:
         args.connect_timeout = sweeps.CONNECT_TIMEOUT
@@ -216,7 +220,7 @@ def sweep(args) -> int:
             outcome = sweeps.run_sweep(loaded, args.out, scheduler=args.scheduler,
                                        workers=args.workers, overwrite=args.overwrite,
                                        progress=not args.no_progress,
-                                       figures=not args.no_figures,
+                                       figures=args.figures,
                                        connect_timeout=args.connect_timeout,
                                        figure_format=args.figure_format)
     except KeyboardInterrupt:
@@ -361,8 +365,13 @@ def main(argv: list[str] | None = None) -> int:
     sweep_parser.add_argument("--overwrite", action="store_true",
                               help="replace an existing sweep or result folder")
     sweep_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep_parser.add_argument("--figures", action="store_true",
+                              help="draw each run folder's fig3/fig4 in its worker (by "
+                                   "default a run folder holds the data, and drake-coop "
+                                   "figures RUN_FOLDER draws them from its logs)")
     sweep_parser.add_argument("--no-figures", action="store_true",
-                              help="run folders without fig3/fig4 (about 1 s less a run)")
+                              help="the default now (run folders without figures); accepted "
+                                   "for scripts that pass it")
     sweep_parser.add_argument("--plot", metavar="DIR", nargs="?", const="",
                               help="draw DIR/sweep_<metric>.png (or --figure-format) of a "
                                    "sweep folder instead; without DIR, with a sweep file and "

@@ -72,6 +72,10 @@ class RunResult:
     logs: dict[str, np.ndarray]
     summary: dict
     replay_html: str | None = None   #: the Meshcat replay of the run, when recorded
+    #: wall time (s) by part: ``checks`` (each check before the run, :func:`~drake_coop.stability
+    #: .checks.check_before_run`), ``prepare`` (building and checking), ``simulation``,
+    #: ``final_hold`` (its radius) and ``logs`` (the logs collected and judged)
+    timings: dict = dc.field(default_factory=dict)
 
     def log_table(self):
         """The logs as a ``pandas.DataFrame``: ``time`` and a column per component of every

@@ -56,6 +56,9 @@ class PreparedRun:
     end_radius: float | None      #: the same held at the end of the commanded motion
     #: (t, ρ) held at each of ``simulation.path_checks`` poses along the commanded path
     path_radii: list = dc.field(default_factory=list)
+    #: each check's ``{"check", "s", "served", "computed"}`` (:func:`check_before_run`)
+    check_timings: list = dc.field(default_factory=list)
+    prepare_s: float = 0.0        #: wall time of :func:`prepare_run`
 
 
 def prepare_run(scenario: Scenario, meshcat=None, check_path: bool = True,
@@ -78,6 +81,7 @@ def prepare_run(scenario: Scenario, meshcat=None, check_path: bool = True,
     With ``diagrams`` (and no ``meshcat``) the diagrams come from that cache, built once per
     structure (:class:`~drake_coop.diagrams.scenario_diagram.DiagramCache`).
     """
+    start = time.perf_counter()
     validate_scenario(scenario)
     cached = diagrams is not None and meshcat is None
     built = (diagrams.build(scenario, monitor=monitor) if cached
@@ -89,9 +93,11 @@ def prepare_run(scenario: Scenario, meshcat=None, check_path: bool = True,
     checked = deterministic(scenario)
     checked_built = built if checked is scenario else (
         diagrams.build(checked) if cached else build_diagram(checked))
+    timings: list = []
     radius, path_radii, end_radius = check_before_run(checked_built, simulator_config,
-                                                      check_path)
-    return PreparedRun(built, simulator_config, radius, end_radius, path_radii)
+                                                      check_path, timings)
+    return PreparedRun(built, simulator_config, radius, end_radius, path_radii, timings,
+                       time.perf_counter() - start)
 
 
 def active_faults(scenario: Scenario) -> list[str]:
@@ -180,9 +186,11 @@ def run_scenario(scenario: Scenario, progress: bool = False,
         replay = meshcat.StaticHtml()
     # The loop at the end of the task (commands constant, in contact): a fixed point again.
     final_radius = None
+    mark = time.perf_counter()
     if status == "finished" and analyze_final_hold:
         final_radius = spectral_radius(
             closed_loop_multipliers(built.diagram, context, period, simulator_config))
+    final_hold_s, mark = time.perf_counter() - mark, time.perf_counter()
     logs = collect_logs(built, context)
     summary = summarize(scenario, logs)
     reached = float(context.get_time())
@@ -210,7 +218,10 @@ def run_scenario(scenario: Scenario, progress: bool = False,
                     "step_s": simulator_config.max_step_size,
                     "error_control": simulator_config.use_error_control},
     )
-    return RunResult(scenario, status, error, reached, wall, logs, summary, replay)
+    timings = {"prepare": prepared.prepare_s, "checks": prepared.check_timings,
+               "simulation": wall, "final_hold": final_hold_s,
+               "logs": time.perf_counter() - mark}
+    return RunResult(scenario, status, error, reached, wall, logs, summary, replay, timings)
 
 
 def _progress_bar(duration: float):

@@ -101,6 +101,10 @@ class ScenarioDiagram:
     #: ``monitor`` under a controller that carries it (its registry entry's
     #: ``lyapunov_stages``: the HeckCascade); None otherwise
     monitor: object = None
+    #: what the stability checks keep of this diagram's held loops, by name (their
+    #: :class:`~drake_coop.stability.multipliers.RadiusMemo`): one dict for the diagram and
+    #: every scenario it serves (:meth:`for_scenario`)
+    memos: dict = dc.field(default_factory=dict, repr=False, compare=False)
 
     def create_context(self) -> Context:
         """A new context of :attr:`diagram` in its default state holding :attr:`scenario`'s

@@ -32,6 +32,7 @@ from drake_coop.math.cooperative_kinematics import distribute_object_wrench
 from drake_coop.math.signals import motion_pose, pack_motion
 from drake_coop.robots.initial_conditions import UnreachableGraspError
 from drake_coop.stability.multipliers import (
+    RadiusMemo,
     closed_loop_multipliers,
     continuous_poles,
     initial_spectral_radius,
@@ -88,7 +89,7 @@ def check_closed_loop_stable(built: ScenarioDiagram, period: float,
     blow-up.
     """
     radius = initial_spectral_radius(built.diagram, period, simulator_config,
-                                     built.create_context())
+                                     built.create_context(), memo=radius_memo(built))
     if not _acceptable(radius, built):
         raise UnstableLoop(
             f"the sampled closed loop of {controller_name(built.scenario.controller)} is "
@@ -242,7 +243,15 @@ def rest_radius(built: ScenarioDiagram, context=None) -> float:
     context = built.create_context() if context is None else context
     period = built.controller.period
     return initial_spectral_radius(built.diagram, period, resolve_simulator_config(
-        built.diagram, period, built.scenario.simulation.simulator, context=context), context)
+        built.diagram, period, built.scenario.simulation.simulator, context=context), context,
+        memo=radius_memo(built))
+
+
+def radius_memo(built: ScenarioDiagram) -> RadiusMemo:
+    """The :class:`~drake_coop.stability.multipliers.RadiusMemo` of ``built``'s diagram, shared
+    by every scenario the diagram serves: a held loop whose one-period map has the fingerprint
+    of one checked before is served its radius."""
+    return built.memos.setdefault("radii", RadiusMemo())
 
 
 

@@ -36,6 +36,7 @@ the same multipliers. Which integrator a period is differenced with, and at what
 """
 
 import dataclasses as dc
+import hashlib
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -137,19 +138,112 @@ def period_jacobian(diagram: Diagram, context: Context, period: float,
     :func:`_charts` (rotations as rotation vectors, every other coordinate as it is), taken
     with :func:`checked_integration` (``relative_step``, if given, replaces its step); see
     :func:`closed_loop_multipliers`."""
-    simulator_config, chosen_step = checked_integration(diagram, context, period,
-                                                        simulator_config)
-    relative_step = chosen_step if relative_step is None else relative_step
-    x0 = _state_vector(context)
-    rotations, quaternions = _charts(diagram, context)
-    advance = _period_map(diagram, context, period, simulator_config)
-    f0 = advance(x0)
-    tangent, read_back, scales = _tangent_space(x0, f0, rotations, quaternions)
-    jacobian = np.empty((scales.size, scales.size))
-    for j, scale in enumerate(scales):
-        step = relative_step * scale
-        jacobian[:, j] = read_back @ (advance(x0 + step * tangent[:, j]) - f0) / step
-    return jacobian
+    return PeriodMap(diagram, context, period, simulator_config, relative_step).jacobian()
+
+
+class PeriodMap:
+    """The one-period map of ``diagram`` from ``context`` (a control tick), ready to be
+    differenced: the integration and relative step of :func:`checked_integration`, the state
+    ``x0`` and its image ``f0``, the tangent directions and their finite-difference steps.
+    :meth:`jacobian` differences it one column per direction; :meth:`fingerprint` identifies
+    the map for :class:`RadiusMemo`."""
+
+    def __init__(self, diagram: Diagram, context: Context, period: float,
+                 simulator_config: SimulatorConfig, relative_step: float | None = None):
+        self.diagram, self.context = diagram, context
+        self.simulator_config, chosen_step = checked_integration(diagram, context, period,
+                                                                 simulator_config)
+        self.relative_step = chosen_step if relative_step is None else relative_step
+        self.x0 = _state_vector(context)
+        rotations, quaternions = _charts(diagram, context)
+        self.advance = _period_map(diagram, context, period, self.simulator_config)
+        self.f0 = self.advance(self.x0)
+        self.tangent, self.read_back, scales = _tangent_space(self.x0, self.f0, rotations,
+                                                              quaternions)
+        self.steps = self.relative_step * scales
+
+    def jacobian(self) -> np.ndarray:
+        """The map's Jacobian in the tangent coordinates, one period per direction."""
+        size = self.steps.size
+        jacobian = np.empty((size, size))
+        for j, step in enumerate(self.steps):
+            jacobian[:, j] = self.read_back @ (
+                self.advance(self.x0 + step * self.tangent[:, j]) - self.f0) / step
+        return jacobian
+
+    def fingerprint(self) -> str:
+        """A SHA-256 digest of what the map is at this diagram: the integration and its
+        relative step, the time, the state ``x0``, every numeric parameter of every system
+        except a stateless source's (a system without inputs or state: what it gives the loop
+        is in its outputs, which the ticks below see), and the period's result from ``x0`` and
+        from ``x0 ± d``, d every tangent direction's step at once with a fixed sign pattern.
+        What the key holds only through those three periods — the abstract parameters (the
+        contact material of a SceneGraph), a stateless source's parameters (the commanded
+        forces) — enters the Jacobian only where it changes them: out of contact the contact
+        force is zero whatever the material, and a command that is zero over the period (a
+        force on a ramp not yet started) gives the same period whatever its size."""
+        digest = hashlib.sha256()
+        config = self.simulator_config
+        digest.update(repr((config.integration_scheme, config.max_step_size, config.accuracy,
+                            config.use_error_control, self.relative_step,
+                            self.context.get_time())).encode())
+        digest.update(self.x0.tobytes())
+        for values in _keyed_parameters(self.diagram, self.context):
+            digest.update(values.tobytes())
+        signs = np.random.default_rng(0).choice((-1.0, 1.0), self.steps.size)
+        displacement = self.tangent @ (signs * self.steps)
+        for x in (self.x0 + displacement, self.x0 - displacement):
+            digest.update(self.advance(x).tobytes())
+        digest.update(self.f0.tobytes())
+        return digest.hexdigest()
+
+
+def _keyed_parameters(diagram: Diagram, context: Context):
+    """The numeric parameters of every leaf system of ``diagram`` at ``context`` that has an
+    input port or state (not a stateless source), each group's values, system by system."""
+    for system in _leaf_systems(diagram):
+        local = system.GetMyContextFromRoot(context)
+        if system.num_input_ports() == 0 and local.num_total_states() == 0:
+            continue
+        for group in range(local.num_numeric_parameter_groups()):
+            yield np.asarray(local.get_numeric_parameter(group).get_value(), dtype=float)
+
+
+class RadiusMemo:
+    """Spectral radii of one-period maps already differenced, by their
+    :meth:`PeriodMap.fingerprint`, the ``size`` most recent; kept with one built diagram
+    (the fingerprint says nothing of the diagram's structure). ``served`` and ``computed``
+    count what :func:`memo_radius` did."""
+
+    def __init__(self, size: int = 256):
+        self.size = size
+        self._radii: dict[str, float] = {}
+        self.served = self.computed = 0
+
+    def get(self, key: str) -> float | None:
+        return self._radii.get(key)
+
+    def put(self, key: str, radius: float) -> None:
+        self._radii[key] = radius
+        while len(self._radii) > self.size:
+            del self._radii[next(iter(self._radii))]
+
+
+def memo_radius(diagram: Diagram, context: Context, period: float,
+                simulator_config: SimulatorConfig, memo: RadiusMemo) -> tuple[float, bool]:
+    """(ρ of the one-period map at ``context``, whether ``memo`` served it): the radius kept
+    for the map's fingerprint (three periods), else the map differenced
+    (:meth:`PeriodMap.jacobian`) and its radius kept."""
+    period_map = PeriodMap(diagram, context, period, simulator_config)
+    key = period_map.fingerprint()
+    radius = memo.get(key)
+    if radius is not None:
+        memo.served += 1
+        return radius, True
+    radius = spectral_radius(np.linalg.eigvals(period_map.jacobian()))
+    memo.put(key, radius)
+    memo.computed += 1
+    return radius, False
 
 
 def _charts(diagram: Diagram, context: Context) -> tuple[list[np.ndarray], list[np.ndarray]]:
@@ -365,16 +459,29 @@ def simulator_from(diagram: Diagram, simulator_config: SimulatorConfig,
 
 def initial_spectral_radius(diagram: Diagram, period: float,
                             simulator_config: SimulatorConfig,
-                            context: Context | None = None) -> float:
+                            context: Context | None = None,
+                            memo: RadiusMemo | None = None) -> float:
     """The spectral radius of the closed loop at the diagram's initial state (at rest, t = 0), or
-    at ``context`` (a state at rest, before the initialization events, which this runs)."""
-    return spectral_radius(initial_multipliers(diagram, period, simulator_config, context))
+    at ``context`` (a state at rest, before the initialization events, which this runs); with a
+    ``memo``, served from it where it holds the same map (:func:`memo_radius`)."""
+    if memo is None:
+        return spectral_radius(initial_multipliers(diagram, period, simulator_config, context))
+    return memo_radius(diagram, primed_context(diagram, simulator_config, context), period,
+                       simulator_config, memo)[0]
 
 
 def initial_multipliers(diagram: Diagram, period: float, simulator_config: SimulatorConfig,
                         context: Context | None = None) -> np.ndarray:
-    """The multipliers :func:`initial_spectral_radius` takes the radius of. After the
-    initialization events every system with a ``prime(context)`` method is primed: a system
+    """The multipliers :func:`initial_spectral_radius` takes the radius of, at
+    :func:`primed_context`."""
+    return closed_loop_multipliers(diagram, primed_context(diagram, simulator_config, context),
+                                   period, simulator_config)
+
+
+def primed_context(diagram: Diagram, simulator_config: SimulatorConfig,
+                   context: Context | None = None) -> Context:
+    """A clone of ``context`` (default: the diagram's default context) after its
+    initialization events, every system with a ``prime(context)`` method primed: a system
     whose state is a memory of the loop's own signals, empty at the start (a drive's delay
     line, :class:`~drake_coop.systems.drive_faults.TorqueDelay`), is filled with them, as at
     rest, so that its dynamics are in the period's map."""
@@ -384,7 +491,7 @@ def initial_multipliers(diagram: Diagram, period: float, simulator_config: Simul
     for system in _leaf_systems(diagram):
         if callable(getattr(system, "prime", None)):
             system.prime(system.GetMyMutableContextFromRoot(root))
-    return closed_loop_multipliers(diagram, root, period, simulator_config)
+    return root
 
 
 # ---------------------------------------------------------------------------------------------

@@ -42,8 +42,9 @@ MIXED_RUNS = SHORT + """axes:
 - key: faults.sensors.noise_force_N
   values: [0, 100]
 """
-RUN_FILES = {"fig3_object_motion.png", "fig4_forces.png", "log.npz", "manifest.json",
-             "scenario.yaml", "summary.json"}
+#: A run folder's files: the run's data (figures only with --figures).
+RUN_FILES = {"log.npz", "manifest.json", "scenario.yaml", "summary.json"}
+FIGURES = {"fig3_object_motion.png", "fig4_forces.png"}
 
 
 def _running_children() -> dict[int, str]:
@@ -267,6 +268,14 @@ def test_a_sweep_on_a_local_cluster_with_a_dying_worker_then_resumed_and_plotted
     assert len(_rows(out)) == 4
     assert before == {run.run_id: (out / "runs" / run.run_id / "manifest.json").stat()
                       .st_mtime_ns for run in sweep.runs}
+    # a run's figures drawn on request from its logs; the sweep still resumes with nothing to run
+    assert main(["figures", str(out / "runs" / dying)]) == 0
+    assert [Path(name).name for name in capsys.readouterr().out.split()] == sorted(FIGURES)
+    assert {entry.name for entry in (out / "runs" / dying).iterdir()} == RUN_FILES | FIGURES
+    assert main(["sweep", str(path), "--out", str(out), "--no-progress", "--no-figures"]) == 0
+    assert "4 already recorded (resumed), 0 ran now" in capsys.readouterr().out
+    assert "--figures with --no-figures" in _refusal(
+        capsys, ["sweep", str(path), "--out", str(out), "--figures", "--no-figures"])
     # another sweep into the same folder is refused; a run folder is not a sweep to plot
     other = _write(tmp_path, FOUR_RUNS.replace("[8, 12]", "[8, 14]"), "other.yaml")
     assert "holds another sweep" in _refusal(capsys, ["sweep", str(other), "--out", str(out)])
@@ -339,15 +348,14 @@ def test_a_sweep_on_a_scheduler_and_workers_of_their_own(tmp_path, separate_clus
     address = json.loads(separate_cluster.read_text())["address"]
     out = tmp_path / "out"
     assert main(["sweep", str(path), "--out", str(out), "--scheduler", address,
-                 "--no-progress", "--no-figures"]) == 0
+                 "--no-progress", "--figures"]) == 0
     printed = capsys.readouterr().out
     assert f"4 ran on the cluster at {address}" in printed
     rows = _rows(out)
     assert sorted(rows["run_id"]) == sorted(run.run_id for run in sweeps.read_sweep(path).runs)
     assert set(rows["status"]) == {"missed"} and (rows["worker_deaths"] == 0).all()
-    for run_id in rows["run_id"]:
-        assert {entry.name for entry in (out / "runs" / run_id).iterdir()} == \
-            RUN_FILES - {"fig3_object_motion.png", "fig4_forces.png"}
+    for run_id in rows["run_id"]:  # --figures: drawn in the workers
+        assert {entry.name for entry in (out / "runs" / run_id).iterdir()} == RUN_FILES | FIGURES
     assert "--workers: sets the size of the local cluster" in _refusal(
         capsys, ["sweep", str(path), "--out", str(tmp_path / "o2"), "--scheduler", address,
                  "--workers", "2"])

@@ -65,13 +65,15 @@ def worker_diagrams():
     return DiagramCache()
 
 
-def run_task(scenario_text: str, figures: bool = True, die_marker: str | None = None,
+def run_task(scenario_text: str, figures: bool = False, die_marker: str | None = None,
              figure_format: str = "png") -> dict:
     """Run one resolved scenario (in a Dask worker) and return what the client records:
-    ``{"summary": ..., "files": {name: bytes}, "run_wall_s": ...}``, the files being the run
-    folder's (without its manifest; its figures in ``figure_format``). A design the run refuses,
-    or a run that raises, returns a summary with ``"status": "refused"`` or ``"failed"`` and the
-    diagnosis.
+    ``{"summary": ..., "files": {name: bytes}, "run_wall_s": ..., "timings": ...}``, the files
+    being the run folder's data (without its manifest; with ``figures``, also its figures in
+    ``figure_format``), ``timings`` the wall time (s) of each part of the task: the run's own
+    (:attr:`~drake_coop.results.RunResult.timings`), then ``figures`` and ``files``. A design the
+    run refuses, or a run that raises, returns a summary with ``"status": "refused"`` or
+    ``"failed"`` and the diagnosis.
 
     ``die_marker`` is a test hook: if that file does not exist yet, the task creates it and ends
     its worker process at once (``os._exit``), as a crash in compiled code would.
@@ -84,7 +86,7 @@ def run_task(scenario_text: str, figures: bool = True, die_marker: str | None = 
     from drake_coop.run import run_scenario
 
     def diagnosis(summary: dict) -> dict:
-        return {"summary": summary, "run_wall_s": time.perf_counter() - start,
+        return {"summary": summary, "run_wall_s": time.perf_counter() - start, "timings": {},
                 "files": {"summary.json": _json_bytes(summary),
                           "scenario.yaml": scenario_text.encode()}}
 
@@ -95,16 +97,22 @@ def run_task(scenario_text: str, figures: bool = True, die_marker: str | None = 
         except ConfigError as error:
             return diagnosis({"controller": controller_name(scenario.controller),
                               "status": "refused", "error": str(error), "commands_met": False})
+        timings = dict(result.timings)
         with tempfile.TemporaryDirectory(prefix="drake-coop-sweep-") as folder:
+            mark = time.perf_counter()
             write_run_data(result, Path(folder))
             summary = result.summary
             if figures:
+                drawn = time.perf_counter()
                 try:
                     run_figures.save_figures(result, Path(folder), figure_format)
                 except Exception as error:  # the run's data are kept; the row says so
                     summary = summary | {"figures_error": one_line(error)}
+                timings["figures"] = time.perf_counter() - drawn
             files = {path.name: path.read_bytes() for path in sorted(Path(folder).iterdir())}
-        return {"summary": summary, "files": files, "run_wall_s": time.perf_counter() - start}
+            timings["files"] = time.perf_counter() - mark - timings.get("figures", 0.0)
+        return {"summary": summary, "files": files, "run_wall_s": time.perf_counter() - start,
+                "timings": timings}
     except Exception as error:  # a crash in the run itself: the row says where
         return diagnosis({"status": "failed", "commands_met": False, "error": one_line(error),
                           "traceback": traceback.format_exception(error)[-6:]})
@@ -307,7 +315,9 @@ class SweepOutcome:
     where: str                  #: the cluster, in words
     total: int                  #: runs in the sweep
     skipped: int                #: already in runs.csv (resumed)
-    rows: list[dict]            #: the rows written now, in the order they finished
+    #: the rows written now, in the order they finished, each with its task's ``timings``
+    #: (:func:`run_task`; not a column of runs.csv)
+    rows: list[dict]
     counts: dict[str, int]      #: status -> rows, over the whole runs.csv
     elapsed_s: float            #: from the first submission to the last row
     duplicates: int = 0         #: combinations that resolved to an earlier run's scenario
@@ -320,14 +330,15 @@ class SweepOutcome:
 
 def run_sweep(sweep: Sweep, out_dir: Path | str, *, scheduler: str | None = None,
               workers: int | None = None, overwrite: bool = False, progress: bool = True,
-              figures: bool = True, figure_format: str = "png", client=None,
+              figures: bool = False, figure_format: str = "png", client=None,
               connect_timeout: float = CONNECT_TIMEOUT, _die: dict[str, str] | None = None,
               _stop_after: int | None = None) -> SweepOutcome:
     """Run every run of ``sweep`` not yet recorded in ``out_dir`` (nor recorded with a run
     folder missing or damaged) on a Dask cluster (see :mod:`drake_coop.studies.sweep` and
     :func:`dask_client`; or on ``client``, a Dask ``Client`` the caller holds, e.g. from
-    :func:`dask_client`) and record each as it finishes; each run folder's figures (unless
-    ``figures`` is False) in ``figure_format``.
+    :func:`dask_client`) and record each as it finishes. A run folder holds the run's data
+    (its logs, summary and scenario); with ``figures`` also its figures, in ``figure_format``
+    (without, ``drake-coop figures RUN_FOLDER`` draws them later from the logs).
 
     Test hooks: ``_die`` maps run ids to marker files (:func:`run_task`: that run's worker dies
     once); ``_stop_after`` raises ``KeyboardInterrupt`` once that many rows are written, as an
@@ -457,7 +468,8 @@ def _row(sweep: Sweep, run: Run, future, deaths: int | None, folder: SweepFolder
     row = {"run": run.index, "run_id": run.run_id,
            **{key: value for key, value in run.values.items()}, **summary_row(summary),
            "run_wall_s": outcome["run_wall_s"], "seed": sweep.seed, "worker_deaths": deaths}
-    return folder.record_run(run, row, outcome["files"])
+    recorded = folder.record_run(run, row, outcome["files"])
+    return recorded | {"timings": outcome.get("timings", {})}
 
 
 def describe(outcome: SweepOutcome) -> str:
