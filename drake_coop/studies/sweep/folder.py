@@ -365,4 +365,18 @@ def _read_sweep_manifest(folder: Path) -> dict | None:
             and isinstance(manifest.get("sweep"), dict)
             and isinstance(manifest["sweep"].get("axes"), list)):
         return None
-    return manifest
+    return _with_run_files(folder, manifest)
+
+
+def _with_run_files(folder: Path, manifest: dict) -> dict:
+    """A sweep ``manifest`` whose files also hold every file that each of its run folders' own
+    manifests lists: the figures ``drake-coop figures RUN_FOLDER`` drew there after the run."""
+    files = set(manifest["files"])
+    prefix = f"{RUNS_FOLDER}/"
+    runs = {name.split("/")[1] for name in files
+            if name.startswith(prefix) and name.count("/") == 2}
+    for run_id in sorted(runs):
+        own = read_manifest(folder / RUNS_FOLDER / run_id)
+        if own is not None:
+            files.update(f"{prefix}{run_id}/{name}" for name in own["files"])
+    return manifest | {"files": sorted(files)}
