@@ -161,15 +161,52 @@ class PeriodMap:
         self.tangent, self.read_back, scales = _tangent_space(self.x0, self.f0, rotations,
                                                               quaternions)
         self.steps = self.relative_step * scales
+        #: the state coordinate of each plain tangent direction (the first ones), in order
+        self.plain = _plain_coordinates(self.x0.size, rotations, quaternions)
 
     def jacobian(self) -> np.ndarray:
-        """The map's Jacobian in the tangent coordinates, one period per direction."""
+        """The map's Jacobian in the tangent coordinates, one period per direction but those
+        of :meth:`overwritten_columns`, which are zero."""
         size = self.steps.size
-        jacobian = np.empty((size, size))
+        jacobian = np.zeros((size, size))
+        skipped = self.overwritten_columns()
         for j, step in enumerate(self.steps):
-            jacobian[:, j] = self.read_back @ (
-                self.advance(self.x0 + step * self.tangent[:, j]) - self.f0) / step
+            if j not in skipped:
+                jacobian[:, j] = self.read_back @ (
+                    self.advance(self.x0 + step * self.tangent[:, j]) - self.f0) / step
         return jacobian
+
+    def overwritten_columns(self) -> set[int]:
+        """The tangent directions of the discrete state groups that the tick's discrete update
+        overwrites without reading (a drive's held torque): each group's plain coordinates
+        displaced by their steps at once leave the update's result as it is, bit for bit, so
+        the period from any of them is the period from ``x0`` and their columns are zero. Found
+        by one discrete update per group; none where the period is taken by a ``Simulator``
+        (:func:`_period_map`)."""
+        if not getattr(self.advance, "direct", False):
+            return set()
+        work = self.context.Clone()
+        reference = _discrete_vector(self.diagram.EvalUniquePeriodicDiscreteUpdate(work))
+        skipped: set[int] = set()
+        for columns in self._plain_columns_by_group():
+            x = self.x0.copy()
+            x[self.plain[columns]] += self.steps[columns]
+            _set_state_vector(work, x)
+            update = _discrete_vector(self.diagram.EvalUniquePeriodicDiscreteUpdate(work))
+            if np.array_equal(update, reference):
+                skipped.update(int(j) for j in columns)
+        return skipped
+
+    def _plain_columns_by_group(self):
+        """The tangent columns of the plain coordinates of each discrete state group."""
+        offset = self.context.num_continuous_states()
+        discrete = self.context.get_discrete_state()
+        for group in range(discrete.num_groups()):
+            end = offset + discrete.get_vector(group).size()
+            columns = np.flatnonzero((self.plain >= offset) & (self.plain < end))
+            if columns.size:
+                yield columns
+            offset = end
 
     def fingerprint(self) -> str:
         """A SHA-256 digest of what the map is at this diagram: the integration and its
@@ -286,10 +323,7 @@ def _tangent_space(x0: np.ndarray, f0: np.ndarray, rotations, quaternions):
     at a fixed point P T = I. ``scales``: each direction's finite-difference scale, max(1, |x|)
     for a plain coordinate, 1 (rad) for a turn."""
     size = x0.size
-    charted = np.zeros(size, dtype=bool)
-    for block in [*rotations, *quaternions]:
-        charted[block] = True
-    plain = np.flatnonzero(~charted)
+    plain = _plain_coordinates(size, rotations, quaternions)
     count = plain.size + 3 * (len(rotations) + len(quaternions))
     tangent = np.zeros((size, count))
     read_back = np.zeros((count, size))
@@ -314,6 +348,20 @@ def _tangent_space(x0: np.ndarray, f0: np.ndarray, rotations, quaternions):
                 2.0 * _quaternion_product(_conjugate(q1), np.eye(4)[m])[1 + k] for m in range(4)]
         column += 3
     return tangent, read_back, scales
+
+
+def _plain_coordinates(size: int, rotations, quaternions) -> np.ndarray:
+    """The indices of the state's coordinates outside every rotation and quaternion block."""
+    charted = np.zeros(size, dtype=bool)
+    for block in [*rotations, *quaternions]:
+        charted[block] = True
+    return np.flatnonzero(~charted)
+
+
+def _discrete_vector(values) -> np.ndarray:
+    """Every group of a ``DiscreteValues``, concatenated."""
+    return np.concatenate([values.get_vector(group).CopyToVector()
+                           for group in range(values.num_groups())])
 
 
 def _hat(w: np.ndarray) -> np.ndarray:
@@ -370,7 +418,7 @@ def _period_map(diagram: Diagram, context: Context, period: float,
                 return after
 
             x_reference = _state_vector(context)
-
+            advance.direct = True  # a period is the discrete update, then the plants' steps
             return advance
     simulator = Simulator(diagram, diagram.CreateDefaultContext())
     ApplySimulatorConfig(simulator_config, simulator)

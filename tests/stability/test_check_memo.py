@@ -1,9 +1,11 @@
 """The checks before a run, served from a built diagram's memo: a radius served for a scenario is
 the radius computed afresh for it, for every field the shipped sweeps vary and for the surface's
-material and the commanded forces; a check is served only where its held loop is the same."""
+material and the commanded forces; a check is served only where its held loop is the same. The
+columns of states a tick overwrites are zero without a simulated period."""
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from drake_coop.config.keys import set_scenario_key
@@ -133,3 +135,22 @@ def test_a_fingerprint_tells_the_held_loops_apart():
     assert fingerprint(set_scenario_key(Scenario(), "plant.environment.stiffness", 3e4)) == paper
     assert fingerprint(set_scenario_key(Scenario(), "task.squeeze_force", 12.0)) != paper
     assert fingerprint(set_scenario_key(Scenario(), "controller.motion.kv[0]", 40.0)) != paper
+
+
+def test_the_columns_a_tick_overwrites_are_zero_without_a_period():
+    """The drives' held torques (6 a motion controller) are overwritten by each tick: their
+    columns are left out, and the Jacobian is the one differenced column by column, bit for
+    bit."""
+    built = build_diagram(Scenario())
+    period = built.controller.period
+    context = built.create_context()
+    config = resolve_simulator_config(built.diagram, period, Scenario().simulation.simulator,
+                                      context=context)
+    period_map = PeriodMap(built.diagram, primed_context(built.diagram, config, context), period,
+                           config)
+    skipped = period_map.overwritten_columns()
+    assert len(skipped) >= 12
+    jacobian = period_map.jacobian()
+    period_map.overwritten_columns = set  # every column differenced
+    assert np.array_equal(jacobian, period_map.jacobian())
+    assert not jacobian[:, sorted(skipped)].any() and jacobian.any()
