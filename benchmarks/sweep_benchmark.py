@@ -64,7 +64,11 @@ def load(name: str, runs: int, duration: float) -> sweeps.Sweep:
 
 def _warm_up(client, text: str) -> None:
     """One run of another structure on each worker, pinned to it, before the clock starts."""
-    other = text.replace("set:\n", "set:\n  simulation.log_period: 0.002\n")
+    from drake_coop.config.scenario import load_scenario, scenario_yaml
+
+    scenario = load_scenario(text)
+    scenario.simulation.log_period = 0.002
+    other = scenario_yaml(scenario)
     workers = list(client.scheduler_info()["workers"])
     futures = [client.submit(sweeps.run_task, other, workers=[address],
                              allow_other_workers=False, pure=False) for address in workers]

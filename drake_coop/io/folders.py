@@ -152,7 +152,7 @@ class OutputTarget:
         manifest, and swap it into place. Closes the target; returns :attr:`path`."""
         def write_run(folder: Path) -> None:
             # matplotlib only when drawing: it is most of the import time of the commands that
-            # write no figure (check, config, a sweep's workers with --no-figures).
+            # write no figure (check, config, a sweep's workers without --figures).
             from drake_coop.io import figures
 
             write_run_data(result, folder, table)
@@ -243,16 +243,20 @@ class OutputTarget:
         self._wrapper = None
 
 
-def write_run_data(result: RunResult, folder: Path, table: bool = False) -> None:
+def write_run_data(result: RunResult, folder: Path, table: bool = False,
+                   scenario_text: str | None = None) -> None:
     """The files of a run folder that the figures are made from: ``log.npz``, ``summary.json``,
-    ``scenario.yaml``, and ``replay.html`` when the run was recorded; with ``table``, also
-    ``log.csv``, the logs as :meth:`~drake_coop.results.RunResult.log_table` lays them out."""
+    ``scenario.yaml`` (``scenario_text``, the run's scenario as
+    :func:`~drake_coop.config.scenario.scenario_yaml` wrote it, if given), and ``replay.html``
+    when the run was recorded; with ``table``, also ``log.csv``, the logs as
+    :meth:`~drake_coop.results.RunResult.log_table` lays them out."""
     np.savez_compressed(folder / LOG_FILE, **result.logs)
     if table:
         arms = [arm.name for arm in result.scenario.plant.arms]
         (folder / TABLE_FILE).write_text(log_csv(result.logs, arms))
     (folder / "summary.json").write_text(json.dumps(result.summary, indent=2) + "\n")
-    (folder / "scenario.yaml").write_text(scenario_yaml(result.scenario))
+    (folder / "scenario.yaml").write_text(
+        scenario_yaml(result.scenario) if scenario_text is None else scenario_text)
     if result.replay_html is not None:
         (folder / "replay.html").write_text(result.replay_html)
 

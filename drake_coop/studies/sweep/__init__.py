@@ -58,10 +58,12 @@ The sweep folder ``DIR``:
   the worker: build, checks, simulation, files), ``seed`` (the sweep's) and ``worker_deaths`` (how
   often the worker running it died); ``pandas.read_csv(DIR / "runs.csv")`` reads it (:data:`COLUMNS`
   lists the columns after the axes);
-* ``runs/<run id>/``: the run's folder as ``drake-coop run`` writes it (with its own manifest;
-  without the two figures with ``--no-figures``; a refused or crashed run: ``summary.json`` with
-  the diagnosis and ``scenario.yaml``), its files made in the worker and written by the client
-  through :func:`drake_coop.io.folders.prepare_output`, so workers need no shared disk;
+* ``runs/<run id>/``: the run's data as ``drake-coop run`` writes them (``log.npz``,
+  ``summary.json``, ``scenario.yaml``, its own manifest; the figures only with ``--figures``, else
+  ``drake-coop figures DIR/runs/<run id>`` draws them from the logs; a refused or crashed run:
+  ``summary.json`` with the diagnosis and ``scenario.yaml``), its files made in the worker and
+  written by the client through :func:`drake_coop.io.folders.prepare_output`, so workers need
+  no shared disk;
 * ``sweep.yaml``: the sweep file as given; ``sweep_<metric>.png`` (``.pdf``, ``.svg`` with
   ``--figure-format``): what ``--plot`` drew;
 * ``manifest.json``: as :mod:`drake_coop.io.manifests` writes it, of kind ``"sweep"``, listing every

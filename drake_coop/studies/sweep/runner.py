@@ -100,7 +100,7 @@ def run_task(scenario_text: str, figures: bool = False, die_marker: str | None =
         timings = dict(result.timings)
         with tempfile.TemporaryDirectory(prefix="drake-coop-sweep-") as folder:
             mark = time.perf_counter()
-            write_run_data(result, Path(folder))
+            write_run_data(result, Path(folder), scenario_text=scenario_text)
             summary = result.summary
             if figures:
                 drawn = time.perf_counter()
