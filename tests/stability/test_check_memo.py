@@ -41,6 +41,11 @@ def _shipped_pairs() -> dict[str, tuple[Scenario, Scenario]]:
     for key, value in CONTEXT_CHANGES.items():
         pairs[f"paper:{key}"] = (_short(Scenario()), _short(set_scenario_key(Scenario(), key,
                                                                               value)))
+    for controller in ("HybridForcePosition", "ObjectImpedance"):
+        base = set_scenario_key(Scenario(), "controller", controller)
+        for key in ("plant.environment.stiffness", "task.contact_force"):
+            pairs[f"{controller}:{key}"] = (_short(base), _short(set_scenario_key(
+                base, key, CONTEXT_CHANGES[key])))
     return pairs
 
 
