@@ -370,8 +370,7 @@ def main(argv: list[str] | None = None) -> int:
                                    "default a run folder holds the data, and drake-coop "
                                    "figures RUN_FOLDER draws them from its logs)")
     sweep_parser.add_argument("--no-figures", action="store_true",
-                              help="the default now (run folders without figures); accepted "
-                                   "for scripts that pass it")
+                              help="run folders without figures (the default)")
     sweep_parser.add_argument("--plot", metavar="DIR", nargs="?", const="",
                               help="draw DIR/sweep_<metric>.png (or --figure-format) of a "
                                    "sweep folder instead; without DIR, with a sweep file and "
