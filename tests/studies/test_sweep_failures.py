@@ -29,7 +29,7 @@ TWO_RUNS = SHORT + """axes:
 - key: task.squeeze_force
   values: [8, 12]
 """
-#: A run folder's files with --no-figures, less its manifest.
+#: A run folder's files (a sweep draws no figures without --figures), less its manifest.
 RUN_DATA = {"log.npz", "scenario.yaml", "summary.json"}
 
 
