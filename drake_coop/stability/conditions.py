@@ -379,7 +379,7 @@ def _sampled_loop(built: ScenarioDiagram, samples: int) -> list[Condition]:
     rows = []
 
     def row(label: str, radius: float, note: str) -> Condition:
-        return Condition(f"sampled loop stable {label}", "one-tick ρ (analysis.py)",
+        return Condition(f"sampled loop stable {label}", "one-tick ρ (multipliers.py)",
                          f"ρ = {radius:.4f}", bound - radius, acceptable_radius(radius, controller),
                          note)
 

@@ -1,5 +1,5 @@
-"""Tasks of segments run under the cascade: the paper's task in segment form is today's run
-sample for sample; a slide under force keeps the normal force and the path; a lift-off leaves
+"""Tasks of segments run under the cascade: the paper's task in segment form is the flat form's
+run sample for sample; a slide under force keeps the normal force and the path; a lift-off leaves
 the object free; the verdicts are per segment and know which samples are in contact."""
 
 import copy
@@ -66,7 +66,7 @@ def _window(result, name: str) -> np.ndarray:
     raise KeyError(name)
 
 
-def test_the_paper_task_in_segment_form_gives_todays_logs():
+def test_the_paper_task_in_segment_form_gives_the_flat_forms_logs():
     flat = exact_quick()
     segmented = as_segments(flat)
     assert segmented.task.segments and not flat.task.segments

@@ -56,8 +56,11 @@ The sweep folder ``DIR``:
   arm), the spectral radii (for a design refused as unstable, the radius its refusal names), the
   simulated and wall times (``wall_time_s`` the simulation's own, ``run_wall_s`` the whole task in
   the worker: build, checks, simulation, files), ``seed`` (the sweep's) and ``worker_deaths`` (how
-  often the worker running it died); ``pandas.read_csv(DIR / "runs.csv")`` reads it (:data:`COLUMNS`
-  lists the columns after the axes);
+  often the worker running it died), and for runs whose task is a sequence of segments each
+  segment's figures and verdict (``segment.<name>.`` + the same figures,
+  ``tangential_position_error_m``, ``.met``; the flat phases' columns stay empty);
+  ``pandas.read_csv(DIR / "runs.csv")`` reads it (:data:`COLUMNS` lists the columns after the
+  axes);
 * ``runs/<run id>/``: the run's data as ``drake-coop run`` writes them (``log.npz``,
   ``summary.json``, ``scenario.yaml``, its own manifest; the figures only with ``--figures``, else
   ``drake-coop figures DIR/runs/<run id>`` draws them from the logs; a refused or crashed run:

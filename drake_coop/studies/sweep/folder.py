@@ -126,7 +126,7 @@ class SweepFolder:
             remove_listed(self.path, old_files, keep_folder=True)
             self.path.mkdir(exist_ok=True)
             self.record = sweep.record()
-            self.columns = columns(sweep.axes)
+            self.columns = columns(sweep.axes, sweep.segments)
             self.files = {SWEEP_FILE, RUNS_CSV}
             self.write_manifest()  # first: a folder with a manifest is not the user's
             safety.write_file(self.path / SWEEP_FILE, sweep.text.encode("utf-8"))
@@ -143,7 +143,7 @@ class SweepFolder:
         self.created = manifest.get("created", self.created)
         self.files = {name for name in manifest["files"] if (self.path / name).is_file()}
         label = f"{'--out' if sweep is not None else '--plot'} {self.given}"
-        expected = columns(sweep.axes) if sweep is not None else None
+        expected = columns(sweep.axes, sweep.segments) if sweep is not None else None
         run_ids = {run.run_id for run in sweep.runs} if sweep is not None else None
         if (self.path / RUNS_CSV).is_file():
             self.columns, self.done = read_table(self.path / RUNS_CSV, label, expected,

@@ -84,6 +84,7 @@ class Run:
     run_id: str
     values: dict[str, Any]
     scenario_text: str
+    segments: tuple[str, ...] = ()  #: the names of its task's segments (none: one motion)
 
 
 @dc.dataclass
@@ -99,6 +100,11 @@ class Sweep:
     seed: int | None
     runs: list[Run]
     duplicates: int             #: runs that resolved to the scenario of an earlier one
+
+    @property
+    def segments(self) -> tuple[str, ...]:
+        """The names of the runs' task segments, each once, in the order they first appear."""
+        return tuple(dict.fromkeys(name for run in self.runs for name in run.segments))
 
     @property
     def fingerprint(self) -> str:
@@ -160,8 +166,8 @@ def load_sweep(text: str, source: str = "sweep", base_dir: Path | None = None) -
     combinations = _combinations(doc, top["axes"], axes, mode)
     runs, seen, duplicates = [], set(), 0
     for index, values in enumerate(combinations):
-        text_of_run = _resolve(source, index, len(combinations), base, base_tree, fixed,
-                               axes, values)
+        text_of_run, segments = _resolve(source, index, len(combinations), base, base_tree,
+                                         fixed, axes, values)
         identifier = run_id(text_of_run)
         if identifier in seen:
             duplicates += 1
@@ -169,7 +175,7 @@ def load_sweep(text: str, source: str = "sweep", base_dir: Path | None = None) -
         seen.add(identifier)
         runs.append(Run(len(runs), identifier,
                         {axis.key: value for axis, value in zip(axes, values, strict=True)},
-                        text_of_run))
+                        text_of_run, segments))
     return Sweep(text, source, base, fixed, axes, mode, seed, runs, duplicates)
 
 
@@ -208,8 +214,9 @@ def _combinations(doc: "_Document", node: yaml.Node, axes: list[Axis],
 
 
 def _resolve(source: str, index: int, count: int, base: Scenario, base_tree: dict,
-             fixed: dict, axes: list[Axis], values: tuple) -> str:
-    """The canonical YAML of one run's scenario; ConfigError naming the run otherwise."""
+             fixed: dict, axes: list[Axis], values: tuple) -> tuple[str, tuple[str, ...]]:
+    """The canonical YAML of one run's scenario and the names of its task's segments;
+    ConfigError naming the run otherwise."""
     assignments = list(fixed.items()) + [(axis.key, value)
                                          for axis, value in zip(axes, values, strict=True)]
     tree = copy.deepcopy(base_tree)
@@ -220,7 +227,9 @@ def _resolve(source: str, index: int, count: int, base: Scenario, base_tree: dic
         for key, value in assignments:
             if key != "controller":
                 put(tree, parse_key(key), value)
-        return scenario_yaml(load_tree(tree))
+        scenario = load_tree(tree)
+        return (scenario_yaml(scenario),
+                tuple(segment.name for segment in scenario.task.segments))
     except ConfigError as error:
         shown = ", ".join(f"{axis.key} = {short(value)}"
                           for axis, value in zip(axes, values, strict=True))

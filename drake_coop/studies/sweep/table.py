@@ -1,7 +1,9 @@
 """The sweep's table, ``runs.csv``: its columns, a run's row, and reading it back.
 
 One row per finished run, appended and synced as each finishes (:func:`append_row`); the columns
-are ``run``, ``run_id``, one per axis, then :data:`COLUMNS` (:func:`columns`). A run's summary
+are ``run``, ``run_id``, one per axis, then :data:`COLUMNS` (:func:`columns`), then for a task of
+segments ``segment.<name>.<figure>`` and ``segment.<name>.met`` per segment
+(:data:`SEGMENT_FIGURES`). A run's summary
 becomes its row by :func:`summary_row`; :func:`read_table` reads the rows back by run id,
 refusing a damaged table by its line number; :func:`write_rows` rewrites it.
 """
@@ -25,6 +27,8 @@ PHASE_FIGURES = ("object_position_error_m", "object_orientation_error_rad",
                  "internal_force_error_N", "internal_moment_error_Nm",
                  "internal_force_commanded_N", "contact_force_N", "contact_force_min_N",
                  "contact_force_commanded_N", "contact_force_error_N")
+#: The per-segment figures of a task of segments' summary, columns ``segment.<name>.<figure>``.
+SEGMENT_FIGURES = (*PHASE_FIGURES, "tangential_position_error_m")
 #: The run-level figures of a summary that become columns of their own name.
 RUN_FIGURES = ("closed_loop_spectral_radius", "closed_loop_spectral_radius_path",
                "closed_loop_spectral_radius_end_of_motion", "closed_loop_spectral_radius_final",
@@ -46,9 +50,12 @@ _REFUSED_RADIUS = {"at the initial hold": "closed_loop_spectral_radius",
                        "closed_loop_spectral_radius_end_of_motion"}
 
 
-def columns(axes) -> list[str]:
-    """The columns of a sweep's runs.csv: ``run``, ``run_id``, each axis's key, :data:`COLUMNS`."""
-    return ["run", "run_id", *(axis.key for axis in axes), *COLUMNS]
+def columns(axes, segments=()) -> list[str]:
+    """The columns of a sweep's runs.csv: ``run``, ``run_id``, each axis's key, :data:`COLUMNS`,
+    and each of ``segments`` (the names of its runs' task segments)'s figures and verdict."""
+    return ["run", "run_id", *(axis.key for axis in axes), *COLUMNS,
+            *(f"segment.{name}.{figure}" for name in segments
+              for figure in (*SEGMENT_FIGURES, "met"))]
 
 
 def summary_row(summary: dict) -> dict[str, Any]:
@@ -72,6 +79,15 @@ def summary_row(summary: dict) -> dict[str, Any]:
             internal.extend(figures["internal_force_error_N"])
         row[f"{phase}.met"] = figures.get("verdicts", {}).get("met") if figures else None
     row["internal_force_error_N"] = max(internal) if internal else None
+    for segment in summary.get("segments") or []:
+        figures = segment.get("figures") or {}
+        for name in SEGMENT_FIGURES:
+            value = figures.get(name)
+            if isinstance(value, list):
+                value = max(value) if value else None
+            row[f"segment.{segment['name']}.{name}"] = value
+        row[f"segment.{segment['name']}.met"] = (figures.get("verdicts", {}).get("met")
+                                                 if figures else None)
     for name in RUN_FIGURES:
         row[name] = summary.get(name)
     unstable = _UNSTABLE.search(row["error"]) if row["status"] == "refused" else None
