@@ -193,6 +193,21 @@ class EnvironmentConfig:
     friction: float = 0.0
 
 
+#: The longest discrete plant step (s) the cell accepts: the slowest control period allowed.
+MAX_TIME_STEP = 0.01
+
+
+def is_discrete(config: "PlantConfig") -> bool:
+    """Whether ``config``'s plant is discrete (``formulation.time_step`` > 0, SAP)."""
+    return config.formulation.time_step > 0
+
+
+def discrete_formulation(time_step: float = 1e-3) -> MultibodyPlantConfig:
+    """The discrete cell's formulation: Drake's SAP solver at ``time_step``, point contact."""
+    return MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap",
+                                contact_model="point")
+
+
 def continuous_formulation() -> MultibodyPlantConfig:
     """The cell's MultibodyPlant formulation: continuous time, compliant point contact."""
     return MultibodyPlantConfig(time_step=0.0, contact_model="point")
@@ -210,9 +225,11 @@ class PlantConfig:
     ``arm_models`` names arm models from files, for ``arms[i].model`` (:class:`ArmModelConfig`).
     ``formulation`` is Drake's own :class:`~pydrake.multibody.plant.MultibodyPlantConfig`, applied
     as Drake's ``AddMultibodyPlant`` applies it (a file may leave it out:
-    :func:`continuous_formulation`). The cell is continuous (``time_step: 0``) with point contact:
-    its grasp sensors are force elements (``LinearBushingRollPitchYaw``), which a discrete plant
-    steps explicitly, and the contact is the paper's point spring–damper (19).
+    :func:`continuous_formulation`). Continuous (``time_step: 0``, the default): the grasp
+    sensors are force elements (``LinearBushingRollPitchYaw``); discrete (``time_step`` > 0,
+    ``discrete_contact_approximation: sap``, :func:`discrete_formulation`): they are compliant
+    distance constraints, which SAP treats implicitly; the contact is the paper's point
+    spring–damper (19) on both (:mod:`drake_coop.diagrams.cell`).
     """
 
     arms: list[ArmConfig] = dc.field(default_factory=_paper_arms)
@@ -441,12 +458,17 @@ def _validate_formulation(formulation: MultibodyPlantConfig, p: str) -> None:
     """Refuse a plant formulation the cell cannot be built with, naming the field."""
     if not isinstance(formulation, MultibodyPlantConfig):
         raise ConfigError(f"{p}: must be a MultibodyPlantConfig")
-    if formulation.time_step != 0.0:
+    if not (isinstance(formulation.time_step, (int, float)) and math.isfinite(
+            formulation.time_step) and 0.0 <= formulation.time_step <= MAX_TIME_STEP):
         raise ConfigError(
-            f"{p}.time_step = {show(formulation.time_step)}: must be 0 (a continuous plant): the "
-            f"grasp sensors are force elements, which a discrete plant steps explicitly (at a "
-            f"1 ms step the stiff grasp diverges); the simulator's step is "
-            f"simulation.simulator.max_step_size")
+            f"{p}.time_step = {show(formulation.time_step)}: must be 0 (a continuous plant) or "
+            f"within (0, {MAX_TIME_STEP:g}] s (a discrete plant, with "
+            f"discrete_contact_approximation: sap)")
+    if formulation.time_step > 0 and formulation.discrete_contact_approximation != "sap":
+        raise ConfigError(
+            f"{p}.discrete_contact_approximation = "
+            f"{show(formulation.discrete_contact_approximation)}: a discrete cell takes 'sap' "
+            f"(its sensors are compliant constraints, which only SAP supports)")
     if formulation.contact_model != "point":
         raise ConfigError(f"{p}.contact_model = {show(formulation.contact_model)}: must be "
                           f"'point' (the surface is the paper's point spring-damper, model (19))")

@@ -434,6 +434,14 @@ def validate_scenario(scenario: Scenario) -> None:
     validate_plant_config(scenario.plant, typed=True)
     validate_controller(scenario.controller, "controller")
     validate_faults(scenario.faults)
+    step = scenario.plant.formulation.time_step
+    if step > 0:
+        ticks = 1.0 / (scenario.controller.rate * step)
+        if abs(ticks - round(ticks)) > 1e-9 * ticks or round(ticks) < 1:
+            raise ConfigError(
+                f"plant.formulation.time_step = {step:g}: must divide the control period "
+                f"1 / controller.rate = {1.0 / scenario.controller.rate:g} s (the discrete "
+                f"plant steps between the controllers' ticks)")
 
     task, simulation = scenario.task, scenario.simulation
     require_positive("simulation.duration", simulation.duration)

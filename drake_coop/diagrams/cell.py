@@ -16,12 +16,15 @@ controller config, :mod:`drake_coop.diagrams.controllers`). :func:`add_cell` add
   (see :class:`~drake_coop.config.plant.EnvironmentConfig` for how Drake's contact parameters are
   set).
 
-Why continuous time: a stiff bushing is integrated explicitly by Drake's discrete solvers (stable
-only up to about 1e3–1e4 N/m at 1 ms), while a rigid weld constraint reports its wrench on no port
-and diverged with the full J_iᵀ h_i feed-forward of eq. (6). A continuous plant is stable from 1e3
-to at least 1e7 N/m with that feed-forward (docs/cell.md, "Integrating the stiff grasp";
-``tests/diagrams/test_plant.py`` holds the cell with it). Which integrator, and why:
-:mod:`drake_coop.diagrams.integration`.
+Two formulations (``plant.formulation``). Continuous (the default): a stiff bushing is integrated
+explicitly by Drake's discrete solvers (stable only up to about 1e3–1e4 N/m at 1 ms), while a
+continuous plant is stable from 1e3 to at least 1e7 N/m with the full J_iᵀ h_i feed-forward of eq.
+(6) (docs/cell.md, "Integrating the stiff grasp"; ``tests/diagrams/test_plant.py`` holds the cell
+with it); which integrator, and why: :mod:`drake_coop.diagrams.integration`. Discrete (Drake's
+SAP solver, ``time_step`` > 0): each sensor is a hexapod of compliant distance constraints
+(:class:`~drake_coop.systems.wrench_sensor.HexapodSensor`), which SAP treats implicitly at any
+stiffness, with the same ports; the surface's damping is SAP's relaxation time
+(:func:`contact_relaxation_time`), and its friction acts.
 
 The plant's default context is the consistent initial state (see
 :mod:`drake_coop.robots.initial_conditions`): joint positions that hold the ball at its configured
@@ -66,6 +69,7 @@ from drake_coop.config.plant import (
     grasp_damping,
     grasp_frame_pose,
     hand_mount,
+    is_discrete,
     torque_limits,
 )
 from drake_coop.robots.arm_model import ArmModel, shared_arm_model
@@ -73,7 +77,7 @@ from drake_coop.robots.descriptions import add_arm
 from drake_coop.robots.initial_conditions import InitialState, solve_initial_state
 from drake_coop.systems.drive_faults import TorqueDelay, TorqueRateLimiter
 from drake_coop.systems.sensor_faults import SensorFaultInjector
-from drake_coop.systems.wrench_sensor import ForceTorqueSensors
+from drake_coop.systems.wrench_sensor import ForceTorqueSensors, HexapodSensor, add_hexapod
 
 
 @dc.dataclass
@@ -85,7 +89,8 @@ class ArmHandles:
     tool_frame: Frame        #: the end-effector frame T_i (the sensor's origin)
     grasp_frame: Frame       #: the ball's frame that the tool frame is held to
     X_OG: RigidTransform     #: grasp frame in the ball frame
-    bushing: LinearBushingRollPitchYaw  #: its F/T sensor's element
+    #: its F/T sensor's element: a bushing, or on a discrete plant a hexapod of constraints
+    bushing: LinearBushingRollPitchYaw | HexapodSensor
     model: ArmModel          #: the controller's own model of this arm, welded at the same base
     initial_positions: np.ndarray
 
@@ -227,7 +232,18 @@ def _contact_properties(config: PlantConfig) -> ProximityProperties:
         friction=CoulombFriction(env.friction, env.friction),
         properties=properties,
     )
+    # SAP's dissipation: a relaxation time τ per geometry, the pair's the sum, its damping
+    # τ k with k the pair's stiffness: 2 τ env.stiffness = env.damping (the continuous plant's
+    # Hunt-Crossley dissipation above is ignored by SAP, and τ by the continuous plant).
+    properties.AddProperty("material", "relaxation_time", contact_relaxation_time(config))
     return properties
+
+
+def contact_relaxation_time(config: PlantConfig) -> float:
+    """τ (s) of each of the ball's and the surface's geometries: the discrete plant's surface
+    damping is then ``environment.damping`` (:func:`_contact_properties`)."""
+    env = config.environment
+    return env.damping / (2.0 * env.stiffness)
 
 
 def _assign_contact_properties(plant, scene_graph, body, properties, context=None) -> None:
@@ -298,11 +314,17 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
     for arm, model, instance in zip(config.arms, arm_models, instances, strict=True):
         X_OG = grasp_frame_pose(arm)
         grasp_frame = plant.AddFrame(FixedOffsetFrame(f"{arm.name}_grasp", ball.body_frame(), X_OG))
-        bushing = plant.AddForceElement(LinearBushingRollPitchYaw(
-            plant.GetFrameByName(model.description.tool_frame, instance), grasp_frame,
-            np.full(3, grasp.rotational_stiffness), np.full(3, rotational_damping),
-            np.full(3, grasp.translational_stiffness), np.full(3, translational_damping),
-        ))
+        tool_frame = plant.GetFrameByName(model.description.tool_frame, instance)
+        if is_discrete(config):  # constraints, which the discrete solver treats implicitly
+            bushing = add_hexapod(plant, tool_frame, grasp_frame, grasp.translational_stiffness,
+                                  grasp.rotational_stiffness, translational_damping,
+                                  rotational_damping)
+        else:
+            bushing = plant.AddForceElement(LinearBushingRollPitchYaw(
+                tool_frame, grasp_frame,
+                np.full(3, grasp.rotational_stiffness), np.full(3, rotational_damping),
+                np.full(3, grasp.translational_stiffness), np.full(3, translational_damping),
+            ))
         grasp_frames.append(grasp_frame)
         bushings.append(bushing)
         X_OGs.append(X_OG)

@@ -19,6 +19,7 @@ from drake_coop.config.keys import (
     tree_differences,
     value_at,
 )
+from drake_coop.config.plant import is_discrete
 from drake_coop.config.scenario import Scenario, load_scenario
 from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
@@ -85,6 +86,10 @@ def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
     if retuned is not None and retuned < 1.0:
         text += (f"; the internal impedance tuned at the start (eq. (22)) no longer fits the "
                  f"arms there: re-tuned at that pose, rho = {retuned:.4f}")
+    if any(path == "plant.environment.friction" for _, path, _, _ in causes) \
+            and not is_discrete(scenario.plant):
+        text += ("; friction needs the discrete cell, which steps contact implicitly "
+                 "(plant.formulation: {time_step: 0.001, discrete_contact_approximation: sap})")
     return text
 
 

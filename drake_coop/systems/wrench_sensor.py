@@ -29,13 +29,25 @@ grasp frame, both fixed in their bodies), in :func:`bushing_wrench`:
 
 It gives Drake's numbers to round-off: within 1e-10 N, the rounding of positions about 1 m from
 the origin times the grasp's 2.5e5 N/m (``tests/systems/test_wrench_sensor_kernel.py``).
+
+On a discrete plant a force element is stepped explicitly (a stiff bushing diverges at 1 ms), so
+there each sensor is a :class:`HexapodSensor`: nine compliant distance constraints between the
+tool frame A and the grasp frame C, which the discrete solver (SAP) treats implicitly. Along
+each axis e_k of A, a leg through the origins (stiffness k_0, damping c_0) and two legs offset
+by ±L along e_(k+1) (k_1, c_1 each), every leg of free length d_0 along e_k: at the grasp pose the
+translational stiffness is k_0 + 2 k_1 and the rotational one about e_(k+2) is 2 k_1 L², the
+dampers alike, so the sensor has the grasp's stiffness and damping on all six axes
+(:func:`hexapod_legs`). Drake reports no constraint force on a port; :func:`hexapod_wrench` sums
+the legs' spring–damper forces from the frames' poses and twists, the state the step ended in.
 """
 
+
+import dataclasses as dc
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import LinearBushingRollPitchYaw
+from pydrake.multibody.tree import Frame, LinearBushingRollPitchYaw
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_coop.errors import NonFiniteSignalError
@@ -65,6 +77,12 @@ TORQUE_STIFFNESS, TORQUE_DAMPING, FORCE_STIFFNESS, FORCE_DAMPING = 0, 1, 2, 3
 GIMBAL_LOCK_COS_PITCH = 0.008
 #: Status codes of :func:`bushing_wrench` and :func:`sensor_readings`.
 SENSOR_OK, SENSOR_NOT_FINITE, SENSOR_GIMBAL_LOCK = 0, 1, 2
+#: The law of an arm's sensor in :func:`sensor_readings`: a bushing, or a hexapod of constraints.
+BUSHING_LAW, HEXAPOD_LAW = 0, 1
+#: A hexapod's rows of ``gains``: [k_0, c_0, L], [k_1, c_1, d_0] (:class:`HexapodSensor`).
+HEXAPOD_CENTRE, HEXAPOD_OFFSET = 0, 1
+#: The legs' free length d_0 (m) and the least offset L (m) of the offset legs.
+HEXAPOD_FREE_LENGTH, HEXAPOD_MIN_OFFSET = 0.05, 0.1
 
 
 class ForceTorqueSensors(LeafSystem):
@@ -140,11 +158,13 @@ def sensor_arrays(plant: MultibodyPlant, bushings: dict[str, LinearBushingRollPi
     """The arguments of :func:`sensor_readings` before the state: what it needs of ``plant``,
     read once (see :class:`ForceTorqueSensors`).
 
-    Returns (links, ends, joints, bodies, grasps, gains): the arms' :class:`ArmChain` arrays
+    Returns (links, ends, joints, bodies, grasps, gains, laws): the arms' :class:`ArmChain` arrays
     stacked (arm, ...); ``joints[k]`` the indices in the plant state of arm k's q (row 0) and q̇
     (row 1) in chain order; ``bodies[k]`` where frame C's free body's quaternion and angular
     velocity start in the state; ``grasps[k]`` X_OC (3 x 4), frame C's pose in that body;
-    ``gains[k]`` the bushing's default constants (rows :data:`TORQUE_STIFFNESS` ...). Raises
+    ``gains[k]`` the bushing's default constants (rows :data:`TORQUE_STIFFNESS` ...) or a
+    :class:`HexapodSensor`'s (rows :data:`HEXAPOD_CENTRE`, :data:`HEXAPOD_OFFSET`); ``laws[k]``
+    which (:data:`BUSHING_LAW`, :data:`HEXAPOD_LAW`). Raises
     ValueError unless each bushing joins its arm's tool frame (frame A, where the model's chain
     puts it at the plant's default positions) to a frame fixed to a quaternion free body.
     """
@@ -159,6 +179,7 @@ def sensor_arrays(plant: MultibodyPlant, bushings: dict[str, LinearBushingRollPi
     joints = np.full((count, 2, n), -1, dtype=np.int64)
     bodies = np.empty((count, 2), dtype=np.int64)
     grasps, gains = np.empty((count, 3, 4)), np.empty((count, 4, 3))
+    laws = np.full(count, BUSHING_LAW, dtype=np.int64)
     for k, (arm, bushing) in enumerate(bushings.items()):
         model, frame_A, frame_C = models[arm], bushing.frameA(), bushing.frameC()
         for name in model.joint_names:
@@ -180,11 +201,19 @@ def sensor_arrays(plant: MultibodyPlant, bushings: dict[str, LinearBushingRollPi
         bodies[k] = (body.floating_positions_start(),
                      plant.num_positions() + body.floating_velocities_start_in_v())
         grasps[k] = frame_C.GetFixedPoseInBodyFrame().GetAsMatrix34()
+        if isinstance(bushing, HexapodSensor):
+            laws[k] = HEXAPOD_LAW
+            gains[k] = 0.0
+            gains[k, HEXAPOD_CENTRE] = (bushing.centre_stiffness, bushing.centre_damping,
+                                        bushing.offset)
+            gains[k, HEXAPOD_OFFSET] = (bushing.offset_stiffness, bushing.offset_damping,
+                                        HEXAPOD_FREE_LENGTH)
+            continue
         gains[k] = (bushing.torque_stiffness_constants(), bushing.torque_damping_constants(),
                     bushing.force_stiffness_constants(), bushing.force_damping_constants())
     links = np.stack([_padded(chain.links, n) for chain in chains])
     ends = np.stack([chain.ends for chain in chains])
-    return links, ends, joints, bodies, grasps, gains
+    return links, ends, joints, bodies, grasps, gains, laws
 
 
 def _padded(links: np.ndarray, n: int) -> np.ndarray:
@@ -198,7 +227,7 @@ def _padded(links: np.ndarray, n: int) -> np.ndarray:
 
 
 @kernel
-def sensor_readings(links, ends, joints, bodies, grasps, gains, state, readings):
+def sensor_readings(links, ends, joints, bodies, grasps, gains, laws, state, readings):
     """Every arm's [h_i; R_WA row-major] (:data:`READING_SIZE`) into ``readings[k]`` at the plant
     ``state`` ([q; v], as laid out by :func:`sensor_arrays`, whose arrays come first); returns
     (status, arm): SENSOR_OK, SENSOR_NOT_FINITE (a NaN or infinity in ``state``; nothing
@@ -243,13 +272,108 @@ def sensor_readings(links, ends, joints, bodies, grasps, gains, state, readings)
             V_WC[DRAKE_ANG + i] = w_WO[i]
             V_WC[DRAKE_LIN + i] = state[velocities + BALL_V - BALL_W + i] + carried[i]
         R_WA = X[:, :3]
-        status = bushing_wrench(R_WA, X[:, 3], V_WA, R_WC, p_WC, V_WC, gains[k], readings[k])
+        if laws[k] == HEXAPOD_LAW:
+            status = hexapod_wrench(R_WA, X[:, 3], V_WA, R_WC, p_WC, V_WC, gains[k],
+                                    readings[k])
+        else:
+            status = bushing_wrench(R_WA, X[:, 3], V_WA, R_WC, p_WC, V_WC, gains[k],
+                                    readings[k])
         if status != SENSOR_OK:
             return status, k
         for i in range(3):
             for j in range(3):
                 readings[k, SPATIAL_SIZE + 3 * i + j] = R_WA[i, j]
     return SENSOR_OK, -1
+
+
+@dc.dataclass(frozen=True)
+class HexapodSensor:
+    """A hand's 6-axis sensor on a discrete plant: the nine distance constraints of
+    :func:`add_hexapod` between the tool frame A and the grasp frame C (module docstring)."""
+
+    frame_A: Frame
+    frame_C: Frame
+    centre_stiffness: float   #: k_0 (N/m), each leg through the origins
+    centre_damping: float     #: c_0 (N s/m)
+    offset_stiffness: float   #: k_1 (N/m), each offset leg
+    offset_damping: float     #: c_1 (N s/m)
+    offset: float             #: L (m)
+
+    def frameA(self) -> Frame:  # noqa: N802 (the bushing's method name, which the sensors read)
+        return self.frame_A
+
+    def frameC(self) -> Frame:  # noqa: N802
+        return self.frame_C
+
+
+def hexapod_legs(k_t: float, k_r: float, c_t: float, c_r: float) -> tuple[float, ...]:
+    """(k_0, c_0, k_1, c_1, L) of a hexapod with translational stiffness and damping k_t, c_t and
+    rotational k_r, c_r on every axis: L = max(:data:`HEXAPOD_MIN_OFFSET`, √(k_r / k_t)),
+    k_1 = k_r / (2 L²), k_0 = k_t − 2 k_1, c_1 = c_r / (2 L²), c_0 = c_t − 2 c_1 (c_0 at least 0:
+    a rotational damping beyond c_t L² comes with that much more translational damping)."""
+    offset = max(HEXAPOD_MIN_OFFSET, float(np.sqrt(k_r / k_t)))
+    k_1, c_1 = k_r / (2 * offset**2), c_r / (2 * offset**2)
+    return max(0.0, k_t - 2 * k_1), max(0.0, c_t - 2 * c_1), k_1, c_1, offset
+
+
+def add_hexapod(plant: MultibodyPlant, frame_A: Frame, frame_C: Frame, k_t: float, k_r: float,
+                c_t: float, c_r: float) -> HexapodSensor:
+    """Add to ``plant`` (not finalized) the legs of a hexapod sensor between ``frame_A`` (the
+    tool frame) and ``frame_C`` (the grasp frame), with the stiffness and damping of
+    :func:`hexapod_legs`; each a ``MultibodyPlant.AddDistanceConstraint``."""
+    k_0, c_0, k_1, c_1, offset = hexapod_legs(k_t, k_r, c_t, c_r)
+    X_A, X_C = frame_A.GetFixedPoseInBodyFrame(), frame_C.GetFixedPoseInBodyFrame()
+    for k in range(3):
+        e_k, e_j = np.eye(3)[k], np.eye(3)[(k + 1) % 3]
+        for shift, stiffness, damping in ((0.0, k_0, c_0), (offset, k_1, c_1),
+                                          (-offset, k_1, c_1)):
+            if stiffness == 0.0 and damping == 0.0:
+                continue
+            plant.AddDistanceConstraint(
+                frame_A.body(), X_A @ (shift * e_j), frame_C.body(),
+                X_C @ (shift * e_j + HEXAPOD_FREE_LENGTH * e_k), HEXAPOD_FREE_LENGTH,
+                stiffness, damping)
+    return HexapodSensor(frame_A, frame_C, k_0, c_0, k_1, c_1, offset)
+
+
+@kernel
+def hexapod_wrench(R_WA, p_WA, V_WA, R_WC, p_WC, V_WC, gains, h):
+    """h (h[:6], paper order [f; μ], world, about Ao): the wrench the legs of a
+    :class:`HexapodSensor` exert on C, from the frames' poses and spatial velocities (as
+    :func:`bushing_wrench`) and its ``gains`` (rows :data:`HEXAPOD_CENTRE`,
+    :data:`HEXAPOD_OFFSET`). Each leg from P (on A) to Q (on C) pulls Q towards P with
+    k (|PQ| − d_0) + c d|PQ|/dt."""
+    offset, free = gains[HEXAPOD_CENTRE, 2], gains[HEXAPOD_OFFSET, 2]
+    w_A, w_C = _part(V_WA, DRAKE_ANG), _part(V_WC, DRAKE_ANG)
+    v_A, v_C = _part(V_WA, DRAKE_LIN), _part(V_WC, DRAKE_LIN)
+    for i in range(SPATIAL_SIZE):
+        h[i] = 0.0
+    for k in range(3):
+        j = (k + 1) % 3
+        for leg in range(3):
+            row = HEXAPOD_CENTRE if leg == 0 else HEXAPOD_OFFSET
+            stiffness, damping = gains[row, 0], gains[row, 1]
+            if stiffness == 0.0 and damping == 0.0:
+                continue
+            shift = 0.0 if leg == 0 else (offset if leg == 1 else -offset)
+            p_AP = np.zeros(3)
+            p_AP[j] = shift
+            p_CQ = p_AP.copy()
+            p_CQ[k] += free
+            r_P, r_Q = _times(R_WA, p_AP), _times(R_WC, p_CQ)
+            P, Q = _plus(p_WA[:3], r_P), _plus(p_WC[:3], r_Q)
+            v_P, v_Q = _plus(v_A, _cross(w_A, r_P)), _plus(v_C, _cross(w_C, r_Q))
+            d = _minus(Q, P)
+            length = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+            u = _scaled(1.0 / length, d)
+            rate = u[0] * (v_Q[0] - v_P[0]) + u[1] * (v_Q[1] - v_P[1]) + u[2] * (v_Q[2] - v_P[2])
+            pull = -(stiffness * (length - free) + damping * rate)
+            f = _scaled(pull, u)
+            m = _cross(_minus(Q, p_WA[:3]), f)
+            for i in range(3):
+                h[LIN + i] += f[i]
+                h[ANG + i] += m[i]
+    return SENSOR_OK
 
 
 @kernel
