@@ -70,7 +70,8 @@ def test_out_of_range_values_are_refused(edit, match):
      r"^plant\.arms\[1\]\.model = 'iiwa': must name an arm model; the models: drake_coop_arm, "
      r"panda, ur5$"),
     (lambda c: setattr(c.formulation, "time_step", 0.001),
-     r"^plant\.formulation\.time_step = 0\.001: must be 0 \(a continuous plant\)"),
+     r"^plant\.formulation\.discrete_contact_approximation = '[a-z]*': a discrete cell takes "
+     r"'sap'"),
     (lambda c: setattr(c.formulation, "time_step", -1.0), r"^plant\.formulation\.time_step = -1"),
     (lambda c: setattr(c.formulation, "contact_model", "hydroelastic"),
      r"^plant\.formulation\.contact_model = 'hydroelastic': must be 'point'"),
