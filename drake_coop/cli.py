@@ -74,7 +74,14 @@ from drake_coop.config.controllers import controller_names, default_config
 from drake_coop.config.keys import parse_setting, set_scenario_keys
 from drake_coop.config.loader import read_config_text
 from drake_coop.config.plant import PlantConfig, load_plant_config
-from drake_coop.config.scenario import Scenario, load_scenario, read_scenario, scenario_yaml
+from drake_coop.config.scenario import (
+    Scenario,
+    load_scenario,
+    read_scenario,
+    scenario_yaml,
+    validate_scenario,
+    with_task,
+)
 from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config
@@ -106,19 +113,25 @@ MAX_DEMO_DURATION = 600.0
 EXIT_MET, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_MISSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
-def _load_scenario(path: str | None, settings: list[str] | None = None) -> Scenario:
-    """The scenario of the file at ``path`` (the paper's when None), with each ``--set
-    KEY=VALUE`` of ``settings`` applied after the file, then validated."""
-    if not settings:
+def _load_scenario(path: str | None, settings: list[str] | None = None,
+                   task: str | None = None) -> Scenario:
+    """The scenario of the file at ``path`` (the paper's when None), with the task ``task``
+    names in place of its own (``--task``), then each ``--set KEY=VALUE`` of ``settings``
+    applied, then validated."""
+    if not settings and task is None:
         return Scenario() if path is None else load_scenario(Path(path), source=path)
-    parsed = [parse_setting(setting) for setting in settings]
     scenario = Scenario() if path is None else read_scenario(Path(path), source=path)
-    return set_scenario_keys(scenario, parsed)
+    if task is not None:
+        scenario = with_task(scenario, task)
+    if not settings:
+        validate_scenario(scenario)
+        return scenario
+    return set_scenario_keys(scenario, [parse_setting(setting) for setting in settings])
 
 
 def run(args) -> int:
     """``drake-coop run``: simulate, write the results, print the summary."""
-    scenario = _load_scenario(args.scenario, args.set)
+    scenario = _load_scenario(args.scenario, args.set, args.task)
     # The target is checked, locked and probed before anything is simulated; a signal still
     # cleans up what the run left beside it (drake_coop.io.safety).
     with cleanup_on_signals(), prepare_output(args.out, args.overwrite) as target:
@@ -180,7 +193,7 @@ def compare(args) -> int:
     """``drake-coop compare``: every controller on the scenario's cell and task."""
     from drake_coop.studies.compare import compare_controllers, comparison_table, progress_line
 
-    scenario = _load_scenario(args.scenario, args.set)
+    scenario = _load_scenario(args.scenario, args.set, args.task)
     names = None
     if args.controllers is not None:
         names = [name.strip() for name in args.controllers.split(",") if name.strip()]
@@ -246,7 +259,7 @@ def check(args) -> int:
     every condition holds, 1 otherwise (:mod:`drake_coop.stability.conditions`)."""
     from drake_coop.stability.conditions import all_passed, check_scenario, format_table
 
-    scenario = _load_scenario(args.scenario, args.set)
+    scenario = _load_scenario(args.scenario, args.set, args.task)
     conditions = check_scenario(scenario, samples=args.samples)
     print(format_table(conditions))
     return EXIT_MET if all_passed(conditions) else EXIT_FAILED
@@ -304,6 +317,10 @@ def demo(config: PlantConfig, duration: float, controller: str) -> None:
 
 
 def _add_set(parser) -> None:
+    parser.add_argument("--task", metavar="NAME|FILE",
+                        help="the task to run instead of the scenario's own: paper, a shipped "
+                             "task (wipe, carry_and_place, press_and_turn, force_profile) or a "
+                             "scenario file's (its task and simulation.duration); before --set")
     parser.add_argument("--set", action="append", metavar="KEY=VALUE",
                         help="set a dotted scenario key after the file, VALUE as YAML "
                              "(task.contact_force=3, plant.arms[1].grasp_point=[0,0.1,0], "
@@ -416,12 +433,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == "config" and args.plant:
-            if args.scenario is not None or args.set:
+            if args.scenario is not None or args.set or args.task:
                 raise ConfigError("drake-coop config --plant: prints the default plant; give "
-                                  "neither a scenario file nor --set with it")
+                                  "neither a scenario file nor --set or --task with it")
             print(yaml_dump_typed(PlantConfig()), end="")
         elif args.command == "config":
-            scenario = _load_scenario(args.scenario)
+            scenario = _load_scenario(args.scenario, task=args.task)
             if args.controller:
                 scenario.controller = default_config(args.controller)
             if args.set:

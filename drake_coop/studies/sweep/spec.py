@@ -32,10 +32,13 @@ from drake_coop.config.keys import (
 )
 from drake_coop.config.loader import read_config_text
 from drake_coop.config.messages import show
-from drake_coop.config.scenario import BASES, Scenario, load_scenario, scenario_yaml
+from drake_coop.config.scenario import BASES, Scenario, load_scenario, named_task, scenario_yaml
 from drake_coop.config.schema import MAX_LIST_LENGTH
 from drake_coop.errors import ConfigError
 
+#: The keys a sweep chooses before the others, which are then set in what they chose: a
+#: controller by its name, a task by its name or file (``drake_coop.config.scenario.named_task``).
+CHOSEN_FIRST = (("controller",), ("task",))
 #: The most runs one sweep resolves to (each is validated up front, about 80 ms a run).
 MAX_RUNS = 5000
 
@@ -131,7 +134,7 @@ def load_sweep(text: str, source: str = "sweep", base_dir: Path | None = None) -
     :mod:`drake_coop.studies.sweep`); a one-line :class:`ConfigError` naming the line, the
     dotted path (and for a run, its index and axis values) otherwise. ``base_dir``: where a base
     scenario file is looked up."""
-    doc = _Document(text, source)
+    doc = _Document(text, source, base_dir or Path.cwd())
     root = doc.root()
     top = doc.mapping(root, "", required=("base", "axes"),
                       optional=("set", "seed", "mode"))
@@ -150,15 +153,15 @@ def load_sweep(text: str, source: str = "sweep", base_dir: Path | None = None) -
                      f"{keys[axis.key]}; a key is set once", value=axis.key)
         keys[axis.key] = f"axes[{i}]"
     _check_overlaps(doc, top, fixed, axes)
-    chosen = "controller" in keys
+    chosen = {name for name in ("controller", "task") if name in keys}
     named = [(f"set.{key}", key, node) for (key, node) in
              zip(fixed, (key_node for key_node, _ in top["set"].value) if fixed else (),
                  strict=True)]
     named += [(f"axes[{i}].key", axis.key, top["axes"].value[i]) for i, axis in enumerate(axes)]
     for where, key, node in named:
         path = parse_key(key)
-        if path == ("controller",) or (chosen and path[0] == "controller"):
-            continue  # checked per run, in the controller that run chooses
+        if path in CHOSEN_FIRST or path[0] in chosen:
+            continue  # checked per run, in the controller or the task that run chooses
         try:
             check_path(base_tree, path)
         except ConfigError as error:
@@ -167,7 +170,7 @@ def load_sweep(text: str, source: str = "sweep", base_dir: Path | None = None) -
     runs, seen, duplicates = [], set(), 0
     for index, values in enumerate(combinations):
         text_of_run, segments = _resolve(source, index, len(combinations), base, base_tree,
-                                         fixed, axes, values)
+                                         fixed, axes, values, doc.base_dir)
         identifier = run_id(text_of_run)
         if identifier in seen:
             duplicates += 1
@@ -181,12 +184,12 @@ def load_sweep(text: str, source: str = "sweep", base_dir: Path | None = None) -
 
 def _check_overlaps(doc: "_Document", top: dict, fixed: dict, axes: list[Axis]) -> None:
     """A key inside another set key (``controller.motion.kp`` and ``controller.motion.kp[2]``)
-    is refused: which one wins would depend on the order (``controller`` itself excepted: a
-    controller is chosen first, then keys are set in it)."""
+    is refused: which one wins would depend on the order (``controller`` and ``task`` themselves
+    excepted: a controller or a task is chosen first, then keys are set in it)."""
     named = [(f"set.{key}", parse_key(key), top["set"]) for key in fixed] + \
             [(f"axes[{i}].key", axis.path, top["axes"]) for i, axis in enumerate(axes)]
     for (where, path, node), (other, other_path, _) in itertools.permutations(named, 2):
-        if other_path != ("controller",) and len(other_path) < len(path) \
+        if other_path not in CHOSEN_FIRST and len(other_path) < len(path) \
                 and path[:len(other_path)] == other_path:
             doc.fail(node, where, f"lies inside {other} = {dotted(other_path)}; set one or the "
                      f"other", value=dotted(path))
@@ -214,18 +217,24 @@ def _combinations(doc: "_Document", node: yaml.Node, axes: list[Axis],
 
 
 def _resolve(source: str, index: int, count: int, base: Scenario, base_tree: dict,
-             fixed: dict, axes: list[Axis], values: tuple) -> tuple[str, tuple[str, ...]]:
+             fixed: dict, axes: list[Axis], values: tuple,
+             base_dir: Path | None = None) -> tuple[str, tuple[str, ...]]:
     """The canonical YAML of one run's scenario and the names of its task's segments;
     ConfigError naming the run otherwise."""
     assignments = list(fixed.items()) + [(axis.key, value)
                                          for axis, value in zip(axes, values, strict=True)]
     tree = copy.deepcopy(base_tree)
     try:
-        for key, value in assignments:  # the controller first: the other keys go into it
-            if key == "controller":
+        for key, value in assignments:  # the controller and the task first: the other keys
+            if key == "controller":      # go into them
                 tree["controller"] = controller_tree(value, base)
+            elif key == "task":
+                task, duration = named_task(value, "task", base_dir)
+                task_tree = scenario_tree(Scenario(task=task))
+                tree["task"] = task_tree["task"]
+                tree["simulation"]["duration"] = duration
         for key, value in assignments:
-            if key != "controller":
+            if key not in ("controller", "task"):
                 put(tree, parse_key(key), value)
         scenario = load_tree(tree)
         return (scenario_yaml(scenario),
@@ -258,9 +267,10 @@ _Loader.add_implicit_resolver(
 class _Document:
     """The sweep file's PyYAML node tree, read strictly; every refusal one line."""
 
-    def __init__(self, text: str, source: str):
+    def __init__(self, text: str, source: str, base_dir: Path):
         self.text = text
         self.source = " ".join(str(source).split())
+        self.base_dir = base_dir  #: where a scenario file the sweep names is looked up
 
     def fail(self, node: yaml.Node, path: str, detail: str, value: bool | str = True
              ) -> NoReturn:
@@ -464,6 +474,11 @@ class _Document:
         if key == "controller" and value not in controller_names():
             self.fail(node, path, f"not a registered controller; one of "
                       f"{', '.join(controller_names())}")
+        if key == "task":
+            try:
+                named_task(value, path, self.base_dir)
+            except ConfigError as error:
+                self.fail(node, path, str(error).split(": ", 1)[1])
         return value
 
     def axes(self, node: yaml.Node, seed: int | None) -> list[Axis]:
