@@ -80,8 +80,8 @@ from drake_coop.config.scenario import (
     read_scenario,
     scenario_yaml,
     validate_scenario,
-    with_task,
 )
+from drake_coop.config.tasks import with_task
 from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config

@@ -5,7 +5,8 @@ from pathlib import Path
 import pytest
 
 from drake_coop.cli import main
-from drake_coop.config.scenario import load_scenario, named_task, task_names
+from drake_coop.config.scenario import load_scenario
+from drake_coop.config.tasks import named_task, task_names
 from drake_coop.errors import ConfigError
 from drake_coop.studies import sweep as sweeps
 

@@ -32,12 +32,13 @@ from drake_coop.config.keys import (
 )
 from drake_coop.config.loader import read_config_text
 from drake_coop.config.messages import show
-from drake_coop.config.scenario import BASES, Scenario, load_scenario, named_task, scenario_yaml
+from drake_coop.config.scenario import BASES, Scenario, load_scenario, scenario_yaml
 from drake_coop.config.schema import MAX_LIST_LENGTH
+from drake_coop.config.tasks import named_task
 from drake_coop.errors import ConfigError
 
 #: The keys a sweep chooses before the others, which are then set in what they chose: a
-#: controller by its name, a task by its name or file (``drake_coop.config.scenario.named_task``).
+#: controller by its name, a task by its name or file (``drake_coop.config.tasks.named_task``).
 CHOSEN_FIRST = (("controller",), ("task",))
 #: The most runs one sweep resolves to (each is validated up front, about 80 ms a run).
 MAX_RUNS = 5000
