@@ -17,6 +17,7 @@ from drake_coop.io.figures import (
     FLOOR_SPAN,
     arm_tolerances,
     contact_windows,
+    draw_contact_bounds,
     in_windows,
     judged_windows,
     largest_internal_force_error,
@@ -24,7 +25,6 @@ from drake_coop.io.figures import (
 from drake_coop.results import (
     ACCEPTANCE,
     commanded_normal_force,
-    contact_force_tolerance,
     contact_normal_force,
     object_errors,
 )
@@ -107,16 +107,9 @@ def _contact(ax, scenario, runs, windows) -> None:
         if not command_drawn:
             commanded = commanded_normal_force(scenario, logs)
             ax.plot(t, commanded, label="commanded", **style.COMMAND_STYLE)
-            pressing, labelled = contact_windows(scenario, t), set()
-            for start, end in windows:
-                if (start, end) in pressing:
-                    reached = (t >= start - 1e-9) & (t <= end + 1e-9)
-                    command = float(commanded[reached].max()) if reached.any() else 0.0
-                    tolerance = contact_force_tolerance(command)
-                    label = f"bound ±{tolerance:g} N"
-                    style.tolerance_band(ax, start, end, command, tolerance,
-                                         None if label in labelled else label)
-                    labelled.add(label)
+            pressing = contact_windows(scenario, t)
+            draw_contact_bounds(ax, t, commanded,
+                                [window for window in windows if window in pressing])
             command_drawn = True
         ax.plot(t, contact_normal_force(scenario, logs), **style.controller_style(name, k))
     handles = [h for h in ax.get_legend_handles_labels()[0]

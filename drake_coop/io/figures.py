@@ -218,16 +218,7 @@ def _contact_panels(ax, error_ax, scenario, logs, windows, inside) -> None:
     ax.plot(t, commanded, label="commanded f_ext,c", **style.COMMAND_STYLE)
     ax.plot(t, actual, color=style.AXIS_COLORS[0], label="actual f_ext\n(plant contact)")
     contact = contact_windows(scenario, t)
-    tolerance = None
-    labelled = set()
-    for start, end in contact:
-        reached = (t >= start - 1e-9) & (t <= end + 1e-9)
-        command = float(commanded[reached].max()) if reached.any() else 0.0
-        tolerance = contact_force_tolerance(command)
-        label = f"bound ±{tolerance:g} N (judged)"
-        style.tolerance_band(ax, start, end, command, tolerance,
-                             None if label in labelled else label)
-        labelled.add(label)
+    tolerance = draw_contact_bounds(ax, t, commanded, contact, " (judged)")
     ax.set_ylabel(style.label("contact force", "N"))
     style.legend_outside(ax)
     curves = [(np.abs(actual - commanded), {"color": style.AXIS_COLORS[0],
@@ -236,6 +227,24 @@ def _contact_panels(ax, error_ax, scenario, logs, windows, inside) -> None:
                 in_windows(t, contact) if contact else inside,
                 None if tolerance is None else f"bound {tolerance:g} N")
     error_ax.set_ylabel(style.label("contact force\nerror", "N"))
+
+
+def draw_contact_bounds(ax, t: np.ndarray, commanded: np.ndarray, windows,
+                        suffix: str = "") -> float | None:
+    """The contact force verdict's band (:func:`~drake_coop.results.contact_force_tolerance`)
+    over each judged window of ``windows`` ((start, end) pairs, s), about the largest command
+    there, each bound labelled once (``suffix`` after it); the last bound (N), None if no
+    window."""
+    tolerance, labelled = None, set()
+    for start, end in windows:
+        reached = (t >= start - 1e-9) & (t <= end + 1e-9)
+        command = float(commanded[reached].max()) if reached.any() else 0.0
+        tolerance = contact_force_tolerance(command)
+        label = f"bound ±{tolerance:g} N{suffix}"
+        style.tolerance_band(ax, start, end, command, tolerance,
+                             None if label in labelled else label)
+        labelled.add(label)
+    return tolerance
 
 
 def _samples(t: np.ndarray, duration: float) -> int:

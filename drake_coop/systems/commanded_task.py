@@ -44,6 +44,31 @@ TASK_P0, TASK_R0, TASK_DISPLACEMENT, TASK_ROTATION = (slice(0, 3), slice(3, 12),
 TASK_SQUEEZE, TASK_CONTACT, TASK_SIZE = 18, 19, 20
 
 
+def _declare_task_ports(system: LeafSystem, grasps: dict[str, RigidTransform],
+                        contact_normal) -> None:
+    """The three output ports every commanded task has (``commanded_motion``,
+    ``desired_internal_wrenches``, ``commanded_contact_wrench``, computed by ``system``'s
+    ``_calc_motion``, ``_calc_internal``, ``_calc_contact`` from its time and parameters), and
+    what the squeeze's split needs: the surface normal n, the grasp points p_OE and the work
+    space of :func:`~drake_coop.math.cooperative_kinematics.split_wrenches_into`."""
+    count = len(grasps)
+    system._normal = np.asarray(contact_normal, dtype=float)
+    system._p_OE = np.array([X_OE.translation() for X_OE in grasps.values()])
+    system._sticks = np.empty((count, 3))
+    # the squeeze, its motion-inducing part, h_o: split_wrenches_into's work space
+    system._squeeze_buffer = np.empty(2 * SPATIAL_SIZE * count + SPATIAL_SIZE)
+    timed = {system.time_ticket(), system.all_parameters_ticket()}
+    system._commanded = system.DeclareVectorOutputPort(
+        "commanded_motion", BasicVector(MOTION_SIZE), system._calc_motion,
+        prerequisites_of_calc=timed)
+    system._internal = system.DeclareVectorOutputPort(
+        "desired_internal_wrenches", BasicVector(SPATIAL_SIZE * count), system._calc_internal,
+        prerequisites_of_calc=timed | {system._commanded.cache_entry().ticket()})
+    system.DeclareVectorOutputPort(
+        "commanded_contact_wrench", BasicVector(SPATIAL_SIZE), system._calc_contact,
+        prerequisites_of_calc=timed)
+
+
 class CommandedTask(LeafSystem):
     """Time -> x_oc, h_Iid for every arm, and h_ext,c.
 
@@ -83,22 +108,7 @@ class CommandedTask(LeafSystem):
         self._motion_acceleration = motion_profile.MakeDerivative(2)
         self._squeeze = squeeze_profile
         self._contact = contact_profile
-        self._normal = np.asarray(contact_normal, dtype=float)
-        self._p_OE = np.array([X_OE.translation() for X_OE in grasps.values()])
-        self._sticks = np.empty((len(grasps), 3))
-        # the squeeze, its motion-inducing part, h_o: split_wrenches_into's work space
-        self._squeeze_buffer = np.empty(2 * SPATIAL_SIZE * len(grasps) + SPATIAL_SIZE)
-        count = len(grasps)
-        self._commanded = self.DeclareVectorOutputPort(
-            "commanded_motion", BasicVector(MOTION_SIZE), self._calc_motion,
-            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()})
-        self._internal = self.DeclareVectorOutputPort(
-            "desired_internal_wrenches", BasicVector(SPATIAL_SIZE * count), self._calc_internal,
-            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket(),
-                                   self._commanded.cache_entry().ticket()})
-        self.DeclareVectorOutputPort(
-            "commanded_contact_wrench", BasicVector(SPATIAL_SIZE), self._calc_contact,
-            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()})
+        _declare_task_ports(self, grasps, contact_normal)
 
     def hold_at(self, context, X_WO: RigidTransform, squeeze: bool = False,
                 contact: bool = False) -> None:
@@ -236,20 +246,7 @@ class SegmentedTask(LeafSystem):
                                [profile for _, profile, *_ in squeeze_ramps])
         self._contact_ramps = ([float(start) for start, *_ in contact_ramps],
                                [profile for _, profile, *_ in contact_ramps])
-        self._normal = np.asarray(contact_normal, dtype=float)
-        self._p_OE = np.array([X_OE.translation() for X_OE in grasps.values()])
-        self._sticks = np.empty((count, 3))
-        self._squeeze_buffer = np.empty(2 * SPATIAL_SIZE * count + SPATIAL_SIZE)
-        self._commanded = self.DeclareVectorOutputPort(
-            "commanded_motion", BasicVector(MOTION_SIZE), self._calc_motion,
-            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()})
-        self._internal = self.DeclareVectorOutputPort(
-            "desired_internal_wrenches", BasicVector(SPATIAL_SIZE * count), self._calc_internal,
-            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket(),
-                                   self._commanded.cache_entry().ticket()})
-        self.DeclareVectorOutputPort(
-            "commanded_contact_wrench", BasicVector(SPATIAL_SIZE), self._calc_contact,
-            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()})
+        _declare_task_ports(self, grasps, contact_normal)
 
     def hold_at(self, context, X_WO: RigidTransform, squeeze: bool = False,
                 contact: bool = False) -> None:

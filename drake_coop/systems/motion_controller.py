@@ -272,9 +272,24 @@ def task_space_acceleration(reference, X, J, qdot, bias, kv, kp, u, errors, join
     ``qdot`` q̇_i, ``kv``, ``kp`` 6 x 6. The follower of the law is the end-effector, with D = I,
     B = K_v, S = K_p, w = 0.
     """
+    jacobian = np.empty((SPATIAL_SIZE, qdot.shape[0]))
+    rhs = np.empty(SPATIAL_SIZE)
+    status = _task_acceleration(reference, X, J, qdot, bias, kv, kp, u, errors, jacobian, rhs)
+    if status != LAW_OK:
+        return status
+    if not _solve_in_place(jacobian, rhs):
+        return JACOBIAN_SINGULAR
+    joint_acceleration[:] = rhs
+    return LAW_OK
+
+
+@kernel
+def _task_acceleration(reference, X, J, qdot, bias, kv, kp, u, errors, jacobian, rhs):
+    """Eq. (7) as :func:`task_space_acceleration` states it: u_i into ``u``, [Δx; Δẋ] into
+    ``errors``, J_i in the paper's order into ``jacobian`` (6 x n) and the task acceleration
+    the joints must give, u_i − J̇_i q̇_i, into ``rhs``; returns the law's status."""
     n = qdot.shape[0]
-    jacobian = np.empty((SPATIAL_SIZE, n))  # the paper's order [v; ω]
-    jacobian_paper_from_drake(J, jacobian)
+    jacobian_paper_from_drake(J, jacobian)  # the paper's order [v; ω]
     twist = np.zeros(SPATIAL_SIZE)
     for r in range(SPATIAL_SIZE):
         for c in range(n):
@@ -283,13 +298,9 @@ def task_space_acceleration(reference, X, J, qdot, bias, kv, kp, u, errors, join
                           np.zeros(SPATIAL_SIZE), u, errors)
     if status != LAW_OK:
         return status
-    rhs = np.empty(SPATIAL_SIZE)  # u − J̇q̇, with J̇q̇ in the paper's order
-    paper_from_drake(bias, rhs)
+    paper_from_drake(bias, rhs)  # J̇q̇ in the paper's order
     for r in range(SPATIAL_SIZE):
         rhs[r] = u[r] - rhs[r]
-    if not _solve_in_place(jacobian, rhs):
-        return JACOBIAN_SINGULAR
-    joint_acceleration[:] = rhs
     return LAW_OK
 
 
@@ -298,21 +309,11 @@ def redundant_task_space_acceleration(reference, X, J, qdot, bias, kv, kp, M,
                                       posture_acceleration, u, errors, joint_acceleration):
     """Eq. (7) and the redundant arm's joint acceleration (module docstring): as
     :func:`task_space_acceleration`, with ``M`` M_i (n x n) and ``posture_acceleration`` q̈_0."""
-    n = qdot.shape[0]
-    jacobian = np.empty((SPATIAL_SIZE, n))
-    jacobian_paper_from_drake(J, jacobian)
-    twist = np.zeros(SPATIAL_SIZE)
-    for r in range(SPATIAL_SIZE):
-        for c in range(n):
-            twist[r] += jacobian[r, c] * qdot[c]
-    status = follower_law(reference, X[:, 3], X[:, 0:3], twist, np.eye(SPATIAL_SIZE), kv, kp,
-                          np.zeros(SPATIAL_SIZE), u, errors)
+    jacobian = np.empty((SPATIAL_SIZE, qdot.shape[0]))
+    rhs = np.empty(SPATIAL_SIZE)
+    status = _task_acceleration(reference, X, J, qdot, bias, kv, kp, u, errors, jacobian, rhs)
     if status != LAW_OK:
         return status
-    rhs = np.empty(SPATIAL_SIZE)
-    paper_from_drake(bias, rhs)
-    for r in range(SPATIAL_SIZE):
-        rhs[r] = u[r] - rhs[r]
     if not redundant_joint_acceleration(jacobian, M, rhs, posture_acceleration,
                                         joint_acceleration):
         return JACOBIAN_SINGULAR
