@@ -157,7 +157,9 @@ def run(args) -> int:
         if "tangential_position_error_m" in figures:
             print(f"  {phase:{width}s} sliding: tangential error "
                   f"{figures['tangential_position_error_m']:.2e} m, normal force error "
-                  f"{figures['contact_force_error_N']:.2e} N")
+                  f"{figures['contact_force_error_N']:.2e} N, friction "
+                  f"{figures['friction_force_mean_N']:.3f} N mean "
+                  f"({figures['friction_to_normal']:.3f} of the normal force)")
         print(f"  {phase:{width}s} position error {figures['object_position_error_m']:.2e} m, "
               f"orientation error {figures['object_orientation_error_rad']:.2e} rad, "
               f"internal force error {max(figures['internal_force_error_N']):.2e} N, "

@@ -34,6 +34,7 @@ from drake_coop.math.spatial import (
     ANGULAR,
     BALL_POSITION,
     BALL_QUATERNION,
+    DRAKE_LINEAR,
     LINEAR,
     SPATIAL_SIZE,
 )
@@ -128,6 +129,14 @@ def contact_normal_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.
     the logged [τ; f], Drake's order)."""
     return spatial.normal_contact_force(surface_normal(scenario.plant),
                                         logs["ball_contact_wrench"])
+
+
+def contact_friction_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.ndarray:
+    """The friction force on the ball (N, 3; N): the plant's contact force on it along the
+    surface, without its normal part (zero on a frictionless surface but for round-off)."""
+    force = logs["ball_contact_wrench"][:, DRAKE_LINEAR]
+    normal = surface_normal(scenario.plant)
+    return force - (force @ normal)[:, None] * normal
 
 
 def commanded_normal_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.ndarray:
@@ -245,7 +254,11 @@ def summarize_segments(scenario: Scenario, logs: dict[str, np.ndarray]) -> list[
     surface at its end) the verdict ``contact_free``, no contact force in the window; for a
     ``contact`` segment the verdict ``contact_force``, sample by sample; for a sliding one
     ``tangential_position_error_m`` and its verdict ``tangential_position`` (within the
-    position bound, over the whole segment)."""
+    position bound, over the whole segment), and the friction the slide met: ``friction_force_N``
+    (the largest friction force, :func:`contact_friction_force`), ``friction_force_mean_N`` and
+    ``friction_to_normal`` (the mean of |f_t| / f_n over the window's contact samples: μ while
+    the ball slides, less where it sticks; 0 without contact). Friction is the surface's, not
+    a command: it is reported, and judged through what it does to the commands."""
     times = logs["time"]
     if len(times) == 0:
         return [{"name": segment.name, "kind": segment.kind, "slides": segment.slides,
@@ -254,6 +267,7 @@ def summarize_segments(scenario: Scenario, logs: dict[str, np.ndarray]) -> list[
     actual = contact_normal_force(scenario, logs)
     commanded = commanded_normal_force(scenario, logs)
     tangential = tangential_errors(scenario, position_error)
+    friction = np.linalg.norm(contact_friction_force(scenario, logs), axis=1)
     half_sample = 0.5 * scenario.simulation.log_period
     judged = []
     for segment, start, end in segment_windows(scenario):
@@ -270,6 +284,7 @@ def summarize_segments(scenario: Scenario, logs: dict[str, np.ndarray]) -> list[
         figures["samples"] = int(np.count_nonzero(window))
         if segment.slides:
             figures["tangential_position_error_m"] = _largest_norm(tangential[window])
+            figures |= _friction_figures(friction[window], actual[window])
         unreached = [name for name, (changes, ramp_end) in {
             "internal_force": (segment.squeeze_to != segment.squeeze_from,
                                segment.squeeze_ramp_end),
@@ -282,6 +297,16 @@ def summarize_segments(scenario: Scenario, logs: dict[str, np.ndarray]) -> list[
         figures["verdicts"] = segment_verdicts(figures, segment, unreached=unreached)
         judged.append(entry | {"figures": figures})
     return judged
+
+
+def _friction_figures(friction: np.ndarray, normal: np.ndarray) -> dict:
+    """The friction figures of a slide's window (:func:`summarize_segments`) from the friction
+    force's magnitude and the normal force at each of its samples (N)."""
+    pressed = normal > 0
+    return {"friction_force_N": float(friction.max()),
+            "friction_force_mean_N": float(friction[pressed].mean()) if pressed.any() else 0.0,
+            "friction_to_normal": (float(np.mean(friction[pressed] / normal[pressed]))
+                                   if pressed.any() else 0.0)}
 
 
 def segment_verdicts(figures: dict, segment: PlannedSegment,

@@ -203,18 +203,30 @@ def is_discrete(config: "PlantConfig") -> bool:
 
 
 def discrete_formulation(time_step: float = 1e-3) -> MultibodyPlantConfig:
-    """The discrete cell's formulation: Drake's SAP solver at ``time_step``, point contact."""
+    """The discrete cell's formulation: Drake's SAP solver at ``time_step``, point contact,
+    live output ports (:func:`continuous_formulation`)."""
     return MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap",
-                                contact_model="point")
+                                contact_model="point", use_sampled_output_ports=False)
 
 
 def continuous_formulation() -> MultibodyPlantConfig:
-    """The cell's MultibodyPlant formulation: continuous time, compliant point contact."""
-    return MultibodyPlantConfig(time_step=0.0, contact_model="point")
+    """The cell's MultibodyPlant formulation: continuous time, compliant point contact.
+
+    ``use_sampled_output_ports`` is false (Drake ignores it at ``time_step: 0``), so a file that
+    sets only ``time_step`` and ``discrete_contact_approximation`` gets the discrete cell's live
+    ports: a sampled plant keeps its last step in abstract state, which the one-tick stability
+    checks cannot perturb (:func:`_validate_formulation`)."""
+    return MultibodyPlantConfig(time_step=0.0, contact_model="point",
+                                use_sampled_output_ports=False)
 
 
 #: Drake's names for ``discrete_contact_approximation`` and ``contact_surface_representation``.
 DISCRETE_CONTACT_APPROXIMATIONS = ("", "tamsi", "sap", "similar", "lagged")
+#: The approximations Drake's SAP solver steps (with constraints): the discrete cell's choice.
+#: They differ only in how friction is approximated; ``lagged`` takes the normal force of the
+#: step before, which removes ``sap``'s normal-force error on a slide with friction (the
+#: convex approximation's μ v_t δt of "gliding": +0.25 N on 5 N at 5 cm/s, μ = 0.5, 1 ms).
+SAP_APPROXIMATIONS = ("sap", "similar", "lagged")
 CONTACT_SURFACE_REPRESENTATIONS = ("polygon", "triangle")
 
 
@@ -464,11 +476,20 @@ def _validate_formulation(formulation: MultibodyPlantConfig, p: str) -> None:
             f"{p}.time_step = {show(formulation.time_step)}: must be 0 (a continuous plant) or "
             f"within (0, {MAX_TIME_STEP:g}] s (a discrete plant, with "
             f"discrete_contact_approximation: sap)")
-    if formulation.time_step > 0 and formulation.discrete_contact_approximation != "sap":
+    if (formulation.time_step > 0
+            and formulation.discrete_contact_approximation not in SAP_APPROXIMATIONS):
         raise ConfigError(
             f"{p}.discrete_contact_approximation = "
-            f"{show(formulation.discrete_contact_approximation)}: a discrete cell takes 'sap' "
-            f"(its sensors are compliant constraints, which only SAP supports)")
+            f"{show(formulation.discrete_contact_approximation)}: a discrete cell takes one of "
+            f"{', '.join(repr(a) for a in SAP_APPROXIMATIONS)} (its sensors are compliant "
+            f"constraints, which only Drake's SAP solver supports)")
+    if formulation.time_step > 0 and formulation.use_sampled_output_ports is not False:
+        raise ConfigError(
+            f"{p}.use_sampled_output_ports = "
+            f"{str(formulation.use_sampled_output_ports).lower()}: must "
+            f"be false on a discrete cell (a sampled plant keeps its last step in abstract state, "
+            f"which the one-tick stability checks cannot difference: with a 1e7 N/m grasp its "
+            f"final hold reads rho 1.016 sampled against 0.995 live)")
     if formulation.contact_model != "point":
         raise ConfigError(f"{p}.contact_model = {show(formulation.contact_model)}: must be "
                           f"'point' (the surface is the paper's point spring-damper, model (19))")

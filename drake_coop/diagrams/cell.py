@@ -203,6 +203,13 @@ class Cell:
                                        scene_graph_context)
 
     @property
+    def ticks_before_plant_step(self) -> bool:
+        """Whether the systems that hold the arms' torques tick before the plant's step at the
+        same time (:mod:`drake_coop.systems.ticks`): on the discrete cell, so that its step applies
+        the torque of the tick it starts at, as the continuous cell does."""
+        return self.plant.time_step() > 0.0
+
+    @property
     def surface_normal(self) -> np.ndarray:
         """n: the environment surface's unit normal in world, out of the surface (3)."""
         return surface_normal(self.config)
@@ -244,6 +251,23 @@ def contact_relaxation_time(config: PlantConfig) -> float:
     damping is then ``environment.damping`` (:func:`_contact_properties`)."""
     env = config.environment
     return env.damping / (2.0 * env.stiffness)
+
+
+def add_ball_and_surface(plant: MultibodyPlant, scene_graph: SceneGraph,
+                         config: PlantConfig) -> tuple[RigidBody, RigidBody]:
+    """Add ``config``'s ball (a free body) and its surface (welded at
+    ``environment.height``) to ``plant``, their contact material ``config.environment``'s
+    (:func:`contact_relaxation_time`); the (ball, surface) bodies."""
+    (ball_instance,) = models.make_parser(plant).AddModelsFromString(
+        models.ball_sdf(config.ball.radius, config.ball.mass), "sdf")
+    ball = plant.GetBodyByName(models.BALL_BODY, ball_instance)
+    (surface_instance,) = models.make_parser(plant).AddModels(url=models.SURFACE_URL)
+    surface = plant.GetBodyByName(models.SURFACE_BODY, surface_instance)
+    plant.WeldFrames(plant.world_frame(), surface.body_frame(), surface_pose(config))
+    contact = _contact_properties(config)
+    for body in (ball, surface):
+        _assign_contact_properties(plant, scene_graph, body, contact)
+    return ball, surface
 
 
 def _assign_contact_properties(plant, scene_graph, body, properties, context=None) -> None:
@@ -294,19 +318,7 @@ def add_cell(builder: DiagramBuilder, config: PlantConfig, faults: FaultsConfig 
             actuator.set_effort_limit(limit)
         instances.append(instance)
 
-    (ball_instance,) = models.make_parser(plant).AddModelsFromString(
-        models.ball_sdf(config.ball.radius, config.ball.mass), "sdf"
-    )
-    ball = plant.GetBodyByName(models.BALL_BODY, ball_instance)
-    (surface_instance,) = models.make_parser(plant).AddModels(url=models.SURFACE_URL)
-    surface = plant.GetBodyByName(models.SURFACE_BODY, surface_instance)
-    plant.WeldFrames(
-        plant.world_frame(), surface.body_frame(),
-        surface_pose(config),
-    )
-    contact = _contact_properties(config)
-    for body in (ball, surface):
-        _assign_contact_properties(plant, scene_graph, body, contact)
+    ball, _ = add_ball_and_surface(plant, scene_graph, config)
 
     grasp = config.grasp
     translational_damping, rotational_damping = grasp_damping(config)

@@ -30,6 +30,7 @@ from drake_coop.results import (
     RunResult,
     commanded_normal_force,
     contact_force_tolerance,
+    contact_friction_force,
     contact_normal_force,
     internal_tolerances,
     internal_wrench_errors,
@@ -210,13 +211,20 @@ def figure_4(result: RunResult):
 
 
 def _contact_panels(ax, error_ax, scenario, logs, windows, inside) -> None:
-    """The contact force against its command with the verdict's band (linear), and the
-    magnitude of its error with the bound (log)."""
+    """The contact force against its command with the verdict's band (linear; on a surface
+    with friction μ also the friction force's magnitude and μ times the normal force, the
+    Coulomb bound it slides at), and the magnitude of its error with the bound (log)."""
     t = logs["time"]
     commanded = commanded_normal_force(scenario, logs)
     actual = contact_normal_force(scenario, logs)
     ax.plot(t, commanded, label="commanded f_ext,c", **style.COMMAND_STYLE)
     ax.plot(t, actual, color=style.AXIS_COLORS[0], label="actual f_ext\n(plant contact)")
+    friction = scenario.plant.environment.friction
+    if friction > 0:
+        ax.plot(t, np.linalg.norm(contact_friction_force(scenario, logs), axis=1),
+                color=style.AXIS_COLORS[1], label="friction |f_t|")
+        ax.plot(t, friction * np.maximum(actual, 0.0), color=style.AXIS_COLORS[1],
+                linestyle=":", label=f"μ f_ext (μ = {friction:g})")
     contact = contact_windows(scenario, t)
     tolerance = draw_contact_bounds(ax, t, commanded, contact, " (judged)")
     ax.set_ylabel(style.label("contact force", "N"))

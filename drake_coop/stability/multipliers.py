@@ -29,10 +29,13 @@ updated (held) discrete state, and :func:`closed_loop_multipliers` takes exactly
 itself (:func:`_advance_one_period`: Drake's ``EvalUniquePeriodicDiscreteUpdate``, then m times
 v ← v + h v̇, q ← q + h N(q) v, as ``SemiExplicitEulerIntegrator`` does), with no ``Simulator``:
 a ``Simulator.Initialize`` per state component cost more than the period itself (1.2 ms against
-1 ms, measured). Any other integrator, or a diagram whose periodic updates differ in period or
-offset, goes through a ``Simulator``; ``tests/stability/test_multipliers.py`` checks that both give
-the same multipliers. Which integrator a period is differenced with, and at what step:
-:func:`checked_integration` (an error-controlled scheme's steps are no smooth map of the state).
+1 ms, measured). Any other integrator, a diagram whose periodic updates differ in period or
+offset, or one without continuous plants (the discrete cell, whose torque holders tick as
+unrestricted updates before the plant's step, :mod:`drake_coop.systems.ticks`, which only a
+``Simulator`` orders) goes through a ``Simulator``; ``tests/stability/test_multipliers.py``
+checks that both give the same multipliers. Which integrator a period is differenced with,
+and at what step: :func:`checked_integration` (an error-controlled scheme's steps are no smooth
+map of the state).
 """
 
 import dataclasses as dc
@@ -401,8 +404,8 @@ def _period_map(diagram: Diagram, context: Context, period: float,
         work = context.Clone()
         plants = _continuous_plants(diagram)
         try:
-            if plants is None:
-                raise RuntimeError("continuous state outside a MultibodyPlant")
+            if not plants:
+                raise RuntimeError("continuous state outside a MultibodyPlant, or none")
             diagram.EvalUniquePeriodicDiscreteUpdate(work)
         except RuntimeError:  # periodic updates of different periods or offsets
             substeps = 0

@@ -10,6 +10,7 @@ position, so a disturbance is not corrected: for holding against disturbances us
 from pydrake.systems.framework import LeafSystem
 
 from drake_coop.robots.arm_model import ArmModel
+from drake_coop.systems.ticks import declare_periodic_tick
 
 
 class GravityCompensation(LeafSystem):
@@ -26,10 +27,12 @@ class GravityCompensation(LeafSystem):
 
     ``arm_state`` is [q_i; q̇_i] (12), ``measured_wrench`` is h_i (6, [f; μ], world),
     ``joint_torque`` is τ_i (6). The torque is discrete state, updated at initialization and
-    periodically, so the plant's integrator never calls into Python between control ticks.
+    periodically, so the plant's integrator never calls into Python between control ticks; with
+    ``before_plant_step`` (for a discrete plant) the tick lands before the plant's step at the
+    same time (:mod:`drake_coop.systems.ticks`).
     """
 
-    def __init__(self, arm: ArmModel, period: float = 1e-3):
+    def __init__(self, arm: ArmModel, period: float = 1e-3, before_plant_step: bool = False):
         super().__init__()
         self._arm = arm
         n = arm.num_joints
@@ -39,7 +42,7 @@ class GravityCompensation(LeafSystem):
         torque = self.DeclareDiscreteState(n)
         self.DeclareStateOutputPort("joint_torque", torque)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        declare_periodic_tick(self, period, self._update, before_plant_step)
 
     def _update(self, context, discrete_state):
         arm_context = self._arm_context.Eval(context)

@@ -53,6 +53,7 @@ from drake_coop.math.spatial import (
     paper_from_drake,
 )
 from drake_coop.robots.arm_model import ArmModel
+from drake_coop.systems.ticks import declare_periodic_tick
 
 
 class MotionController(LeafSystem):
@@ -88,9 +89,13 @@ class MotionController(LeafSystem):
     def __init__(self, arm: ArmModel, kp, kv, period: float = 1e-3,
                  max_saturation_time: float = 0.01, wrench_rate_lead: float | None = None,
                  name: str = "motion_controller", posture=None,
-                 posture_gains: tuple[float, float] = (100.0, 20.0)):
+                 posture_gains: tuple[float, float] = (100.0, 20.0),
+                 before_plant_step: bool = False):
         """``posture`` q_n and ``posture_gains`` (K_n in 1/s², D_n in 1/s): the null-space task
-        of a redundant arm (``posture`` is then required; unused on six joints)."""
+        of a redundant arm (``posture`` is then required; unused on six joints).
+        ``before_plant_step``: tick before a discrete plant's step at the same time, so the step
+        applies this tick's torque (:mod:`drake_coop.systems.ticks`; set it on a discrete
+        cell)."""
         super().__init__()
         self.set_name(name)
         if arm.num_joints < 6:
@@ -135,7 +140,7 @@ class MotionController(LeafSystem):
         self._saturation_group = self.DeclareDiscreteState(np.array([-1.0]))
         self.DeclareStateOutputPort("joint_torque", self._torque_group)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        declare_periodic_tick(self, period, self._update, before_plant_step)
         # Scratch for the per-tick kernels (written and read within one update; no state).
         self._pose = np.empty((3, 4))
         self._jacobian = np.empty((SPATIAL_SIZE, n))

@@ -69,9 +69,10 @@ def test_out_of_range_values_are_refused(edit, match):
     (lambda c: setattr(c.arms[1], "model", "iiwa"),
      r"^plant\.arms\[1\]\.model = 'iiwa': must name an arm model; the models: drake_coop_arm, "
      r"panda, ur5$"),
-    (lambda c: setattr(c.formulation, "time_step", 0.001),
-     r"^plant\.formulation\.discrete_contact_approximation = '[a-z]*': a discrete cell takes "
-     r"'sap'"),
+    (lambda c: (setattr(c.formulation, "time_step", 0.001),
+                setattr(c.formulation, "discrete_contact_approximation", "tamsi")),
+     r"^plant\.formulation\.discrete_contact_approximation = 'tamsi': a discrete cell takes "
+     r"one of 'sap', 'similar', 'lagged'"),
     (lambda c: setattr(c.formulation, "time_step", -1.0), r"^plant\.formulation\.time_step = -1"),
     (lambda c: setattr(c.formulation, "contact_model", "hydroelastic"),
      r"^plant\.formulation\.contact_model = 'hydroelastic': must be 'point'"),

@@ -22,8 +22,7 @@ def _discrete(scenario: Scenario) -> Scenario:
 
 @pytest.fixture(scope="module")
 def discrete_run():
-    """The paper's scenario on the discrete cell (its task at the paper's pace: five times
-    faster, the plant's step after the controllers' tick costs the free motion its bounds)."""
+    """The paper's scenario on the discrete cell."""
     scenario = _discrete(Scenario())
     scenario.simulation.path_checks = 0
     return run_scenario(scenario)
@@ -34,6 +33,75 @@ def test_the_paper_task_on_the_discrete_cell_meets_its_commands(discrete_run):
     contact = discrete_run.summary["contact"]
     assert abs(contact["contact_force_N"] - 5.0) < 0.1
     assert discrete_run.summary["closed_loop_spectral_radius"] < 1.0
+    # The plant's step applies the torque of the tick it starts at (drake_coop.systems.ticks):
+    # held from the tick before, the free motion was 1.2e-4 m off its path and the final hold
+    # drifted (rho 1.00008).
+    assert discrete_run.summary["free"]["object_position_error_m"] < 3e-5
+    assert discrete_run.summary["closed_loop_spectral_radius_final"] < 1.0
+
+
+def _pushed_ball(push_N: float, friction: float, press_N: float = 5.0, duration: float = 0.3):
+    """A free ball on the cell's surface (μ = ``friction``, the discrete cell's contact law),
+    pressed with ``press_N`` in all (its weight and a downward force through its centre) and
+    pushed along x_w with ``push_N`` at the contact point (midway through the penetration),
+    where the friction acts, so that neither turns it: its (x travelled, the contact's slip
+    speed and friction force's magnitude at the end)."""
+    from pydrake.common.value import AbstractValue
+    from pydrake.multibody.math import SpatialForce
+    from pydrake.multibody.plant import (
+        AddMultibodyPlant,
+        ExternallyAppliedSpatialForce,
+    )
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.primitives import ConstantValueSource
+
+    from drake_coop.diagrams.cell import add_ball_and_surface
+
+    config = _discrete(Scenario()).plant
+    config.environment.friction = friction
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(config.formulation, builder)
+    ball, _ = add_ball_and_surface(plant, scene_graph, config)
+    plant.Finalize()
+    radius, weight = config.ball.radius, config.ball.mass * config.gravity
+    depth = press_N / config.environment.stiffness
+    forces = []
+    for point, force in (([0.0, 0.0, 0.0], [0.0, 0.0, -(press_N - weight)]),
+                         ([0.0, 0.0, -radius + 0.5 * depth], [push_N, 0.0, 0.0])):
+        applied = ExternallyAppliedSpatialForce()
+        applied.body_index, applied.p_BoBq_B = ball.index(), point
+        applied.F_Bq_W = SpatialForce(np.zeros(3), np.array(force))
+        forces.append(applied)
+    source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(forces)))
+    builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    start = [0.0, 0.0, config.environment.height + radius - depth]
+    plant.SetFreeBodyPose(context, ball, RigidTransform(start))
+    simulator.AdvanceTo(duration)
+    x = plant.EvalBodyPoseInWorld(context, ball).translation()[0]
+    results = plant.get_contact_results_output_port().Eval(context)
+    assert results.num_point_pair_contacts() == 1  # still on the surface
+    contact = results.point_pair_contact_info(0)
+    return x, contact.slip_speed(), float(np.linalg.norm(contact.contact_force()[:2]))
+
+
+@pytest.mark.parametrize("friction", [0.3, 0.5])
+def test_a_push_below_the_friction_cone_is_held_and_one_above_slides(friction):
+    """Pressed with 5 N: a push of 0.8 μN sticks (the friction force balances it; the ball
+    creeps at most SAP's stiction tolerance, 1e-4 m/s), one of 1.1 μN slides against μN,
+    accelerating at (1.1 − 1) μN / m. The contact force is Drake's own contact results."""
+    limit, mass, duration = friction * 5.0, Scenario().plant.ball.mass, 0.1
+    held, held_slip, held_friction = _pushed_ball(0.8 * limit, friction, duration=duration)
+    assert held_slip < 1e-4
+    assert abs(held) < 1e-4 * duration
+    assert held_friction == pytest.approx(0.8 * limit, rel=1e-3)
+    slid, slid_slip, slid_friction = _pushed_ball(1.1 * limit, friction, duration=duration)
+    acceleration = 0.1 * limit / mass
+    assert slid_slip > 100 * held_slip
+    assert slid == pytest.approx(0.5 * acceleration * duration**2, rel=0.02)
+    assert slid_friction == pytest.approx(limit, rel=1e-2)
 
 
 def test_the_hexapod_has_the_grasps_stiffness_on_every_axis():
@@ -79,9 +147,11 @@ def test_the_hexapod_matches_the_grasps_damping_on_every_axis():
 
 def test_the_sensors_balance_the_balls_momentum_on_the_discrete_cell(discrete_run):
     """Over the run's 1 ms steps in contact (from 0.6 s: pressing, squeezing, held):
-    m Δv / h = Σ f_i + f_contact − m g, with each sensor's force and the contact force read at
-    the state the step ended in (SAP is implicit). During the free motion the two differ by up
-    to 0.03 N at the motion's peak speed (docs/cell.md), which this test does not cover."""
+    m Δv / h = Σ f_i + f_contact − m g, with each sensor's force read at the state the step
+    ended in (SAP is implicit) and the contact force logged at the state it started from (the
+    plant's live contact port gives the contact force of the step from the logged state).
+    During the free motion the two differ by up to 0.03 N at the motion's peak speed
+    (docs/cell.md), which this test does not cover."""
     logs = discrete_run.logs
     scenario = discrete_run.scenario
     mass, h = scenario.plant.ball.mass, 1e-3
@@ -89,7 +159,7 @@ def test_the_sensors_balance_the_balls_momentum_on_the_discrete_cell(discrete_ru
     forces = sum(logs[f"{arm.name}.measured_wrench"][:, :3] for arm in scenario.plant.arms)
     contact = logs["ball_contact_wrench"][:, 3:]
     weight = np.array([0.0, 0.0, -mass * scenario.plant.gravity])
-    residual = mass * np.diff(velocity, axis=0) / h - (forces[1:] + contact[1:] + weight)
+    residual = mass * np.diff(velocity, axis=0) / h - (forces[1:] + contact[:-1] + weight)
     in_contact = logs["time"][1:] > 0.6
     assert np.abs(residual[in_contact]).max() < 1e-3
     assert np.abs(forces).max() > 1.0  # the squeeze is in the sensors
@@ -110,11 +180,13 @@ def test_a_stiff_grasp_runs_on_the_discrete_cell():
 @pytest.mark.parametrize("edit, match", [
     (lambda s: setattr(s.plant.formulation, "discrete_contact_approximation", "tamsi"),
      r"^plant\.formulation\.discrete_contact_approximation = 'tamsi': a discrete cell takes "
-     r"'sap'"),
+     r"one of 'sap', 'similar', 'lagged'"),
     (lambda s: setattr(s.plant.formulation, "time_step", 0.02),
      r"^plant\.formulation\.time_step = 0\.02: must be 0 \(a continuous plant\) or within"),
     (lambda s: setattr(s.plant.formulation, "time_step", 3e-4),
      r"^plant\.formulation\.time_step = 0\.0003: must divide the control period"),
+    (lambda s: setattr(s.plant.formulation, "use_sampled_output_ports", True),
+     r"^plant\.formulation\.use_sampled_output_ports = true: must be false on a discrete cell"),
 ])
 def test_a_discrete_formulation_is_checked(edit, match):
     scenario = _discrete(Scenario())

@@ -286,7 +286,8 @@ def _add_cascade(builder, cell: Cell, commands: Commands, config, tuning, extern
             config.max_saturation_time,
             wrench_rate_lead=None if wrench_rates is None else 0.5 * period,
             name=f"{arm.name}_motion_controller", posture=arm.initial_positions,
-            posture_gains=(config.motion.posture_kp, config.motion.posture_kv)))
+            posture_gains=(config.motion.posture_kp, config.motion.posture_kv),
+            before_plant_step=cell.ticks_before_plant_step))
 
         builder.Connect(desired_motions.get_output_port(i),
                         impedance.GetInputPort("desired_motion"))

@@ -30,7 +30,8 @@ def add_gravity_compensation_hold(builder: DiagramBuilder, cell: Cell, commands:
     stages = {}
     for i, arm in enumerate(cell.model.arms):
         system = builder.AddNamedSystem(f"{arm.name}_gravity_compensation",
-                                        GravityCompensation(arm.model, period))
+                                        GravityCompensation(arm.model, period,
+                                                            cell.ticks_before_plant_step))
         builder.Connect(cell.arm_state_output_port(i), system.GetInputPort("arm_state"))
         builder.Connect(cell.measured_wrench_output_port(i),
                         system.GetInputPort("measured_wrench"))

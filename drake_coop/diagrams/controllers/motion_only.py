@@ -37,7 +37,8 @@ def add_motion_control_only(builder: DiagramBuilder, cell: Cell, commands: Comma
         controller = builder.AddSystem(MotionController(
             arm.model, config.motion.kp, config.motion.kv, period, config.max_saturation_time,
             name=f"{arm.name}_motion_controller", posture=arm.initial_positions,
-            posture_gains=(config.motion.posture_kp, config.motion.posture_kv)))
+            posture_gains=(config.motion.posture_kp, config.motion.posture_kv),
+            before_plant_step=cell.ticks_before_plant_step))
         builder.Connect(references.get_output_port(i), controller.GetInputPort("reference_motion"))
         builder.Connect(cell.arm_state_output_port(i), controller.GetInputPort("arm_state"))
         builder.Connect(cell.measured_wrench_output_port(i),

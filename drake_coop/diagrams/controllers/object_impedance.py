@@ -92,7 +92,8 @@ def add_object_impedance(builder: DiagramBuilder, cell: Cell, commands: Commands
     for i, arm in enumerate(cell.model.arms):
         controller = builder.AddSystem(MotionController(
             arm.model, no_feedback, no_feedback, period, config.max_saturation_time,
-            name=f"{arm.name}_motion_controller", posture=arm.initial_positions))
+            name=f"{arm.name}_motion_controller", posture=arm.initial_positions,
+            before_plant_step=cell.ticks_before_plant_step))
         builder.Connect(references.get_output_port(i), controller.GetInputPort("reference_motion"))
         builder.Connect(cell.arm_state_output_port(i), controller.GetInputPort("arm_state"))
         builder.Connect(wrenches.get_output_port(i), controller.GetInputPort("measured_wrench"))

@@ -28,7 +28,8 @@ PHASE_FIGURES = ("object_position_error_m", "object_orientation_error_rad",
                  "internal_force_commanded_N", "contact_force_N", "contact_force_min_N",
                  "contact_force_commanded_N", "contact_force_error_N")
 #: The per-segment figures of a task of segments' summary, columns ``segment.<name>.<figure>``.
-SEGMENT_FIGURES = (*PHASE_FIGURES, "tangential_position_error_m")
+SEGMENT_FIGURES = (*PHASE_FIGURES, "tangential_position_error_m", "friction_force_N",
+                   "friction_to_normal")
 #: The run-level figures of a summary that become columns of their own name.
 RUN_FIGURES = ("closed_loop_spectral_radius", "closed_loop_spectral_radius_path",
                "closed_loop_spectral_radius_end_of_motion", "closed_loop_spectral_radius_final",
