@@ -155,11 +155,12 @@ def run(args) -> int:
         if figures is None:
             continue
         if "tangential_position_error_m" in figures:
+            friction = (f", friction {figures['friction_force_mean_N']:.3f} N mean "
+                        f"({figures['friction_to_normal']:.3f} of the normal force)"
+                        if result.scenario.plant.environment.friction > 0 else "")
             print(f"  {phase:{width}s} sliding: tangential error "
                   f"{figures['tangential_position_error_m']:.2e} m, normal force error "
-                  f"{figures['contact_force_error_N']:.2e} N, friction "
-                  f"{figures['friction_force_mean_N']:.3f} N mean "
-                  f"({figures['friction_to_normal']:.3f} of the normal force)")
+                  f"{figures['contact_force_error_N']:.2e} N{friction}")
         print(f"  {phase:{width}s} position error {figures['object_position_error_m']:.2e} m, "
               f"orientation error {figures['object_orientation_error_rad']:.2e} rad, "
               f"internal force error {max(figures['internal_force_error_N']):.2e} N, "

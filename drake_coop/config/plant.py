@@ -213,9 +213,11 @@ def continuous_formulation() -> MultibodyPlantConfig:
     """The cell's MultibodyPlant formulation: continuous time, compliant point contact.
 
     ``use_sampled_output_ports`` is false (Drake ignores it at ``time_step: 0``), so a file that
-    sets only ``time_step`` and ``discrete_contact_approximation`` gets the discrete cell's live
-    ports: a sampled plant keeps its last step in abstract state, which the one-tick stability
-    checks cannot perturb (:func:`_validate_formulation`)."""
+    sets only ``time_step`` (and ``discrete_contact_approximation``) gets the discrete cell's
+    live ports: a sampled plant steps as an unrestricted update, which lands together with the
+    controllers' ticks instead of after them (:mod:`drake_coop.systems.ticks`), and keeps its
+    step in abstract state, which the one-tick stability checks cannot perturb
+    (:func:`_validate_formulation`)."""
     return MultibodyPlantConfig(time_step=0.0, contact_model="point",
                                 use_sampled_output_ports=False)
 
@@ -487,9 +489,10 @@ def _validate_formulation(formulation: MultibodyPlantConfig, p: str) -> None:
         raise ConfigError(
             f"{p}.use_sampled_output_ports = "
             f"{str(formulation.use_sampled_output_ports).lower()}: must "
-            f"be false on a discrete cell (a sampled plant keeps its last step in abstract state, "
-            f"which the one-tick stability checks cannot difference: with a 1e7 N/m grasp its "
-            f"final hold reads rho 1.016 sampled against 0.995 live)")
+            f"be false on a discrete cell (a sampled plant takes its step as an unrestricted "
+            f"update, together with the controllers' ticks, so the step would apply the torques "
+            f"of the tick before, and keeps it in abstract state the one-tick stability checks "
+            f"cannot difference)")
     if formulation.contact_model != "point":
         raise ConfigError(f"{p}.contact_model = {show(formulation.contact_model)}: must be "
                           f"'point' (the surface is the paper's point spring-damper, model (19))")

@@ -73,8 +73,9 @@ def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
         except (ConfigError, *HELD_LOOP_FAILURES):
             retuned = None  # re-tuned there, it cannot be checked either: nothing to add
     if causes:
-        named = "; ".join(f"{path} = {show_value(value)} (with the paper's {show_value(default)}: "
-                          f"rho = {radius:.4f})" for radius, path, value, default in causes)
+        named = "; ".join(f"{path} = {show_value(value)} (with {_whose(path)} "
+                          f"{show_value(default)}: rho = {radius:.4f})"
+                          for radius, path, value, default in causes)
         text = f"cause: {named}"
     elif tried:
         text = ("no single field put back to the paper's value makes it stable: " + "; ".join(
@@ -92,6 +93,15 @@ def stability_causes(built: ScenarioDiagram, unstable: UnstableLoop) -> str:
                  "(plant.formulation: {time_step: 0.001, discrete_contact_approximation: sap})")
     return text
 
+
+
+def _whose(path: str) -> str:
+    """Whose value a field was put back to: the paper's, or, for a field of the plant's
+    formulation the paper's continuous cell does not use (all but ``time_step``), Drake's
+    default."""
+    if path.startswith("plant.formulation.") and path != "plant.formulation.time_step":
+        return "Drake's default"
+    return "the paper's"
 
 
 def _radius_at(scenario: Scenario, unstable: UnstableLoop) -> float:

@@ -7,7 +7,10 @@ the controller's update: the plant's step at t_k applies τ_{k−1}, a delay of 
 the continuous cell (which integrates from t_k with τ_k) does not have. Declared as an unrestricted
 update, the tick lands before the plant's step: the step from x_k applies τ_k = τ(x_k), the
 zero-order hold of the continuous cell. Only the systems whose output the actuation reads (the
-torque's holders) need that; every other stage keeps its discrete update.
+torque's holders) need that; every other stage keeps its discrete update. The plant must step
+as a discrete update for this: with sampled output ports (``use_sampled_output_ports``) Drake
+steps it as an unrestricted update too, together with the ticks, and the delay is back
+(``tests/systems/test_ticks.py``), which is why the discrete cell refuses them.
 """
 
 from collections.abc import Callable

@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 from scenarios import as_segments, exact_quick
 
+from drake_coop.config.plant import discrete_formulation
 from drake_coop.config.scenario import load_scenario
 from drake_coop.math.spatial import BALL_POSITION
 from drake_coop.results import (
     ACCEPTANCE,
     commanded_normal_force,
+    contact_friction_force,
     contact_normal_force,
     missed_commands,
     object_errors,
@@ -158,3 +160,23 @@ def test_compare_tabulates_a_task_of_segments(slide_and_lift):
     row = next(line for line in table.splitlines() if line.startswith("HeckCascade"))
     assert row.split()[1:3] == ["met", "yes"]
     assert "(5)" in row  # the contact force commanded in the segments that press
+
+
+def test_a_slide_reports_the_friction_it_meets(slide_and_lift):
+    """Frictionless (the paper's surface) the slide meets none; on the discrete cell with
+    μ = 0.3 the friction force reaches μ f_n while the ball slides, and its mean ratio to the
+    normal force stays below μ (the slide starts and ends at rest, where the ball sticks)."""
+    frictionless = _segments(slide_and_lift)["slide"]["figures"]
+    assert frictionless["friction_force_N"] < 1e-6 and frictionless["friction_to_normal"] < 1e-6
+    scenario = load_scenario(SLIDE_AND_LIFT)
+    scenario.plant.formulation = discrete_formulation()
+    scenario.plant.environment.friction = 0.3
+    result = run_scenario(scenario)
+    slide = _segments(result)["slide"]["figures"]
+    window = _window(result, "slide")
+    normal = contact_normal_force(result.scenario, result.logs)[window]
+    friction = np.linalg.norm(contact_friction_force(result.scenario, result.logs)[window], axis=1)
+    assert slide["friction_force_N"] == pytest.approx(friction.max())
+    assert np.all(friction <= 0.3 * normal * (1 + 1e-3) + 1e-9)  # inside Coulomb's cone
+    assert np.any(friction >= 0.3 * normal * (1 - 1e-3))  # and on it: sliding
+    assert 0.5 * 0.3 < slide["friction_to_normal"] < 0.3

@@ -26,10 +26,10 @@ class _Push(LeafSystem):
         discrete_state.set_value(0, [1.0 + context.get_time()])
 
 
-def _slider_velocity(before_plant_step: bool, ticks: int) -> float:
+def _slider_velocity(before_plant_step: bool, ticks: int, sampled: bool = False) -> float:
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
-        time_step=STEP, discrete_contact_approximation="sap", use_sampled_output_ports=False),
+        time_step=STEP, discrete_contact_approximation="sap", use_sampled_output_ports=sampled),
         builder)
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
     body = plant.AddRigidBody("slider", SpatialInertia.SolidSphereWithMass(MASS, 0.1))
@@ -53,4 +53,13 @@ def test_a_tick_before_the_plant_step_is_applied_by_that_step(ticks):
     assert _slider_velocity(True, ticks) == pytest.approx(
         STEP * np.sum(1.0 + times) / MASS, rel=1e-12)
     assert _slider_velocity(False, ticks) == pytest.approx(
+        STEP * np.sum(np.concatenate(([0.0], 1.0 + times[:-1]))) / MASS, rel=1e-12)
+
+
+def test_a_sampled_plant_steps_together_with_the_ticks():
+    """With sampled output ports the plant steps as an unrestricted update as well, at the same
+    time as the tick, and applies the force held from the tick before: why the discrete cell
+    takes live ports (drake_coop.config.plant)."""
+    times = STEP * np.arange(5)
+    assert _slider_velocity(True, 5, sampled=True) == pytest.approx(
         STEP * np.sum(np.concatenate(([0.0], 1.0 + times[:-1]))) / MASS, rel=1e-12)
