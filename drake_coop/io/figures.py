@@ -226,24 +226,27 @@ def _contact_panels(ax, error_ax, scenario, logs, windows, inside) -> None:
         ax.plot(t, friction * np.maximum(actual, 0.0), color=style.AXIS_COLORS[1],
                 linestyle=":", label=f"μ f_ext (μ = {friction:g})")
     contact = contact_windows(scenario, t)
-    tolerance = draw_contact_bounds(ax, t, commanded, contact, " (judged)")
+    tolerances = draw_contact_bounds(ax, t, commanded, contact, " (judged)")
     ax.set_ylabel(style.label("contact force", "N"))
     style.legend_outside(ax)
     curves = [(np.abs(actual - commanded), {"color": style.AXIS_COLORS[0],
                                             "label": "|f_ext − f_ext,c|"})]
-    _log_errors(error_ax, t, curves, tolerance, "N", contact,
-                in_windows(t, contact) if contact else inside,
-                None if tolerance is None else f"bound {tolerance:g} N")
+    if len(set(tolerances)) > 1:  # commands of different sizes: each window its own bound
+        bound, text = tolerances, "bounds " + ", ".join(f"{b:g}" for b in tolerances) + " N"
+    else:
+        bound = tolerances[0] if tolerances else None
+        text = None if bound is None else f"bound {bound:g} N"
+    _log_errors(error_ax, t, curves, bound, "N", contact,
+                in_windows(t, contact) if contact else inside, text)
     error_ax.set_ylabel(style.label("contact force\nerror", "N"))
 
 
 def draw_contact_bounds(ax, t: np.ndarray, commanded: np.ndarray, windows,
-                        suffix: str = "") -> float | None:
+                        suffix: str = "") -> list[float]:
     """The contact force verdict's band (:func:`~drake_coop.results.contact_force_tolerance`)
     over each judged window of ``windows`` ((start, end) pairs, s), about the largest command
-    there, each bound labelled once (``suffix`` after it); the last bound (N), None if no
-    window."""
-    tolerance, labelled = None, set()
+    there, each bound labelled once (``suffix`` after it); the bound of each window (N)."""
+    tolerances, labelled = [], set()
     for start, end in windows:
         reached = (t >= start - 1e-9) & (t <= end + 1e-9)
         command = float(commanded[reached].max()) if reached.any() else 0.0
@@ -252,7 +255,8 @@ def draw_contact_bounds(ax, t: np.ndarray, commanded: np.ndarray, windows,
         style.tolerance_band(ax, start, end, command, tolerance,
                              None if label in labelled else label)
         labelled.add(label)
-    return tolerance
+        tolerances.append(tolerance)
+    return tolerances
 
 
 def _samples(t: np.ndarray, duration: float) -> int:
@@ -298,10 +302,12 @@ def _arm_curves(curves: list[np.ndarray], names: list[str], symbol: str, unit: s
 def _log_errors(ax, t, curves, bound, unit, windows, inside, bound_text) -> None:
     """Error magnitudes on a log axis whose floor is set from the judged windows' values (a
     decade below their least, not below FLOOR_SPAN of the bound): each curve, the bound with
-    its band over the windows, a legend beside the axes."""
+    its band over the windows (``bound`` a list: one per window), a legend beside the axes."""
     judged = np.concatenate([curve[inside] for curve, _ in curves]) if inside.any() else \
         np.concatenate([curve for curve, _ in curves])
-    lowest = (bound if bound else max(float(np.max(judged, initial=0.0)), 1e-12)) * FLOOR_SPAN
+    bounds = list(bound) if isinstance(bound, (list, tuple)) else ([bound] if bound else [])
+    lowest = (min(bounds) if bounds else max(float(np.max(judged, initial=0.0)), 1e-12)) \
+        * FLOOR_SPAN
     floor = style.log_floor(judged, lowest)
     ax.set_yscale("log")
     floored = False
@@ -309,7 +315,8 @@ def _log_errors(ax, t, curves, bound, unit, windows, inside, bound_text) -> None
         floored |= style.plot_floored(ax, t, curve, floor, **line)
     if bound:
         style.acceptance_bound(ax, bound, windows, floor, bound_text)
-    top = max(float(np.max([np.max(curve, initial=0.0) for curve, _ in curves])), bound or 0.0)
+    top = max(float(np.max([np.max(curve, initial=0.0) for curve, _ in curves])),
+              max(bounds, default=0.0))
     ax.set_ylim(floor, 10.0 ** np.ceil(np.log10(max(top, floor * 10)) + 1e-12) * 1.5)
     handles, _ = ax.get_legend_handles_labels()
     if floored:

@@ -206,14 +206,22 @@ def judged_windows(axes, windows: list[tuple[float, float]]) -> None:
             ax.axvspan(start, end, color=WINDOW_COLOR, zorder=0, linewidth=0, gid=WINDOW_GID)
 
 
-def acceptance_bound(ax, value: float, windows: list[tuple[float, float]] | None = None,
+def acceptance_bound(ax, value, windows: list[tuple[float, float]] | None = None,
                      floor: float | None = None, text: str | None = None) -> None:
     """A verdict's bound on an error (drawn at ``value``): a dashed line, and over each judged
-    window the band where the error must stay (from ``floor``, the axis's bottom)."""
+    window the band where the error must stay (from ``floor``, the axis's bottom). ``value`` may
+    also be one bound per window (a list): each then drawn over its own window only."""
+    low = 0.0 if floor is None else floor
+    if isinstance(value, (list, tuple)):
+        for index, ((start, end), bound) in enumerate(zip(windows, value, strict=True)):
+            ax.hlines(bound, start, end, color=BOUND_COLOR, linewidth=0.9, linestyle="--",
+                      gid=BOUND_GID, label=text if index == 0 else None, zorder=2)
+            ax.fill_between([start, end], [low, low], [bound, bound], color=BAND_COLOR,
+                            alpha=0.25, linewidth=0, gid=BAND_GID, zorder=1)
+        return
     ax.axhline(value, color=BOUND_COLOR, linewidth=0.9, linestyle="--", gid=BOUND_GID,
                label=text, zorder=2)
     for start, end in windows or []:
-        low = 0.0 if floor is None else floor
         ax.fill_between([start, end], [low, low], [value, value], color=BAND_COLOR, alpha=0.25,
                         linewidth=0, gid=BAND_GID, zorder=1)
 

@@ -208,3 +208,22 @@ def test_a_format_not_offered_is_refused():
 
     with pytest.raises(ConfigError, match="png, pdf, svg"):
         style.file_name("fig", "jpg")
+
+
+def test_windows_of_different_bounds_each_get_their_own():
+    """Commands of different sizes (a force profile's 2, 8 and 4 N) are judged against bounds
+    of their own: each is drawn over its own window only, labelled once."""
+    from matplotlib.figure import Figure
+
+    ax = Figure().subplots()
+    windows, bounds = [(0.45, 0.5), (0.95, 1.0), (1.45, 1.5)], [0.05, 0.16, 0.08]
+    style.acceptance_bound(ax, bounds, windows, floor=1e-5, text="bounds")
+    lines = _artists(ax, style.BOUND_GID)
+    bands = _artists(ax, style.BAND_GID)
+    assert len(lines) == len(bands) == 3
+    for line, band, (start, end), bound in zip(lines, bands, windows, bounds, strict=True):
+        [segment] = line.get_segments()
+        assert np.allclose(segment, [[start, bound], [end, bound]])
+        vertices = band.get_paths()[0].vertices
+        assert np.isclose(vertices[:, 1].max(), bound) and np.isclose(vertices[:, 0].max(), end)
+    assert [line.get_label() for line in lines][0] == "bounds"

@@ -10,6 +10,7 @@ from scenarios import as_segments, exact_quick
 
 from drake_coop.config.plant import discrete_formulation
 from drake_coop.config.scenario import load_scenario
+from drake_coop.io.figures import figure_4
 from drake_coop.math.spatial import BALL_POSITION
 from drake_coop.results import (
     ACCEPTANCE,
@@ -180,3 +181,5 @@ def test_a_slide_reports_the_friction_it_meets(slide_and_lift):
     assert np.all(friction <= 0.3 * normal * (1 + 1e-3) + 1e-9)  # inside Coulomb's cone
     assert np.any(friction >= 0.3 * normal * (1 - 1e-3))  # and on it: sliding
     assert 0.5 * 0.3 < slide["friction_to_normal"] < 0.3
+    labels = [line.get_label() for line in figure_4(result).axes[1].lines]
+    assert "friction |f_t|" in labels and "μ f_ext (μ = 0.3)" in labels
