@@ -9,6 +9,7 @@ The folder is written in place, not staged and swapped, so that an interrupted s
 
 import contextlib
 import json
+import math
 import os
 from datetime import UTC, datetime
 from pathlib import Path
@@ -30,6 +31,7 @@ from drake_coop.studies.sweep.table import (
 )
 
 RUNS_FOLDER = "runs"
+SUMMARY = "summary.json"
 SWEEP_FILE = "sweep.yaml"
 KIND = "sweep"
 
@@ -162,8 +164,8 @@ class SweepFolder:
 
     def _damage(self, run: Run) -> str | None:
         """What is wrong with a recorded run's folder, None if nothing: missing, without a
-        valid manifest, a file its manifest lists missing, a ``summary.json`` that is not JSON
-        or a ``scenario.yaml`` other than the run's."""
+        valid manifest, a file its manifest lists missing, a ``summary.json`` that
+        :func:`read_summary` refuses or a ``scenario.yaml`` other than the run's."""
         folder = self.path / RUNS_FOLDER / run.run_id
         if folder.is_symlink() or not folder.is_dir():
             return "its run folder is missing"
@@ -174,10 +176,10 @@ class SweepFolder:
         if missing:
             return f"its {missing[0]} is missing"
         try:
-            json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+            read_summary(folder / SUMMARY)
             scenario = (folder / "scenario.yaml").read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError, ValueError):
-            return "its summary.json or scenario.yaml is missing or damaged"
+            return f"its {SUMMARY} or scenario.yaml is missing or damaged"
         if scenario != run.scenario_text:
             return "its scenario.yaml is not the run's"
         return None
@@ -299,6 +301,55 @@ class SweepFolder:
 
     def __exit__(self, *exc_info) -> None:
         self.close()
+
+
+def read_summary(path: Path) -> dict:
+    """The run's ``summary.json`` at ``path``, checked as far as a sweep reads it: a JSON
+    object whose phases ``free`` and ``contact`` are each null or an object, a phase's
+    commanded shares of the squeeze (``internal_force_commanded_per_arm_N``) a list of finite
+    numbers with the moment's lever (``internal_moment_lever_m``) a finite number beside them.
+    ValueError saying what is wrong (``json.JSONDecodeError`` for text that is not JSON);
+    OSError or UnicodeDecodeError when it cannot be read."""
+    summary = json.loads(path.read_text(encoding="utf-8"))
+    if not isinstance(summary, dict):
+        raise ValueError(f"not a JSON object but {_json_kind(summary)}")
+    for phase in ("free", "contact"):
+        figures = summary.get(phase)
+        if figures is None:
+            continue
+        if not isinstance(figures, dict):
+            raise ValueError(f"{phase}: {_json_kind(figures)}, not an object or null")
+        if "internal_force_commanded_per_arm_N" not in figures:
+            continue
+        shares = figures["internal_force_commanded_per_arm_N"]
+        where = f"{phase}.internal_force_commanded_per_arm_N"
+        if not isinstance(shares, list):
+            raise ValueError(f"{where}: {_json_kind(shares)}, not a list of finite numbers")
+        for k, share in enumerate(shares):
+            if not _finite(share):
+                raise ValueError(f"{where}[{k}]: {_json_kind(share)}, not a finite number")
+        lever = figures.get("internal_moment_lever_m")
+        if not _finite(lever):
+            raise ValueError(f"{phase}.internal_moment_lever_m: "
+                             f"{'missing' if lever is None else _json_kind(lever)}, "
+                             f"not a finite number")
+    return summary
+
+
+def _finite(value) -> bool:
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def _json_kind(value) -> str:
+    """What a JSON value is, for a message: "a list", "a string", "null", "the number 3"..."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return f"the boolean {str(value).lower()}"
+    if isinstance(value, (int, float)):
+        return f"the number {value:g}" if isinstance(value, float) else f"the number {value}"
+    return {str: "a string", list: "a list", dict: "an object"}.get(type(value), "a value")
 
 
 class _Unreadable(ConfigError):

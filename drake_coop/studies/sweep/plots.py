@@ -4,7 +4,8 @@
 ``.pdf``, ``.svg``) per metric, listed in its manifest; :func:`sweep_figure` draws one metric as
 lines or a heat map (:mod:`drake_coop.io.style`), its axes named with their units
 (:mod:`drake_coop.studies.sweep.labels`), the verdict's bound drawn (the commanded value and its
-tolerance band, or the bound an error must stay below), and the runs that failed or were refused
+tolerance band, or the bound an error must stay below; the internal errors' from each run
+folder's ``summary.json``, a damaged one refused), and the runs that failed or were refused
 marked.
 """
 
@@ -13,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_coop.config.messages import one_line
 from drake_coop.errors import ConfigError
 from drake_coop.io import style
-from drake_coop.studies.sweep.folder import RUNS_FOLDER, SweepFolder
+from drake_coop.studies.sweep.folder import RUNS_FOLDER, SUMMARY, SweepFolder, read_summary
 from drake_coop.studies.sweep.labels import key_label, metric_bounds, metric_label, metric_name
 from drake_coop.studies.sweep.spec import short
 from drake_coop.studies.sweep.table import COLUMNS, RUNS_CSV, STATUSES, cell
@@ -38,7 +40,8 @@ def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
     with SweepFolder.open(out_dir, None) as folder:
         if not (folder.path / RUNS_CSV).is_file():
             raise ConfigError(f"--plot {out_dir}: has no {RUNS_CSV}")
-        frame = pandas.read_csv(folder.path / RUNS_CSV)
+        # text, also a run id of decimal digits only (its run folder is found by it)
+        frame = pandas.read_csv(folder.path / RUNS_CSV, dtype={"run_id": str})
         numeric = {column: _numbers(frame[column]) for column in frame.columns
                    if column in COLUMNS and column not in ("status", "missed", "error")}
         numeric = {column: values for column, values in numeric.items() if values is not None}
@@ -51,7 +54,7 @@ def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
                               f"{', '.join(numeric)}")
         for metric in metrics:
             frame[metric] = numeric[metric]
-        summaries = _summaries(folder.path, frame)
+        summaries = _summaries(folder, frame)
         paths = []
         for metric in metrics:
             figure = sweep_figure(frame, folder.record["axes"], metric, layout, summaries)
@@ -73,13 +76,32 @@ def _numbers(column):
         return None
 
 
-def _summaries(path: Path, frame) -> dict[str, dict]:
-    """Each recorded run's summary.json (run id -> summary), where its run folder has one."""
+def _summaries(folder: SweepFolder, frame) -> dict[str, dict]:
+    """Each recorded run's summary.json (run id -> summary), of the runs that have a run folder
+    (a run whose folder could not be written has none: its row says where its files went).
+    A summary that is missing from its run folder, cannot be read or is damaged
+    (:func:`~drake_coop.studies.sweep.folder.read_summary`) is refused, as a damaged line of
+    runs.csv is: a one-line ConfigError ``--plot DIR: runs/<run id>/summary.json: ...``
+    naming what is wrong and how to repair it."""
     summaries = {}
     for run_id in frame.get("run_id", []):
-        summary = path / RUNS_FOLDER / str(run_id) / "summary.json"
-        if summary.is_file():
-            summaries[str(run_id)] = json.loads(summary.read_text())
+        name = f"{RUNS_FOLDER}/{run_id}/{SUMMARY}"
+        try:
+            if not (folder.path / RUNS_FOLDER / str(run_id)).is_dir():
+                continue
+            summaries[str(run_id)] = read_summary(folder.path / name)
+            continue
+        except FileNotFoundError:
+            problem = "is missing"
+        except OSError as error:
+            problem = f"cannot be read ({error.strerror or one_line(error)})"
+        except ValueError as error:  # not UTF-8, not JSON, not a summary
+            problem = (f"is not a run's summary "
+                       f"({error if type(error) is ValueError else one_line(error)})")
+        raise ConfigError(one_line(
+            f"--plot {folder.given}: {name} {problem}; the verdicts' bounds are read from it: "
+            f"the sweep's own command (drake-coop sweep SWEEP --out {folder.given}) runs that "
+            f"run again, or delete its line from {RUNS_CSV}", escape=True))
     return summaries
 
 
