@@ -223,7 +223,8 @@ def sweep(args) -> int:
             raise ConfigError("--plot DIR: draws the figures of a sweep folder; give neither a "
                               "sweep file nor --out with it (with them, --plot alone draws "
                               "the sweep's figures once it has run)")
-        for path in sweeps.plot_sweep(args.plot, metrics, args.layout, args.figure_format):
+        for path in sweeps.plot_sweep(args.plot, metrics, args.layout or "auto",
+                                      args.figure_format):
             print(path)
         return EXIT_MET
     if plot_after and (args.sweep is None or args.out is None):
@@ -234,9 +235,16 @@ def sweep(args) -> int:
     if args.figures and args.no_figures:
         raise ConfigError("--figures with --no-figures: give one (run folders hold no figures "
                           "unless --figures is given)")
-    loaded = sweeps.read_sweep(args.sweep)
+    for option, value in (("--metrics", args.metrics), ("--layout", args.layout)):
+        if value is not None and not plot_after:
+            raise ConfigError(f"{option}: chooses what --plot draws; give --plot with it (or "
+                              f"--plot DIR alone, for a sweep that has run)")
     if args.connect_timeout is None:
         args.connect_timeout = sweeps.CONNECT_TIMEOUT
+    sweeps.check_options(args.scheduler, args.workers, args.connect_timeout, args.figure_format)
+    loaded = sweeps.read_sweep(args.sweep)
+    if plot_after:
+        sweeps.check_plot(loaded, metrics, args.layout or "auto")
     try:
         with cleanup_on_signals():
             outcome = sweeps.run_sweep(loaded, args.out, scheduler=args.scheduler,
@@ -251,7 +259,8 @@ def sweep(args) -> int:
         return EXIT_INTERRUPTED
     print(sweeps.describe(outcome))
     if plot_after:
-        for path in sweeps.plot_sweep(args.out, metrics, args.layout, args.figure_format):
+        for path in sweeps.plot_sweep(args.out, metrics, args.layout or "auto",
+                                      args.figure_format):
             print(path)
     return EXIT_FAILED if outcome.rescued else EXIT_MET
 
@@ -402,9 +411,9 @@ def main(argv: list[str] | None = None) -> int:
                                    "sweep folder instead; without DIR, with a sweep file and "
                                    "--out, draw them once the sweep has run")
     sweep_parser.add_argument("--metrics", help="with --plot: comma-separated runs.csv columns")
-    sweep_parser.add_argument("--layout", choices=("auto", "lines", "heatmap"), default="auto",
+    sweep_parser.add_argument("--layout", choices=("auto", "lines", "heatmap"),
                               help="with --plot: lines against the first axis, or a heat map "
-                                   "over the first two")
+                                   "over the first two (default auto)")
     _figure_format_option(sweep_parser)
     check_parser = commands.add_parser(
         "check", help="check the paper's stability conditions for a scenario (a table)")

@@ -283,3 +283,32 @@ def test_a_sweep_folder_that_cannot_be_written_stops_the_sweep(tmp_path, monkeyp
     monkeypatch.undo()
     _listed_files_exist(out)
     assert _rows(out).empty
+
+
+def test_options_are_refused_before_the_sweep_file_is_read_or_anything_runs(tmp_path, capsys):
+    """Every option is checked first, the sweep file next, then what --plot is to draw of it:
+    a refusal comes before any run, and leaves nothing behind."""
+    missing = str(tmp_path / "nowhere.yaml")
+    out = tmp_path / "out"
+    for options, expected in [
+            (["--workers", "0"], "--workers = 0: must be >= 1"),
+            (["--connect-timeout", "nan"], "--connect-timeout = nan: must be a number of "
+                                           "seconds > 0"),
+            (["--workers", "1", "--scheduler", "tcp://127.0.0.1:9"],
+             "--workers: sets the size of the local cluster"),
+            (["--metrics", "contact.contact_force_N"], "--metrics: chooses what --plot draws; "
+                                                       "give --plot with it"),
+            (["--layout", "lines"], "--layout: chooses what --plot draws; give --plot with it")]:
+        error = _refusal(capsys, ["sweep", missing, "--out", str(out), *options])
+        assert error.startswith(f"drake-coop: error: {expected}"), error
+    path = _write(tmp_path, TWO_RUNS)
+    for options, expected in [
+            (["--metrics", "contact.contact_force"], "--metrics contact.contact_force: "
+             "contact.contact_force is not a column of runs.csv; one of commands_met, "),
+            (["--metrics", "error,run_wall_s"], "--metrics error,run_wall_s: error is not a "
+             "column of numbers of runs.csv; one of commands_met, "),
+            (["--metrics", "a\nb"], "--metrics a\\nb: a\\nb is not a column of runs.csv"),
+            (["--layout", "heatmap"], "--layout heatmap: needs a sweep of two axes or more")]:
+        error = _refusal(capsys, ["sweep", str(path), "--out", str(out), "--plot", *options])
+        assert error.startswith(f"drake-coop: error: {expected}"), error
+    assert sorted(entry.name for entry in tmp_path.iterdir()) == ["sweep.yaml"]

@@ -20,7 +20,8 @@ kind, a tag is one line ``SWEEP line N: DOTTED.PATH = VALUE: what is allowed``):
     - key: plant.environment.stiffness        # a dotted key of the scenario ...
       values: [3000, 10000, 30000]
     - key: controller.motion.kp[2]            # ... list items by index; a whole list as a value
-      random: {low: 500, high: 900, count: 4} # uniform, rounded to 6 significant digits
+      random: {low: 500, high: 900, count: 4} # uniform, rounded to 6 significant digits;
+                                              # count 1 to MAX_RUNS, of random choices too
     - key: task.squeeze_force
       random: {choices: [5, 10, 20], count: 2}
     - key: controller                         # controller names (drake-coop config --controller)
@@ -123,13 +124,19 @@ scenario keys are :mod:`drake_coop.config.keys`'.
 
 from drake_coop.io.manifests import MANIFEST
 from drake_coop.studies.sweep.folder import KIND, RUNS_FOLDER, SWEEP_FILE, SweepFolder
-from drake_coop.studies.sweep.plots import DEFAULT_PLOT_METRICS, plot_sweep, sweep_figure
+from drake_coop.studies.sweep.plots import (
+    DEFAULT_PLOT_METRICS,
+    check_plot,
+    plot_sweep,
+    sweep_figure,
+)
 from drake_coop.studies.sweep.runner import (
     CONNECT_TIMEOUT,
     RETRIES,
     WORKER_DEATHS_ALLOWED,
     WORKERS_PER_CORE,
     SweepOutcome,
+    check_options,
     dask_client,
     describe,
     run_sweep,
@@ -158,7 +165,7 @@ __all__ = [
     "COLUMNS", "CONNECT_TIMEOUT", "DEFAULT_PLOT_METRICS", "KIND", "MANIFEST", "MAX_RUNS",
     "PHASE_FIGURES", "RETRIES", "RUNS_CSV", "RUNS_FOLDER", "RUN_FIGURES", "STATUSES",
     "SWEEP_FILE", "WORKERS_PER_CORE", "WORKER_DEATHS_ALLOWED", "Axis", "Run", "Sweep",
-    "SweepFolder", "SweepOutcome",
+    "SweepFolder", "SweepOutcome", "check_options", "check_plot",
     "dask_client", "describe", "load_sweep", "plot_sweep", "read_sweep", "run_id", "run_sweep",
     "run_task", "summary_row", "sweep_figure", "worker_diagrams",
 ]

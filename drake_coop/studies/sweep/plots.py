@@ -19,7 +19,7 @@ from drake_coop.errors import ConfigError
 from drake_coop.io import style
 from drake_coop.studies.sweep.folder import RUNS_FOLDER, SUMMARY, SweepFolder, read_summary
 from drake_coop.studies.sweep.labels import key_label, metric_bounds, metric_label, metric_name
-from drake_coop.studies.sweep.spec import short
+from drake_coop.studies.sweep.spec import Sweep, short
 from drake_coop.studies.sweep.table import COLUMNS, RUNS_CSV, STATUSES, cell
 
 #: What ``--plot`` draws by default.
@@ -45,13 +45,7 @@ def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
         numeric = {column: _numbers(frame[column]) for column in frame.columns
                    if column in COLUMNS and column not in ("status", "missed", "error")}
         numeric = {column: values for column, values in numeric.items() if values is not None}
-        unknown = [metric for metric in metrics if metric not in numeric]
-        if unknown or not metrics:
-            what = ("no metric named" if not metrics else
-                    f"{unknown[0]} is not a column of numbers of" if unknown[0] in COLUMNS
-                    else f"{unknown[0]} is not a column of")
-            raise ConfigError(f"--metrics {','.join(metrics)}: {what} {RUNS_CSV}; one of "
-                              f"{', '.join(numeric)}")
+        _check_metrics(metrics, list(numeric))
         for metric in metrics:
             frame[metric] = numeric[metric]
         summaries = _summaries(folder, frame)
@@ -62,6 +56,40 @@ def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
                 style.file_name(f"sweep_{metric}", figure_format),
                 lambda path, figure=figure: style.save_figure(figure, path, figure_format)))
         return paths
+
+
+def check_plot(sweep: Sweep, metrics: list[str] | None = None, layout: str = "auto") -> None:
+    """What :func:`plot_sweep` is to draw of ``sweep`` once it has run, checked before it runs:
+    each metric (default :data:`DEFAULT_PLOT_METRICS`) a column of :data:`COLUMNS` that holds
+    numbers (not status, missed or error), ``layout`` auto, lines or heatmap, a heat map only of
+    two axes or more. The one-line ConfigError :func:`plot_sweep` would raise otherwise."""
+    metrics = list(DEFAULT_PLOT_METRICS if metrics is None else metrics)
+    _check_metrics(metrics, [column for column in COLUMNS if column not in _TEXT_COLUMNS])
+    _check_layout(layout, len(sweep.axes))
+
+
+#: The columns of runs.csv that hold text, never drawn.
+_TEXT_COLUMNS = ("status", "missed", "error")
+
+
+def _check_metrics(metrics: list[str], numeric: list[str]) -> None:
+    """ConfigError naming the first of ``metrics`` that is not one of the ``numeric`` columns
+    (or that there is none)."""
+    unknown = [metric for metric in metrics if metric not in numeric]
+    if unknown or not metrics:
+        what = ("no metric named" if not metrics else
+                f"{unknown[0]} is not a column of numbers of" if unknown[0] in COLUMNS
+                else f"{unknown[0]} is not a column of")
+        raise ConfigError(one_line(f"--metrics {','.join(metrics)}: {what} {RUNS_CSV}; one of "
+                                   f"{', '.join(numeric)}", escape=True))
+
+
+def _check_layout(layout: str, axes: int) -> None:
+    if layout not in ("auto", "lines", "heatmap"):
+        raise ConfigError(one_line(f"--layout {layout}: must be auto, lines or heatmap",
+                                   escape=True))
+    if layout == "heatmap" and axes < 2:
+        raise ConfigError("--layout heatmap: needs a sweep of two axes or more")
 
 
 def _numbers(column):
@@ -121,12 +149,9 @@ def sweep_figure(frame, axes: list[dict], metric: str, layout: str = "auto",
     band around the commanded value, or a dashed line with the band below it; in a heat map a
     line on the colour bar, and the cells beyond it outlined.
     """
-    if layout not in ("auto", "lines", "heatmap"):
-        raise ConfigError(f"--layout {layout}: must be auto, lines or heatmap")
+    _check_layout(layout, len(axes))
     if layout == "auto":
         layout = "heatmap" if len(axes) >= 2 and len(axes[1]["values"]) > 6 else "lines"
-    if layout == "heatmap" and len(axes) < 2:
-        raise ConfigError("--layout heatmap: needs a sweep of two axes or more")
     heatmap = layout == "heatmap"
     figure, [ax] = style.new_figure(4.6, left=1.0, right=0.4 if heatmap else 2.6, top=0.75,
                                     bottom=0.85 if heatmap else 0.6)

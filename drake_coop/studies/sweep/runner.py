@@ -165,6 +165,22 @@ def check_workers(workers: int | None) -> None:
                           f"({WORKERS_PER_CORE} per core, {os.cpu_count() or 1} cores)")
 
 
+def check_options(scheduler: str | None = None, workers: int | None = None,
+                  connect_timeout: float = CONNECT_TIMEOUT, figure_format: str = "png") -> None:
+    """The options of :func:`run_sweep` that are checked before anything is read or written:
+    ``figure_format`` one of :data:`~drake_coop.io.style.FORMATS`, ``workers`` within 1 and
+    :func:`max_workers` and not given with a ``scheduler``, ``connect_timeout`` a number of
+    seconds > 0. A one-line ConfigError naming the option otherwise."""
+    check_format(figure_format)
+    check_workers(workers)
+    if not (math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise ConfigError(f"--connect-timeout = {connect_timeout:g}: must be a number of "
+                          f"seconds > 0")
+    if workers is not None and scheduler is not None:
+        raise ConfigError("--workers: sets the size of the local cluster; with --scheduler the "
+                          "cluster's own workers run the sweep")
+
+
 def scheduler_address(scheduler: str, timeout: float) -> str:
     """The address of the Dask scheduler ``--scheduler`` names (an address ``tcp://HOST:PORT``
     or ``HOST:PORT``, or a scheduler file: JSON with its ``address``), checked before any work:
@@ -344,14 +360,7 @@ def run_sweep(sweep: Sweep, out_dir: Path | str, *, scheduler: str | None = None
     once); ``_stop_after`` raises ``KeyboardInterrupt`` once that many rows are written, as an
     interruption would.
     """
-    check_format(figure_format)
-    check_workers(workers)
-    if not (math.isfinite(connect_timeout) and connect_timeout > 0):
-        raise ConfigError(f"--connect-timeout = {connect_timeout:g}: must be a number of "
-                          f"seconds > 0")
-    if workers is not None and scheduler is not None:
-        raise ConfigError("--workers: sets the size of the local cluster; with --scheduler the "
-                          "cluster's own workers run the sweep")
+    check_options(scheduler, workers, connect_timeout, figure_format)
     with SweepFolder.open(out_dir, sweep, overwrite) as folder:
         pending = [run for run in sweep.runs if run.run_id not in folder.done]
         skipped = len(sweep.runs) - len(pending)

@@ -14,6 +14,7 @@ import itertools
 import json
 import math
 import re
+import sys
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -416,6 +417,14 @@ class _Document:
             self.fail(node, path, f"must be an integer >= {minimum}")
         return value
 
+    def count(self, node: yaml.Node, path: str) -> int:
+        """A random axis's count of draws: an integer within 1 and :data:`MAX_RUNS`."""
+        value = self.data(node, path)
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_RUNS:
+            self.fail(node, path, f"must be an integer within 1 and {MAX_RUNS} (a sweep has "
+                      f"at most {MAX_RUNS} runs)")
+        return value
+
     def choice(self, node: yaml.Node, path: str, choices: tuple[str, ...]) -> str:
         value = self.data(node, path)
         if value not in choices:
@@ -511,7 +520,7 @@ class _Document:
             fields = self.mapping(node, path, required=("choices", "count"))
             choices = [self.value(value, f"{path}.choices[{k}]", key) for k, value in
                        enumerate(self.sequence(fields["choices"], f"{path}.choices"))]
-            count = self.integer(fields["count"], f"{path}.count", minimum=1)
+            count = self.count(fields["count"], f"{path}.count")
             return tuple(copy.deepcopy(choices[k]) for k in rng.integers(len(choices),
                                                                           size=count))
         fields = self.mapping(node, path, required=("low", "high", "count"))
@@ -519,9 +528,11 @@ class _Document:
         high = self.number(fields["high"], f"{path}.high")
         if not high > low:
             self.fail(fields["high"], f"{path}.high", f"must be greater than low = {low:g}")
-        count = self.integer(fields["count"], f"{path}.count", minimum=1)
-        if count > MAX_RUNS:
-            self.fail(fields["count"], f"{path}.count", f"at most {MAX_RUNS}")
+        if not math.isfinite(high - low):
+            self.fail(fields["high"], f"{path}.high", f"must be less than "
+                      f"{sys.float_info.max:g} above low = {low:g} (the widest range drawn "
+                      f"from)")
+        count = self.count(fields["count"], f"{path}.count")
         return tuple(float(f"{value:.6g}") for value in rng.uniform(low, high, size=count))
 
 
