@@ -16,6 +16,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from drake_coop.config.tasks import task_names
 from drake_coop.errors import ConfigError
 from drake_coop.studies.sweep import spec
 from drake_coop.studies.sweep.spec import load_sweep
@@ -151,6 +152,25 @@ def test_a_random_axis_beyond_what_can_be_drawn_is_refused_naming_the_field(draw
     with pytest.raises(ConfigError) as refused:
         load_sweep(text, source=SOURCE)
     assert str(refused.value).startswith(f"{SOURCE} line 5: {expected}"), refused.value
+
+
+def test_a_task_refused_is_shown_whole_and_its_file_named(tmp_path):
+    """A task value whose text holds ": " is shown whole, and the refusal of a task file names
+    that file and its line."""
+    (tmp_path / "bad.yaml").write_text("base: paper\nplant: 3\n")
+    axes = "axes: [{key: task.squeeze_force, values: [8]}]\n"
+
+    def refusal(task: str) -> str:
+        with pytest.raises(ConfigError) as refused:
+            load_sweep(f"base: paper\nset: {{task: {task}}}\n{axes}", SOURCE, tmp_path)
+        return str(refused.value)
+
+    assert refusal("{a: 1}") == (f"{SOURCE} line 2: set.task = {{a: 1}}: must name a task "
+                                 f"({', '.join(task_names())}) or a scenario file")
+    assert refusal("'x: y'").startswith(f"{SOURCE} line 2: set.task = 'x: y': not a task; ")
+    assert refusal("bad.yaml") == (f"{SOURCE} line 2: set.task = bad.yaml: {tmp_path}/bad.yaml "
+                                   f"line 2: plant = 3: must be a mapping with keys arms, ball, "
+                                   f"grasp, environment, gravity, arm_models, formulation")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -488,7 +488,10 @@ class _Document:
             try:
                 named_task(value, path, self.base_dir)
             except ConfigError as error:
-                self.fail(node, path, str(error).split(": ", 1)[1])
+                message = str(error)
+                prefixes = [f"{path} = {shown}: " for shown in (show(value), repr(value))]
+                self.fail(node, path, next((message.removeprefix(prefix) for prefix in prefixes
+                                            if message.startswith(prefix)), message))
         return value
 
     def axes(self, node: yaml.Node, seed: int | None) -> list[Axis]:
