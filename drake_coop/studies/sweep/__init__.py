@@ -87,13 +87,12 @@ Like a result folder, ``DIR`` must be new, empty, or one drake-coop wrote: an ex
 same runs (same fingerprint) is **resumed**: the runs already in ``runs.csv`` are skipped, those
 that failed or were refused included, a half-written last row dropped; a row whose run folder is
 missing or damaged (no valid manifest, a file its manifest lists missing, a ``summary.json`` that is
-not a run's summary, a ``scenario.yaml`` not the run's) is taken out of the table, its listed
-files out of the folder, and the run runs again; a table damaged otherwise (a line whose cells
-are not the header's count, a run id not of this sweep or given twice, an unknown status) is
-refused, naming its line (exit 2, the table left as it is: correct or delete that line). Another
-sweep or a run folder is
-replaced only with ``--overwrite`` (only the files its manifest lists are removed), anything else is
-refused; the folder's lock (the same as :mod:`drake_coop.io.safety`') keeps a second sweep or run
+not a run's summary, a ``scenario.yaml`` not the run's) is taken out of the table, its listed files
+out of the folder, and the run runs again; a table damaged otherwise (a line whose cells are not the
+header's count, a run id not of this sweep or given twice, an unknown status) is refused, naming its
+line (exit 2, the table left as it is: correct or delete that line). Another sweep or a run folder
+is replaced only with ``--overwrite`` (only the files its manifest lists are removed), anything else
+is refused; the folder's lock (the same as :mod:`drake_coop.io.safety`') keeps a second sweep or run
 out. A sweep folder is written in place, not staged and swapped: it must survive an interruption to
 be resumed.
 

@@ -25,6 +25,8 @@ from drake_coop.studies.sweep.table import COLUMNS, RUNS_CSV, STATUSES, cell
 #: What ``--plot`` draws by default.
 DEFAULT_PLOT_METRICS = ("contact.contact_force_N", "contact.object_position_error_m",
                         "internal_force_error_N", "closed_loop_spectral_radius")
+#: The columns of runs.csv that hold text, never drawn.
+_TEXT_COLUMNS = ("status", "missed", "error")
 
 
 def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
@@ -43,7 +45,7 @@ def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
         # text, also a run id of decimal digits only (its run folder is found by it)
         frame = pandas.read_csv(folder.path / RUNS_CSV, dtype={"run_id": str})
         numeric = {column: _numbers(frame[column]) for column in frame.columns
-                   if column in COLUMNS and column not in ("status", "missed", "error")}
+                   if column in COLUMNS and column not in _TEXT_COLUMNS}
         numeric = {column: values for column, values in numeric.items() if values is not None}
         _check_metrics(metrics, list(numeric))
         for metric in metrics:
@@ -66,10 +68,6 @@ def check_plot(sweep: Sweep, metrics: list[str] | None = None, layout: str = "au
     metrics = list(DEFAULT_PLOT_METRICS if metrics is None else metrics)
     _check_metrics(metrics, [column for column in COLUMNS if column not in _TEXT_COLUMNS])
     _check_layout(layout, len(sweep.axes))
-
-
-#: The columns of runs.csv that hold text, never drawn.
-_TEXT_COLUMNS = ("status", "missed", "error")
 
 
 def _check_metrics(metrics: list[str], numeric: list[str]) -> None:
@@ -109,8 +107,8 @@ def _summaries(folder: SweepFolder, frame) -> dict[str, dict]:
     (a run whose folder could not be written has none: its row says where its files went).
     A summary that is missing from its run folder, cannot be read or is damaged
     (:func:`~drake_coop.studies.sweep.folder.read_summary`) is refused, as a damaged line of
-    runs.csv is: a one-line ConfigError ``--plot DIR: runs/<run id>/summary.json: ...``
-    naming what is wrong and how to repair it."""
+    runs.csv is: a one-line ConfigError ``--plot DIR: runs/<run id>/summary.json ...`` saying
+    what is wrong and how to repair it."""
     summaries = {}
     for run_id in frame.get("run_id", []):
         name = f"{RUNS_FOLDER}/{run_id}/{SUMMARY}"
