@@ -3,7 +3,8 @@
 ``drake-coop sweep SWEEP.yaml --out DIR`` resolves every run of a sweep file, validates each
 before any starts, runs them on Dask distributed (a ``LocalCluster`` of one single-threaded worker
 process per core, or the cluster of ``--scheduler``), and records each run as soon as it finishes;
-``drake-coop sweep --plot DIR`` draws the recorded metrics against the axes.
+``drake-coop sweep --plot DIR`` draws the recorded metrics against the axes (a damaged
+``summary.json``, which gives the internal errors' bounds, refused in one line naming it).
 
 The sweep file (YAML, read strictly: an unknown, missing or repeated key, a value of the wrong
 kind, a tag is one line ``SWEEP line N: DOTTED.PATH = VALUE: what is allowed``)::
@@ -19,7 +20,8 @@ kind, a tag is one line ``SWEEP line N: DOTTED.PATH = VALUE: what is allowed``):
     - key: plant.environment.stiffness        # a dotted key of the scenario ...
       values: [3000, 10000, 30000]
     - key: controller.motion.kp[2]            # ... list items by index; a whole list as a value
-      random: {low: 500, high: 900, count: 4} # uniform, rounded to 6 significant digits
+      random: {low: 500, high: 900, count: 4} # uniform, rounded to 6 significant digits;
+                                              # count 1 to MAX_RUNS, of random choices too
     - key: task.squeeze_force
       random: {choices: [5, 10, 20], count: 2}
     - key: controller                         # controller names (drake-coop config --controller)
@@ -85,12 +87,12 @@ Like a result folder, ``DIR`` must be new, empty, or one drake-coop wrote: an ex
 same runs (same fingerprint) is **resumed**: the runs already in ``runs.csv`` are skipped, those
 that failed or were refused included, a half-written last row dropped; a row whose run folder is
 missing or damaged (no valid manifest, a file its manifest lists missing, a ``summary.json`` that is
-not JSON, a ``scenario.yaml`` not the run's) is taken out of the table, its listed files out of the
-folder, and the run runs again; a table damaged otherwise (a line whose cells are not the header's
-count, a run id not of this sweep or given twice, an unknown status) is refused, naming its line
-(exit 2, the table left as it is: correct or delete that line). Another sweep or a run folder is
-replaced only with ``--overwrite`` (only the files its manifest lists are removed), anything else is
-refused; the folder's lock (the same as :mod:`drake_coop.io.safety`') keeps a second sweep or run
+not a run's summary, a ``scenario.yaml`` not the run's) is taken out of the table, its listed files
+out of the folder, and the run runs again; a table damaged otherwise (a line whose cells are not the
+header's count, a run id not of this sweep or given twice, an unknown status) is refused, naming its
+line (exit 2, the table left as it is: correct or delete that line). Another sweep or a run folder
+is replaced only with ``--overwrite`` (only the files its manifest lists are removed), anything else
+is refused; the folder's lock (the same as :mod:`drake_coop.io.safety`') keeps a second sweep or run
 out. A sweep folder is written in place, not staged and swapped: it must survive an interruption to
 be resumed.
 
@@ -121,13 +123,19 @@ scenario keys are :mod:`drake_coop.config.keys`'.
 
 from drake_coop.io.manifests import MANIFEST
 from drake_coop.studies.sweep.folder import KIND, RUNS_FOLDER, SWEEP_FILE, SweepFolder
-from drake_coop.studies.sweep.plots import DEFAULT_PLOT_METRICS, plot_sweep, sweep_figure
+from drake_coop.studies.sweep.plots import (
+    DEFAULT_PLOT_METRICS,
+    check_plot,
+    plot_sweep,
+    sweep_figure,
+)
 from drake_coop.studies.sweep.runner import (
     CONNECT_TIMEOUT,
     RETRIES,
     WORKER_DEATHS_ALLOWED,
     WORKERS_PER_CORE,
     SweepOutcome,
+    check_options,
     dask_client,
     describe,
     run_sweep,
@@ -156,7 +164,7 @@ __all__ = [
     "COLUMNS", "CONNECT_TIMEOUT", "DEFAULT_PLOT_METRICS", "KIND", "MANIFEST", "MAX_RUNS",
     "PHASE_FIGURES", "RETRIES", "RUNS_CSV", "RUNS_FOLDER", "RUN_FIGURES", "STATUSES",
     "SWEEP_FILE", "WORKERS_PER_CORE", "WORKER_DEATHS_ALLOWED", "Axis", "Run", "Sweep",
-    "SweepFolder", "SweepOutcome",
+    "SweepFolder", "SweepOutcome", "check_options", "check_plot",
     "dask_client", "describe", "load_sweep", "plot_sweep", "read_sweep", "run_id", "run_sweep",
     "run_task", "summary_row", "sweep_figure", "worker_diagrams",
 ]

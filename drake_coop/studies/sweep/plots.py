@@ -4,7 +4,8 @@
 ``.pdf``, ``.svg``) per metric, listed in its manifest; :func:`sweep_figure` draws one metric as
 lines or a heat map (:mod:`drake_coop.io.style`), its axes named with their units
 (:mod:`drake_coop.studies.sweep.labels`), the verdict's bound drawn (the commanded value and its
-tolerance band, or the bound an error must stay below), and the runs that failed or were refused
+tolerance band, or the bound an error must stay below; the internal errors' from each run
+folder's ``summary.json``, a damaged one refused), and the runs that failed or were refused
 marked.
 """
 
@@ -13,16 +14,19 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_coop.config.messages import one_line
 from drake_coop.errors import ConfigError
 from drake_coop.io import style
-from drake_coop.studies.sweep.folder import RUNS_FOLDER, SweepFolder
+from drake_coop.studies.sweep.folder import RUNS_FOLDER, SUMMARY, SweepFolder, read_summary
 from drake_coop.studies.sweep.labels import key_label, metric_bounds, metric_label, metric_name
-from drake_coop.studies.sweep.spec import short
+from drake_coop.studies.sweep.spec import Sweep, short
 from drake_coop.studies.sweep.table import COLUMNS, RUNS_CSV, STATUSES, cell
 
 #: What ``--plot`` draws by default.
 DEFAULT_PLOT_METRICS = ("contact.contact_force_N", "contact.object_position_error_m",
                         "internal_force_error_N", "closed_loop_spectral_radius")
+#: The columns of runs.csv that hold text, never drawn.
+_TEXT_COLUMNS = ("status", "missed", "error")
 
 
 def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
@@ -38,20 +42,15 @@ def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
     with SweepFolder.open(out_dir, None) as folder:
         if not (folder.path / RUNS_CSV).is_file():
             raise ConfigError(f"--plot {out_dir}: has no {RUNS_CSV}")
-        frame = pandas.read_csv(folder.path / RUNS_CSV)
+        # text, also a run id of decimal digits only (its run folder is found by it)
+        frame = pandas.read_csv(folder.path / RUNS_CSV, dtype={"run_id": str})
         numeric = {column: _numbers(frame[column]) for column in frame.columns
-                   if column in COLUMNS and column not in ("status", "missed", "error")}
+                   if column in COLUMNS and column not in _TEXT_COLUMNS}
         numeric = {column: values for column, values in numeric.items() if values is not None}
-        unknown = [metric for metric in metrics if metric not in numeric]
-        if unknown or not metrics:
-            what = ("no metric named" if not metrics else
-                    f"{unknown[0]} is not a column of numbers of" if unknown[0] in COLUMNS
-                    else f"{unknown[0]} is not a column of")
-            raise ConfigError(f"--metrics {','.join(metrics)}: {what} {RUNS_CSV}; one of "
-                              f"{', '.join(numeric)}")
+        _check_metrics(metrics, list(numeric))
         for metric in metrics:
             frame[metric] = numeric[metric]
-        summaries = _summaries(folder.path, frame)
+        summaries = _summaries(folder, frame)
         paths = []
         for metric in metrics:
             figure = sweep_figure(frame, folder.record["axes"], metric, layout, summaries)
@@ -59,6 +58,36 @@ def plot_sweep(out_dir: Path | str, metrics: list[str] | None = None,
                 style.file_name(f"sweep_{metric}", figure_format),
                 lambda path, figure=figure: style.save_figure(figure, path, figure_format)))
         return paths
+
+
+def check_plot(sweep: Sweep, metrics: list[str] | None = None, layout: str = "auto") -> None:
+    """What :func:`plot_sweep` is to draw of ``sweep`` once it has run, checked before it runs:
+    each metric (default :data:`DEFAULT_PLOT_METRICS`) a column of :data:`COLUMNS` that holds
+    numbers (not status, missed or error), ``layout`` auto, lines or heatmap, a heat map only of
+    two axes or more. The one-line ConfigError :func:`plot_sweep` would raise otherwise."""
+    metrics = list(DEFAULT_PLOT_METRICS if metrics is None else metrics)
+    _check_metrics(metrics, [column for column in COLUMNS if column not in _TEXT_COLUMNS])
+    _check_layout(layout, len(sweep.axes))
+
+
+def _check_metrics(metrics: list[str], numeric: list[str]) -> None:
+    """ConfigError naming the first of ``metrics`` that is not one of the ``numeric`` columns
+    (or that there is none)."""
+    unknown = [metric for metric in metrics if metric not in numeric]
+    if unknown or not metrics:
+        what = ("no metric named" if not metrics else
+                f"{unknown[0]} is not a column of numbers of" if unknown[0] in COLUMNS
+                else f"{unknown[0]} is not a column of")
+        raise ConfigError(one_line(f"--metrics {','.join(metrics)}: {what} {RUNS_CSV}; one of "
+                                   f"{', '.join(numeric)}", escape=True))
+
+
+def _check_layout(layout: str, axes: int) -> None:
+    if layout not in ("auto", "lines", "heatmap"):
+        raise ConfigError(one_line(f"--layout {layout}: must be auto, lines or heatmap",
+                                   escape=True))
+    if layout == "heatmap" and axes < 2:
+        raise ConfigError("--layout heatmap: needs a sweep of two axes or more")
 
 
 def _numbers(column):
@@ -73,13 +102,32 @@ def _numbers(column):
         return None
 
 
-def _summaries(path: Path, frame) -> dict[str, dict]:
-    """Each recorded run's summary.json (run id -> summary), where its run folder has one."""
+def _summaries(folder: SweepFolder, frame) -> dict[str, dict]:
+    """Each recorded run's summary.json (run id -> summary), of the runs that have a run folder
+    (a run whose folder could not be written has none: its row says where its files went).
+    A summary that is missing from its run folder, cannot be read or is damaged
+    (:func:`~drake_coop.studies.sweep.folder.read_summary`) is refused, as a damaged line of
+    runs.csv is: a one-line ConfigError ``--plot DIR: runs/<run id>/summary.json ...`` saying
+    what is wrong and how to repair it."""
     summaries = {}
     for run_id in frame.get("run_id", []):
-        summary = path / RUNS_FOLDER / str(run_id) / "summary.json"
-        if summary.is_file():
-            summaries[str(run_id)] = json.loads(summary.read_text())
+        name = f"{RUNS_FOLDER}/{run_id}/{SUMMARY}"
+        try:
+            if not (folder.path / RUNS_FOLDER / str(run_id)).is_dir():
+                continue
+            summaries[str(run_id)] = read_summary(folder.path / name)
+            continue
+        except FileNotFoundError:
+            problem = "is missing"
+        except OSError as error:
+            problem = f"cannot be read ({error.strerror or one_line(error)})"
+        except ValueError as error:  # not UTF-8, not JSON, not a summary
+            problem = (f"is not a run's summary "
+                       f"({error if type(error) is ValueError else one_line(error)})")
+        raise ConfigError(one_line(
+            f"--plot {folder.given}: {name} {problem}; the verdicts' bounds are read from it: "
+            f"the sweep's own command (drake-coop sweep SWEEP --out {folder.given}) runs that "
+            f"run again, or delete its line from {RUNS_CSV}", escape=True))
     return summaries
 
 
@@ -99,12 +147,9 @@ def sweep_figure(frame, axes: list[dict], metric: str, layout: str = "auto",
     band around the commanded value, or a dashed line with the band below it; in a heat map a
     line on the colour bar, and the cells beyond it outlined.
     """
-    if layout not in ("auto", "lines", "heatmap"):
-        raise ConfigError(f"--layout {layout}: must be auto, lines or heatmap")
+    _check_layout(layout, len(axes))
     if layout == "auto":
         layout = "heatmap" if len(axes) >= 2 and len(axes[1]["values"]) > 6 else "lines"
-    if layout == "heatmap" and len(axes) < 2:
-        raise ConfigError("--layout heatmap: needs a sweep of two axes or more")
     heatmap = layout == "heatmap"
     figure, [ax] = style.new_figure(4.6, left=1.0, right=0.4 if heatmap else 2.6, top=0.75,
                                     bottom=0.85 if heatmap else 0.6)
