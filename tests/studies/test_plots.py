@@ -107,3 +107,15 @@ def test_the_commands_that_draw_take_a_figure_format(command, capsys):
         main([*command, "--figure-format", "jpg"])
     assert exit_status.value.code == 2
     assert "png" in capsys.readouterr().err
+
+
+def test_a_group_without_the_metric_is_named_not_drawn():
+    """A task of segments has no contact phase: in a sweep over tasks its group has no value of
+    a phase's metric, and is listed as such instead of drawn as an empty line."""
+    frame = _frame()
+    frame.loc[frame["controller"] == "HybridForcePosition", "contact.contact_force_N"] = np.nan
+    figure = sweep_figure(frame, AXES, "contact.contact_force_N")
+    [ax] = figure.axes
+    texts = _legend_texts(ax)
+    assert "no value:\nHybridForcePosition" in texts
+    assert "HybridForcePosition" not in texts and "HeckCascade" in texts

@@ -220,7 +220,12 @@ def _lines(ax, frame, x_axis: dict, group_axis: dict | None, metric: str, bounds
     bottom = ax.get_xaxis_transform()  # x in data, y in axes coordinates
     occurring = set()
     drawn = []  # (x, y, style) of the lines and marks in data coordinates
+    valueless = []  # the groups with no value of the metric (e.g. a phase a task does not have)
     for k, (label, members) in enumerate(groups):
+        if label is not None and not (members & (np.isfinite(y) | kinds["failed"]
+                                                 | kinds["refused"])).any():
+            valueless.append(label)
+            continue
         line = (style.controller_style(label, k) if group_axis is not None
                 and group_axis["key"] == "controller" else
                 {"color": style.ARM_COLORS[k % len(style.ARM_COLORS)], "label": label})
@@ -248,6 +253,8 @@ def _lines(ax, frame, x_axis: dict, group_axis: dict | None, metric: str, bounds
             occurring |= {kind} if chosen.any() else set()
             ax.plot(x[chosen], np.full(int(chosen.sum()), 0.03), marker, color=color,
                     markersize=11, linestyle="none", transform=bottom, clip_on=False)
+    if valueless:
+        ax.plot([], [], linestyle="none", label="no value:\n" + "\n".join(valueless))
     ax.set_xlabel(key_label(x_axis["key"]))
     ax.set_ylabel(metric_label(metric))
     if numeric:
