@@ -81,7 +81,7 @@ from drake_coop.config.scenario import (
     scenario_yaml,
     validate_scenario,
 )
-from drake_coop.config.tasks import with_task
+from drake_coop.config.tasks import task_names, with_task
 from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.hold import build_hold_diagram
 from drake_coop.diagrams.integration import grasp_simulator_config
@@ -331,8 +331,8 @@ def demo(config: PlantConfig, duration: float, controller: str) -> None:
 def _add_set(parser) -> None:
     parser.add_argument("--task", metavar="NAME|FILE",
                         help="the task to run instead of the scenario's own: paper, a shipped "
-                             "task (wipe, carry_and_place, press_and_turn, force_profile) or a "
-                             "scenario file's (its task and simulation.duration); before --set")
+                             f"task ({', '.join(task_names()[1:])}) or a scenario file's (its "
+                             "task and simulation.duration); before --set")
     parser.add_argument("--set", action="append", metavar="KEY=VALUE",
                         help="set a dotted scenario key after the file, VALUE as YAML "
                              "(task.contact_force=3, plant.arms[1].grasp_point=[0,0.1,0], "

@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_the_shipped_tasks_have_names():
-    assert task_names() == ["paper", "carry_and_place", "force_profile", "press_and_turn", "wipe"]
+    assert task_names() == ["paper", "carry_and_place", "force_profile", "press_and_turn",
+                            "turn_then_touch", "wipe"]
     task, duration = named_task("wipe")
     assert task.segments and duration == load_scenario(ROOT / "scenarios" / "wipe.yaml") \
         .simulation.duration

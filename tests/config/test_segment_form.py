@@ -27,7 +27,7 @@ from drake_coop.math.spatial import LINEAR
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = sorted((ROOT / "scenarios").glob("*.yaml"))
-TASKS = ("wipe", "carry_and_place", "press_and_turn", "force_profile")
+TASKS = ("wipe", "carry_and_place", "press_and_turn", "force_profile", "turn_then_touch")
 
 #: A partial file: down onto the surface, press, slide, let go, lift off.
 SLIDE = """\
