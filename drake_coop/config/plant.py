@@ -197,6 +197,30 @@ class EnvironmentConfig:
 MAX_TIME_STEP = 0.01
 
 
+#: The largest deflection a commanded force may cause, as a fraction of the ball's radius: of each
+#: grasp sensor under its share of the squeeze, of the surface under the contact force.
+MAX_DEFLECTION_FRACTION = 0.1
+
+
+def require_commanded_force(field: str, value: float, kind: str, config: "PlantConfig") -> None:
+    """Refuse a commanded ``kind`` ("squeeze" or "contact") force ``value`` (N) that would deflect
+    the sensors (by its share per arm over ``grasp.translational_stiffness``) or the surface (over
+    ``environment.stiffness``) by more than :data:`MAX_DEFLECTION_FRACTION` of the ball's radius:
+    the cell's model of a stiff grasp and a compliant surface ends there."""
+    deflection = MAX_DEFLECTION_FRACTION * config.ball.radius
+    if kind == "squeeze":
+        limit = deflection * config.grasp.translational_stiffness * len(config.arms)
+        what = (f"its share deflects each grasp sensor ({config.grasp.translational_stiffness:g} "
+                f"N/m)")
+    else:
+        limit = deflection * config.environment.stiffness
+        what = f"it presses the ball into the surface ({config.environment.stiffness:g} N/m)"
+    if value > limit:
+        raise ConfigError(f"{field} = {show(value)}: must be at most {limit:g} N ({what} by "
+                          f"{value / limit * deflection:.3g} m, beyond a tenth of the ball's "
+                          f"radius, {deflection:g} m)")
+
+
 def is_discrete(config: "PlantConfig") -> bool:
     """Whether ``config``'s plant is discrete (``formulation.time_step`` > 0, SAP)."""
     return config.formulation.time_step > 0

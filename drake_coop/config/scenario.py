@@ -41,7 +41,7 @@ from drake_coop.config.faults import FaultsConfig, validate_faults
 from drake_coop.config.loader import compose, load_typed, read_config_text
 from drake_coop.config.messages import cut, one_line, show
 from drake_coop.config.objects import check_object
-from drake_coop.config.plant import PlantConfig, validate_plant_config
+from drake_coop.config.plant import PlantConfig, require_commanded_force, validate_plant_config
 from drake_coop.config.schema import KEEPS_DEFAULT
 from drake_coop.config.segments import (
     PlannedSegment,
@@ -67,7 +67,10 @@ class TaskConfig:
     The object starts at ``plant.ball.initial_pose`` and moves to ``final_position`` while
     turning by ``rotation_deg`` about ``rotation_axis`` (world) over [motion_start, motion_end];
     ``squeeze_force`` (N, total internal force) ramps over [squeeze_start, squeeze_end];
-    ``contact_force`` (N) over [contact_start, contact_end].
+    ``contact_force`` (N) over [contact_start, contact_end]. Each is at most the force that
+    deflects the grasp sensors (its share per arm) or the surface by a tenth of the ball's
+    radius (:func:`~drake_coop.config.plant.require_commanded_force`; 5000 N and 100 N in the
+    paper's cell); a segment's forces likewise.
 
     ``touchdown_speed`` (m/s): the object origin's speed along the path as the motion ends (at
     ``motion_end``, where the path meets the surface), after which the command holds still. The
@@ -510,6 +513,7 @@ def validate_scenario(scenario: Scenario) -> None:
         value = getattr(task, name)
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
             raise ConfigError(f"task.{name} = {show(value)}: must be a finite force >= 0 N")
+        require_commanded_force(f"task.{name}", value, name.partition("_")[0], scenario.plant)
     for phase in ("motion", "squeeze", "contact"):
         start = getattr(task, f"{phase}_start")
         end = getattr(task, f"{phase}_end")

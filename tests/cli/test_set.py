@@ -88,6 +88,10 @@ def test_a_bad_key_lists_the_allowed_keys(tmp_path, capsys):
 @pytest.mark.parametrize("setting, expected", [
     ("task.contact_force=strong", r"^task\.contact_force = strong: must be a number$"),
     ("task.contact_force=-1", r"^task\.contact_force = -1(\.0)?: must be a finite force >= 0 N$"),
+    ("task.squeeze_force=1e308", r"^task\.squeeze_force = 1e\+308: must be at most 5000 N \(its "
+                                 r"share deflects each grasp sensor \(250000 N/m\) by 2e\+302 m"),
+    ("task.contact_force=101", r"^task\.contact_force = 101(\.0)?: must be at most 100 N \(it "
+                               r"presses the ball into the surface \(10000 N/m\) by 0\.0101 m"),
     ("plant.ball.mass=[1, 2]", r"^plant\.ball\.mass = \[1, 2\]: must be a number"),
     ("task.final_position=[0.35, 0.0", r"^--set task\.final_position=\[0\.35, 0\.0: line 1 "
                                        r"column \d+: invalid YAML"),

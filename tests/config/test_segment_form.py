@@ -252,3 +252,12 @@ def test_the_stability_checks_hold_the_end_of_the_motion(name, end, pressed_at, 
     held = hold_task(scenario, [0.4, 0.0, 0.5])
     assert not held.segments and held.final_position == [0.4, 0.0, 0.5]
     assert (held.squeeze_force, held.contact_force, held.rotation_deg) == (squeeze, contact, 0.0)
+
+
+def test_a_segment_force_beyond_the_cells_model_is_refused():
+    """A squeeze or contact force whose deflection of the sensors or the surface exceeds a tenth
+    of the ball's radius is refused naming the segment's field and the largest force allowed."""
+    text = (ROOT / "scenarios" / "force_profile.yaml").read_text()
+    with pytest.raises(ConfigError, match=r"^task\.segments\[2\]\.contact\.force = 500(\.0)?: "
+                                          r"must be at most 100 N"):
+        load_scenario(text.replace("force: 8.0", "force: 500.0"))

@@ -247,10 +247,9 @@ def test_publishing_every_step_changes_neither_the_logs_nor_the_summary():
 def test_a_surface_too_soft_to_press_at_reach_is_named_not_the_arms_reach():
     scenario = Scenario()
     scenario.plant.environment.stiffness = 10.0  # 5 N need 0.5 m of penetration
-    with pytest.raises(UnreachableGraspError, match=(
-            r"^the loop is checked held pressing task\.contact_force = 5 N at t = 0\.7 s, where "
-            r"the surface \(plant\.environment\.stiffness = 10 N/m\) gives it 0\.5 m deep; "
-            r"there arms\[0\] \('arm1'\): no joint positions reach")):
+    with pytest.raises(ConfigError, match=(
+            r"^task\.contact_force = 5\.0: must be at most 0\.1 N \(it presses the ball into "
+            r"the surface \(10 N/m\) by 0\.5 m, beyond a tenth of the ball's radius, 0\.01 m\)")):
         prepare_run(scenario)
 
 
