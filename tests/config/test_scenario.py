@@ -162,14 +162,14 @@ def test_yaml_syntax_errors_and_empty_files_are_one_message(tmp_path, capsys, te
     assert not (tmp_path / "out").exists()
 
 
-def test_a_held_loop_that_overflows_is_refused_before_the_run():
-    """A squeeze of 1e300 N overflows the held loop's linearization (found by fuzzing the CLI):
-    a refusal naming the failure, not a traceback."""
+def test_a_squeeze_that_would_overflow_the_held_loop_is_refused_as_a_field():
+    """A squeeze of 1e300 N overflowed the held loop's linearization (found by fuzzing the CLI):
+    it is refused naming the field and the largest squeeze the sensors' model takes."""
 
     scenario = Scenario()
     scenario.task.squeeze_force = 1e300
-    with pytest.raises(ConfigError, match=r"cannot be checked before the run, a held loop "
-                                          r"fails: LinAlgError"):
+    with pytest.raises(ConfigError, match=r"^task\.squeeze_force = 1e\+300: must be at most "
+                                          r"5000 N"):
         prepare_run(scenario)
 
 
@@ -183,5 +183,7 @@ def test_a_plant_that_cannot_be_integrated_is_refused(key, value, match):
     deriving a step of 1.5e-152 s, the second raised LinAlgError from a non-finite Jacobian."""
     from drake_coop.config.keys import set_scenario_key
 
+    scenario = Scenario()
+    scenario.task.squeeze_force = 0.0  # no squeeze to refuse first on sensors that soft
     with pytest.raises(ConfigError, match=match):
-        prepare_run(set_scenario_key(Scenario(), key, value))
+        prepare_run(set_scenario_key(scenario, key, value))
