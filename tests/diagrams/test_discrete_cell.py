@@ -33,9 +33,10 @@ def test_the_paper_task_on_the_discrete_cell_meets_its_commands(discrete_run):
     contact = discrete_run.summary["contact"]
     assert abs(contact["contact_force_N"] - 5.0) < 0.1
     assert discrete_run.summary["closed_loop_spectral_radius"] < 1.0
-    # The plant's step applies the torque of the tick it starts at (drake_coop.systems.ticks):
-    # held from the tick before, the free motion was 1.2e-4 m off its path and the final hold
-    # drifted (rho 1.00008).
+    # The plant steps as a discrete update after the torque holders' ticks (live output ports,
+    # drake_coop.systems.ticks). With Drake's default sampled ports it stepped before them and
+    # the ticks read the state one step ahead of their time: the free motion was 1.2e-4 m off
+    # its path and the final hold drifted (rho 1.00008).
     assert discrete_run.summary["free"]["object_position_error_m"] < 3e-5
     assert discrete_run.summary["closed_loop_spectral_radius_final"] < 1.0
 
@@ -175,6 +176,35 @@ def test_a_stiff_grasp_runs_on_the_discrete_cell():
     result = run_scenario(scenario)
     assert result.status == "met", result.summary["missed"]
     assert result.summary["integrator"]["step_s"] == pytest.approx(1e-3)
+
+
+def test_faults_and_the_monitor_work_on_the_discrete_cell(discrete_run):
+    """Drives that delay their torque by three ticks, on the discrete cell: the free motion's
+    errors grow with it (position 1.8 times, internal force 5 times when measured), and the
+    Lyapunov monitor is logged."""
+    clean = discrete_run
+    delayed_scenario = _discrete(Scenario())
+    delayed_scenario.simulation.path_checks = 0
+    delayed_scenario.faults.actuation.delay_ticks = 3
+    delayed = run_scenario(delayed_scenario, analyze_final_hold=False, monitor=True)
+    assert clean.status == "met" and delayed.status in ("met", "missed")
+    free, clean_free = delayed.summary["free"], clean.summary["free"]
+    assert free["object_position_error_m"] > 1.5 * clean_free["object_position_error_m"]
+    assert max(free["internal_force_error_N"]) > 3 * max(clean_free["internal_force_error_N"])
+    assert np.all(np.isfinite(delayed.logs["V3"])) and len(delayed.logs["V3"]) > 100
+
+
+def test_compare_runs_on_the_discrete_cell(tmp_path):
+    from drake_coop.studies.compare import compare_controllers
+
+    scenario = _discrete(Scenario())
+    scenario.simulation.path_checks = 0
+    summaries = compare_controllers(scenario, tmp_path / "out",
+                                    names=["HeckCascade", "HybridForcePosition"], workers=1)
+    assert set(summaries) == {"HeckCascade", "HybridForcePosition"}
+    assert summaries["HeckCascade"]["status"] == "met"
+    assert summaries["HybridForcePosition"]["status"] in ("met", "missed")
+    assert (tmp_path / "out" / "comparison.json").is_file()
 
 
 @pytest.mark.parametrize("edit, match", [
