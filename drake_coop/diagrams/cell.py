@@ -207,7 +207,7 @@ class Cell:
         """Whether the systems that hold the arms' torques tick before the plant's step at the
         same time (:mod:`drake_coop.systems.ticks`): on the discrete cell, so that its step applies
         the torque of the tick it starts at, as the continuous cell does."""
-        return self.plant.time_step() > 0.0
+        return is_discrete(self.config)
 
     @property
     def surface_normal(self) -> np.ndarray:
