@@ -134,9 +134,7 @@ def contact_normal_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.
 def contact_friction_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.ndarray:
     """The friction force on the ball (N, 3; N): the plant's contact force on it along the
     surface, without its normal part (zero on a frictionless surface but for round-off)."""
-    force = logs["ball_contact_wrench"][:, DRAKE_LINEAR]
-    normal = surface_normal(scenario.plant)
-    return force - (force @ normal)[:, None] * normal
+    return _along_surface(scenario, logs["ball_contact_wrench"][:, DRAKE_LINEAR])
 
 
 def commanded_normal_force(scenario: Scenario, logs: dict[str, np.ndarray]) -> np.ndarray:
@@ -241,8 +239,13 @@ def segment_windows(scenario: Scenario) -> list[tuple[PlannedSegment, float, flo
 def tangential_errors(scenario: Scenario, position_error: np.ndarray) -> np.ndarray:
     """The part of the position errors (N, 3) along the surface (N, 3): without their
     component along its normal."""
+    return _along_surface(scenario, position_error)
+
+
+def _along_surface(scenario: Scenario, vectors: np.ndarray) -> np.ndarray:
+    """World vectors (N, 3) without their component along the surface's normal (N, 3)."""
     normal = surface_normal(scenario.plant)
-    return position_error - (position_error @ normal)[:, None] * normal
+    return vectors - (vectors @ normal)[:, None] * normal
 
 
 def summarize_segments(scenario: Scenario, logs: dict[str, np.ndarray]) -> list[dict]:
