@@ -9,12 +9,12 @@ The folder is written in place, not staged and swapped, so that an interrupted s
 
 import contextlib
 import json
-import math
 import os
 from datetime import UTC, datetime
 from pathlib import Path
 
 from drake_coop.config.messages import one_line
+from drake_coop.config.validation import is_finite_number
 from drake_coop.errors import ConfigError, OutputError
 from drake_coop.io import safety
 from drake_coop.io.folders import prepare_output, refuse_unlisted, save_rescue
@@ -326,19 +326,14 @@ def read_summary(path: Path) -> dict:
         if not isinstance(shares, list):
             raise ValueError(f"{where}: {_json_kind(shares)}, not a list of finite numbers")
         for k, share in enumerate(shares):
-            if not _finite(share):
+            if not is_finite_number(share):
                 raise ValueError(f"{where}[{k}]: {_json_kind(share)}, not a finite number")
         lever = figures.get("internal_moment_lever_m")
-        if not _finite(lever):
+        if not is_finite_number(lever):
             raise ValueError(f"{phase}.internal_moment_lever_m: "
                              f"{'missing' if lever is None else _json_kind(lever)}, "
                              f"not a finite number")
     return summary
-
-
-def _finite(value) -> bool:
-    return (isinstance(value, (int, float)) and not isinstance(value, bool)
-            and math.isfinite(value))
 
 
 def _json_kind(value) -> str:
