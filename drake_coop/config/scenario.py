@@ -242,12 +242,14 @@ def scenario_yaml(scenario: Scenario) -> str:
     return text
 
 
-def load_scenario(text: str | Path, source: str | None = None) -> Scenario:
+def load_scenario(text: str | Path, source: str | None = None,
+                  base_dir: Path | None = None) -> Scenario:
     """A validated :class:`Scenario` from YAML ``text`` (a ``str``) or from the scenario file at
     a ``pathlib.Path`` (read by :func:`~drake_coop.config.loader.read_config_text`; messages
     name the file, as ``source`` does for text): read strictly (:func:`read_scenario`), then
-    :func:`validate_scenario`."""
-    scenario = read_scenario(text, source)
+    :func:`validate_scenario`. ``base_dir``: where a text's ``base:`` file is looked up (the
+    folder of the file the text came from; the working directory if None)."""
+    scenario = read_scenario(text, source, base_dir=base_dir)
     validate_scenario(scenario)
     return scenario
 
@@ -263,15 +265,16 @@ MAX_BASE_DEPTH = 8
 _BASE_KEY = re.compile(r"""(?:^|[{,])\s*["']?base["']?\s*:""", re.MULTILINE)
 
 
-def read_scenario(text: str | Path, source: str | None = None,
-                  _bases: tuple[Path, ...] = (), _base_dir: Path | None = None) -> Scenario:
+def read_scenario(text: str | Path, source: str | None = None, base_dir: Path | None = None,
+                  _bases: tuple[Path, ...] = ()) -> Scenario:
     """Parse YAML text (or the file at a Path) strictly into a :class:`Scenario`, not yet
     range-checked (:func:`load_scenario` is this and :func:`validate_scenario`).
 
     A complete scenario states every key, no unknown or repeated key, every value of its type
     and finite (:func:`drake_coop.config.loader.load_typed`). A partial one starts with
     ``base:``, a scenario of :data:`BASES` (``paper``, ``three_arm``) or a scenario file (a path
-    relative to this file's folder, or to the working directory for text; it may be partial
+    relative to this file's folder, or for text to ``base_dir``, by default the working
+    directory; it may be partial
     too), and states only what differs from it: a mapping's keys merge into the base's, a list
     replaces the base's list (its items given whole), a controller's tag other than the base's
     starts from that controller's defaults. Every key stated is checked as in a complete file.
@@ -280,10 +283,10 @@ def read_scenario(text: str | Path, source: str | None = None,
     if isinstance(text, Path):
         source = str(path) if source is None else source
         text = read_config_text(path)
-        base_dir = path.resolve().parent
+        folder = path.resolve().parent
     else:
         source = "scenario" if source is None else source
-        base_dir = Path.cwd() if _base_dir is None else _base_dir
+        folder = Path.cwd() if base_dir is None else Path(base_dir)
         if not isinstance(text, str):
             raise TypeError(f"load_scenario takes YAML text (a str) or a pathlib.Path, not "
                             f"{type(text).__name__}")
@@ -291,7 +294,7 @@ def read_scenario(text: str | Path, source: str | None = None,
             raise ConfigError(f"{source}: the scenario file is empty (drake-coop config prints "
                               f"one)")
         stripped = text.strip()
-        if _base_dir is None and "\n" not in stripped and ": " not in stripped \
+        if base_dir is None and "\n" not in stripped and ": " not in stripped \
                 and stripped.endswith((".yaml", ".yml")):
             raise ConfigError(f"{source}: {show(stripped)} is a file name, not YAML text; pass "
                               f"pathlib.Path({stripped!r}) to read the file")
@@ -302,9 +305,9 @@ def read_scenario(text: str | Path, source: str | None = None,
     if base_key is None:
         loaded = load_typed(text, schema, source, missing_hint=MISSING_HINT)
     else:
-        from_file = isinstance(path, Path) or _base_dir is not None
+        from_file = isinstance(path, Path) or base_dir is not None
         relative = "this file's folder" if from_file else "the working directory"
-        base = _base_scenario(base_value, text, source, base_dir, _bases, relative)
+        base = _base_scenario(base_value, text, source, folder, _bases, relative)
         # The key is renamed, at the same line: a root key starting with _ is ignored.
         text = text[:base_key.start_mark.index] + "_base" + text[base_key.end_mark.index:]
         loaded = load_typed(
@@ -354,7 +357,7 @@ def _base_scenario(node, text: str, source: str, base_dir: Path, bases: tuple[Pa
         text_of_base = read_config_text(path)
     except ConfigError as error:
         raise ConfigError(f"{shown}: {allowed}; {error}") from None
-    return read_scenario(text_of_base, str(path), bases + (resolved,), resolved.parent)
+    return read_scenario(text_of_base, str(path), resolved.parent, bases + (resolved,))
 
 
 def _schema() -> type:

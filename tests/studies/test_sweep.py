@@ -443,3 +443,18 @@ def test_a_sweep_takes_the_named_bases_and_partial_base_files(tmp_path):
     assert sweep.base.plant.ball.mass == 0.3
     assert scenario_yaml(sweep.base) == scenario_yaml(set_scenario_key(Scenario(),
                                                                        "plant.ball.mass", 0.3))
+
+
+def test_an_inline_base_takes_its_own_base_file_relative_to_the_sweep_file(tmp_path,
+                                                                           monkeypatch):
+    (tmp_path / "cell").mkdir()
+    (tmp_path / "cell" / "press.yaml").write_text("base: paper\nplant: {ball: {mass: 0.3}}\n")
+    (tmp_path / "cell" / "sweep.yaml").write_text(
+        "base:\n  base: press.yaml\n  task: {contact_force: 4.0}\n"
+        "axes:\n- {key: controller, values: [HeckCascade]}\n")
+    monkeypatch.chdir(tmp_path)  # not the sweep file's folder
+    sweep = sweeps.read_sweep(Path("cell/sweep.yaml"))
+    assert sweep.base.plant.ball.mass == 0.3 and sweep.base.task.contact_force == 4.0
+    (tmp_path / "cell" / "press.yaml").unlink()
+    with pytest.raises(ConfigError, match="press.yaml"):
+        sweeps.read_sweep(Path("cell/sweep.yaml"))

@@ -454,7 +454,7 @@ class _Document:
             # messages then name this file's lines.
             start, end = node.start_mark, node.end_mark
             text = "\n" * start.line + " " * start.column + self.text[start.index:end.index]
-            return _load_base(text, f"{self.source} (base)")
+            return _load_base(text, f"{self.source} (base)", base_dir)
         value = self.data(node, "base")
         if not isinstance(value, str) or not value.strip():
             self.fail(node, "base", "must be paper, a scenario file or a scenario mapping")
@@ -539,11 +539,12 @@ class _Document:
         return tuple(float(f"{value:.6g}") for value in rng.uniform(low, high, size=count))
 
 
-def _load_base(text: str | Path, source: str) -> Scenario:
-    """The base scenario, from its text or its file; every refusal names ``source`` (the range
-    checks name only the field)."""
+def _load_base(text: str | Path, source: str, base_dir: Path | None = None) -> Scenario:
+    """The base scenario, from its text (whose own ``base:`` file is relative to ``base_dir``,
+    the sweep file's folder) or its file; every refusal names ``source`` (the range checks name
+    only the field)."""
     try:
-        return load_scenario(text, source=source)
+        return load_scenario(text, source=source, base_dir=base_dir)
     except ConfigError as error:
         message = str(error)
         if message.startswith(source):
