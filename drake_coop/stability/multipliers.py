@@ -400,29 +400,26 @@ def _period_map(diagram: Diagram, context: Context, period: float,
     module docstring), else (or with ``use_simulator``) by a ``Simulator``."""
     start = context.get_time()
     substeps = _fixed_substeps(period, simulator_config)
-    if substeps and not use_simulator:
+    plants = _continuous_plants(diagram)
+    # Stepped directly only with one periodic timing of all discrete updates (Drake's
+    # EvalUniquePeriodicDiscreteUpdate) and continuous state in MultibodyPlants alone.
+    if (substeps and not use_simulator and plants
+            and diagram.GetUniquePeriodicDiscreteUpdateAttribute() is not None):
         work = context.Clone()
-        plants = _continuous_plants(diagram)
-        try:
-            if not plants:
-                raise RuntimeError("continuous state outside a MultibodyPlant, or none")
-            diagram.EvalUniquePeriodicDiscreteUpdate(work)
-        except RuntimeError:  # periodic updates of different periods or offsets
-            substeps = 0
-        else:
-            def advance(x: np.ndarray) -> np.ndarray:
-                # Only what differs from ``context`` is set: the stages' caches that depend on
-                # neither (their parameters, an arm's kinematics) stay valid between columns.
-                work.SetTime(start)
-                _set_changed_state(work, x, x_reference)
-                _advance_one_period(diagram, plants, work, period / substeps, substeps)
-                after = _state_vector(work)
-                _set_state_vector(work, x_reference)  # a period changed every block
-                return after
 
-            x_reference = _state_vector(context)
-            advance.direct = True  # a period is the discrete update, then the plants' steps
-            return advance
+        def advance(x: np.ndarray) -> np.ndarray:
+            # Only what differs from ``context`` is set: the stages' caches that depend on
+            # neither (their parameters, an arm's kinematics) stay valid between columns.
+            work.SetTime(start)
+            _set_changed_state(work, x, x_reference)
+            _advance_one_period(diagram, plants, work, period / substeps, substeps)
+            after = _state_vector(work)
+            _set_state_vector(work, x_reference)  # a period changed every block
+            return after
+
+        x_reference = _state_vector(context)
+        advance.direct = True  # a period is the discrete update, then the plants' steps
+        return advance
     simulator = Simulator(diagram, diagram.CreateDefaultContext())
     ApplySimulatorConfig(simulator_config, simulator)
     params = InitializeParams(suppress_initialization_events=True)
