@@ -202,22 +202,38 @@ MAX_TIME_STEP = 0.01
 MAX_DEFLECTION_FRACTION = 0.1
 
 
-def require_commanded_force(field: str, value: float, kind: str, config: "PlantConfig") -> None:
-    """Refuse a commanded ``kind`` ("squeeze" or "contact") force ``value`` (N) that would deflect
-    the sensors (by its share per arm over ``grasp.translational_stiffness``) or the surface (over
-    ``environment.stiffness``) by more than :data:`MAX_DEFLECTION_FRACTION` of the ball's radius:
-    the cell's model of a stiff grasp and a compliant surface ends there."""
-    deflection = MAX_DEFLECTION_FRACTION * config.ball.radius
-    if kind == "squeeze":
-        limit = deflection * config.grasp.translational_stiffness * len(config.arms)
-        what = (f"its share deflects each grasp sensor ({config.grasp.translational_stiffness:g} "
-                f"N/m)")
-    else:
-        limit = deflection * config.environment.stiffness
-        what = f"it presses the ball into the surface ({config.environment.stiffness:g} N/m)"
-    if value > limit:
-        raise ConfigError(f"{field} = {show(value)}: must be at most {limit:g} N ({what} by "
-                          f"{value / limit * deflection:.3g} m, beyond a tenth of the ball's "
+def squeeze_force_limit(config: "PlantConfig") -> tuple[float, str]:
+    """The largest commanded squeeze (N) the cell models, and why: its share per arm deflects
+    each grasp sensor (``grasp.translational_stiffness``) by :data:`MAX_DEFLECTION_FRACTION` of
+    the ball's radius."""
+    stiffness = config.grasp.translational_stiffness
+    limit = MAX_DEFLECTION_FRACTION * config.ball.radius * stiffness * len(config.arms)
+    return limit, f"its share deflects each grasp sensor ({stiffness:g} N/m)"
+
+
+def contact_force_limit(config: "PlantConfig") -> tuple[float, str]:
+    """The largest commanded contact force (N) the cell models, and why: it presses the ball
+    into the surface (``environment.stiffness``) by :data:`MAX_DEFLECTION_FRACTION` of the
+    ball's radius."""
+    stiffness = config.environment.stiffness
+    limit = MAX_DEFLECTION_FRACTION * config.ball.radius * stiffness
+    return limit, f"it presses the ball into the surface ({stiffness:g} N/m)"
+
+
+#: The limit of each commanded force, by the task's name for it.
+COMMANDED_FORCE_LIMITS = {"squeeze": squeeze_force_limit, "contact": contact_force_limit}
+
+
+def require_commanded_force(field: str, value: float, limit: tuple[float, str],
+                            config: "PlantConfig") -> None:
+    """Refuse a commanded force ``value`` (N) above its ``limit`` (:func:`squeeze_force_limit`
+    or :func:`contact_force_limit` of ``config``): the cell's model of a stiff grasp and a
+    compliant surface ends there."""
+    largest, what = limit
+    if value > largest:
+        deflection = MAX_DEFLECTION_FRACTION * config.ball.radius
+        raise ConfigError(f"{field} = {show(value)}: must be at most {largest:g} N ({what} by "
+                          f"{value / largest * deflection:.3g} m, beyond a tenth of the ball's "
                           f"radius, {deflection:g} m)")
 
 

@@ -41,7 +41,12 @@ from drake_coop.config.faults import FaultsConfig, validate_faults
 from drake_coop.config.loader import compose, load_typed, read_config_text
 from drake_coop.config.messages import cut, one_line, show
 from drake_coop.config.objects import check_object
-from drake_coop.config.plant import PlantConfig, require_commanded_force, validate_plant_config
+from drake_coop.config.plant import (
+    COMMANDED_FORCE_LIMITS,
+    PlantConfig,
+    require_commanded_force,
+    validate_plant_config,
+)
 from drake_coop.config.schema import KEEPS_DEFAULT
 from drake_coop.config.segments import (
     PlannedSegment,
@@ -516,7 +521,8 @@ def validate_scenario(scenario: Scenario) -> None:
         value = getattr(task, name)
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
             raise ConfigError(f"task.{name} = {show(value)}: must be a finite force >= 0 N")
-        require_commanded_force(f"task.{name}", value, name.partition("_")[0], scenario.plant)
+        limit = COMMANDED_FORCE_LIMITS[name.partition("_")[0]](scenario.plant)
+        require_commanded_force(f"task.{name}", value, limit, scenario.plant)
     for phase in ("motion", "squeeze", "contact"):
         start = getattr(task, f"{phase}_start")
         end = getattr(task, f"{phase}_end")

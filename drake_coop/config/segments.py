@@ -40,7 +40,7 @@ from pydrake.common import schema
 from pydrake.common.eigen_geometry import AngleAxis
 
 from drake_coop.config.messages import show
-from drake_coop.config.plant import require_commanded_force
+from drake_coop.config.plant import COMMANDED_FORCE_LIMITS, require_commanded_force
 from drake_coop.config.schema import KEEPS_DEFAULT
 from drake_coop.config.validation import is_number, require_vector
 from drake_coop.errors import ConfigError
@@ -285,7 +285,8 @@ def validate_segments(task, plant, duration: float) -> list[PlannedSegment]:
             if force.force < 0:
                 raise ConfigError(f"{field}.{name}.force = {show(force.force)}: must be a "
                                   f"force >= 0 N")
-            require_commanded_force(f"{field}.{name}.force", force.force, name, plant)
+            require_commanded_force(f"{field}.{name}.force", force.force,
+                                    COMMANDED_FORCE_LIMITS[name](plant), plant)
             if force.ramp is not None:
                 _require_number(f"{field}.{name}.ramp", force.ramp)
                 if not 1e-6 <= force.ramp <= end - start + 1e-12:
