@@ -1,6 +1,7 @@
 """The cost of a run's figures in a cold process, as ``drake-coop run`` pays it.
 
     .venv/bin/python benchmarks/figure_benchmark.py [--repeats 5] [--format png] [--run DIR]
+    .venv/bin/python benchmarks/figure_benchmark.py --overlap 2
 
 A run folder (``--run DIR``, as ``drake-coop run`` writes it; by default the paper scenario is
 run once here, with the Lyapunov monitor, into a temporary folder) is drawn in fresh interpreters,
@@ -10,6 +11,11 @@ the Agg backend), of the figures module, and each figure of
 :func:`drake_coop.io.figures.save_figures` built and written in ``--format``. Prints the best of
 the repeats per step (wall time, and the process's CPU time, which other work on the machine's
 cores disturbs less) and their total, the figures' part of a cold ``drake-coop run``.
+
+``--overlap ROUNDS`` measures instead whether importing matplotlib in a thread while the paper's
+run simulates saves time: per round, a fresh interpreter runs the scenario and then imports
+matplotlib, and another imports it in a thread started with the run; each prints the wall time
+from the run's start to both done.
 """
 
 import argparse
@@ -56,6 +62,38 @@ print(json.dumps(times))
 """
 
 
+OVERLAP_PROBE = r"""
+import sys, threading, time
+from drake_coop.config.scenario import Scenario
+from drake_coop.run import run_scenario
+
+def load_matplotlib():
+    import matplotlib.backends.backend_agg, matplotlib.figure  # noqa: E401, F401
+
+thread = threading.Thread(target=load_matplotlib) if sys.argv[1] == "thread" else None
+start = time.perf_counter()
+if thread is not None:
+    thread.start()
+run_scenario(Scenario())
+if thread is None:
+    load_matplotlib()
+else:
+    thread.join()
+print(time.perf_counter() - start)
+"""
+
+
+def overlap(rounds: int) -> None:
+    """Print, per round, the wall time of the paper's run and matplotlib's import one after the
+    other and overlapped (each a fresh interpreter, the two alternated)."""
+    print("the paper's run and matplotlib's import (wall s): one after the other, overlapped")
+    for round_ in range(rounds):
+        seconds = [float(subprocess.run([sys.executable, "-c", OVERLAP_PROBE, mode], check=True,
+                                        capture_output=True, text=True).stdout.split()[-1])
+                   for mode in ("after", "thread")]
+        print(f"  round {round_ + 1}: {seconds[0]:.2f}  {seconds[1]:.2f}")
+
+
 def paper_run(folder: Path) -> Path:
     """The paper scenario, run once with the monitor; its logs and scenario written."""
     from drake_coop.config.scenario import Scenario
@@ -86,7 +124,12 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--format", default="png", choices=("png", "pdf", "svg"))
     parser.add_argument("--run", help="a run folder (default: the paper scenario, run here)")
+    parser.add_argument("--overlap", type=int, metavar="ROUNDS",
+                        help="measure importing matplotlib in a thread during the run instead")
     args = parser.parse_args()
+    if args.overlap:
+        overlap(args.overlap)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(args.run) if args.run else paper_run(Path(tmp) / "paper")
         best = measure(folder, args.format, args.repeats)
