@@ -41,6 +41,25 @@ def test_the_paper_task_on_the_discrete_cell_meets_its_commands(discrete_run):
     assert discrete_run.summary["closed_loop_spectral_radius_final"] < 1.0
 
 
+def test_under_friction_the_paper_task_sticks_past_its_turn_and_slips_back_later():
+    """At μ = 0.5 the contact sticks with the ball turned about 2e-3 rad past the commanded turn
+    (the external impedance's overshoot as the turn stops at the touch): missed over the paper's
+    1 s. The motion controllers' wrench feed-forward then winds the hands' moment back until the
+    contact slips, after the paper's window: by 2 s the turn is met (docs/cell.md, Friction)."""
+    results = {}
+    for duration in (1.0, 2.0):
+        scenario = _discrete(Scenario())
+        scenario.plant.environment.friction = 0.5
+        scenario.simulation.path_checks = 0
+        scenario.simulation.duration = duration
+        results[duration] = run_scenario(scenario)
+    short, long = results[1.0], results[2.0]
+    assert short.summary["missed"] == ["contact.object_orientation"]
+    assert 1.5e-3 < short.summary["contact"]["object_orientation_error_rad"] < 3e-3
+    assert long.status == "met", long.summary["missed"]
+    assert long.summary["contact"]["object_orientation_error_rad"] < 1e-3
+
+
 def _pushed_ball(push_N: float, friction: float, press_N: float = 5.0, duration: float = 0.3):
     """A free ball on the cell's surface (μ = ``friction``, the discrete cell's contact law),
     pressed with ``press_N`` in all (its weight and a downward force through its centre) and
