@@ -17,8 +17,7 @@ import numpy as np
 from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.controllers import lookup
 from drake_coop.io import style
-from drake_coop.stability.holds import closed_loop_poles
-from drake_coop.stability.multipliers import find_mode
+from drake_coop.stability.modes import closed_loop_poles, find_mode
 
 
 def _designed_modes():

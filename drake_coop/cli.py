@@ -34,6 +34,12 @@
         Checks the paper's conditions (Propositions 1-2, Remark 2, Lemma 3) and the sampled
         loop's stability at the start, at K poses along the commanded path and at the end of the
         motion; prints a table, exits 0 when every condition holds, 1 otherwise.
+    drake-coop modes [SCENARIO.yaml] [--set KEY=VALUE ...] [--hold initial|path|end|final]
+                     [--time T] [--count N]
+        Prints the dominant modes of the sampled loop held where the run's checks hold it
+        (at the start, on the commanded pose of time T, at the end of the motion, or at the
+        run's own state at T, its end by default): each multiplier, its pole and the states its
+        eigenvector moves most (:mod:`drake_coop.stability.modes`).
     drake-coop figures RUN_FOLDER [--figure-format png|pdf|svg]
         Draws a run folder's figures again from its logs (Fig. 3, Fig. 4, the Lyapunov
         functions), replacing the ones it held, and prints their paths.
@@ -61,6 +67,7 @@ status 130, leaving no half-written result folder.
 """
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -109,6 +116,8 @@ exit status: 0 every command met, 3 some missed, 1 failed, 2 bad input, 130 inte
 
 #: The longest ``drake-coop demo`` (simulated s).
 MAX_DEMO_DURATION = 600.0
+#: The most modes ``drake-coop modes`` prints.
+MAX_MODES = 50
 #: Exit statuses of ``drake-coop``; 130 after Ctrl-C (128 + SIGINT, as a shell reports it).
 EXIT_MET, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_MISSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -277,6 +286,22 @@ def check(args) -> int:
     return EXIT_MET if all_passed(conditions) else EXIT_FAILED
 
 
+def modes(args) -> int:
+    """``drake-coop modes``: the dominant modes of a held loop
+    (:mod:`drake_coop.stability.modes`)."""
+    from drake_coop.stability.modes import format_modes, held_loop_modes
+
+    if not 1 <= args.count <= MAX_MODES:
+        raise ConfigError(f"--count = {args.count}: must be within [1, {MAX_MODES}]")
+    if args.time is not None and not math.isfinite(args.time):
+        raise ConfigError(f"--time = {args.time}: must be a finite time (s)")
+    if args.hold == "path" and args.time is None:
+        raise ConfigError("--hold path: give --time, the time of the commanded pose (s)")
+    scenario = _load_scenario(args.scenario, args.set, args.task)
+    print(format_modes(held_loop_modes(scenario, args.hold, args.time, args.count)))
+    return EXIT_MET
+
+
 def _load_plant(path: str | None) -> PlantConfig:
     if path is None:
         return PlantConfig()
@@ -423,6 +448,20 @@ def main(argv: list[str] | None = None) -> int:
     check_parser.add_argument("--samples", type=int, default=4,
                               help="poses along the commanded path where the sampled loop is "
                                    "checked (default 4, ~0.3 s each)")
+    modes_parser = commands.add_parser(
+        "modes", help="the dominant modes of the sampled loop held where a check holds it")
+    modes_parser.add_argument("scenario", nargs="?", help="scenario YAML (default: the paper's)")
+    _add_set(modes_parser)
+    modes_parser.add_argument("--hold", choices=("initial", "path", "end", "final"),
+                              default="initial",
+                              help="where: the start (default), the commanded pose of --time "
+                                   "(the squeeze of then in the sensors), the end of the motion "
+                                   "(pressing as its check does), or the run's own state at "
+                                   "--time (default: its end, the final hold)")
+    modes_parser.add_argument("--time", type=float, help="s (with --hold path or final)")
+    modes_parser.add_argument("--count", type=int, default=3,
+                              help=f"how many modes, largest |μ| first (default 3, at most "
+                                   f"{MAX_MODES})")
     demo_parser = commands.add_parser("demo", help="hold the ball and print the measured wrenches")
     demo_parser.add_argument("config", nargs="?", help="plant configuration YAML (default: paper)")
     demo_parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds")
@@ -463,6 +502,8 @@ def main(argv: list[str] | None = None) -> int:
             return sweep(args)
         elif args.command == "check":
             return check(args)
+        elif args.command == "modes":
+            return modes(args)
         elif args.command == "run":
             return run(args)
         elif args.command == "figures":

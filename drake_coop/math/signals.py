@@ -26,6 +26,11 @@ MOTION_SIZE = 24
 #: A follower's state: the first 18 entries of its motion, [p (3); R (9, row-major); v; ω].
 FOLLOWER_STATE_SIZE = 18
 
+#: The name of each entry of a follower state (``R_xy``: row x, column y of R).
+FOLLOWER_STATE_NAMES = (("p_x", "p_y", "p_z")
+                        + tuple(f"R_{row}{column}" for row in "xyz" for column in "xyz")
+                        + ("v_x", "v_y", "v_z", "ω_x", "ω_y", "ω_z"))
+
 #: Where each part of a motion (and of a follower state) starts: p, R (row-major), v, ω, a, α.
 MOTION_P, MOTION_R, MOTION_V, MOTION_W, MOTION_A, MOTION_ALPHA = 0, 3, 12, 15, 18, 21
 

@@ -9,8 +9,8 @@ commands then, the cell at rest with that squeeze in its sensors, the controller
 by its registry entry's ``rest_at``), or the scenario rebuilt there for a controller that cannot
 re-pose one (:func:`rebuilt_end_of_motion_radius`); :func:`held_radius` and :func:`rest_radius`
 give ρ there (:mod:`drake_coop.stability.multipliers`). :func:`acceptable_radius` and
-:func:`final_hold_stable` say what ρ a controller may have, :func:`diagnose_loop` words the
-loop's state before a failed run, and :func:`closed_loop_poles` gives its modes along a run.
+:func:`final_hold_stable` say what ρ a controller may have, and :func:`diagnose_loop` words the
+loop's state before a failed run.
 """
 
 import copy
@@ -19,7 +19,6 @@ import dataclasses as dc
 import numpy as np
 from pydrake.common.schema import Transform
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from drake_coop.config.controllers import controller_name
 from drake_coop.config.plant import grasp_frame_pose
@@ -34,7 +33,6 @@ from drake_coop.robots.initial_conditions import UnreachableGraspError
 from drake_coop.stability.multipliers import (
     RadiusMemo,
     closed_loop_multipliers,
-    continuous_poles,
     initial_spectral_radius,
     spectral_radius,
 )
@@ -187,24 +185,6 @@ def end_of_motion_hold(built: ScenarioDiagram) -> tuple[float, float | None]:
         if force > 0:
             return time, force / scenario.plant.environment.stiffness
     return motion_window(scenario)[1], None
-
-
-
-def closed_loop_poles(scenario: Scenario, time: float = 0.0) -> np.ndarray:
-    """The sampled loop's modes as continuous-time poles s = ln μ / T (rad/s,
-    :func:`drake_coop.stability.multipliers.continuous_poles`), linearized along ``scenario``'s
-    own run at ``time`` (0: the initial hold)."""
-    built = build_diagram(scenario)
-    period = built.controller.period
-    config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator,
-                                      context=built.create_context())
-    simulator = Simulator(built.diagram, built.create_context())
-    ApplySimulatorConfig(config, simulator)
-    simulator.Initialize()
-    if time > 0:
-        simulator.AdvanceTo(time)
-    return continuous_poles(closed_loop_multipliers(built.diagram, simulator.get_context(),
-                                                    period, config), period)
 
 
 

@@ -38,7 +38,6 @@ and at what step: :func:`checked_integration` (an error-controlled scheme's step
 map of the state).
 """
 
-import dataclasses as dc
 import hashlib
 
 import numpy as np
@@ -51,7 +50,6 @@ from pydrake.systems.analysis import (
 )
 from pydrake.systems.framework import Context, Diagram
 
-from drake_coop.diagrams.controllers.base import DesignedMode
 from drake_coop.diagrams.integration import EXPLICIT_SCHEMES, grasp_simulator_config
 
 #: Multipliers this close to exactly 1 are taken for redundant coordinates.
@@ -158,7 +156,7 @@ class PeriodMap:
                                                                  simulator_config)
         self.relative_step = chosen_step if relative_step is None else relative_step
         self.x0 = _state_vector(context)
-        rotations, quaternions = _charts(diagram, context)
+        self._charts = rotations, quaternions = _charts(diagram, context)
         self.advance = _period_map(diagram, context, period, self.simulator_config)
         self.f0 = self.advance(self.x0)
         self.tangent, self.read_back, scales = _tangent_space(self.x0, self.f0, rotations,
@@ -210,6 +208,21 @@ class PeriodMap:
             if columns.size:
                 yield columns
             offset = end
+
+    def coordinate_names(self) -> list[str]:
+        """The name of each tangent direction, the Jacobian's rows and columns in order: a
+        plant's coordinate by Drake's state name (``arm1::arm_wrist_pitch_q``), a system's
+        discrete state by the system's name and the entry's, where the system names them (its
+        ``state_names()``: ``arm1_internal_impedance.ω_y``, ``arm1_motion_controller.τ_5``),
+        else as ``system[group][index]`` (the continuous state as group ``c``), a rotation as
+        the turn about an axis of the rotated frame (``ball turn y``,
+        ``external_impedance.R turn x``)."""
+        names = _coordinate_names(self.diagram, self.context)
+        rotations, quaternions = self._charts
+        turned = [names[block[0]].removesuffix("_xx") for block in rotations]
+        turned += [_body_of_quaternion(self.diagram, self.context, block) for block in quaternions]
+        return [names[i] for i in self.plain] + [f"{name} turn {axis}" for name in turned
+                                                 for axis in "xyz"]
 
     def fingerprint(self) -> str:
         """A SHA-256 digest of what the map is at this diagram: the integration and its
@@ -308,6 +321,45 @@ def _charts(diagram: Diagram, context: Context) -> tuple[list[np.ndarray], list[
                     start = body.floating_positions_start()
                     quaternions.append(np.rint(positions[start:start + 4]).astype(int))
     return rotations, quaternions
+
+
+def _coordinate_names(diagram: Diagram, context: Context) -> list[str]:
+    """The name of each entry of :func:`_state_vector` (see :meth:`PeriodMap.coordinate_names`),
+    found as :func:`_charts` finds the rotations."""
+    size = _state_vector(context).size
+    probe = context.Clone()
+    _set_state_vector(probe, np.arange(size, dtype=float))
+    names = [f"[{i}]" for i in range(size)]
+    for system in _leaf_systems(diagram):
+        local = system.GetMyContextFromRoot(probe)
+        plant = (list(system.GetStateNames(add_model_instance_prefix=True))
+                 if isinstance(system, MultibodyPlant) else [])
+        blocks = [("c", local.get_continuous_state_vector().CopyToVector())]
+        blocks += [(str(group), local.get_discrete_state(group).get_value())
+                   for group in range(local.num_discrete_state_groups())]
+        own = getattr(system, "state_names", dict)()
+        for group, values in blocks:
+            entries = own.get(int(group)) if group != "c" else None
+            for k, index in enumerate(np.rint(values).astype(int)):
+                names[index] = (plant[k] if len(plant) == len(values)
+                                else f"{system.get_name()}.{entries[k]}" if entries
+                                else f"{system.get_name()}[{group}][{k}]")
+    return names
+
+
+def _body_of_quaternion(diagram: Diagram, context: Context, block: np.ndarray) -> str:
+    """The name of the floating body whose quaternion :func:`_state_vector` holds at ``block``."""
+    probe = context.Clone()
+    _set_state_vector(probe, np.arange(_state_vector(context).size, dtype=float))
+    for system in _leaf_systems(diagram):
+        if isinstance(system, MultibodyPlant):
+            positions = system.GetPositions(system.GetMyContextFromRoot(probe))
+            for index in system.GetFloatingBaseBodies():
+                body = system.get_body(index)
+                start = body.floating_positions_start()
+                if body.has_quaternion_dofs() and int(round(positions[start])) == block[0]:
+                    return body.name()
+    return f"[{block[0]}]"
 
 
 def _leaf_systems(diagram: Diagram):
@@ -540,61 +592,3 @@ def primed_context(diagram: Diagram, simulator_config: SimulatorConfig,
         if callable(getattr(system, "prime", None)):
             system.prime(system.GetMyMutableContextFromRoot(root))
     return root
-
-
-# ---------------------------------------------------------------------------------------------
-# The closed-loop modes against the designed ones
-
-
-@dc.dataclass(frozen=True)
-class MeasuredMode:
-    """The closed loop's mode nearest a designed one: ω and ζ, and the poles they come from."""
-
-    designed: DesignedMode
-    frequency: float
-    damping_ratio: float
-    poles: tuple  #: s (rad/s, complex) of the pole pair
-
-    def relative_errors(self) -> tuple[float, float]:
-        return (abs(self.frequency / self.designed.frequency - 1.0),
-                abs(self.damping_ratio / self.designed.damping_ratio - 1.0))
-
-
-def continuous_poles(multipliers: np.ndarray, period: float) -> np.ndarray:
-    """s = ln μ / T of the multipliers that carry dynamics (see :func:`spectral_radius`): the
-    sampled loop's modes as continuous-time poles (rad/s). Multipliers of 0 (states a tick
-    overwrites, e.g. a held torque: no continuous-time counterpart) are left out."""
-    dynamic = multipliers[(np.abs(multipliers - 1.0) > REDUNDANT_TOLERANCE)
-                          & (np.abs(multipliers) > 1e-12)]
-    return np.log(dynamic.astype(complex)) / period
-
-
-def pole_pairs(poles: np.ndarray) -> list[tuple[float, float, tuple]]:
-    """Every second-order mode the poles can form, as (ω, ζ, (s₁, s₂)): each complex pole of
-    positive imaginary part with its conjugate (ω = |s|, ζ = −Re s / |s|), and every two real
-    poles (ω = √(s₁ s₂), ζ = −(s₁ + s₂) / (2ω)): a critically damped design's double pole is
-    split in two real ones by the sampling (the paper's external impedance: 26.8 and 38.1 rad/s
-    for 31.4 rad/s at 1 kHz)."""
-    pairs = []
-    complex_poles = [s for s in poles if s.imag > 1e-6]
-    for s in complex_poles:
-        frequency = abs(s)
-        pairs.append((frequency, -s.real / frequency, (s, s.conjugate())))
-    real = sorted(float(s.real) for s in poles if abs(s.imag) <= 1e-6 and s.real < 0)
-    for i, a in enumerate(real):
-        for b in real[i + 1:]:
-            frequency = float(np.sqrt(a * b))
-            pairs.append((frequency, -(a + b) / (2.0 * frequency), (complex(a), complex(b))))
-    return pairs
-
-
-def find_mode(poles: np.ndarray, designed: DesignedMode) -> MeasuredMode:
-    """The pole pair (:func:`pole_pairs`) nearest ``designed``, by the larger of its relative
-    errors in ω and ζ."""
-    def distance(pair):
-        frequency, damping, _ = pair
-        return max(abs(frequency / designed.frequency - 1.0),
-                   abs(damping / designed.damping_ratio - 1.0))
-
-    frequency, damping, pair = min(pole_pairs(poles), key=distance)
-    return MeasuredMode(designed, frequency, damping, pair)

@@ -31,6 +31,7 @@ from drake_coop.math.impedance import (
 from drake_coop.math.jit import kernel
 from drake_coop.math.signals import (
     ACCELERATION,
+    FOLLOWER_STATE_NAMES,
     FOLLOWER_STATE_SIZE,
     MOTION_R,
     MOTION_SIZE,
@@ -74,6 +75,11 @@ class ImpedanceStage(LeafSystem):
         (9, row-major); :func:`drake_coop.stability.multipliers.closed_loop_multipliers` perturbs it
         on SO(3)."""
         return [(self._state_index, MOTION_R)]
+
+    def state_names(self) -> dict[int, tuple[str, ...]]:
+        """The name of each entry of each discrete state group
+        (:meth:`drake_coop.stability.multipliers.PeriodMap.coordinate_names`)."""
+        return {int(self._state_index): FOLLOWER_STATE_NAMES}
 
     def impedance(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(D, B, S) of the law in ``context`` (6 x 6 each)."""

@@ -151,6 +151,17 @@ class MotionController(LeafSystem):
         self._joint_acceleration = np.empty(n)
         self._torque = np.empty(n)
 
+    def state_names(self) -> dict[int, tuple[str, ...]]:
+        """The name of each entry of each discrete state group
+        (:meth:`drake_coop.stability.multipliers.PeriodMap.coordinate_names`): the held torques
+        τ_1, ..., the time the torque first passed a limit, and (with the wrench-rate lead)
+        x_id's acceleration at the last update."""
+        names = {int(self._torque_group): tuple(f"τ_{k + 1}" for k in range(len(self._limits))),
+                 int(self._saturation_group): ("saturated_since",)}
+        if self._lead is not None:
+            names[int(self._previous_group)] = ("a_x", "a_y", "a_z", "α_x", "α_y", "α_z")
+        return names
+
     def set_gains(self, context, kp, kv) -> None:
         """Set the diagonals of K_p and K_v (6 each, > 0) in this controller's ``context``."""
         context.get_mutable_numeric_parameter(self._kp).SetFromVector(np.asarray(kp, float))

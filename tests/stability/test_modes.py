@@ -7,8 +7,7 @@ import pytest
 from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.controllers.base import DesignedMode
-from drake_coop.stability.holds import closed_loop_poles
-from drake_coop.stability.multipliers import find_mode, pole_pairs
+from drake_coop.stability.modes import closed_loop_poles, find_mode, pole_pairs
 
 
 def test_pole_pairs_recover_a_pair_and_a_split_double_pole():
@@ -56,3 +55,61 @@ def test_out_of_contact_the_normal_direction_follows_eq_21_too(initial_poles):
     oscillating = initial_poles[np.abs(initial_poles.imag) > 1.0]
     assert not np.any((np.abs(oscillating) > 100.0) & (np.abs(oscillating) < 450.0))
     assert max(abs(initial_poles)) > 400.0
+
+
+def test_the_held_loops_modes_are_its_checks_radius_and_name_its_states():
+    """At the paper's initial hold: the radius is the run's own check's, bit for bit; the
+    dominant mode's |μ| is that radius, its eigenvector scaled to a largest component of 1;
+    every tangent coordinate has one name, a plant's by Drake's state name, a stage's by the
+    stage and its entry, a rotation as the turn about an axis."""
+    from drake_coop.diagrams.scenario_diagram import build_diagram
+    from drake_coop.stability.holds import rest_radius
+    from drake_coop.stability.modes import format_modes, held_loop_modes
+
+    found = held_loop_modes(Scenario(), "initial", count=2, components=4)
+    assert found.radius == rest_radius(build_diagram(Scenario()))
+    assert found.coordinates == 98 and len(found.modes) == 2
+    first = found.modes[0]
+    assert abs(first.multiplier) == pytest.approx(found.radius, abs=1e-15)
+    assert first.pole == pytest.approx(np.log(first.multiplier) * 1000.0)
+    assert abs(first.components[0][1]) == pytest.approx(1.0)
+    assert [abs(c) for _, c in first.components] == sorted(
+        (abs(c) for _, c in first.components), reverse=True)
+    text = format_modes(found)
+    assert text.startswith("the loop held at the initial hold (t = 0): 98 coordinates, "
+                           "one-tick spectral radius 0.990952")
+    assert first.components[0][0] in text
+
+
+def test_a_period_maps_coordinates_are_named_once_each():
+    from drake_coop.diagrams.integration import resolve_simulator_config
+    from drake_coop.diagrams.scenario_diagram import build_diagram
+    from drake_coop.stability.multipliers import PeriodMap, primed_context
+
+    built = build_diagram(Scenario())
+    period = built.controller.period
+    config = resolve_simulator_config(built.diagram, period, Scenario().simulation.simulator,
+                                      context=built.create_context())
+    names = PeriodMap(built.diagram, primed_context(built.diagram, config), period,
+                      config).coordinate_names()
+    assert len(names) == 98 and len(set(names)) == 98
+    for name in ("arm1::arm_wrist_pitch_q", "arm1_motion_controller.τ_6",
+                 "arm2_internal_impedance.ω_y", "external_impedance.p_z",
+                 "external_impedance.R turn x", "ball turn z"):
+        assert name in names, name
+    assert not any(name.startswith("[") for name in names)
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--hold", "path"], "--hold path: give --time"),
+    (["--count", "0"], "--count = 0: must be within [1, 50]"),
+    (["--time", "nan", "--hold", "final"], "--time = nan: must be a finite time"),
+    (["--time", "5", "--hold", "final"], "time = 5 s: must be within [0, simulation.duration"),
+    (["--set", "plant.ball.mass=-1"], "plant.ball.mass = -1"),
+])
+def test_drake_coop_modes_refuses_bad_input_in_one_line(capsys, options, message):
+    from drake_coop.cli import EXIT_BAD_INPUT, main
+
+    assert main(["modes", *options]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err, err

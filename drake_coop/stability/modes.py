@@ -1,0 +1,226 @@
+"""The sampled closed loop's modes: its multipliers as continuous-time poles against the modes
+the gains design (:func:`find_mode`), and the dominant modes of a loop held where a check holds
+it, each with the states its eigenvector moves most (:func:`held_loop_modes`: what a radius at
+or above 1 is made of, ``drake-coop modes``).
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from drake_coop.config.controllers import controller_name
+from drake_coop.config.scenario import Scenario
+from drake_coop.diagrams.controllers.base import DesignedMode
+from drake_coop.diagrams.integration import resolve_simulator_config
+from drake_coop.diagrams.scenario_diagram import build_diagram
+from drake_coop.errors import ConfigError
+from drake_coop.stability.holds import (
+    commanded_pose,
+    deterministic,
+    end_of_motion_hold,
+    end_of_motion_pose,
+    held_context,
+)
+from drake_coop.stability.multipliers import (
+    REDUNDANT_TOLERANCE,
+    PeriodMap,
+    closed_loop_multipliers,
+    primed_context,
+    spectral_radius,
+)
+
+
+@dc.dataclass(frozen=True)
+class MeasuredMode:
+    """The closed loop's mode nearest a designed one: ω and ζ, and the poles they come from."""
+
+    designed: DesignedMode
+    frequency: float
+    damping_ratio: float
+    poles: tuple  #: s (rad/s, complex) of the pole pair
+
+    def relative_errors(self) -> tuple[float, float]:
+        return (abs(self.frequency / self.designed.frequency - 1.0),
+                abs(self.damping_ratio / self.designed.damping_ratio - 1.0))
+
+
+def continuous_poles(multipliers: np.ndarray, period: float) -> np.ndarray:
+    """s = ln μ / T of the multipliers that carry dynamics (see :func:`spectral_radius`): the
+    sampled loop's modes as continuous-time poles (rad/s). Multipliers of 0 (states a tick
+    overwrites, e.g. a held torque: no continuous-time counterpart) are left out."""
+    dynamic = multipliers[(np.abs(multipliers - 1.0) > REDUNDANT_TOLERANCE)
+                          & (np.abs(multipliers) > 1e-12)]
+    return np.log(dynamic.astype(complex)) / period
+
+
+def pole_pairs(poles: np.ndarray) -> list[tuple[float, float, tuple]]:
+    """Every second-order mode the poles can form, as (ω, ζ, (s₁, s₂)): each complex pole of
+    positive imaginary part with its conjugate (ω = |s|, ζ = −Re s / |s|), and every two real
+    poles (ω = √(s₁ s₂), ζ = −(s₁ + s₂) / (2ω)): a critically damped design's double pole is
+    split in two real ones by the sampling (the paper's external impedance: 26.8 and 38.1 rad/s
+    for 31.4 rad/s at 1 kHz)."""
+    pairs = []
+    complex_poles = [s for s in poles if s.imag > 1e-6]
+    for s in complex_poles:
+        frequency = abs(s)
+        pairs.append((frequency, -s.real / frequency, (s, s.conjugate())))
+    real = sorted(float(s.real) for s in poles if abs(s.imag) <= 1e-6 and s.real < 0)
+    for i, a in enumerate(real):
+        for b in real[i + 1:]:
+            frequency = float(np.sqrt(a * b))
+            pairs.append((frequency, -(a + b) / (2.0 * frequency), (complex(a), complex(b))))
+    return pairs
+
+
+def find_mode(poles: np.ndarray, designed: DesignedMode) -> MeasuredMode:
+    """The pole pair (:func:`pole_pairs`) nearest ``designed``, by the larger of its relative
+    errors in ω and ζ."""
+    def distance(pair):
+        frequency, damping, _ = pair
+        return max(abs(frequency / designed.frequency - 1.0),
+                   abs(damping / designed.damping_ratio - 1.0))
+
+    frequency, damping, pair = min(pole_pairs(poles), key=distance)
+    return MeasuredMode(designed, frequency, damping, pair)
+
+
+def closed_loop_poles(scenario: Scenario, time: float = 0.0) -> np.ndarray:
+    """The sampled loop's modes as continuous-time poles s = ln μ / T (rad/s,
+    :func:`continuous_poles`), linearized along ``scenario``'s
+    own run at ``time`` (0: the initial hold)."""
+    built = build_diagram(scenario)
+    period = built.controller.period
+    config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator,
+                                      context=built.create_context())
+    simulator = Simulator(built.diagram, built.create_context())
+    ApplySimulatorConfig(config, simulator)
+    simulator.Initialize()
+    if time > 0:
+        simulator.AdvanceTo(time)
+    return continuous_poles(closed_loop_multipliers(built.diagram, simulator.get_context(),
+                                                    period, config), period)
+
+
+@dc.dataclass(frozen=True)
+class HeldMode:
+    """One mode of a held loop: its multiplier μ, its pole s = ln μ / T (rad/s), and the
+    tangent coordinates its eigenvector moves most, largest first, each with its component
+    scaled so that the largest is 1 (:meth:`~drake_coop.stability.multipliers.PeriodMap.
+    coordinate_names`)."""
+
+    multiplier: complex
+    pole: complex
+    components: tuple[tuple[str, complex], ...]
+
+
+@dc.dataclass(frozen=True)
+class HeldLoopModes:
+    """What :func:`held_loop_modes` found: where the loop was held, its spectral radius and
+    size, and its dominant modes (a complex pair counted once, by its member of positive
+    imaginary part)."""
+
+    where: str
+    radius: float
+    coordinates: int
+    modes: tuple[HeldMode, ...]
+
+
+#: Where :func:`held_loop_modes` holds the loop, as the run's checks do.
+HOLDS = ("initial", "path", "end", "final")
+
+
+def dominant_modes(period_map: PeriodMap, period: float, count: int = 3,
+                   components: int = 6, jacobian: np.ndarray | None = None) -> list[HeldMode]:
+    """The ``count`` modes of largest |μ| of ``period_map``'s Jacobian (``jacobian``, if it is
+    taken already), multipliers within :data:`REDUNDANT_TOLERANCE` of 1 left out as
+    :func:`~drake_coop.stability.multipliers.spectral_radius` leaves them, each with its
+    ``components`` largest eigenvector components named, among the coordinates whose column is
+    not zero (a coordinate the tick overwrites, a held torque, follows the others)."""
+    jacobian = period_map.jacobian() if jacobian is None else jacobian
+    values, vectors = np.linalg.eig(jacobian)
+    names = period_map.coordinate_names()
+    # A coordinate the tick overwrites (a held torque: its column is zero) is a function of
+    # the others along every mode, in its own units (N m against rad): it is not ranked.
+    ranked = np.flatnonzero(np.any(jacobian != 0.0, axis=0))
+    dynamic = [i for i in np.argsort(-np.abs(values))
+               if abs(values[i] - 1.0) > REDUNDANT_TOLERANCE and values[i].imag >= 0.0]
+    modes = []
+    for i in dynamic[:count]:
+        vector = vectors[ranked, i] / vectors[ranked[np.argmax(np.abs(vectors[ranked, i]))], i]
+        largest = np.argsort(-np.abs(vector))[:components]
+        modes.append(HeldMode(complex(values[i]), complex(np.log(complex(values[i])) / period),
+                              tuple((names[ranked[j]], complex(vector[j])) for j in largest)))
+    return modes
+
+
+def held_loop_modes(scenario: Scenario, hold: str = "initial", time: float | None = None,
+                    count: int = 3, components: int = 6) -> HeldLoopModes:
+    """The dominant modes (:func:`dominant_modes`) of ``scenario``'s loop held as its checks
+    hold it, without the sensors' noise (:func:`~drake_coop.stability.holds.deterministic`):
+    ``"initial"`` at the start; ``"path"`` at rest on the commanded pose of ``time`` with the
+    squeeze commanded then in the sensors; ``"end"`` at the end of the motion, pressing as its
+    check does; ``"final"`` at the state the run reaches at ``time`` (default: the run's end,
+    as the final hold). ``scenario`` is trusted to be valid."""
+    if hold not in HOLDS:
+        raise ConfigError(f"hold = {hold!r}: must be one of {', '.join(HOLDS)}")
+    duration = scenario.simulation.duration
+    if time is not None and not 0.0 <= time <= duration:
+        raise ConfigError(f"time = {time:g} s: must be within [0, simulation.duration = "
+                          f"{duration:g}] s")
+    built = build_diagram(deterministic(scenario))
+    period, simulator = built.controller.period, scenario.simulation.simulator
+    if hold in ("path", "end") and built.entry.rest_at is None:
+        raise ConfigError(f"hold = {hold}: {controller_name(scenario.controller)} cannot be "
+                          f"held at a pose (its registry entry has no rest_at); hold it initial "
+                          f"or final")
+    if hold == "final":
+        end = scenario.simulation.duration if time is None else time
+        config = resolve_simulator_config(built.diagram, period, simulator,
+                                          context=built.create_context())
+        run = Simulator(built.diagram, built.create_context())
+        ApplySimulatorConfig(config, run)
+        run.Initialize()
+        run.AdvanceTo(end)
+        context, where = run.get_context(), f"the run's state at t = {end:g} s"
+    else:
+        if hold == "initial":
+            context, where = built.create_context(), "the initial hold (t = 0)"
+        elif hold == "path":
+            if time is None:
+                raise ConfigError("hold = path: give the time of the commanded pose")
+            context = held_context(built, commanded_pose(built, time), time)
+            where = f"the commanded pose of t = {time:g} s, the squeeze of then held"
+        else:
+            at, depth = end_of_motion_hold(built)
+            context = held_context(built, end_of_motion_pose(built), at, depth)
+            where = (f"the end of the motion (t = {at:g} s" +
+                     (f", pressed {depth * 1e3:.3g} mm into the surface)" if depth else ")"))
+        config = resolve_simulator_config(built.diagram, period, simulator, context=context)
+        context = primed_context(built.diagram, config, context)
+    period_map = PeriodMap(built.diagram, context, period, config)
+    jacobian = period_map.jacobian()
+    return HeldLoopModes(where, spectral_radius(np.linalg.eigvals(jacobian)), jacobian.shape[0],
+                         tuple(dominant_modes(period_map, period, count, components, jacobian)))
+
+
+def _complex(value: complex, digits: int) -> str:
+    if abs(value.imag) < 10.0 ** -(digits + 2):
+        return f"{value.real:.{digits}f}"
+    return f"{value.real:.{digits}f} ± {abs(value.imag):.{digits}f}j"
+
+
+def format_modes(found: HeldLoopModes) -> str:
+    """``found`` as ``drake-coop modes`` prints it: where the loop was held, its radius, and per
+    mode its multiplier, |μ|, pole and the coordinates it moves most (a real component signed, a
+    complex one as its modulus and phase)."""
+    lines = [f"the loop held at {found.where}: {found.coordinates} coordinates, one-tick "
+             f"spectral radius {found.radius:.6f}"]
+    for mode in found.modes:
+        lines.append(f"  μ = {_complex(mode.multiplier, 6)}  |μ| = {abs(mode.multiplier):.6f}  "
+                     f"s = ln μ / T = {_complex(mode.pole, 3)} rad/s")
+        for name, component in mode.components:
+            shown = (f"{component.real:+.2f}" if abs(component.imag) < 1e-9 else
+                     f"{abs(component):.2f} at {np.degrees(np.angle(component)):+.0f}°")
+            lines.append(f"      {shown:>14}  {name}")
+    return "\n".join(lines)
