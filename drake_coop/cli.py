@@ -110,6 +110,7 @@ EXAMPLES = """examples:
   drake-coop sweep --plot out/sweep                   the sweep's figures
   drake-coop figures out/paper --figure-format pdf    a run's figures again, as PDF
   drake-coop check                                    the paper's stability conditions
+  drake-coop modes --hold end                         what the loop's radius is made of there
 
 exit status: 0 every command met, 3 some missed, 1 failed, 2 bad input, 130 interrupted
 (drake-coop COMMAND --help for each command's options)"""
