@@ -2,9 +2,10 @@
 # ball moves to 5 mm above the paper's touch point while turning 20° about y_w and squeezing 10 N
 # (0.45 s, rest to rest), comes down the last 5 mm (0.1 s, landing at rest) and is pressed with
 # 5 N. The paper's own task lands at 0.1 m/s still turning at 0.7 rad/s; on a surface with
-# friction the ball's lowest point then slips and stiction holds part of the turn (its contact
-# orientation error 2.1e-3 rad at mu = 0.5 on the discrete cell). Landing at rest without a turn,
-# this task meets its commands at any friction (docs/cell.md).
+# friction the ball then sticks turned past its command (its contact orientation error 2.1e-3
+# rad at mu = 0.5 on the discrete cell), until the wrench feed-forward slips it back after the
+# paper's 1 s. Landing at rest without a turn, this task meets its commands at any friction
+# (docs/cell.md).
 base: paper
 task:
   segments:

@@ -60,6 +60,17 @@ def test_under_friction_the_paper_task_sticks_past_its_turn_and_slips_back_later
     assert long.summary["contact"]["object_orientation_error_rad"] < 1e-3
 
 
+def test_under_the_strongest_friction_the_paper_task_is_met_when_given_two_seconds():
+    """At μ = 1.0 the stuck contact creeps (SAP's regularized stiction) while the wrench
+    feed-forward winds the hands back: 8.9e-4 rad over 1.95–2.0 s, every command met."""
+    scenario = _discrete(Scenario())
+    scenario.plant.environment.friction = 1.0
+    scenario.simulation.path_checks = 0
+    scenario.simulation.duration = 2.0
+    result = run_scenario(scenario)
+    assert result.status == "met", result.summary["missed"]
+
+
 def _pushed_ball(push_N: float, friction: float, press_N: float = 5.0, duration: float = 0.3):
     """A free ball on the cell's surface (μ = ``friction``, the discrete cell's contact law),
     pressed with ``press_N`` in all (its weight and a downward force through its centre) and
