@@ -16,6 +16,7 @@ from drake_coop.diagrams.integration import resolve_simulator_config
 from drake_coop.diagrams.scenario_diagram import build_diagram
 from drake_coop.errors import ConfigError
 from drake_coop.stability.holds import (
+    HELD_LOOP_FAILURES,
     commanded_pose,
     deterministic,
     end_of_motion_hold,
@@ -168,12 +169,28 @@ def held_loop_modes(scenario: Scenario, hold: str = "initial", time: float | Non
     if time is not None and not 0.0 <= time <= duration:
         raise ConfigError(f"time = {time:g} s: must be within [0, simulation.duration = "
                           f"{duration:g}] s")
+    if hold == "path" and time is None:
+        raise ConfigError("hold = path: give the time of the commanded pose")
     built = build_diagram(deterministic(scenario))
-    period, simulator = built.controller.period, scenario.simulation.simulator
     if hold in ("path", "end") and built.entry.rest_at is None:
         raise ConfigError(f"hold = {hold}: {controller_name(scenario.controller)} cannot be "
                           f"held at a pose (its registry entry has no rest_at); hold it initial "
                           f"or final")
+    try:
+        return _held_loop_modes(built, hold, time, count, components)
+    except (RuntimeError, np.linalg.LinAlgError) as failure:  # HELD_LOOP_FAILURES among them
+        if not isinstance(failure, HELD_LOOP_FAILURES) and "non-finite" not in str(failure):
+            raise  # a bug, not the design
+        name = controller_name(scenario.controller)
+        what = (f"the run of {name} fails before it gets there" if hold == "final" else
+                f"the loop of {name} held there fails")
+        raise ConfigError(f"hold = {hold}: {what}: {failure}") from failure
+
+
+def _held_loop_modes(built, hold: str, time: float | None, count: int,
+                     components: int) -> HeldLoopModes:
+    scenario = built.scenario
+    period, simulator = built.controller.period, scenario.simulation.simulator
     if hold == "final":
         end = scenario.simulation.duration if time is None else time
         config = resolve_simulator_config(built.diagram, period, simulator,
@@ -187,8 +204,6 @@ def held_loop_modes(scenario: Scenario, hold: str = "initial", time: float | Non
         if hold == "initial":
             context, where = built.create_context(), "the initial hold (t = 0)"
         elif hold == "path":
-            if time is None:
-                raise ConfigError("hold = path: give the time of the commanded pose")
             context = held_context(built, commanded_pose(built, time), time)
             where = f"the commanded pose of t = {time:g} s, the squeeze of then held"
         else:

@@ -106,6 +106,9 @@ def test_a_period_maps_coordinates_are_named_once_each():
     (["--time", "nan", "--hold", "final"], "--time = nan: must be a finite time"),
     (["--time", "5", "--hold", "final"], "time = 5 s: must be within [0, simulation.duration"),
     (["--set", "plant.ball.mass=-1"], "plant.ball.mass = -1"),
+    (["--hold", "final", "--time", "0.05",
+      "--set", "controller.motion.kp=[1e9,1e9,1e9,1e9,1e9,1e9]"],
+     "hold = final: the run of HeckCascade fails before it gets there: arm1_motion_controller"),
 ])
 def test_drake_coop_modes_refuses_bad_input_in_one_line(capsys, options, message):
     from drake_coop.cli import EXIT_BAD_INPUT, main
