@@ -34,12 +34,12 @@
         Checks the paper's conditions (Propositions 1-2, Remark 2, Lemma 3) and the sampled
         loop's stability at the start, at K poses along the commanded path and at the end of the
         motion; prints a table, exits 0 when every condition holds, 1 otherwise.
-    drake-coop modes [SCENARIO.yaml] [--set KEY=VALUE ...] [--hold initial|path|end|final]
-                     [--time T] [--count N]
+    drake-coop modes [SCENARIO.yaml] [--task NAME|FILE] [--set KEY=VALUE ...]
+                     [--hold initial|path|end|final] [--time T] [--count N]
         Prints the dominant modes of the sampled loop held where the run's checks hold it
-        (at the start, on the commanded pose of time T, at the end of the motion, or at the
-        run's own state at T, its end by default): each multiplier, its pole and the states its
-        eigenvector moves most (:mod:`drake_coop.stability.modes`).
+        (at the start, the default; on the commanded pose of time T; at the end of the motion;
+        or at the run's own state at T, its end by default): each multiplier, its pole and the
+        states its eigenvector moves most (:mod:`drake_coop.stability.modes`).
     drake-coop figures RUN_FOLDER [--figure-format png|pdf|svg]
         Draws a run folder's figures again from its logs (Fig. 3, Fig. 4, the Lyapunov
         functions), replacing the ones it held, and prints their paths.
@@ -298,7 +298,13 @@ def modes(args) -> int:
         raise ConfigError(f"--time = {args.time}: must be a finite time (s)")
     if args.hold == "path" and args.time is None:
         raise ConfigError("--hold path: give --time, the time of the commanded pose (s)")
+    if args.time is not None and args.hold not in ("path", "final"):
+        raise ConfigError(f"--time: only --hold path or final takes a time, not --hold "
+                          f"{args.hold}")
     scenario = _load_scenario(args.scenario, args.set, args.task)
+    if args.time is not None and not 0.0 <= args.time <= scenario.simulation.duration:
+        raise ConfigError(f"--time = {args.time:g}: must be within [0, simulation.duration = "
+                          f"{scenario.simulation.duration:g}] s")
     print(format_modes(held_loop_modes(scenario, args.hold, args.time, args.count)))
     return EXIT_MET
 

@@ -224,12 +224,11 @@ def contact_force_limit(config: "PlantConfig") -> tuple[float, str]:
 COMMANDED_FORCE_LIMITS = {"squeeze": squeeze_force_limit, "contact": contact_force_limit}
 
 
-def require_commanded_force(field: str, value: float, limit: tuple[float, str],
-                            config: "PlantConfig") -> None:
-    """Refuse a commanded force ``value`` (N) above its ``limit`` (:func:`squeeze_force_limit`
-    or :func:`contact_force_limit` of ``config``): the cell's model of a stiff grasp and a
-    compliant surface ends there."""
-    largest, what = limit
+def require_commanded_force(field: str, value: float, limit, config: "PlantConfig") -> None:
+    """Refuse a commanded force ``value`` (N) above its ``limit`` in ``config``
+    (:func:`squeeze_force_limit` or :func:`contact_force_limit`): the cell's model of a stiff
+    grasp and a compliant surface ends there."""
+    largest, what = limit(config)
     if value > largest:
         deflection = MAX_DEFLECTION_FRACTION * config.ball.radius
         raise ConfigError(f"{field} = {show(value)}: must be at most {largest:g} N ({what} by "

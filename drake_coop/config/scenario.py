@@ -299,7 +299,7 @@ def read_scenario(text: str | Path, source: str | None = None, base_dir: Path | 
             raise ConfigError(f"{source}: the scenario file is empty (drake-coop config prints "
                               f"one)")
         stripped = text.strip()
-        if base_dir is None and "\n" not in stripped and ": " not in stripped \
+        if not _bases and "\n" not in stripped and ": " not in stripped \
                 and stripped.endswith((".yaml", ".yml")):
             raise ConfigError(f"{source}: {show(stripped)} is a file name, not YAML text; pass "
                               f"pathlib.Path({stripped!r}) to read the file")
@@ -310,8 +310,9 @@ def read_scenario(text: str | Path, source: str | None = None, base_dir: Path | 
     if base_key is None:
         loaded = load_typed(text, schema, source, missing_hint=MISSING_HINT)
     else:
-        from_file = isinstance(path, Path) or base_dir is not None
-        relative = "this file's folder" if from_file else "the working directory"
+        from_file = isinstance(path, Path) or bool(_bases)  # a base file's text, read here
+        relative = ("this file's folder" if from_file else f"{folder}" if base_dir is not None
+                    else "the working directory")
         base = _base_scenario(base_value, text, source, folder, _bases, relative)
         # The key is renamed, at the same line: a root key starting with _ is ignored.
         text = text[:base_key.start_mark.index] + "_base" + text[base_key.end_mark.index:]
@@ -521,8 +522,8 @@ def validate_scenario(scenario: Scenario) -> None:
         value = getattr(task, name)
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
             raise ConfigError(f"task.{name} = {show(value)}: must be a finite force >= 0 N")
-        limit = COMMANDED_FORCE_LIMITS[name.partition("_")[0]](scenario.plant)
-        require_commanded_force(f"task.{name}", value, limit, scenario.plant)
+        require_commanded_force(f"task.{name}", value,
+                                COMMANDED_FORCE_LIMITS[name.partition("_")[0]], scenario.plant)
     for phase in ("motion", "squeeze", "contact"):
         start = getattr(task, f"{phase}_start")
         end = getattr(task, f"{phase}_end")

@@ -286,7 +286,7 @@ def validate_segments(task, plant, duration: float) -> list[PlannedSegment]:
                 raise ConfigError(f"{field}.{name}.force = {show(force.force)}: must be a "
                                   f"force >= 0 N")
             require_commanded_force(f"{field}.{name}.force", force.force,
-                                    COMMANDED_FORCE_LIMITS[name](plant), plant)
+                                    COMMANDED_FORCE_LIMITS[name], plant)
             if force.ramp is not None:
                 _require_number(f"{field}.{name}.ramp", force.ramp)
                 if not 1e-6 <= force.ramp <= end - start + 1e-12:

@@ -5,6 +5,7 @@ or above 1 is made of, ``drake-coop modes``).
 """
 
 import dataclasses as dc
+import math
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
@@ -13,7 +14,7 @@ from drake_coop.config.controllers import controller_name
 from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.controllers.base import DesignedMode
 from drake_coop.diagrams.integration import resolve_simulator_config
-from drake_coop.diagrams.scenario_diagram import build_diagram
+from drake_coop.diagrams.scenario_diagram import ScenarioDiagram, build_diagram
 from drake_coop.errors import ConfigError
 from drake_coop.stability.holds import (
     HELD_LOOP_FAILURES,
@@ -30,6 +31,9 @@ from drake_coop.stability.multipliers import (
     primed_context,
     spectral_radius,
 )
+
+#: Multipliers this small belong to states a tick overwrites: no pole (:func:`continuous_poles`).
+ZERO_MULTIPLIER = 1e-12
 
 
 @dc.dataclass(frozen=True)
@@ -51,7 +55,7 @@ def continuous_poles(multipliers: np.ndarray, period: float) -> np.ndarray:
     sampled loop's modes as continuous-time poles (rad/s). Multipliers of 0 (states a tick
     overwrites, e.g. a held torque: no continuous-time counterpart) are left out."""
     dynamic = multipliers[(np.abs(multipliers - 1.0) > REDUNDANT_TOLERANCE)
-                          & (np.abs(multipliers) > 1e-12)]
+                          & (np.abs(multipliers) > ZERO_MULTIPLIER)]
     return np.log(dynamic.astype(complex)) / period
 
 
@@ -88,19 +92,29 @@ def find_mode(poles: np.ndarray, designed: DesignedMode) -> MeasuredMode:
 
 def closed_loop_poles(scenario: Scenario, time: float = 0.0) -> np.ndarray:
     """The sampled loop's modes as continuous-time poles s = ln μ / T (rad/s,
-    :func:`continuous_poles`), linearized along ``scenario``'s
-    own run at ``time`` (0: the initial hold)."""
+    :func:`continuous_poles`), linearized along ``scenario``'s own run at the control tick
+    nearest ``time`` (0: the initial hold)."""
     built = build_diagram(scenario)
+    context, config = run_to_tick(built, time)
     period = built.controller.period
-    config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator,
+    return continuous_poles(closed_loop_multipliers(built.diagram, context, period, config),
+                            period)
+
+
+def run_to_tick(built: ScenarioDiagram, time: float):
+    """(context, simulator config) of ``built``'s own run at the control tick nearest ``time``,
+    just before that tick's update, as the one-tick map wants it (the final hold's state)."""
+    period = built.controller.period
+    config = resolve_simulator_config(built.diagram, period,
+                                      built.scenario.simulation.simulator,
                                       context=built.create_context())
     simulator = Simulator(built.diagram, built.create_context())
     ApplySimulatorConfig(config, simulator)
     simulator.Initialize()
-    if time > 0:
-        simulator.AdvanceTo(time)
-    return continuous_poles(closed_loop_multipliers(built.diagram, simulator.get_context(),
-                                                    period, config), period)
+    tick = period * round(time / period)
+    if tick > 0:
+        simulator.AdvanceTo(tick)
+    return simulator.get_context(), config
 
 
 @dc.dataclass(frozen=True)
@@ -132,41 +146,57 @@ HOLDS = ("initial", "path", "end", "final")
 
 
 def dominant_modes(period_map: PeriodMap, period: float, count: int = 3,
-                   components: int = 6, jacobian: np.ndarray | None = None) -> list[HeldMode]:
+                   components: int = 6, jacobian: np.ndarray | None = None
+                   ) -> tuple[list[HeldMode], np.ndarray]:
     """The ``count`` modes of largest |μ| of ``period_map``'s Jacobian (``jacobian``, if it is
     taken already), multipliers within :data:`REDUNDANT_TOLERANCE` of 1 left out as
     :func:`~drake_coop.stability.multipliers.spectral_radius` leaves them, each with its
     ``components`` largest eigenvector components named, among the coordinates whose column is
-    not zero (a coordinate the tick overwrites, a held torque, follows the others)."""
+    not zero (a coordinate the tick overwrites, a held torque, follows the others); and all the
+    Jacobian's multipliers. The components are in each coordinate's own unit (rad, m, rad/s,
+    m/s: a mode's velocities are |s| times its positions), and the eigenvectors of a repeated
+    multiplier (two symmetric tilts) are any basis of their eigenspace."""
     jacobian = period_map.jacobian() if jacobian is None else jacobian
     values, vectors = np.linalg.eig(jacobian)
     names = period_map.coordinate_names()
     # A coordinate the tick overwrites (a held torque: its column is zero) is a function of
-    # the others along every mode, in its own units (N m against rad): it is not ranked.
+    # the others along every mode, in its own units (N m against rad): it is not ranked, and
+    # the multipliers of 0 its columns give (no dynamics, no pole) are left out.
     ranked = np.flatnonzero(np.any(jacobian != 0.0, axis=0))
-    dynamic = [i for i in np.argsort(-np.abs(values))
-               if abs(values[i] - 1.0) > REDUNDANT_TOLERANCE and values[i].imag >= 0.0]
     modes = []
-    for i in dynamic[:count]:
-        vector = vectors[ranked, i] / vectors[ranked[np.argmax(np.abs(vectors[ranked, i]))], i]
+    for i in np.argsort(-np.abs(values)):
+        if (abs(values[i] - 1.0) <= REDUNDANT_TOLERANCE or values[i].imag < 0.0
+                or abs(values[i]) <= ZERO_MULTIPLIER):
+            continue
+        part = vectors[ranked, i]
+        if np.max(np.abs(part)) <= 1e-12 * np.max(np.abs(vectors[:, i])):
+            continue
+        vector = part / part[np.argmax(np.abs(part))]
         largest = np.argsort(-np.abs(vector))[:components]
         modes.append(HeldMode(complex(values[i]), complex(np.log(complex(values[i])) / period),
                               tuple((names[ranked[j]], complex(vector[j])) for j in largest)))
-    return modes
+        if len(modes) == count:
+            break
+    return modes, values
 
 
 def held_loop_modes(scenario: Scenario, hold: str = "initial", time: float | None = None,
                     count: int = 3, components: int = 6) -> HeldLoopModes:
     """The dominant modes (:func:`dominant_modes`) of ``scenario``'s loop held as its checks
-    hold it, without the sensors' noise (:func:`~drake_coop.stability.holds.deterministic`):
-    ``"initial"`` at the start; ``"path"`` at rest on the commanded pose of ``time`` with the
-    squeeze commanded then in the sensors; ``"end"`` at the end of the motion, pressing as its
-    check does; ``"final"`` at the state the run reaches at ``time`` (default: the run's end,
-    as the final hold). ``scenario`` is trusted to be valid."""
+    hold it, without the sensors' noise (:func:`~drake_coop.stability.holds.deterministic`; the
+    run's own final hold, taken on its noisy state, then differs): ``"initial"`` at the start;
+    ``"path"`` at rest on the commanded pose of ``time`` (the control tick nearest it), with the
+    squeeze commanded then in the sensors for a controller that squeezes; ``"end"`` at the end
+    of the motion, pressing as its check does; ``"final"`` at the state the run reaches at the
+    control tick nearest ``time`` (default: the run's end, the final hold). ``"path"`` and
+    ``"end"`` need a controller whose registry entry re-poses it (``rest_at``; every shipped
+    one). ``scenario`` is trusted to be valid."""
     if hold not in HOLDS:
         raise ConfigError(f"hold = {hold!r}: must be one of {', '.join(HOLDS)}")
     duration = scenario.simulation.duration
-    if time is not None and not 0.0 <= time <= duration:
+    if time is not None and hold not in ("path", "final"):
+        raise ConfigError(f"time = {time:g} s: only a path or final hold takes a time")
+    if time is not None and not (math.isfinite(time) and 0.0 <= time <= duration):
         raise ConfigError(f"time = {time:g} s: must be within [0, simulation.duration = "
                           f"{duration:g}] s")
     if hold == "path" and time is None:
@@ -187,40 +217,37 @@ def held_loop_modes(scenario: Scenario, hold: str = "initial", time: float | Non
         raise ConfigError(f"hold = {hold}: {what}: {failure}") from failure
 
 
-def _held_loop_modes(built, hold: str, time: float | None, count: int,
+def _held_loop_modes(built: ScenarioDiagram, hold: str, time: float | None, count: int,
                      components: int) -> HeldLoopModes:
-    scenario = built.scenario
-    period, simulator = built.controller.period, scenario.simulation.simulator
+    period = built.controller.period
     if hold == "final":
-        end = scenario.simulation.duration if time is None else time
-        config = resolve_simulator_config(built.diagram, period, simulator,
-                                          context=built.create_context())
-        run = Simulator(built.diagram, built.create_context())
-        ApplySimulatorConfig(config, run)
-        run.Initialize()
-        run.AdvanceTo(end)
-        context, where = run.get_context(), f"the run's state at t = {end:g} s"
+        context, config = run_to_tick(built, built.scenario.simulation.duration
+                                      if time is None else time)
+        where = f"the run's state at t = {context.get_time():g} s"
     else:
         if hold == "initial":
             context, where = built.create_context(), "the initial hold (t = 0)"
         elif hold == "path":
-            context = held_context(built, commanded_pose(built, time), time)
-            where = f"the commanded pose of t = {time:g} s, the squeeze of then held"
+            tick = period * round(time / period)
+            context = held_context(built, commanded_pose(built, tick), tick)
+            where = f"the commanded pose of t = {tick:g} s" + (
+                ", the squeeze commanded then in the sensors" if built.entry.squeezes else "")
         else:
             at, depth = end_of_motion_hold(built)
             context = held_context(built, end_of_motion_pose(built), at, depth)
             where = (f"the end of the motion (t = {at:g} s" +
                      (f", pressed {depth * 1e3:.3g} mm into the surface)" if depth else ")"))
-        config = resolve_simulator_config(built.diagram, period, simulator, context=context)
+        config = resolve_simulator_config(built.diagram, period,
+                                          built.scenario.simulation.simulator, context=context)
         context = primed_context(built.diagram, config, context)
     period_map = PeriodMap(built.diagram, context, period, config)
     jacobian = period_map.jacobian()
-    return HeldLoopModes(where, spectral_radius(np.linalg.eigvals(jacobian)), jacobian.shape[0],
-                         tuple(dominant_modes(period_map, period, count, components, jacobian)))
+    modes, multipliers = dominant_modes(period_map, period, count, components, jacobian)
+    return HeldLoopModes(where, spectral_radius(multipliers), jacobian.shape[0], tuple(modes))
 
 
 def _complex(value: complex, digits: int) -> str:
-    if abs(value.imag) < 10.0 ** -(digits + 2):
+    if abs(value.imag) < 0.5 * 10.0 ** -digits:
         return f"{value.real:.{digits}f}"
     return f"{value.real:.{digits}f} ± {abs(value.imag):.{digits}f}j"
 

@@ -217,10 +217,10 @@ class PeriodMap:
         else as ``system[group][index]`` (the continuous state as group ``c``), a rotation as
         the turn about an axis of the rotated frame (``ball turn y``,
         ``external_impedance.R turn x``)."""
-        names = _coordinate_names(self.diagram, self.context)
+        names, bodies = _coordinate_names(self.diagram, self.context)
         rotations, quaternions = self._charts
         turned = [names[block[0]].removesuffix("_xx") for block in rotations]
-        turned += [_body_of_quaternion(self.diagram, self.context, block) for block in quaternions]
+        turned += [bodies[int(block[0])] for block in quaternions]
         return [names[i] for i in self.plain] + [f"{name} turn {axis}" for name in turned
                                                  for axis in "xyz"]
 
@@ -323,17 +323,27 @@ def _charts(diagram: Diagram, context: Context) -> tuple[list[np.ndarray], list[
     return rotations, quaternions
 
 
-def _coordinate_names(diagram: Diagram, context: Context) -> list[str]:
+def _coordinate_names(diagram: Diagram, context: Context) -> tuple[list[str], dict[int, str]]:
     """The name of each entry of :func:`_state_vector` (see :meth:`PeriodMap.coordinate_names`),
-    found as :func:`_charts` finds the rotations."""
+    and the name of the floating body whose quaternion starts at each quaternion's first entry;
+    found as :func:`_charts` finds the rotations. A system nested in a diagram is named by its
+    path below ``diagram`` (``arm1_inverse_dynamics/pid``), so that every name is its own."""
     size = _state_vector(context).size
     probe = context.Clone()
     _set_state_vector(probe, np.arange(size, dtype=float))
-    names = [f"[{i}]" for i in range(size)]
+    root = diagram.GetSystemPathname()
+    names, bodies = [f"[{i}]" for i in range(size)], {}
     for system in _leaf_systems(diagram):
         local = system.GetMyContextFromRoot(probe)
-        plant = (list(system.GetStateNames(add_model_instance_prefix=True))
-                 if isinstance(system, MultibodyPlant) else [])
+        label = system.GetSystemPathname().removeprefix(root + "::").replace("::", "/")
+        plant = []
+        if isinstance(system, MultibodyPlant):
+            plant = list(system.GetStateNames(add_model_instance_prefix=True))
+            positions = system.GetPositions(local)
+            for index in system.GetFloatingBaseBodies():
+                body = system.get_body(index)
+                if body.has_quaternion_dofs():
+                    bodies[int(round(positions[body.floating_positions_start()]))] = body.name()
         blocks = [("c", local.get_continuous_state_vector().CopyToVector())]
         blocks += [(str(group), local.get_discrete_state(group).get_value())
                    for group in range(local.num_discrete_state_groups())]
@@ -342,24 +352,9 @@ def _coordinate_names(diagram: Diagram, context: Context) -> list[str]:
             entries = own.get(int(group)) if group != "c" else None
             for k, index in enumerate(np.rint(values).astype(int)):
                 names[index] = (plant[k] if len(plant) == len(values)
-                                else f"{system.get_name()}.{entries[k]}" if entries
-                                else f"{system.get_name()}[{group}][{k}]")
-    return names
-
-
-def _body_of_quaternion(diagram: Diagram, context: Context, block: np.ndarray) -> str:
-    """The name of the floating body whose quaternion :func:`_state_vector` holds at ``block``."""
-    probe = context.Clone()
-    _set_state_vector(probe, np.arange(_state_vector(context).size, dtype=float))
-    for system in _leaf_systems(diagram):
-        if isinstance(system, MultibodyPlant):
-            positions = system.GetPositions(system.GetMyContextFromRoot(probe))
-            for index in system.GetFloatingBaseBodies():
-                body = system.get_body(index)
-                start = body.floating_positions_start()
-                if body.has_quaternion_dofs() and int(round(positions[start])) == block[0]:
-                    return body.name()
-    return f"[{block[0]}]"
+                                else f"{label}.{entries[k]}" if entries
+                                else f"{label}[{group}][{k}]")
+    return names, bodies
 
 
 def _leaf_systems(diagram: Diagram):

@@ -4,6 +4,7 @@ the motion error dynamics (10), the internal impedance (23)–(24), the external
 import numpy as np
 import pytest
 
+from drake_coop.config.controllers import controller_names, default_config
 from drake_coop.config.scenario import Scenario
 from drake_coop.diagrams.controllers import lookup
 from drake_coop.diagrams.controllers.base import DesignedMode
@@ -81,17 +82,21 @@ def test_the_held_loops_modes_are_its_checks_radius_and_name_its_states():
     assert first.components[0][0] in text
 
 
-def test_a_period_maps_coordinates_are_named_once_each():
+def _coordinate_names(scenario: Scenario) -> list[str]:
     from drake_coop.diagrams.integration import resolve_simulator_config
     from drake_coop.diagrams.scenario_diagram import build_diagram
     from drake_coop.stability.multipliers import PeriodMap, primed_context
 
-    built = build_diagram(Scenario())
+    built = build_diagram(scenario)
     period = built.controller.period
-    config = resolve_simulator_config(built.diagram, period, Scenario().simulation.simulator,
+    config = resolve_simulator_config(built.diagram, period, scenario.simulation.simulator,
                                       context=built.create_context())
-    names = PeriodMap(built.diagram, primed_context(built.diagram, config), period,
-                      config).coordinate_names()
+    return PeriodMap(built.diagram, primed_context(built.diagram, config), period,
+                     config).coordinate_names()
+
+
+def test_a_period_maps_coordinates_are_named_once_each():
+    names = _coordinate_names(Scenario())
     assert len(names) == 98 and len(set(names)) == 98
     for name in ("arm1::arm_wrist_pitch_q", "arm1_motion_controller.τ_6",
                  "arm2_internal_impedance.ω_y", "external_impedance.p_z",
@@ -100,11 +105,36 @@ def test_a_period_maps_coordinates_are_named_once_each():
     assert not any(name.startswith("[") for name in names)
 
 
+@pytest.mark.parametrize("controller", controller_names())
+def test_every_controllers_coordinates_have_names_of_their_own(controller):
+    """A system nested in a diagram (Drake's inverse-dynamics controller's pid) is named by its
+    path, so two arms' are told apart."""
+    names = _coordinate_names(Scenario(controller=default_config(controller)))
+    assert len(set(names)) == len(names)
+    assert not any(name.startswith("[") for name in names)
+
+
+def test_the_overwritten_states_give_no_mode_and_a_final_hold_is_taken_at_a_tick():
+    from drake_coop.stability.modes import held_loop_modes
+
+    every = held_loop_modes(Scenario(controller=default_config("MotionControlOnly")),
+                            count=200)
+    assert every.modes and all(np.isfinite(mode.pole) for mode in every.modes)
+    assert all(np.isfinite(abs(c)) for mode in every.modes for _, c in mode.components)
+    short = Scenario()
+    short.simulation.duration, short.simulation.path_checks = 0.4, 0
+    between = held_loop_modes(short, "final", 0.3004, count=1)
+    at_tick = held_loop_modes(short, "final", 0.3, count=1)
+    assert between.where == "the run's state at t = 0.3 s"
+    assert between.radius == at_tick.radius
+
+
 @pytest.mark.parametrize("options, message", [
     (["--hold", "path"], "--hold path: give --time"),
     (["--count", "0"], "--count = 0: must be within [1, 50]"),
     (["--time", "nan", "--hold", "final"], "--time = nan: must be a finite time"),
-    (["--time", "5", "--hold", "final"], "time = 5 s: must be within [0, simulation.duration"),
+    (["--time", "5", "--hold", "final"], "--time = 5: must be within [0, simulation.duration"),
+    (["--time", "0.3"], "--time: only --hold path or final takes a time, not --hold initial"),
     (["--set", "plant.ball.mass=-1"], "plant.ball.mass = -1"),
     (["--hold", "final", "--time", "0.05",
       "--set", "controller.motion.kp=[1e9,1e9,1e9,1e9,1e9,1e9]"],
