@@ -317,6 +317,9 @@ def _log_errors(ax, t, curves, bound, unit, windows, inside, bound_text) -> None
         style.acceptance_bound(ax, bound, windows, floor, bound_text)
     top = max(float(np.max([np.max(curve, initial=0.0) for curve, _ in curves])),
               max(bounds, default=0.0))
+    # The limits are set here, not autoscaled: a run that ended before any sample would leave
+    # only the bound's line in the data, one value, and matplotlib warns of a singular axis.
+    ax.set_autoscaley_on(False)
     ax.set_ylim(floor, 10.0 ** np.ceil(np.log10(max(top, floor * 10)) + 1e-12) * 1.5)
     handles, _ = ax.get_legend_handles_labels()
     if floored:
