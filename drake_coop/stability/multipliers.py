@@ -304,23 +304,40 @@ def _charts(diagram: Diagram, context: Context) -> tuple[list[np.ndarray], list[
     matrix (9 each, from the systems' ``rotation_states()``: (discrete state group, first
     entry) pairs) and of every floating body's quaternion (4 each, w x y z, of every
     MultibodyPlant). Found by writing each coordinate's own index into a copy of ``context`` and
-    reading the systems' states back, so no assumption on how a diagram orders its states."""
-    probe = context.Clone()
-    _set_state_vector(probe, np.arange(_state_vector(context).size, dtype=float))
+    reading the systems' states back (:func:`_index_probe`), so no assumption on how a diagram
+    orders its states."""
+    probe = _index_probe(context)
     rotations, quaternions = [], []
     for system in _leaf_systems(diagram):
         local = system.GetMyContextFromRoot(probe)
         for group, start in getattr(system, "rotation_states", lambda: ())():
             values = local.get_discrete_state(group).get_value()[start:start + 9]
             rotations.append(np.rint(values).astype(int))
-        if isinstance(system, MultibodyPlant):
-            positions = system.GetPositions(local)
-            for index in system.GetFloatingBaseBodies():
-                body = system.get_body(index)
-                if body.has_quaternion_dofs():
-                    start = body.floating_positions_start()
-                    quaternions.append(np.rint(positions[start:start + 4]).astype(int))
+        quaternions += [block for _, block in _quaternions(system, local)]
     return rotations, quaternions
+
+
+def _index_probe(context: Context) -> Context:
+    """A copy of ``context`` whose every state coordinate holds its own index in
+    :func:`_state_vector`."""
+    probe = context.Clone()
+    _set_state_vector(probe, np.arange(_state_vector(context).size, dtype=float))
+    return probe
+
+
+def _quaternions(system, probe: Context) -> list[tuple[str, np.ndarray]]:
+    """(body name, the indices of its quaternion) of each floating body of ``system`` (none
+    unless it is a MultibodyPlant), read from its context in :func:`_index_probe`."""
+    if not isinstance(system, MultibodyPlant):
+        return []
+    positions = system.GetPositions(probe)
+    found = []
+    for index in system.GetFloatingBaseBodies():
+        body = system.get_body(index)
+        if body.has_quaternion_dofs():
+            start = body.floating_positions_start()
+            found.append((body.name(), np.rint(positions[start:start + 4]).astype(int)))
+    return found
 
 
 def _coordinate_names(diagram: Diagram, context: Context) -> tuple[list[str], dict[int, str]]:
@@ -328,22 +345,16 @@ def _coordinate_names(diagram: Diagram, context: Context) -> tuple[list[str], di
     and the name of the floating body whose quaternion starts at each quaternion's first entry;
     found as :func:`_charts` finds the rotations. A system nested in a diagram is named by its
     path below ``diagram`` (``arm1_inverse_dynamics/pid``), so that every name is its own."""
-    size = _state_vector(context).size
-    probe = context.Clone()
-    _set_state_vector(probe, np.arange(size, dtype=float))
+    probe = _index_probe(context)
     root = diagram.GetSystemPathname()
-    names, bodies = [f"[{i}]" for i in range(size)], {}
+    names = [f"[{i}]" for i in range(_state_vector(context).size)]
+    bodies = {}
     for system in _leaf_systems(diagram):
         local = system.GetMyContextFromRoot(probe)
         label = system.GetSystemPathname().removeprefix(root + "::").replace("::", "/")
-        plant = []
-        if isinstance(system, MultibodyPlant):
-            plant = list(system.GetStateNames(add_model_instance_prefix=True))
-            positions = system.GetPositions(local)
-            for index in system.GetFloatingBaseBodies():
-                body = system.get_body(index)
-                if body.has_quaternion_dofs():
-                    bodies[int(round(positions[body.floating_positions_start()]))] = body.name()
+        plant = (list(system.GetStateNames(add_model_instance_prefix=True))
+                 if isinstance(system, MultibodyPlant) else [])
+        bodies |= {int(block[0]): name for name, block in _quaternions(system, local)}
         blocks = [("c", local.get_continuous_state_vector().CopyToVector())]
         blocks += [(str(group), local.get_discrete_state(group).get_value())
                    for group in range(local.num_discrete_state_groups())]
